@@ -1,0 +1,80 @@
+"""pinrobust: the Ha–Gilbert (1984) robust tracking law on Pinocchio dynamics.
+
+Typical use::
+
+    import pinrobust as pr
+    robot = pr.load_robot("ur5")
+    plant = pr.perturb_inertia(robot, scale=(0.8, 1.2), seed=0)
+    law = pr.RobustTracking(robot, sigma=-4.0, omega=4.0, theta=0.05,
+                            uncertainty=pr.Uncertainty.from_scaling(robot, (0.8, 1.2)))
+    res = pr.simulate(plant, law, pr.Sinusoid(robot.q0, 0.3, 0.3))
+
+The control law lives in :mod:`pinrobust.controllers.robust_tracking`; the
+guarantee of Theorem 2.1 in :mod:`pinrobust.guarantee`. Visualisation helpers
+are not imported here (meshcat and matplotlib are optional extras).
+"""
+
+from .controllers import SAFE_GAIN_STEP, ComputedTorque, Controller, RobustTracking, StepTerms
+from .error_functions import ErrorFunction, JointSpaceError
+from .exceptions import (
+    FloatingBaseError,
+    InvalidParameterError,
+    JointNotFoundError,
+    NonFiniteError,
+    PinrobustError,
+    PinrobustWarning,
+    RobotLoadError,
+    ShapeError,
+    SingularErrorJacobianError,
+    StiffnessWarning,
+    UnknownRobotError,
+    UnsupportedJointError,
+    URDFError,
+)
+from .guarantee import Guarantee
+from .monitor import AssumptionMonitor
+from .plant import perturb_inertia
+from .references import Reference, Setpoint, Sinusoid
+from .robot import Robot, available_robots, load_robot
+from .simulation import SimulationResult, simulate
+from .tuning import ThetaTuning, tune_theta
+from .uncertainty import Uncertainty
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "load_robot",
+    "available_robots",
+    "Robot",
+    "perturb_inertia",
+    "Uncertainty",
+    "Reference",
+    "Sinusoid",
+    "Setpoint",
+    "ErrorFunction",
+    "JointSpaceError",
+    "Controller",
+    "ComputedTorque",
+    "RobustTracking",
+    "StepTerms",
+    "SAFE_GAIN_STEP",
+    "Guarantee",
+    "AssumptionMonitor",
+    "simulate",
+    "SimulationResult",
+    "tune_theta",
+    "ThetaTuning",
+    "PinrobustError",
+    "InvalidParameterError",
+    "ShapeError",
+    "NonFiniteError",
+    "RobotLoadError",
+    "UnknownRobotError",
+    "URDFError",
+    "FloatingBaseError",
+    "UnsupportedJointError",
+    "JointNotFoundError",
+    "SingularErrorJacobianError",
+    "PinrobustWarning",
+    "StiffnessWarning",
+]

@@ -1,0 +1,254 @@
+"""The Ha–Gilbert robust tracking law, (3.25)–(3.29) of the report.
+
+Read beside ``spec/ha-gilbert.md`` §4. For an error ``e = E0(q, yd)`` with
+``ë = D1E0 q̈ + g``::
+
+    (HT)_i = −(σ_i² + ω_i²) e_i + 2 σ_i ė_i                       (3.19)
+    U      = D1E0⁻¹ (HT − g)
+    K1     = N̂(q, q̇) + M̂(q) U                                    (3.26)
+    L_i    = (ė_i − σ_i e_i) / (θ_i² ω_i²)
+    ψ      = ψ_M(q) |U| + ψ_N(q, q̇, t)                            (3.24)
+    W      = γ⁻¹ ψ Φᵀ D1E0ᵀ L                                      (3.28)
+    η(W)   = W if |W| ≤ 1 else W / |W|                             (2.18)
+    K2     = −γ⁻¹ ψ M̂(q) Φ(q) η(W)                                 (3.27)
+    u      = K1 + K2                                               (3.25)
+
+with ``ψ_M = r0 ‖Φ⁻¹‖/(1 − r0)``, ``ψ_N = ψ̄_N/(1 − r0)``,
+``γ = (1 − 2 r0)/(1 − r0)`` (3.8).
+
+The implementation is specialised per ``Φ`` so that a step costs about one
+Pinocchio call (tests compare it with the general form of Section 2):
+
+* ``Φ = I``: ``K1 + K2 = N̂ + M̂ (U − γ⁻¹ψ η(W))`` is a single RNEA call at a
+  modified acceleration, and ``W = γ⁻¹ψ D1E0ᵀ L`` needs no dynamics at all.
+* ``Φ = L⁻ᵀ`` with ``M̂ = L Lᵀ`` (Cholesky, spec §6): ``Φ Φᵀ = M̂⁻¹``, so with
+  ``x = D1E0ᵀ L``, ``|W| = γ⁻¹ψ √(xᵀ M̂⁻¹ x)`` and
+  ``K2 = −γ⁻¹ψ M̂ Φ η(W) = −(γ⁻¹ψ)² x / max(1, |W|)``: the law needs ``M̂⁻¹ x``
+  (Pinocchio's sparse ``M̂ = U D Uᵀ``) and ``‖Φ⁻¹‖ = √λ_max(M̂)``, not Φ itself
+  (the law is invariant under ``Φ → Φ R``, R orthogonal).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import warnings
+from typing import Optional
+
+import numpy as np
+import pinocchio as pin
+
+from ..error_functions import ErrorFunction
+from ..exceptions import InvalidParameterError, StiffnessWarning, broadcast_parameter
+from ..robot import Robot
+from ..uncertainty import Uncertainty
+from .base import TrackingController
+
+__all__ = ["RobustTracking", "SAFE_GAIN_STEP"]
+
+logger = logging.getLogger(__name__)
+
+#: Documented safe limit of ``λ_max(G) · h`` (boundary-layer gain × step or
+#: control period, spec §8). Inside the layer the held control acts on
+#: ``s = ė − σe`` like ``s⁺ ≈ (1 − G h) s``: it is monotone for ``G h < 1`` and
+#: unstable for ``G h > 2``; 0.5 leaves margin for the variation of ``ψ`` and
+#: ``M̂`` between samples.
+SAFE_GAIN_STEP = 0.5
+
+_PHIS = ("identity", "cholesky")
+_PHI_NORMS = ("exact", "gershgorin")
+
+
+class RobustTracking(TrackingController):
+    """Ha–Gilbert robust tracking law ``u = K1 + K2`` (3.25).
+
+    Args:
+        robot: Nominal model (``M̂``, ``N̂``).
+        sigma: ``σ_i < 0`` [1/s], scalar or per component: real part of the poles.
+        omega: ``ω_i > 0`` [rad/s]: imaginary part of the poles.
+        theta: ``θ_i > 0``: scaling of the modal basis ``P_H`` (Remark 2.11), in the
+            units of ``e`` (e.g. [rad]). Sets the guaranteed ultimate error
+            ``δ_H = max θ_i (γ/(4β_H))^½`` and the boundary-layer gain ∝ 1/θ².
+        uncertainty: Declared bounds ``r0``, ``ψ̄_N`` (spec §5).
+        phi: ``"identity"`` (Φ = I) or ``"cholesky"`` (Φ = L⁻ᵀ, M̂ = L Lᵀ, spec §6).
+        error: Tracking-error function (default joint space).
+        phi_norm: How ``‖Φ(q)⁻¹‖`` in ``ψ_M`` is evaluated for Φ = Cholesky:
+            ``"exact"`` (``√λ_max(M̂)``, the default, reproducible) or
+            ``"gershgorin"`` (``√(max_i Σ_j |M̂_ij|)``, a cheaper upper bound that
+            gives a larger, still valid ψ).
+
+    Raises:
+        InvalidParameterError: out-of-range gains, unknown ``phi``, wrong type of
+            uncertainty.
+        ShapeError: per-component gains of the wrong length.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        sigma=-4.0,
+        omega=4.0,
+        theta=0.05,
+        uncertainty: Optional[Uncertainty] = None,
+        phi: str = "cholesky",
+        error: Optional[ErrorFunction] = None,
+        phi_norm: str = "exact",
+    ):
+        super().__init__(robot, sigma, omega, error)
+        self.theta = broadcast_parameter("theta", theta, self.m)
+        if np.any(self.theta <= 0):
+            raise InvalidParameterError(
+                f"theta must be > 0 (scaling of the modal basis P_H, Remark 2.11), got {self.theta.tolist()}"
+            )
+        if uncertainty is None:
+            raise InvalidParameterError(
+                "uncertainty is required: pass pinrobust.Uncertainty(r0=..., psi_n=...) "
+                "(or Uncertainty.exact() for no model error)"
+            )
+        if not isinstance(uncertainty, Uncertainty):
+            raise InvalidParameterError(
+                f"uncertainty must be a pinrobust.Uncertainty, got {type(uncertainty).__name__}"
+            )
+        if phi not in _PHIS:
+            raise InvalidParameterError(f"phi must be one of {_PHIS}, got {phi!r}")
+        if phi_norm not in _PHI_NORMS:
+            raise InvalidParameterError(f"phi_norm must be one of {_PHI_NORMS}, got {phi_norm!r}")
+        self.uncertainty = uncertainty
+        self.phi = phi
+        self.phi_norm = phi_norm
+        self.gamma = uncertainty.gamma
+        self._inv_gamma = 1.0 / self.gamma
+        self._inv_1mr0 = 1.0 / (1.0 - uncertainty.r0)
+        # L_i = (ė_i − σ_i e_i) / (θ_i² ω_i²)
+        self._l_scale = 1.0 / (self.theta**2 * self.omega**2)
+        self._L = np.zeros(self.m)
+        self._x = np.zeros(self.nv)
+        self._acc = np.zeros(self.nv)
+        self._k2 = np.zeros(self.nv)
+
+    # -- the law ------------------------------------------------------------------
+    def torque(self, q, v, yd, yd_dot, yd_ddot, t: float = 0.0) -> np.ndarray:
+        """Torque ``u = K1 + K2`` (3.25) [N·m] at state ``(q, v)`` and reference sample.
+
+        Returns:
+            A read-only view of an internal buffer, overwritten by the next call.
+
+        Raises:
+            ShapeError: an input of the wrong shape.
+            NonFiniteError: a NaN or infinite input (or torque).
+        """
+        self._check_shapes(q, v, yd, yd_dot, yd_ddot)
+        U = self._nominal_acceleration(q, v, yd, yd_dot, yd_ddot)
+        err = self.error
+        L, x = self._L, self._x
+        # L_i = (ė_i − σ_i e_i)/(θ_i² ω_i²)
+        np.multiply(self.sigma, err.e, out=L)
+        np.subtract(err.e_dot, L, out=L)
+        L *= self._l_scale
+        # x = D1E0ᵀ L  (joint space: −L)
+        if err.minus_identity:
+            np.negative(L, out=x)
+        else:
+            np.dot(err.jacobian.T, L, out=x)
+        norm_U = math.sqrt(float(np.dot(U, U)))
+        # ψ_N = ψ̄_N / (1 − r0)   (3.8)
+        psi_n = self.uncertainty.psi_n_bar(q, v, t) * self._inv_1mr0
+        model, data = self._model, self._data
+        last = self._last
+        if self.phi == "identity":
+            # ψ = ψ_M |U| + ψ_N, ψ_M = r0/(1 − r0) since ‖I‖ = 1        (3.24), (3.8)
+            psi = self.uncertainty.psi_m_factor * norm_U + psi_n
+            c = self._inv_gamma * psi
+            # W = γ⁻¹ψ x                                                (3.28)
+            w_norm = c * math.sqrt(float(np.dot(x, x)))
+            # K1 + K2 = N̂ + M̂ (U − γ⁻¹ψ η(W))                          (3.25)–(3.27)
+            scale = c * c / max(1.0, w_norm)  # γ⁻¹ψ η(W) = (γ⁻¹ψ)² x / max(1, |W|)
+            np.multiply(x, -scale, out=self._acc)
+            self._acc += U
+            self._u[:] = pin.rnea(model, data, q, v, self._acc)
+            k1_is_u = False
+        else:
+            M = pin.crba(model, data, q)
+            pin.cholesky.decompose(model, data)
+            # ‖Φ⁻¹‖ = ‖Lᵀ‖ = √λ_max(M̂)
+            if self.phi_norm == "exact":
+                lam_max = float(np.linalg.eigvalsh(M)[-1])
+            else:
+                lam_max = float(np.max(np.sum(np.abs(M), axis=1)))
+            psi = self.uncertainty.psi_m_factor * math.sqrt(lam_max) * norm_U + psi_n
+            c = self._inv_gamma * psi
+            # |W| = γ⁻¹ψ |L⁻¹ x| = γ⁻¹ψ √(xᵀ M̂⁻¹ x)                     (3.28)
+            minv_x = pin.cholesky.solve(model, data, x.copy())
+            w_norm = c * math.sqrt(max(float(np.dot(x, minv_x)), 0.0))
+            # K2 = −γ⁻¹ψ M̂ Φ η(W) = −(γ⁻¹ψ)² x / max(1, |W|)            (3.27)
+            np.multiply(x, -(c * c) / max(1.0, w_norm), out=self._k2)
+            k1 = pin.rnea(model, data, q, v, U)  # K1 = N̂ + M̂ U         (3.26)
+            last._k1[:] = k1
+            np.add(k1, self._k2, out=self._u)  # u = K1 + K2            (3.25)
+            k1_is_u = False
+        last.psi = psi
+        last.w_norm = w_norm
+        last.saturated = w_norm > 1.0
+        out = self._finish(q, v, yd, yd_dot, yd_ddot, t, k1_is_u=k1_is_u)
+        if self.phi == "cholesky":
+            last._k1_valid = True
+        return out
+
+    # -- diagnostics ----------------------------------------------------------------
+    def _phi_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Φ(q) as a dense matrix (I, or L⁻ᵀ with the dense lower Cholesky factor)."""
+        if self.phi == "identity":
+            return np.eye(self.nv)
+        M = pin.crba(self._model, self._data_diag, q)
+        Lc = np.linalg.cholesky(M)
+        return np.linalg.inv(Lc).T
+
+    def _w_vector(self) -> np.ndarray:
+        last = self._last
+        L = (last.e_dot - self.sigma * last.e) * self._l_scale
+        x = self.error.jacobian.T @ L if not self.error.minus_identity else -L
+        return self._inv_gamma * last.psi * (self._phi_matrix(last.q).T @ x)
+
+    def boundary_layer_gain(self, q: Optional[np.ndarray] = None, psi: Optional[float] = None) -> float:
+        """``λ_max(G)`` [1/s] of the linear law inside the boundary layer (spec §8).
+
+        ``G = (ψ/γ)² D1E0 Φ Φᵀ D1E0ᵀ diag(1/(θ_i² ω_i²))``; ``s = ė − σe`` decays
+        at this rate inside ``|W| ≤ 1``. Evaluated at ``q`` and ``ψ`` (default: the
+        last step's). A loop of step or period ``h`` resolves it when
+        ``gain · h ≤`` :data:`SAFE_GAIN_STEP`.
+        """
+        last = self._last
+        q = last.q if q is None else q
+        psi = last.psi if psi is None else psi
+        D = self.error.jacobian
+        if self.phi == "identity":
+            PP = np.eye(self.nv)
+        else:
+            PP = np.linalg.inv(pin.crba(self._model, self._data_diag, q))
+        S = D @ PP @ D.T
+        d = np.sqrt(self._l_scale)
+        sym = d[:, None] * S * d[None, :]
+        return float((psi * self._inv_gamma) ** 2 * np.linalg.eigvalsh(0.5 * (sym + sym.T))[-1])
+
+    def check_period(self, h: float, q: Optional[np.ndarray] = None, psi: Optional[float] = None) -> float:
+        """Return ``gain · h`` and warn with :class:`StiffnessWarning` when it exceeds the safe limit.
+
+        Args:
+            h: Control period or integration step [s].
+        """
+        ratio = self.boundary_layer_gain(q, psi) * h
+        if ratio > SAFE_GAIN_STEP:
+            warnings.warn(
+                f"boundary-layer gain × period = {ratio:.3g} > {SAFE_GAIN_STEP} (h = {h:.3g} s): "
+                f"the loop cannot resolve |W| ≤ 1 and will chatter; the Theorem 2.1 bound does "
+                f"not describe it (spec §8). Raise theta (pinrobust.tune_theta) or shorten h",
+                StiffnessWarning,
+                stacklevel=2,
+            )
+        return ratio
+
+    def __repr__(self) -> str:
+        return (
+            f"RobustTracking({self.robot.name!r}, phi={self.phi!r}, r0={self.uncertainty.r0}, "
+            f"sigma={self.sigma.tolist()}, omega={self.omega.tolist()}, theta={self.theta.tolist()})"
+        )

@@ -1,0 +1,156 @@
+"""Exceptions and warnings raised by pinrobust.
+
+Every error the package raises derives from :class:`PinrobustError`. Most also
+derive from a builtin (``ValueError``, ``KeyError``...), so callers can catch
+either. Messages say what was wrong *and* what was expected.
+"""
+
+from __future__ import annotations
+
+import difflib
+from typing import Iterable, Sequence
+
+import numpy as np
+
+
+class PinrobustError(Exception):
+    """Base class of every exception raised by pinrobust."""
+
+
+class InvalidParameterError(PinrobustError, ValueError):
+    """A design or configuration parameter is out of its admissible range."""
+
+
+class ShapeError(PinrobustError, ValueError):
+    """An array argument does not have the expected shape."""
+
+    def __init__(self, name: str, expected: Sequence[int] | str, found: Sequence[int]):
+        self.name = name
+        self.expected = expected
+        self.found = tuple(found)
+        super().__init__(
+            f"{name} has shape {self.found}, expected {tuple(expected) if not isinstance(expected, str) else expected}"
+        )
+
+
+class NonFiniteError(PinrobustError, ValueError):
+    """A state or reference contains NaN or infinite entries."""
+
+    def __init__(self, name: str, value: np.ndarray):
+        self.name = name
+        self.value = np.array(value, copy=True)
+        bad = np.flatnonzero(~np.isfinite(np.asarray(value, dtype=float)))
+        super().__init__(
+            f"{name} must be finite, but entries {bad.tolist()} are "
+            f"{np.asarray(value).ravel()[bad].tolist()}"
+        )
+
+
+class RobotLoadError(PinrobustError, ValueError):
+    """A robot description could not be loaded."""
+
+
+class UnknownRobotError(RobotLoadError, KeyError):
+    """The requested robot name is neither a shipped URDF nor an example-robot-data robot."""
+
+    def __init__(self, name: str, known: Iterable[str]):
+        self.name = name
+        self.known = sorted(known)
+        close = difflib.get_close_matches(name, self.known, n=5, cutoff=0.5)
+        hint = f" Did you mean {', '.join(repr(c) for c in close)}?" if close else ""
+        super().__init__(
+            f"unknown robot {name!r}: it is not a URDF file path, a robot shipped in "
+            f"pinrobust's urdf/ folder or an example-robot-data name.{hint} "
+            f"Run `pinrobust robots` to list loadable robots."
+        )
+
+    def __str__(self) -> str:  # KeyError would otherwise repr() the message
+        return str(self.args[0])
+
+
+class URDFError(RobotLoadError):
+    """A URDF file is missing or malformed."""
+
+
+class FloatingBaseError(RobotLoadError):
+    """The model has a floating base; the law needs a fully actuated robot."""
+
+
+class UnsupportedJointError(RobotLoadError):
+    """The model has a joint type the joint-space law does not handle."""
+
+
+class JointNotFoundError(RobotLoadError, KeyError):
+    """A joint name (e.g. in ``locked_joints``) is not in the model."""
+
+    def __init__(self, joint: str, names: Iterable[str]):
+        self.joint = joint
+        names = list(names)
+        close = difflib.get_close_matches(joint, names, n=5, cutoff=0.4)
+        hint = f"; close names: {close}" if close else ""
+        super().__init__(f"joint {joint!r} is not in the model (joints: {names}){hint}")
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class SingularErrorJacobianError(PinrobustError, ArithmeticError):
+    """``D1E0(q, yd)`` is singular or too ill-conditioned (Condition C.3 fails)."""
+
+    def __init__(self, q: np.ndarray, condition_number: float, limit: float):
+        self.q = np.array(q, copy=True)
+        self.condition_number = float(condition_number)
+        self.limit = float(limit)
+        super().__init__(
+            f"D1E0 is near-singular at q = {np.array2string(self.q, precision=4)}: "
+            f"condition number {self.condition_number:.3g} exceeds the limit {self.limit:.3g} "
+            f"(Condition C.3 requires D1E0 nonsingular; keep the reference away from "
+            f"singular configurations or raise the limit)"
+        )
+
+
+class PinrobustWarning(UserWarning):
+    """Base class of pinrobust's warnings."""
+
+
+class StiffnessWarning(PinrobustWarning):
+    """The boundary-layer gain times the step or control period is unsafe (spec §8).
+
+    The loop then cannot resolve the boundary layer ``|W| <= 1``: the law chatters
+    and the Theorem 2.1 bound no longer describes what is computed.
+    """
+
+
+def check_vector(name: str, value, size: int) -> np.ndarray:
+    """Return ``value`` as a float vector of length ``size``, or raise.
+
+    Raises:
+        ShapeError: wrong shape.
+        NonFiniteError: NaN or infinite entries.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (size,):
+        raise ShapeError(name, (size,), arr.shape)
+    if not np.all(np.isfinite(arr)):
+        raise NonFiniteError(name, arr)
+    return arr
+
+
+def broadcast_parameter(name: str, value, size: int) -> np.ndarray:
+    """Broadcast a scalar or length-``size`` parameter to a read-only vector.
+
+    Raises:
+        ShapeError: neither a scalar nor a vector of length ``size``.
+        InvalidParameterError: NaN or infinite entries.
+    """
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    elif arr.shape != (size,):
+        raise ShapeError(name, f"() or ({size},)", arr.shape)
+    else:
+        arr = arr.copy()
+    if not np.all(np.isfinite(arr)):
+        raise InvalidParameterError(f"{name} must be finite, got {arr.tolist()}")
+    arr.setflags(write=False)
+    return arr

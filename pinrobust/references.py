@@ -1,0 +1,89 @@
+"""Reference trajectories: ``t ↦ (yd, ẏd, ÿd)``.
+
+A reference is sampled at a time ``t`` [s] and returns the desired output
+``yd`` and its first two derivatives, each of shape ``(size,)``. In joint space
+``yd`` is in joint coordinates [rad] or [m] (so ẏd in [rad/s], ÿd in [rad/s²]).
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from typing import Optional
+
+import numpy as np
+
+from .exceptions import InvalidParameterError, ShapeError, broadcast_parameter, check_vector
+
+__all__ = ["Reference", "Sinusoid", "Setpoint"]
+
+
+class Reference(abc.ABC):
+    """Base class: a twice-differentiable reference ``yd(t)``.
+
+    Attributes:
+        size: Dimension of ``yd``.
+    """
+
+    size: int
+
+    @abc.abstractmethod
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(yd, ẏd, ÿd)`` at time ``t`` [s], three new arrays of shape ``(size,)``."""
+
+
+class Sinusoid(Reference):
+    """``yd(t) = center + amplitude · sin(2π · frequency · t + phase)``, per component.
+
+    Args:
+        center: Mean value, shape ``(m,)`` [rad] or [m].
+        amplitude: Scalar or ``(m,)`` [rad] or [m].
+        frequency: Scalar or ``(m,)`` [Hz], ≥ 0.
+        phase: Scalar or ``(m,)`` [rad].
+    """
+
+    def __init__(self, center, amplitude=0.5, frequency=0.3, phase=0.0):
+        center = np.asarray(center, dtype=float)
+        if center.ndim != 1 or center.size == 0:
+            raise ShapeError("center", "(m,) with m ≥ 1", center.shape)
+        self.size = center.size
+        self.center = check_vector("center", center, self.size)
+        self.amplitude = broadcast_parameter("amplitude", amplitude, self.size)
+        self.frequency = broadcast_parameter("frequency", frequency, self.size)
+        self.phase = broadcast_parameter("phase", phase, self.size)
+        if np.any(self.frequency < 0):
+            raise InvalidParameterError(f"frequency must be ≥ 0 [Hz], got {self.frequency.tolist()}")
+        self._w = 2.0 * math.pi * self.frequency
+
+    def __call__(self, t: float):
+        arg = self._w * t + self.phase
+        s, c = np.sin(arg), np.cos(arg)
+        return (
+            self.center + self.amplitude * s,
+            self.amplitude * self._w * c,
+            -self.amplitude * self._w**2 * s,
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Sinusoid(center={self.center.tolist()}, amplitude={self.amplitude.tolist()}, "
+            f"frequency={self.frequency.tolist()})"
+        )
+
+
+class Setpoint(Reference):
+    """A constant reference: ``yd = value``, ``ẏd = ÿd = 0``."""
+
+    def __init__(self, value):
+        value = np.asarray(value, dtype=float)
+        if value.ndim != 1 or value.size == 0:
+            raise ShapeError("value", "(m,) with m ≥ 1", value.shape)
+        self.size = value.size
+        self.value = check_vector("value", value, self.size)
+        self._zero = np.zeros(self.size)
+
+    def __call__(self, t: float):
+        return self.value.copy(), self._zero.copy(), self._zero.copy()
+
+    def __repr__(self) -> str:
+        return f"Setpoint({self.value.tolist()})"

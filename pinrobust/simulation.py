@@ -1,0 +1,425 @@
+"""Fixed-step simulation of a true plant under a controller, with the guarantee checked.
+
+The plant ``M(q) q̈ + N(q, q̇) + D(t) = u`` is integrated with Pinocchio's ABA.
+Two modes:
+
+* ``"continuous"``: the controller is evaluated at every integrator stage, as
+  the continuous-time theory assumes; this is the mode that checks Theorem 2.1.
+* ``"zoh"``: zero-order hold, the torque is computed every control period
+  ``1/control_rate`` (an integer multiple of ``dt``) and held, as on hardware.
+
+Spec §8: the law is stiff. A step that does not resolve its boundary-layer gain
+produces errors that break the bound for numerical reasons, so the simulator
+tracks ``gain × h`` along the run and reports a run that did not resolve the
+law as *inconclusive* rather than as a held or violated bound.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import numpy as np
+import pinocchio as pin
+
+from .controllers import RobustTracking, SAFE_GAIN_STEP, TrackingController
+from .exceptions import InvalidParameterError, PinrobustError, StiffnessWarning, check_vector
+from .guarantee import Guarantee, modal_norm
+from .monitor import AssumptionMonitor
+from .references import Reference
+from .robot import Robot
+
+__all__ = ["simulate", "SimulationResult", "BOUND_RTOL"]
+
+logger = logging.getLogger(__name__)
+
+#: Relative slack when comparing ``|e(t)|`` with a bound: RK4 at the steps the
+#: simulator accepts has a local error far below 1e-6 of the bounds checked.
+BOUND_RTOL = 1e-6
+
+Disturbance = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+@dataclass
+class SimulationResult:
+    """Time series and summaries of one simulated run.
+
+    Arrays have one row per recorded integrator step (``t[k]`` is the start of
+    the step; ``u[k]`` the torque applied over its first stage).
+
+    Attributes:
+        t: Times [s], shape ``(T,)``.
+        q, v: Plant configuration and velocity, ``(T, nq)``, ``(T, nv)``.
+        e, e_dot: Tracking error and its rate, ``(T, m)``.
+        u, k1, k2: Torque and its two terms [N·m], ``(T, nv)``.
+        w_norm: ``|W|`` (3.28), ``(T,)``; saturation above 1.
+        psi: ``ψ`` (3.24), ``(T,)``.
+        bound: (2.24) at ``t`` (``nan`` for controllers without a guarantee).
+        exact_bound: (2.25) at ``t`` (valid with no model error).
+        component_bound: Remark 3.2 per-component bounds, ``(T, m)``.
+        gain_step: ``λ_max(G) × h`` where evaluated (``nan`` elsewhere), ``(T,)``.
+        r_actual, psi_actual, psi_declared: Assumption monitor along the run.
+        mode, dt, control_period, integrator: How it was run.
+        guarantee: The :class:`~pinrobust.guarantee.Guarantee` of the run, or ``None``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+    u: np.ndarray
+    k1: np.ndarray
+    k2: np.ndarray
+    w_norm: np.ndarray
+    psi: np.ndarray
+    bound: np.ndarray
+    exact_bound: np.ndarray
+    component_bound: np.ndarray
+    gain_step: np.ndarray
+    r_actual: np.ndarray
+    psi_actual: np.ndarray
+    psi_declared: np.ndarray
+    r0: float
+    mode: str
+    dt: float
+    control_period: float
+    integrator: str
+    guarantee: Optional[Guarantee]
+    controller: str = ""
+    plant: str = ""
+    tail_fraction: float = 1.0 / 3.0
+    stopped: Optional[str] = None
+    notes: list = field(default_factory=list)
+
+    # -- summaries -------------------------------------------------------------
+    @property
+    def error_norm(self) -> np.ndarray:
+        """``|e(t)|`` (Euclidean norm), shape ``(T,)``."""
+        return np.linalg.norm(self.e, axis=1)
+
+    @property
+    def _tail(self) -> slice:
+        start = int(len(self.t) * (1.0 - self.tail_fraction))
+        return slice(min(start, len(self.t) - 1), None)
+
+    @property
+    def ultimate_error(self) -> float:
+        """``max |e|`` over the last :attr:`tail_fraction` of the run (the ultimate error)."""
+        return float(np.max(self.error_norm[self._tail]))
+
+    @property
+    def ultimate_bound(self) -> float:
+        """The guaranteed ultimate error ``δ_E + δ_H`` (``nan`` without a guarantee)."""
+        return self.guarantee.ultimate if self.guarantee is not None else math.nan
+
+    @property
+    def max_ratio(self) -> float:
+        """``max_t |e(t)| / bound(t)`` (≤ 1 when the bound held; ``nan`` without a bound)."""
+        if not np.all(np.isfinite(self.bound)):
+            return math.nan
+        return float(np.max(self.error_norm / self.bound))
+
+    @property
+    def bound_held(self) -> bool:
+        """``|e(t)| ≤ (2.24)`` at every recorded step (within :data:`BOUND_RTOL`)."""
+        if not np.all(np.isfinite(self.bound)):
+            return False
+        return bool(np.all(self.error_norm <= self.bound * (1.0 + BOUND_RTOL)))
+
+    @property
+    def exact_bound_held(self) -> bool:
+        """``|e(t)| ≤ (2.25)`` at every recorded step (meaningful with an exact model)."""
+        return bool(np.all(self.error_norm <= self.exact_bound * (1.0 + BOUND_RTOL) + 1e-12))
+
+    @property
+    def assumptions_held(self) -> bool:
+        """The declared ``r0`` and ``ψ̄_N`` bounded the actual model error at every monitored step."""
+        mask = np.isfinite(self.r_actual)
+        if not np.any(mask):
+            return False
+        slack = 1e-9
+        ok_r = self.r_actual[mask] <= self.r0 * (1 + slack) + slack
+        ok_p = self.psi_actual[mask] <= self.psi_declared[mask] * (1 + slack) + slack
+        return bool(np.all(ok_r) and np.all(ok_p))
+
+    @property
+    def max_gain_step(self) -> float:
+        """Largest ``λ_max(G) × h`` seen (``nan`` when not evaluated)."""
+        g = self.gain_step[np.isfinite(self.gain_step)]
+        return float(np.max(g)) if g.size else math.nan
+
+    @property
+    def resolved(self) -> bool:
+        """The step or control period resolved the boundary layer (``gain × h ≤`` :data:`SAFE_GAIN_STEP`)."""
+        g = self.max_gain_step
+        return not math.isfinite(g) or g <= SAFE_GAIN_STEP
+
+    @property
+    def verdict(self) -> str:
+        """Theorem 2.1 check in one word: ``held``, ``violated``, ``inconclusive`` or ``n/a``."""
+        if self.guarantee is None:
+            return "n/a"
+        if self.mode != "continuous" or not self.resolved:
+            return "inconclusive"  # the theorem is for the continuous law
+        if not self.assumptions_held:
+            return "n/a"
+        return "held" if self.bound_held else "violated"
+
+    def summary(self) -> dict:
+        """Machine-readable summary (floats, bools and strings only)."""
+        return {
+            "controller": self.controller,
+            "plant": self.plant,
+            "mode": self.mode,
+            "dt": self.dt,
+            "control_period": self.control_period,
+            "integrator": self.integrator,
+            "duration": float(self.t[-1] + self.dt) if len(self.t) else 0.0,
+            "max_error": float(np.max(self.error_norm)),
+            "ultimate_error": self.ultimate_error,
+            "ultimate_bound": self.ultimate_bound,
+            "max_ratio": self.max_ratio,
+            "bound_held": self.bound_held,
+            "assumptions_held": self.assumptions_held,
+            "max_r_actual": float(np.nanmax(self.r_actual)) if np.any(np.isfinite(self.r_actual)) else math.nan,
+            "r0": self.r0,
+            "max_gain_step": self.max_gain_step,
+            "resolved": self.resolved,
+            "verdict": self.verdict,
+            "stopped": self.stopped,
+        }
+
+
+def _check_mode(mode: str, dt: float, control_rate: Optional[float], integrator: str, duration: float) -> int:
+    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
+        raise InvalidParameterError(f"dt must be a positive step in [s], got {dt!r}")
+    if not (math.isfinite(duration) and duration > 0):
+        raise InvalidParameterError(f"duration must be > 0 [s], got {duration!r}")
+    if integrator not in ("rk4", "semi-implicit-euler"):
+        raise InvalidParameterError(f"integrator must be 'rk4' or 'semi-implicit-euler', got {integrator!r}")
+    if mode == "continuous":
+        if control_rate is not None:
+            raise InvalidParameterError("control_rate is only used with mode='zoh'")
+        return 1
+    if mode != "zoh":
+        raise InvalidParameterError(f"mode must be 'continuous' or 'zoh', got {mode!r}")
+    if control_rate is None or not (math.isfinite(control_rate) and control_rate > 0):
+        raise InvalidParameterError(f"mode='zoh' needs control_rate > 0 [Hz], got {control_rate!r}")
+    ratio = 1.0 / (control_rate * dt)
+    n = int(round(ratio))
+    if n < 1 or abs(ratio - n) > 1e-6 * n:
+        raise InvalidParameterError(
+            f"the control period 1/control_rate = {1.0 / control_rate:.6g} s must be an integer "
+            f"multiple of dt = {dt:.6g} s (ratio {ratio:.6g})"
+        )
+    return n
+
+
+def simulate(
+    plant: Robot,
+    controller: TrackingController,
+    reference: Reference,
+    q0: Optional[np.ndarray] = None,
+    v0: Optional[np.ndarray] = None,
+    duration: float = 3.0,
+    dt: float = 2e-4,
+    mode: str = "continuous",
+    control_rate: Optional[float] = None,
+    integrator: str = "rk4",
+    disturbance: Optional[Disturbance] = None,
+    monitor_every: int = 1,
+    gain_every: int = 50,
+    record_terms: bool = True,
+    warn: bool = True,
+) -> SimulationResult:
+    """Simulate ``plant`` under ``controller`` tracking ``reference``.
+
+    Args:
+        plant: The true robot (e.g. from :func:`pinrobust.perturb_inertia`).
+        controller: A controller built on the nominal model.
+        reference: ``t ↦ (yd, ẏd, ÿd)``.
+        q0: Initial configuration (default: the reference at ``t = 0``).
+        v0: Initial velocity [rad/s] (default zero).
+        duration: Simulated time [s].
+        dt: Integration step [s].
+        mode: ``"continuous"`` (controller at every stage) or ``"zoh"``.
+        control_rate: Control rate [Hz] for ``"zoh"``; ``1/control_rate`` must be a
+            multiple of ``dt``.
+        integrator: ``"rk4"`` or ``"semi-implicit-euler"``.
+        disturbance: ``D(t, q, v)`` [N·m] added to the plant's bias torque.
+        monitor_every: Run the assumption monitor every this many steps (0: never).
+        gain_every: Evaluate ``gain × h`` every this many steps (0: never).
+        record_terms: Record ``K1``/``K2`` separately (one extra RNEA per step for Φ = I).
+        warn: Emit a :class:`StiffnessWarning` when the run does not resolve the law.
+
+    Returns:
+        The :class:`SimulationResult`.
+
+    Raises:
+        InvalidParameterError: inconsistent mode, rate or step.
+        ShapeError, NonFiniteError: bad initial state.
+    """
+    n_hold = _check_mode(mode, dt, control_rate, integrator, duration)
+    robot = controller.robot
+    if plant.nq != robot.nq or plant.nv != robot.nv:
+        raise InvalidParameterError(
+            f"plant ({plant.nq} config, {plant.nv} dof) and controller model "
+            f"({robot.nq} config, {robot.nv} dof) differ"
+        )
+    if reference.size != controller.m:
+        raise InvalidParameterError(
+            f"reference has size {reference.size}, the controller's error has size {controller.m}"
+        )
+    model, data = plant.model, plant.create_data()
+    nq, nv, m = plant.nq, plant.nv, controller.m
+    yd0, _, _ = reference(0.0)
+    if q0 is None:
+        if controller.error.minus_identity:
+            q0 = robot.q_from_coordinates(yd0)
+        else:
+            q0 = np.array(robot.q0)
+    q = check_vector("q0", q0, nq).copy()
+    v = check_vector("v0", np.zeros(nv) if v0 is None else v0, nv).copy()
+    steps = int(round(duration / dt))
+    if steps < 1:
+        raise InvalidParameterError(f"duration {duration} s is shorter than one step dt = {dt} s")
+    robust = isinstance(controller, RobustTracking)
+    h = dt if mode == "continuous" else n_hold * dt
+
+    T = steps
+    rec = {
+        "t": np.zeros(T),
+        "q": np.zeros((T, nq)),
+        "v": np.zeros((T, nv)),
+        "e": np.zeros((T, m)),
+        "e_dot": np.zeros((T, m)),
+        "u": np.zeros((T, nv)),
+        "k1": np.zeros((T, nv)),
+        "k2": np.zeros((T, nv)),
+        "w_norm": np.zeros(T),
+        "psi": np.zeros(T),
+        "gain_step": np.full(T, np.nan),
+        "r_actual": np.full(T, np.nan),
+        "psi_actual": np.full(T, np.nan),
+        "psi_declared": np.full(T, np.nan),
+    }
+    mon = None
+    if monitor_every and robust:
+        mon = AssumptionMonitor(robot, plant, controller.phi, controller.uncertainty, disturbance)
+    euclid = plant.euclidean
+
+    def accel(t: float, qq: np.ndarray, vv: np.ndarray, u: np.ndarray) -> np.ndarray:
+        tau = u if disturbance is None else u - np.asarray(disturbance(t, qq, vv), dtype=float)
+        return pin.aba(model, data, qq, vv, tau).copy()
+
+    def control(t: float, qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
+        yd, yd_dot, yd_ddot = reference(t)
+        return np.array(controller.torque(qq, vv, yd, yd_dot, yd_ddot, t))
+
+    def advance(qq: np.ndarray, dv: np.ndarray) -> np.ndarray:
+        return qq + dv if euclid else pin.integrate(model, qq, dv)
+
+    error = controller.error
+    u_held = np.zeros(nv)
+    k1_held = np.zeros(nv)
+    w_held = psi_held = 0.0
+    stopped = None
+    last = controller.last
+    k_done = 0
+    try:
+        for k in range(steps):
+            t = k * dt
+            # -- torque at the start of the step
+            if mode == "continuous" or k % n_hold == 0:
+                u_held = control(t, q, v)
+                if record_terms:
+                    k1_held = np.array(last.k1)
+                w_held, psi_held = last.w_norm, last.psi
+                if gain_every and robust and (k // n_hold) % gain_every == 0:
+                    rec["gain_step"][k] = controller.boundary_layer_gain() * h
+            # -- record the state at t
+            yd, yd_dot, yd_ddot = reference(t)
+            error.evaluate(q, v, yd, yd_dot, yd_ddot)
+            rec["t"][k] = t
+            rec["q"][k] = q
+            rec["v"][k] = v
+            rec["e"][k] = error.e
+            rec["e_dot"][k] = error.e_dot
+            rec["u"][k] = u_held
+            rec["k1"][k] = k1_held if record_terms else np.nan
+            rec["k2"][k] = u_held - k1_held if record_terms else np.nan
+            rec["w_norm"][k] = w_held
+            rec["psi"][k] = psi_held
+            if mon is not None and k % monitor_every == 0:
+                s = mon.sample(q, v, t)
+                rec["r_actual"][k], rec["psi_actual"][k], rec["psi_declared"][k] = s.r, s.psi, s.psi_declared
+            # -- integrate one step
+            if integrator == "rk4":
+                cont = mode == "continuous"
+                a1 = accel(t, q, v, u_held)
+                q2, v2 = advance(q, 0.5 * dt * v), v + 0.5 * dt * a1
+                a2 = accel(t + 0.5 * dt, q2, v2, control(t + 0.5 * dt, q2, v2) if cont else u_held)
+                q3, v3 = advance(q, 0.5 * dt * v2), v + 0.5 * dt * a2
+                a3 = accel(t + 0.5 * dt, q3, v3, control(t + 0.5 * dt, q3, v3) if cont else u_held)
+                q4, v4 = advance(q, dt * v3), v + dt * a3
+                a4 = accel(t + dt, q4, v4, control(t + dt, q4, v4) if cont else u_held)
+                q = advance(q, dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4))
+                v = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            else:
+                a1 = accel(t, q, v, u_held)
+                v = v + dt * a1
+                q = advance(q, dt * v)
+            k_done = k + 1
+            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+                stopped = f"state diverged (non-finite) at t = {t + dt:.6g} s"
+                break
+    except PinrobustError as err:
+        stopped = f"{type(err).__name__} at t = {k_done * dt:.6g} s: {err}"
+        logger.warning("simulation stopped: %s", stopped)
+    for key in rec:
+        rec[key] = rec[key][: max(k_done, 1)] if k_done else rec[key][:0]
+
+    guarantee = None
+    theta = getattr(controller, "theta", np.ones(m))
+    tt = rec["t"]
+    if len(tt):
+        v_start = modal_norm(rec["e"][0], rec["e_dot"][0], controller.sigma, controller.omega, theta)
+    else:
+        v_start = 0.0
+    if robust:
+        guarantee = Guarantee(controller.sigma, controller.omega, controller.theta, controller.gamma, float(v_start))
+        bound = guarantee.bound(tt)
+        comp = guarantee.component_bounds(tt) if len(tt) else np.zeros((0, m))
+    else:
+        bound = np.full(len(tt), np.nan)
+        comp = np.full((len(tt), m), np.nan)
+    exact = Guarantee(controller.sigma, controller.omega, theta, 1.0, float(v_start)).exact_bound(tt)
+    r0 = controller.uncertainty.r0 if robust else math.nan
+    result = SimulationResult(
+        **rec,
+        bound=bound,
+        exact_bound=exact,
+        component_bound=comp,
+        r0=r0,
+        mode=mode,
+        dt=dt,
+        control_period=h,
+        integrator=integrator,
+        guarantee=guarantee,
+        controller=repr(controller),
+        plant=plant.name,
+        stopped=stopped,
+    )
+    if warn and robust and not result.resolved:
+        warnings.warn(
+            f"the run did not resolve the law: max gain × h = {result.max_gain_step:.3g} > "
+            f"{SAFE_GAIN_STEP} (h = {h:.3g} s). Its error says nothing about Theorem 2.1 "
+            f"(spec §8); shorten dt / raise the control rate, or raise theta (pinrobust.tune_theta)",
+            StiffnessWarning,
+            stacklevel=2,
+        )
+    return result

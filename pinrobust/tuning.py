@@ -1,0 +1,138 @@
+"""Choosing θ for a control rate (spec §8).
+
+Inside the boundary layer the law is linear with gain
+``G = (ψ/γ)² D1E0 Φ Φᵀ D1E0ᵀ diag(1/(θ_i² ω_i²))``; a loop of period ``h``
+resolves it only if ``λ_max(G) h ≲ c`` (:data:`~pinrobust.SAFE_GAIN_STEP`).
+Because ``G ∝ 1/θ²`` for θ scaled as a whole, the smallest θ a rate supports
+follows in closed form once its shape is fixed. The shape
+``θ_i ∝ √max(M̂⁻¹)_ii / ω_i`` (worst case along the motion) keeps heavy joints
+tight and lets only light ones loosen; a uniform shape is dictated by the
+lightest link.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+import pinocchio as pin
+
+from .controllers.robust_tracking import SAFE_GAIN_STEP
+from .exceptions import InvalidParameterError, broadcast_parameter
+from .guarantee import beta_h
+from .references import Reference
+from .robot import Robot
+from .uncertainty import Uncertainty
+
+__all__ = ["tune_theta", "ThetaTuning"]
+
+
+@dataclass(frozen=True)
+class ThetaTuning:
+    """Result of :func:`tune_theta`.
+
+    Attributes:
+        theta: Per-component θ to pass to :class:`~pinrobust.RobustTracking`.
+        period: Control period or integration step ``h`` it was tuned for [s].
+        gain: Predicted worst ``λ_max(G)`` along the reference [1/s].
+        gain_step: ``gain × h`` (= the target ``c``).
+        delta_h: Guaranteed ultimate error ``δ_H`` (2.23) with this θ.
+        component_ultimate: Per-component ultimate bounds ``θ_i (γ/(4β_H))^½`` (Remark 3.2).
+    """
+
+    theta: np.ndarray
+    period: float
+    gain: float
+    gain_step: float
+    delta_h: float
+    component_ultimate: np.ndarray
+
+
+def tune_theta(
+    robot: Robot,
+    control_rate: float,
+    reference: Reference,
+    uncertainty: Uncertainty,
+    sigma=-4.0,
+    omega=4.0,
+    phi: str = "cholesky",
+    duration: float = 3.0,
+    samples: int = 200,
+    c: float = SAFE_GAIN_STEP,
+    shaped: bool = True,
+    psi_margin: float = 2.0,
+) -> ThetaTuning:
+    """Smallest θ (with a fixed shape) that keeps ``λ_max(G) · h ≤ c`` along a joint-space reference.
+
+    The gain is evaluated on the reference itself (``q = yd``, ``q̇ = ẏd``,
+    ``U = ÿd``: the state the loop is near when it is inside the layer), with
+    ``ψ`` multiplied by ``psi_margin`` to cover the extra ``|U|`` of a small
+    error and the variation between samples.
+
+    Args:
+        robot: Nominal model.
+        control_rate: Control rate [Hz] (or ``1/dt`` for a continuous-mode simulation).
+        reference: Joint-space reference the loop will follow.
+        uncertainty: Declared bounds (they set ψ and γ).
+        sigma, omega: Pole parameters as given to the law.
+        phi: ``"identity"`` or ``"cholesky"``.
+        duration: Time span of the reference sampled [s].
+        samples: Number of sample times.
+        c: Target ``gain × h``.
+        shaped: Shape θ by ``√(M̂⁻¹)_ii`` (True) or keep it uniform.
+        psi_margin: Safety factor on ψ (≥ 1).
+
+    Returns:
+        The tuning, with the θ and the guaranteed bound it gives.
+    """
+    if not (math.isfinite(control_rate) and control_rate > 0):
+        raise InvalidParameterError(f"control_rate must be > 0 [Hz], got {control_rate!r}")
+    if not (0 < c <= 2):
+        raise InvalidParameterError(f"c must be in (0, 2] (gain × period), got {c!r}")
+    if psi_margin < 1:
+        raise InvalidParameterError(f"psi_margin must be ≥ 1, got {psi_margin!r}")
+    if phi not in ("identity", "cholesky"):
+        raise InvalidParameterError(f"phi must be 'identity' or 'cholesky', got {phi!r}")
+    m = robot.nv
+    if reference.size != m:
+        raise InvalidParameterError(f"tune_theta needs a joint-space reference of size {m}, got {reference.size}")
+    sigma = broadcast_parameter("sigma", sigma, m)
+    omega = broadcast_parameter("omega", omega, m)
+    h = 1.0 / control_rate
+    model, data = robot.model, robot.create_data()
+    times = np.linspace(0.0, duration, samples)
+    minv, psis = [], []
+    gamma = uncertainty.gamma
+    for t in times:
+        yd, yd_dot, yd_ddot = reference(t)
+        q = robot.q_from_coordinates(yd)
+        M = pin.crba(model, data, q)
+        Mi = np.linalg.inv(M)
+        norm_phi_inv = math.sqrt(np.linalg.eigvalsh(M)[-1]) if phi == "cholesky" else 1.0
+        psi = uncertainty.psi_m_factor * norm_phi_inv * np.linalg.norm(yd_ddot) + uncertainty.psi_n_bar(
+            q, yd_dot, t
+        ) / (1.0 - uncertainty.r0)
+        minv.append(Mi if phi == "cholesky" else np.eye(m))
+        psis.append(psi * psi_margin)
+    diag_max = np.max([np.diag(Mi) for Mi in minv], axis=0)
+    shape = np.sqrt(diag_max) / omega if shaped else np.ones(m)
+    shape = shape / np.max(shape)
+    d = 1.0 / (shape * omega)  # sqrt of diag(1/(θ_i² ω_i²)) for θ = shape
+    lam = 0.0
+    for Mi, psi in zip(minv, psis):
+        sym = d[:, None] * Mi * d[None, :]
+        lam = max(lam, (psi / gamma) ** 2 * float(np.linalg.eigvalsh(sym)[-1]))
+    # λ_max(G(s·shape)) = lam / s²  →  s = √(lam h / c)
+    s = math.sqrt(lam * h / c) if lam > 0 else 1e-3
+    theta = s * shape
+    ult = math.sqrt(gamma / (4.0 * beta_h(sigma)))
+    return ThetaTuning(
+        theta=theta,
+        period=h,
+        gain=lam / s**2,
+        gain_step=lam / s**2 * h,
+        delta_h=float(np.max(theta)) * ult,
+        component_ultimate=theta * ult,
+    )

@@ -131,6 +131,19 @@ class SimulationResult:
         return bool(np.all(self.error_norm <= self.bound * (1.0 + BOUND_RTOL)))
 
     @property
+    def max_component_ratio(self) -> float:
+        """``max_{t,i} |e_i(t)| / (θ_i |v(t)|-bound)`` (Remark 3.2; ≤ 1 when held)."""
+        if not np.all(np.isfinite(self.component_bound)):
+            return math.nan
+        return float(np.max(np.abs(self.e) / self.component_bound))
+
+    @property
+    def component_bound_held(self) -> bool:
+        """``|e_i(t)| ≤ θ_i |v(t)|``-bound (Remark 3.2) for every component and recorded step."""
+        ratio = self.max_component_ratio
+        return math.isfinite(ratio) and ratio <= 1.0 + BOUND_RTOL
+
+    @property
     def exact_bound_held(self) -> bool:
         """``|e(t)| ≤ (2.25)`` at every recorded step (meaningful with an exact model)."""
         return bool(np.all(self.error_norm <= self.exact_bound * (1.0 + BOUND_RTOL) + 1e-12))
@@ -184,6 +197,8 @@ class SimulationResult:
             "ultimate_bound": self.ultimate_bound,
             "max_ratio": self.max_ratio,
             "bound_held": self.bound_held,
+            "max_component_ratio": self.max_component_ratio,
+            "component_bound_held": self.component_bound_held,
             "assumptions_held": self.assumptions_held,
             "max_r_actual": float(np.nanmax(self.r_actual)) if np.any(np.isfinite(self.r_actual)) else math.nan,
             "r0": self.r0,

@@ -153,10 +153,16 @@ class TrackingController(Controller):
                     f"{type(value).__name__} of dtype {arr.dtype}"
                 )
 
-    def _raise_non_finite(self, q, v, yd, yd_dot, yd_ddot) -> None:
+    def _raise_non_finite(self, q, v, yd, yd_dot, yd_ddot, cause: Optional[Exception] = None) -> None:
+        """Raise the error that explains a non-finite torque or a failed factorisation."""
         for name, value in (("q", q), ("v", v), ("yd", yd), ("yd_dot", yd_dot), ("yd_ddot", yd_ddot)):
             if not np.all(np.isfinite(value)):
-                raise NonFiniteError(name, value)
+                raise NonFiniteError(name, value) from cause
+        if cause is not None:
+            raise InvalidParameterError(
+                f"the nominal mass matrix M̂(q) could not be factorised at q = {np.asarray(q).tolist()} "
+                f"({cause}); expected a positive-definite M̂ (check the model's inertias)"
+            ) from cause
         raise NonFiniteError("torque u (from finite inputs: check the model and psi_n)", self._u)
 
     def _store_state(self, q, v, t) -> None:

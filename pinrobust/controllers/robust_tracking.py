@@ -138,6 +138,13 @@ class RobustTracking(TrackingController):
             NonFiniteError: a NaN or infinite input (or torque).
         """
         self._check_shapes(q, v, yd, yd_dot, yd_ddot)
+        try:
+            return self._step(q, v, yd, yd_dot, yd_ddot, t)
+        except np.linalg.LinAlgError as exc:
+            self._raise_non_finite(q, v, yd, yd_dot, yd_ddot, cause=exc)
+            raise  # pragma: no cover - _raise_non_finite always raises
+
+    def _step(self, q, v, yd, yd_dot, yd_ddot, t: float) -> np.ndarray:
         U = self._nominal_acceleration(q, v, yd, yd_dot, yd_ddot)
         err = self.error
         L, x = self._L, self._x

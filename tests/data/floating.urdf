@@ -1,0 +1,10 @@
+<?xml version="1.0"?>
+<robot name="floating">
+  <link name="world"/>
+  <joint name="base" type="floating">
+    <parent link="world"/><child link="body"/>
+  </joint>
+  <link name="body">
+    <inertial><mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
+  </link>
+</robot>

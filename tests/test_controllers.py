@@ -1,0 +1,207 @@
+"""The specialised law against the general form of spec §4, and input validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import pinrobust as pr
+from conftest import assert_close
+from oracle import general_form
+
+#: Both implementations are double-precision evaluations of the same formula with
+#: different factorisations (sparse UDUᵀ vs dense inverses); their difference is of
+#: order cond(M̂)·ε ≈ 1e4 · 1e-16. 1e-9 relative (of the torque's norm) leaves a
+#: margin of 1e3 while still catching any wrong term (a wrong sign, factor or
+#: transpose changes the torque at order 1).
+RTOL = 1e-9
+
+
+def random_state(robot, rng, scale_e):
+    model = robot.model
+    lo = np.maximum(model.lowerPositionLimit, -np.pi)
+    hi = np.minimum(model.upperPositionLimit, np.pi)
+    q = rng.uniform(lo, hi) if robot.euclidean else pin.randomConfiguration(model)
+    v = rng.normal(0, 1.0, robot.nv)
+    e = rng.normal(0, 1, robot.nv)
+    e *= scale_e / np.linalg.norm(e)
+    yd = robot.coordinates_from_q(q) + e
+    yd_dot = v + rng.normal(0, scale_e, robot.nv)
+    yd_ddot = rng.normal(0, 2.0, robot.nv)
+    return q, v, yd, yd_dot, yd_ddot
+
+
+@pytest.mark.parametrize("phi", ["identity", "cholesky"])
+@pytest.mark.parametrize("name", ["ur5", "panda", "talos_arm", "planar_2link"])
+def test_fast_law_matches_general_form(robots, rng, name, phi):
+    robot = robots[name]
+    m = robot.nv
+    sigma = -rng.uniform(2, 6, m)
+    omega = rng.uniform(2, 6, m)
+    theta = rng.uniform(0.02, 0.5, m)
+    r0, psi_n = 0.3, 2.5
+    law = pr.RobustTracking(robot, sigma, omega, theta, pr.Uncertainty(r0, psi_n), phi=phi)
+    saturated = inside = 0
+    for k in range(100):
+        q, v, yd, yd_dot, yd_ddot = random_state(robot, rng, 10 ** rng.uniform(-6, -1))
+        u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
+        e, e_dot = yd - q, yd_dot - v
+        u_ref, k1, k2, W, psi = general_form(
+            robot.model, q, v, e, e_dot, -np.eye(m), yd_ddot, sigma, omega, theta, r0, psi_n, phi
+        )
+        scale = np.linalg.norm(u_ref)
+        assert_close(u, u_ref, rtol=0, atol=RTOL * scale, what=f"u ({name}, {phi}, state {k})")
+        assert_close(law.last.k1, k1, rtol=0, atol=RTOL * np.linalg.norm(k1), what="K1")
+        assert_close(law.last.k2, k2, rtol=0, atol=RTOL * scale, what="K2")
+        assert_close(law.last.w, W, rtol=0, atol=RTOL * max(np.linalg.norm(W), 1.0), what="W")
+        assert_close(law.last.psi, psi, rtol=RTOL, what="psi")
+        assert law.last.w_norm == pytest.approx(np.linalg.norm(W), rel=RTOL)
+        saturated += np.linalg.norm(W) > 1
+        inside += np.linalg.norm(W) <= 1
+    # the states must exercise both branches of η (2.18)
+    assert saturated > 5 and inside > 5, (saturated, inside)
+
+
+def test_state_dependent_psi_is_used(ur5, rng):
+    calls = []
+
+    def psi_n(q, v, t):
+        calls.append(t)
+        return 1.0 + float(np.sum(v**2))
+
+    law = pr.RobustTracking(ur5, -3.0, 5.0, 0.1, pr.Uncertainty(0.2, psi_n), phi="identity")
+    q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
+    u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot, t=0.7))
+    u_ref, *_ = general_form(
+        ur5.model, q, v, yd - q, yd_dot - v, -np.eye(6), yd_ddot, [-3.0] * 6, [5.0] * 6, [0.1] * 6, 0.2,
+        1.0 + np.sum(v**2), "identity",
+    )
+    assert calls == [0.7]
+    assert_close(u, u_ref, rtol=0, atol=RTOL * np.linalg.norm(u_ref), what="u")
+
+
+def test_computed_torque_is_rnea_at_nominal_acceleration(ur5, rng):
+    ct = pr.ComputedTorque(ur5, sigma=[-2, -3, -4, -5, -6, -7], omega=3.0)
+    q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-1)
+    u = np.array(ct.torque(q, v, yd, yd_dot, yd_ddot))
+    sigma, omega = np.array([-2, -3, -4, -5, -6, -7.0]), 3.0
+    HT = -(sigma**2 + omega**2) * (yd - q) + 2 * sigma * (yd_dot - v)
+    data = ur5.create_data()
+    M = pin.crba(ur5.model, data, q)
+    N = pin.nonLinearEffects(ur5.model, data, q, v)
+    assert_close(u, N + M @ (yd_ddot - HT), rtol=1e-12, atol=1e-10, what="computed torque")
+    assert np.array_equal(ct.last.k2, np.zeros(6))
+
+
+def test_robust_law_with_exact_uncertainty_is_computed_torque(ur5, rng):
+    law = pr.RobustTracking(ur5, -4.0, 4.0, 0.05, pr.Uncertainty.exact())
+    ct = pr.ComputedTorque(ur5, -4.0, 4.0)
+    q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
+    assert_close(law.torque(q, v, yd, yd_dot, yd_ddot), ct.torque(q, v, yd, yd_dot, yd_ddot), rtol=1e-13, atol=1e-12)
+
+
+def test_crba_returns_full_symmetric_matrix(robots):
+    # spec §1: older Pinocchio filled only the upper triangle; the Cholesky path relies on both.
+    for robot in robots.values():
+        q = pin.randomConfiguration(robot.model)
+        M = pin.crba(robot.model, robot.create_data(), q)
+        assert np.array_equal(M, M.T)
+
+
+def test_torque_output_is_read_only_and_reused(ur5, rng):
+    law = pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0))
+    state = random_state(ur5, rng, 1e-2)
+    u1 = law.torque(*state)
+    with pytest.raises(ValueError):
+        u1[0] = 1.0
+    u2 = law.torque(*random_state(ur5, rng, 1e-2))
+    assert u1 is u2 or np.shares_memory(u1, u2)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(sigma=0.0), "sigma must be < 0"),
+        (dict(sigma=[-1, -1, -1, -1, -1, 1]), "sigma must be < 0"),
+        (dict(omega=-1.0), "omega must be > 0"),
+        (dict(theta=0.0), "theta must be > 0"),
+        (dict(theta=[0.1, 0.1]), r"theta has shape \(2,\), expected \(\) or \(6,\)"),
+        (dict(sigma=np.nan), "sigma must be finite"),
+        (dict(phi="qr"), "phi must be one of"),
+        (dict(phi_norm="frobenius"), "phi_norm must be one of"),
+        (dict(uncertainty=None), "uncertainty is required"),
+        (dict(uncertainty=0.3), "uncertainty must be a pinrobust.Uncertainty"),
+    ],
+)
+def test_bad_parameters_are_refused_with_a_message(ur5, kwargs, message):
+    args = dict(sigma=-4.0, omega=4.0, theta=0.05, uncertainty=pr.Uncertainty(0.2, 1.0))
+    args.update(kwargs)
+    with pytest.raises(pr.PinrobustError, match=message):
+        pr.RobustTracking(ur5, **args)
+
+
+def test_unknown_keyword_is_rejected(ur5):
+    with pytest.raises(TypeError, match="thetta"):
+        pr.RobustTracking(ur5, thetta=0.1, uncertainty=pr.Uncertainty(0.1, 1.0))
+
+
+def test_controller_needs_a_robot():
+    with pytest.raises(pr.InvalidParameterError, match="robot must be a pinrobust Robot"):
+        pr.ComputedTorque("ur5")
+
+
+@pytest.mark.parametrize("which", [0, 1, 2, 3, 4])
+def test_wrong_shapes_raise_shape_error(ur5, rng, which):
+    law = pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0))
+    state = list(random_state(ur5, rng, 1e-2))
+    names = ["q", "v", "yd", "yd_dot", "yd_ddot"]
+    state[which] = state[which][:5]
+    with pytest.raises(pr.ShapeError, match=rf"{names[which]} has shape \(5,\), expected \(6,\)"):
+        law.torque(*state)
+
+
+def test_scalar_reference_is_not_broadcast(ur5, rng):
+    law = pr.ComputedTorque(ur5)
+    q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
+    with pytest.raises(pr.ShapeError, match=r"yd has shape \(\), expected \(6,\)"):
+        law.torque(q, v, np.float64(0.3), yd_dot, yd_ddot)
+
+
+def test_list_input_is_refused_with_dtype_message(ur5, rng):
+    law = pr.ComputedTorque(ur5)
+    q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
+    with pytest.raises(pr.InvalidParameterError, match="v must be a float64 numpy array of shape"):
+        law.torque(q, list(v), yd, yd_dot, yd_ddot)
+
+
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # inf − inf inside the step, before it raises
+@pytest.mark.parametrize("which", [0, 1, 2, 3, 4])
+@pytest.mark.parametrize("bad", [np.nan, np.inf])
+@pytest.mark.parametrize("phi", ["identity", "cholesky"])
+def test_non_finite_inputs_raise(ur5, rng, which, bad, phi):
+    law = pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), phi=phi)
+    state = [x.copy() for x in random_state(ur5, rng, 1e-2)]
+    names = ["q", "v", "yd", "yd_dot", "yd_ddot"]
+    state[which][2] = bad
+    with pytest.raises(pr.NonFiniteError, match=rf"{names[which]} must be finite, but entries \[2\] are \[{bad}\]"):
+        law.torque(*state)
+
+
+def test_boundary_layer_gain_matches_spec_formulas(ur5, rng):
+    theta = np.array([0.1, 0.1, 0.2, 0.3, 0.3, 0.5])
+    omega = 4.0
+    for phi in ("identity", "cholesky"):
+        law = pr.RobustTracking(ur5, -4.0, omega, theta, pr.Uncertainty(0.2, 3.0), phi=phi)
+        q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-3)
+        law.torque(q, v, yd, yd_dot, yd_ddot)
+        c = (law.last.psi / law.gamma) ** 2
+        if phi == "identity":  # λ_max(G) = (ψ/γ)² max 1/(θ²ω²)
+            expected = c * np.max(1 / (theta**2 * omega**2))
+            assert law.boundary_layer_gain() == pytest.approx(expected, rel=1e-12)
+        else:  # λ_max(G) ≤ (ψ/γ)² λ_max(M̂⁻¹) max 1/(θ²ω²), and = eig of G itself
+            Mi = np.linalg.inv(pin.crba(ur5.model, ur5.create_data(), q))
+            G = c * Mi @ np.diag(1 / (theta**2 * omega**2))
+            lam = np.max(np.linalg.eigvals(G).real)
+            assert law.boundary_layer_gain() == pytest.approx(lam, rel=1e-9)
+            assert lam <= c * np.linalg.eigvalsh(Mi)[-1] * np.max(1 / (theta**2 * omega**2))

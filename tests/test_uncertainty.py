@@ -1,0 +1,98 @@
+"""Declared uncertainty: validation, (3.8) conversion, proven bounds for scaling sets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import pinrobust as pr
+from pinrobust.monitor import AssumptionMonitor
+
+
+@pytest.mark.parametrize(
+    "r0, psi, message",
+    [
+        (0.5, 1.0, r"r0 = 0.5 is outside \[0, 0.5\): Theorem 2.1 needs"),
+        (0.7, 1.0, r"r0 = 0.7 is outside \[0, 0.5\)"),
+        (-0.1, 1.0, r"r0 = -0.1 is outside \[0, 0.5\)"),
+        (float("nan"), 1.0, r"r0 must be a finite number"),
+        (0.2, -1.0, r"psi_n must be a finite bound ≥ 0 or a callable"),
+        (0.2, "big", r"psi_n must be a finite bound ≥ 0 or a callable"),
+    ],
+)
+def test_bad_declarations(r0, psi, message):
+    with pytest.raises(pr.InvalidParameterError, match=message):
+        pr.Uncertainty(r0, psi)
+
+
+def test_conversion_3_8():
+    u = pr.Uncertainty(0.25, 3.0)
+    assert u.gamma == pytest.approx(0.5 / 0.75)
+    assert u.psi_m_factor == pytest.approx(0.25 / 0.75)
+    assert u.psi_n_bar(np.zeros(2), np.zeros(2)) == 3.0
+
+
+def test_callable_psi_returning_garbage_is_caught():
+    u = pr.Uncertainty(0.1, lambda q, v, t: -1.0)
+    with pytest.raises(pr.InvalidParameterError, match=r"psi_n\(q, v, t\) returned -1.0"):
+        u.psi_n_bar(np.zeros(2), np.zeros(2))
+
+
+def test_regressor_identity(robots, rng):
+    # RNEA is linear in the inertial parameters: rnea(q, v, a) = Y(q, v, a) π
+    for robot in robots.values():
+        model, data = robot.model, robot.create_data()
+        pi = np.concatenate([model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)])
+        for _ in range(20):
+            q = pin.randomConfiguration(model)
+            v, a = rng.normal(size=robot.nv), rng.normal(size=robot.nv)
+            Y = pin.computeJointTorqueRegressor(model, data, q, v, a)
+            tau = pin.rnea(model, data, q, v, a)
+            # armature (rotor inertia) is not an inertial parameter of the bodies
+            np.testing.assert_allclose(Y @ pi + model.armature * a, tau, rtol=1e-10, atol=1e-10)
+
+
+def test_from_scaling_r0_and_refusals(ur5):
+    u = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
+    assert u.r0 == pytest.approx(0.4) and u.proven and u.state_dependent
+    with pytest.raises(pr.InvalidParameterError, match=r"r0 = 0.6 is outside"):
+        pr.Uncertainty.from_scaling(ur5, (0.4, 1.2))
+    with pytest.raises(pr.InvalidParameterError, match=r"proves r0 for phi='cholesky' only"):
+        pr.Uncertainty.from_scaling(ur5, (0.9, 1.1), phi="identity")
+    with pytest.raises(pr.InvalidParameterError, match=r"expected \(lo, hi\) with 0 < lo ≤ 1 ≤ hi"):
+        pr.Uncertainty.from_scaling(ur5, (1.1, 1.3))
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "talos_arm"])
+def test_proven_scaling_bounds_hold_on_sampled_plants(robots, rng, name):
+    """r0 and ψ̄_N from from_scaling bound the actual error for 40 plants × 5 states."""
+    robot = robots[name]
+    lo, hi = 0.7, 1.3
+    unc = pr.Uncertainty.from_scaling(robot, (lo, hi))
+    worst_r = worst_psi_ratio = 0.0
+    for seed in range(40):
+        plant = pr.perturb_inertia(robot, scale=(lo, hi), seed=seed)
+        mon = AssumptionMonitor(robot, plant, "cholesky", unc)
+        for _ in range(5):
+            q = pin.randomConfiguration(robot.model)
+            v = rng.normal(0, 1.5, robot.nv)
+            s = mon.sample(q, v)
+            assert s.held, s
+            worst_r = max(worst_r, s.r)
+            worst_psi_ratio = max(worst_psi_ratio, s.psi / s.psi_declared)
+    # the bounds are not vacuous: the worst sampled plant comes close to them
+    assert worst_r > 0.5 * 0.3
+    assert worst_psi_ratio > 0.3
+
+
+def test_scaling_bound_is_tight_at_a_vertex(ur5, rng):
+    # A plant at a vertex of the box attains r0 = max generalised eigenvalue exactly
+    # when all factors are equal (ΔM = 0.3 M̂ for s = 1.3 everywhere).
+    plant = pr.perturb_inertia(ur5, scale=1.3)
+    unc = pr.Uncertainty.from_scaling(ur5, (0.7, 1.3))
+    mon = AssumptionMonitor(ur5, plant, "cholesky", unc)
+    q = pin.randomConfiguration(ur5.model)
+    s = mon.sample(q, rng.normal(size=6))
+    # armature is not scaled, so r is a little below 0.3
+    assert s.r == pytest.approx(0.3, rel=0.05) and s.r <= 0.3 + 1e-12

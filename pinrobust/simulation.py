@@ -173,11 +173,20 @@ class SimulationResult:
 
     @property
     def verdict(self) -> str:
-        """Theorem 2.1 check in one word: ``held``, ``violated``, ``inconclusive`` or ``n/a``."""
+        """Theorem 2.1 check in one word.
+
+        ``held`` / ``violated``: a resolved continuous-mode run whose assumptions
+        held; ``sampled``: a zero-order-hold run (the theorem is for the
+        continuous law, spec §8); ``unresolved``: the step did not resolve the
+        boundary layer, so the error is a numerical artefact; ``n/a``: no
+        guarantee (computed torque) or the declared bounds did not hold.
+        """
         if self.guarantee is None:
             return "n/a"
-        if self.mode != "continuous" or not self.resolved:
-            return "inconclusive"  # the theorem is for the continuous law
+        if self.mode != "continuous":
+            return "sampled"
+        if not self.resolved:
+            return "unresolved"
         if not self.assumptions_held:
             return "n/a"
         return "held" if self.bound_held else "violated"

@@ -87,7 +87,7 @@ def test_unresolved_step_is_reported_not_trusted(ur5):
     plant = pr.perturb_inertia(ur5, scale=(0.8, 1.4), seed=0)
     with pytest.warns(pr.StiffnessWarning, match=r"did not resolve the law: max gain × h = .* > 0.5"):
         res = pr.simulate(plant, law, ref, q0=start(ur5), duration=0.1, dt=DT, monitor_every=0)
-    assert not res.resolved and res.verdict == "inconclusive"
+    assert not res.resolved and res.verdict == "unresolved"
     assert res.max_gain_step > 10
 
 

@@ -109,14 +109,14 @@ def test_crba_returns_full_symmetric_matrix(robots):
         assert np.array_equal(M, M.T)
 
 
-def test_torque_output_is_read_only_and_reused(ur5, rng):
+def test_torque_output_is_owned_by_the_caller(ur5, rng):
     law = pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0))
-    state = random_state(ur5, rng, 1e-2)
-    u1 = law.torque(*state)
-    with pytest.raises(ValueError):
-        u1[0] = 1.0
+    u1 = law.torque(*random_state(ur5, rng, 1e-2))
+    kept = u1.copy()
     u2 = law.torque(*random_state(ur5, rng, 1e-2))
-    assert u1 is u2 or np.shares_memory(u1, u2)
+    assert not np.shares_memory(u1, u2)
+    np.testing.assert_array_equal(u1, kept)  # a later step does not overwrite it
+    assert law.last.u is u2
 
 
 @pytest.mark.parametrize(

@@ -1,8 +1,9 @@
-"""Common machinery of the tracking controllers: gains, buffers, input checks.
+"""Common machinery of the tracking controllers: gains, workspace, input checks, K1.
 
 Every controller maps a measured state ``(q, q̇)`` and a reference sample
 ``(yd, ẏd, ÿd)`` to joint torques ``u`` [N·m] (or [N] for prismatic joints).
-All arrays the step needs are allocated once, at construction.
+Everything the step needs is allocated once, at construction; a step is
+``[pin.crba] + one fused kernel call + pin.rnea`` (see :mod:`._kernel`).
 """
 
 from __future__ import annotations
@@ -16,46 +17,72 @@ import pinocchio as pin
 from ..error_functions import ErrorFunction, JointSpaceError
 from ..exceptions import InvalidParameterError, NonFiniteError, ShapeError, broadcast_parameter
 from ..robot import Robot
+from . import _kernel as K
 
 __all__ = ["Controller", "TrackingController", "StepTerms"]
 
+_ARG_NAMES = ("q", "v", "yd", "yd_dot", "yd_ddot")
+
+# bound once: a module attribute lookup per call is measurable at this scale
+_rnea = pin.rnea
+_crba = pin.crba
+_step_plain = K.step_plain
+_step_with_m = K.step_with_m
+
 
 class StepTerms:
-    """The terms of the last control step (read them before the next call).
+    """The terms of the last control step (views: read or copy them before the next call).
 
     Attributes:
         t: Time of the step [s].
-        q, v: State the step was computed at (copies).
+        q, v: State the step was computed at.
         e, e_dot: Tracking error and its rate.
         U: Nominal closed-loop acceleration of (3.26), ``D1E0⁻¹(HT − g)``.
         u: Torque returned [N·m].
-        psi: ``ψ = ψ_M |U| + ψ_N`` (3.24); 0 for controllers without K2.
-        w_norm: ``|W|`` (3.28); 0 for controllers without K2.
-        saturated: ``|W| > 1`` (outside the boundary layer).
     """
 
     def __init__(self, owner: "TrackingController"):
         self._owner = owner
-        nv, m = owner.nv, owner.m
-        self.t = 0.0
-        self.q = np.zeros(owner.robot.nq)
-        self.v = np.zeros(nv)
-        self.e = np.zeros(m)
-        self.e_dot = np.zeros(m)
-        self.U = np.zeros(nv)
-        self.u = np.zeros(nv)
-        self.psi = 0.0
-        self.w_norm = 0.0
-        self.saturated = False
-        self._k1 = np.zeros(nv)
-        self._k1_valid = False
+        work = owner._work
+        self.q = work[K.R_Q] if owner.robot.euclidean else np.zeros(owner.robot.nq)
+        self.v = work[K.R_V]
+        self.e = work[K.R_E]
+        self.e_dot = work[K.R_ED]
+        self.U = work[K.R_U]
+        self._k1 = np.zeros(owner.nv)
+        self._k1_of = None  # the torque array the cached K1 belongs to
+
+    @property
+    def t(self) -> float:
+        """Time of the step [s]."""
+        return self._owner._t
+
+    @property
+    def u(self) -> np.ndarray:
+        """Torque returned by the step [N·m]."""
+        return self._owner._u
+
+    @property
+    def psi(self) -> float:
+        """``ψ = ψ_M |U| + ψ_N`` (3.24); 0 for controllers without K2."""
+        return float(self._owner._sc[K.S_PSI])
+
+    @property
+    def w_norm(self) -> float:
+        """``|W|`` (3.28); 0 for controllers without K2."""
+        return float(self._owner._sc[K.S_WNORM])
+
+    @property
+    def saturated(self) -> bool:
+        """``|W| > 1``: outside the boundary layer, K2 at its full magnitude."""
+        return self.w_norm > 1.0
 
     @property
     def k1(self) -> np.ndarray:
-        """``K1 = N̂ + M̂ U`` (3.26) [N·m] (computed on first access if the step did not need it)."""
-        if not self._k1_valid:
+        """``K1 = N̂ + M̂ U`` (3.26) [N·m] (one RNEA, computed on first access)."""
+        if self._k1_of is not self._owner._u:
             self._k1[:] = self._owner._rnea_diag(self.q, self.v, self.U)
-            self._k1_valid = True
+            self._k1_of = self._owner._u
         return self._k1
 
     @property
@@ -65,7 +92,7 @@ class StepTerms:
 
     @property
     def w(self) -> np.ndarray:
-        """The vector ``W`` of (3.28) (Φ as documented by the controller)."""
+        """The vector ``W`` of (3.28) (a new array; Φ as documented by the controller)."""
         return self._owner._w_vector()
 
 
@@ -85,7 +112,10 @@ class Controller(abc.ABC):
 
 
 class TrackingController(Controller):
-    """Computed torque / resolved acceleration ``K1`` with error poles ``σ ± jω``.
+    """Shared step of computed torque (K1) and the robust law (K1 + K2).
+
+    Subclasses set :attr:`_law` (a ``LAW_*`` code of :mod:`._kernel`) and the
+    uncertainty scalars; this class owns the workspace and the one code path.
 
     Args:
         robot: Nominal model the controller uses (``M̂``, ``N̂``).
@@ -98,6 +128,8 @@ class TrackingController(Controller):
         InvalidParameterError: ``σ_i ≥ 0``, ``ω_i ≤ 0`` or non-finite gains.
         ShapeError: gains of the wrong length.
     """
+
+    _law = K.LAW_CT
 
     def __init__(self, robot: Robot, sigma=-4.0, omega=4.0, error: Optional[ErrorFunction] = None):
         if not isinstance(robot, Robot):
@@ -120,30 +152,42 @@ class TrackingController(Controller):
             raise InvalidParameterError(
                 f"omega must be > 0 (imaginary part of the error poles σ ± jω, [rad/s]), got {self.omega.tolist()}"
             )
-        # (3.19): (HT)_i = −(σ_i² + ω_i²) e_i + 2 σ_i ė_i
-        self._h_e = -(self.sigma**2 + self.omega**2)
-        self._h_ed = 2.0 * self.sigma
+        self.theta = np.ones(self.m)  # overwritten by the robust law
         self._model = robot.model
         self._data = robot.create_data()
         self._data_diag = robot.create_data()
         self._nq = robot.nq
-        self._U = np.zeros(self.nv)
-        self._tmp = np.zeros(self.m)
-        self._u = np.zeros(self.nv)
-        self._u_view = self._u.view()
-        self._u_view.setflags(write=False)
+        n = self.nv
+        self._buf, self._sc, self._work = K.workspace(n)
+        w = self._work
+        w[K.R_SIGMA] = self.sigma
+        w[K.R_HE] = -(self.sigma**2 + self.omega**2)  # (3.19)
+        w[K.R_HED] = 2.0 * self.sigma
+        self._acc = w[K.R_ACC]
+        self._u = np.zeros(n)
+        self._t = 0.0
+        if isinstance(self.error, JointSpaceError) and robot.euclidean:
+            self._sc[K.S_ERR] = K.ERR_JOINT
+            self._general_error = False
+        elif self.error.minus_identity:
+            self._sc[K.S_ERR] = K.ERR_GIVEN_MINUS_I
+            self._general_error = False
+        else:
+            self._general_error = True
+        self._sc[K.S_LAW] = self._law
+        self._psi_callable = None
         self._last = StepTerms(self)
+        self._select_mode()
+
+    def _select_mode(self) -> None:
+        """Pick the step's entry: 0 kernel alone, 1 CRBA + kernel, 2 checked path."""
+        checked = self._psi_callable is not None or self._general_error or self._sc[K.S_ERR] != K.ERR_JOINT
+        self._mode = 2 if checked else (1 if self._law == K.LAW_CHOLESKY else 0)
 
     # -- input checks -------------------------------------------------------------
     def _check_shapes(self, q, v, yd, yd_dot, yd_ddot) -> None:
-        nq, nv, m = self._nq, self.nv, self.m
-        for name, value, size in (
-            ("q", q, nq),
-            ("v", v, nv),
-            ("yd", yd, m),
-            ("yd_dot", yd_dot, m),
-            ("yd_ddot", yd_ddot, m),
-        ):
+        sizes = (self._nq, self.nv, self.m, self.m, self.m)
+        for name, value, size in zip(_ARG_NAMES, (q, v, yd, yd_dot, yd_ddot), sizes):
             if not isinstance(value, np.ndarray) or value.shape != (size,) or value.dtype != np.float64:
                 arr = np.asarray(value)
                 if arr.shape != (size,):
@@ -152,41 +196,95 @@ class TrackingController(Controller):
                     f"{name} must be a float64 numpy array of shape ({size},), got "
                     f"{type(value).__name__} of dtype {arr.dtype}"
                 )
+            if not value.flags.c_contiguous:
+                raise InvalidParameterError(f"{name} must be a contiguous array (got a strided view); pass a copy")
 
-    def _raise_non_finite(self, q, v, yd, yd_dot, yd_ddot, cause: Optional[Exception] = None) -> None:
-        """Raise the error that explains a non-finite torque or a failed factorisation."""
-        for name, value in (("q", q), ("v", v), ("yd", yd), ("yd_dot", yd_dot), ("yd_ddot", yd_ddot)):
+    def _check_inputs(self, q, v, yd, yd_dot, yd_ddot) -> None:
+        self._check_shapes(q, v, yd, yd_dot, yd_ddot)
+        for name, value in zip(_ARG_NAMES, (q, v, yd, yd_dot, yd_ddot)):
             if not np.all(np.isfinite(value)):
-                raise NonFiniteError(name, value) from cause
-        if cause is not None:
+                raise NonFiniteError(name, value)
+
+    def _fail(self, code: int, args) -> None:
+        """Raise the package error that explains a kernel return code."""
+        self._check_inputs(*args)  # shape, dtype and finiteness, with their messages
+        if code == K.NOT_PD:
             raise InvalidParameterError(
-                f"the nominal mass matrix M̂(q) could not be factorised at q = {np.asarray(q).tolist()} "
-                f"({cause}); expected a positive-definite M̂ (check the model's inertias)"
-            ) from cause
-        raise NonFiniteError("torque u (from finite inputs: check the model and psi_n)", self._u)
+                f"the nominal mass matrix M̂(q) is not positive definite at q = {np.asarray(args[0]).tolist()}; "
+                f"check the model's inertias"
+            )
+        raise NonFiniteError("acceleration (from finite inputs: check the model and psi_n)", self._acc)
 
-    def _store_state(self, q, v, t) -> None:
-        last = self._last
-        last.t = t
-        last.q[:] = q
-        last.v[:] = v
-        last._k1_valid = False
+    # -- the one step ---------------------------------------------------------------
+    def torque(self, q, v, yd, yd_dot, yd_ddot, t: float = 0.0) -> np.ndarray:
+        """Torque ``u`` [N·m] at state ``(q, v)`` and reference sample ``(yd, ẏd, ÿd)`` at ``t`` [s].
 
-    # -- the K1 part shared by every model-based controller -------------------------
-    def _nominal_acceleration(self, q, v, yd, yd_dot, yd_ddot) -> np.ndarray:
-        """Evaluate the error function and return ``U = D1E0⁻¹ (HT − g)`` (3.26)."""
+        Inputs must be contiguous float64 numpy arrays (``q`` of size ``nq``, the
+        others of size ``nv``). The step is ``[pin.crba] + kernel + pin.rnea``; the
+        inputs are checked inside the kernel and any failure is re-diagnosed into
+        the package error that names the argument.
+
+        Returns:
+            A new array of shape ``(nv,)`` (Pinocchio's RNEA output).
+
+        Raises:
+            ShapeError: an input of the wrong shape.
+            InvalidParameterError: an input that is not a contiguous float64 array.
+            NonFiniteError: a NaN or infinite input.
+        """
+        mode = self._mode
+        try:
+            if mode == 0:
+                code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
+            elif mode == 1:
+                code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
+            else:
+                return self._torque_checked(q, v, yd, yd_dot, yd_ddot, t)
+        except (TypeError, ValueError, RuntimeError):
+            self._check_inputs(q, v, yd, yd_dot, yd_ddot)
+            raise
+        if code:
+            self._fail(code, (q, v, yd, yd_dot, yd_ddot))
+        self._u = u = _rnea(self._model, self._data, q, v, self._acc)
+        self._t = t
+        return u
+
+    def _torque_checked(self, q, v, yd, yd_dot, yd_ddot, t: float) -> np.ndarray:
+        """The step with Python-side checks: state-dependent ψ̄_N, continuous joints, general E0."""
+        self._check_inputs(q, v, yd, yd_dot, yd_ddot)
+        sc = self._sc
+        if self._psi_callable is not None:
+            sc[K.S_PSI_N] = self._psi_callable(q, v, t)
+        if self._general_error:
+            return self._general_step(q, v, yd, yd_dot, yd_ddot, t)
+        x = q
+        if sc[K.S_ERR] != K.ERR_JOINT:
+            self._load_error(q, v, yd, yd_dot, yd_ddot)
+            x = self.robot.coordinates_from_q(q)
+            self._last.q[:] = q
+        if self._law == K.LAW_CHOLESKY:
+            code = _step_with_m(x, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
+        else:
+            code = _step_plain(x, v, yd, yd_dot, yd_ddot, self._buf)
+        if code:
+            self._fail(code, (q, v, yd, yd_dot, yd_ddot))
+        self._u = u = _rnea(self._model, self._data, q, v, self._acc)
+        self._t = t
+        return u
+
+    def _load_error(self, q, v, yd, yd_dot, yd_ddot) -> None:
+        """Evaluate a non-kernel error function into the workspace (``ERR_GIVEN_*``)."""
         err = self.error
         err.evaluate(q, v, yd, yd_dot, yd_ddot)
-        e, e_dot, U, tmp = err.e, err.e_dot, self._U, self._tmp
-        # HT (3.19)
-        np.multiply(self._h_e, e, out=tmp)
-        tmp += self._h_ed * e_dot
-        if err.minus_identity:  # D1E0 = −I: U = g − HT
-            np.subtract(err.g, tmp, out=U)
-        else:
-            tmp -= err.g
-            U[:] = np.linalg.solve(err.jacobian, tmp)
-        return U
+        w = self._work
+        w[K.R_E] = err.e
+        w[K.R_ED] = err.e_dot
+        w[K.R_G] = err.g
+
+    def _general_step(self, q, v, yd, yd_dot, yd_ddot, t: float) -> np.ndarray:
+        raise NotImplementedError(
+            "error functions with a general D1E0 (not −I) are not supported yet (task-space issue)"
+        )
 
     def _rnea_diag(self, q, v, a) -> np.ndarray:
         return pin.rnea(self._model, self._data_diag, q, v, a)
@@ -197,33 +295,3 @@ class TrackingController(Controller):
     @property
     def last(self) -> StepTerms:
         return self._last
-
-    def torque(self, q, v, yd, yd_dot, yd_ddot, t: float = 0.0) -> np.ndarray:
-        """Computed torque ``u = K1 = N̂(q, q̇) + M̂(q) U`` (3.26), one RNEA call.
-
-        Returns:
-            The torque [N·m], a read-only view of an internal buffer that the
-            next call overwrites (copy it to keep it).
-
-        Raises:
-            ShapeError: an input of the wrong shape.
-            NonFiniteError: a NaN or infinite input (or torque).
-        """
-        self._check_shapes(q, v, yd, yd_dot, yd_ddot)
-        U = self._nominal_acceleration(q, v, yd, yd_dot, yd_ddot)
-        self._u[:] = pin.rnea(self._model, self._data, q, v, U)
-        return self._finish(q, v, yd, yd_dot, yd_ddot, t, k1_is_u=True)
-
-    def _finish(self, q, v, yd, yd_dot, yd_ddot, t, k1_is_u: bool) -> np.ndarray:
-        if not np.isfinite(self._u).all():
-            self._raise_non_finite(q, v, yd, yd_dot, yd_ddot)
-        self._store_state(q, v, t)
-        last = self._last
-        last.e[:] = self.error.e
-        last.e_dot[:] = self.error.e_dot
-        last.U[:] = self._U
-        last.u[:] = self._u
-        if k1_is_u:
-            last._k1[:] = self._u
-            last._k1_valid = True
-        return self._u_view

@@ -42,6 +42,7 @@ from ..error_functions import ErrorFunction
 from ..exceptions import InvalidParameterError, StiffnessWarning, broadcast_parameter
 from ..robot import Robot
 from ..uncertainty import Uncertainty
+from . import _kernel as K
 from .base import TrackingController
 
 __all__ = ["RobustTracking", "SAFE_GAIN_STEP"]
@@ -94,6 +95,11 @@ class RobustTracking(TrackingController):
         error: Optional[ErrorFunction] = None,
         phi_norm: str = "exact",
     ):
+        if phi not in _PHIS:
+            raise InvalidParameterError(f"phi must be one of {_PHIS}, got {phi!r}")
+        if phi_norm not in _PHI_NORMS:
+            raise InvalidParameterError(f"phi_norm must be one of {_PHI_NORMS}, got {phi_norm!r}")
+        self._law = K.LAW_IDENTITY if phi == "identity" else K.LAW_CHOLESKY
         super().__init__(robot, sigma, omega, error)
         self.theta = broadcast_parameter("theta", theta, self.m)
         if np.any(self.theta <= 0):
@@ -109,97 +115,25 @@ class RobustTracking(TrackingController):
             raise InvalidParameterError(
                 f"uncertainty must be a pinrobust.Uncertainty, got {type(uncertainty).__name__}"
             )
-        if phi not in _PHIS:
-            raise InvalidParameterError(f"phi must be one of {_PHIS}, got {phi!r}")
-        if phi_norm not in _PHI_NORMS:
-            raise InvalidParameterError(f"phi_norm must be one of {_PHI_NORMS}, got {phi_norm!r}")
         self.uncertainty = uncertainty
         self.phi = phi
         self.phi_norm = phi_norm
         self.gamma = uncertainty.gamma
         self._inv_gamma = 1.0 / self.gamma
-        self._inv_1mr0 = 1.0 / (1.0 - uncertainty.r0)
+        inv_1mr0 = 1.0 / (1.0 - uncertainty.r0)
         # L_i = (ė_i − σ_i e_i) / (θ_i² ω_i²)
         self._l_scale = 1.0 / (self.theta**2 * self.omega**2)
-        self._L = np.zeros(self.m)
-        self._x = np.zeros(self.nv)
-        self._acc = np.zeros(self.nv)
-        self._k2 = np.zeros(self.nv)
-
-    # -- the law ------------------------------------------------------------------
-    def torque(self, q, v, yd, yd_dot, yd_ddot, t: float = 0.0) -> np.ndarray:
-        """Torque ``u = K1 + K2`` (3.25) [N·m] at state ``(q, v)`` and reference sample.
-
-        Returns:
-            A read-only view of an internal buffer, overwritten by the next call.
-
-        Raises:
-            ShapeError: an input of the wrong shape.
-            NonFiniteError: a NaN or infinite input (or torque).
-        """
-        self._check_shapes(q, v, yd, yd_dot, yd_ddot)
-        try:
-            return self._step(q, v, yd, yd_dot, yd_ddot, t)
-        except np.linalg.LinAlgError as exc:
-            self._raise_non_finite(q, v, yd, yd_dot, yd_ddot, cause=exc)
-            raise  # pragma: no cover - _raise_non_finite always raises
-
-    def _step(self, q, v, yd, yd_dot, yd_ddot, t: float) -> np.ndarray:
-        U = self._nominal_acceleration(q, v, yd, yd_dot, yd_ddot)
-        err = self.error
-        L, x = self._L, self._x
-        # L_i = (ė_i − σ_i e_i)/(θ_i² ω_i²)
-        np.multiply(self.sigma, err.e, out=L)
-        np.subtract(err.e_dot, L, out=L)
-        L *= self._l_scale
-        # x = D1E0ᵀ L  (joint space: −L)
-        if err.minus_identity:
-            np.negative(L, out=x)
+        self._work[K.R_LSCALE] = self._l_scale
+        sc = self._sc
+        sc[K.S_PSI_M] = uncertainty.psi_m_factor  # ψ_M = r0‖Φ⁻¹‖/(1 − r0)   (3.8)
+        sc[K.S_INV_GAMMA] = self._inv_gamma  # γ = (1 − 2r0)/(1 − r0)    (3.8)
+        sc[K.S_PHI_NORM] = 0.0 if phi_norm == "exact" else 1.0
+        if uncertainty.state_dependent:
+            # ψ_N = ψ̄_N(q, q̇, t)/(1 − r0), evaluated every step          (3.8)
+            self._psi_callable = lambda q, v, t: uncertainty.psi_n_bar(q, v, t) * inv_1mr0
         else:
-            np.dot(err.jacobian.T, L, out=x)
-        norm_U = math.sqrt(float(np.dot(U, U)))
-        # ψ_N = ψ̄_N / (1 − r0)   (3.8)
-        psi_n = self.uncertainty.psi_n_bar(q, v, t) * self._inv_1mr0
-        model, data = self._model, self._data
-        last = self._last
-        if self.phi == "identity":
-            # ψ = ψ_M |U| + ψ_N, ψ_M = r0/(1 − r0) since ‖I‖ = 1        (3.24), (3.8)
-            psi = self.uncertainty.psi_m_factor * norm_U + psi_n
-            c = self._inv_gamma * psi
-            # W = γ⁻¹ψ x                                                (3.28)
-            w_norm = c * math.sqrt(float(np.dot(x, x)))
-            # K1 + K2 = N̂ + M̂ (U − γ⁻¹ψ η(W))                          (3.25)–(3.27)
-            scale = c * c / max(1.0, w_norm)  # γ⁻¹ψ η(W) = (γ⁻¹ψ)² x / max(1, |W|)
-            np.multiply(x, -scale, out=self._acc)
-            self._acc += U
-            self._u[:] = pin.rnea(model, data, q, v, self._acc)
-            k1_is_u = False
-        else:
-            M = pin.crba(model, data, q)
-            pin.cholesky.decompose(model, data)
-            # ‖Φ⁻¹‖ = ‖Lᵀ‖ = √λ_max(M̂)
-            if self.phi_norm == "exact":
-                lam_max = float(np.linalg.eigvalsh(M)[-1])
-            else:
-                lam_max = float(np.max(np.sum(np.abs(M), axis=1)))
-            psi = self.uncertainty.psi_m_factor * math.sqrt(lam_max) * norm_U + psi_n
-            c = self._inv_gamma * psi
-            # |W| = γ⁻¹ψ |L⁻¹ x| = γ⁻¹ψ √(xᵀ M̂⁻¹ x)                     (3.28)
-            minv_x = pin.cholesky.solve(model, data, x.copy())
-            w_norm = c * math.sqrt(max(float(np.dot(x, minv_x)), 0.0))
-            # K2 = −γ⁻¹ψ M̂ Φ η(W) = −(γ⁻¹ψ)² x / max(1, |W|)            (3.27)
-            np.multiply(x, -(c * c) / max(1.0, w_norm), out=self._k2)
-            k1 = pin.rnea(model, data, q, v, U)  # K1 = N̂ + M̂ U         (3.26)
-            last._k1[:] = k1
-            np.add(k1, self._k2, out=self._u)  # u = K1 + K2            (3.25)
-            k1_is_u = False
-        last.psi = psi
-        last.w_norm = w_norm
-        last.saturated = w_norm > 1.0
-        out = self._finish(q, v, yd, yd_dot, yd_ddot, t, k1_is_u=k1_is_u)
-        if self.phi == "cholesky":
-            last._k1_valid = True
-        return out
+            sc[K.S_PSI_N] = uncertainty.psi_n_bar(None, None, 0.0) * inv_1mr0
+        self._select_mode()
 
     # -- diagnostics ----------------------------------------------------------------
     def _phi_matrix(self, q: np.ndarray) -> np.ndarray:
@@ -212,8 +146,7 @@ class RobustTracking(TrackingController):
 
     def _w_vector(self) -> np.ndarray:
         last = self._last
-        L = (last.e_dot - self.sigma * last.e) * self._l_scale
-        x = self.error.jacobian.T @ L if not self.error.minus_identity else -L
+        x = self._work[K.R_X]  # D1E0ᵀ L of the last step
         return self._inv_gamma * last.psi * (self._phi_matrix(last.q).T @ x)
 
     def boundary_layer_gain(self, q: Optional[np.ndarray] = None, psi: Optional[float] = None) -> float:

@@ -1,0 +1,335 @@
+"""Fused numeric kernel of the control step (numba): everything but the Pinocchio calls.
+
+The law's arithmetic on m-vectors is a few hundred flops; as separate numpy
+calls it would cost ~0.3 µs each, several times Pinocchio's RNEA. One compiled
+call does it all, writing into a preallocated workspace, so a step is
+``[crba] + kernel + rnea`` with no allocation of ours.
+
+Workspace layout (``work``, shape ``(ROWS + 2n, n)``, n = nv = m): see the
+``R_*`` row indices. Scalars (``sc``): see the ``S_*`` indices.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba as nb
+import numpy as np
+
+# -- workspace rows -------------------------------------------------------------
+R_SIGMA = 0  # σ_i
+R_HE = 1  # −(σ_i² + ω_i²)
+R_HED = 2  # 2 σ_i
+R_LSCALE = 3  # 1/(θ_i² ω_i²)
+R_E = 4  # e (out, or in for ERR_GIVEN)
+R_ED = 5  # ė (out, or in)
+R_U = 6  # U (out)
+R_ACC = 7  # acceleration passed to RNEA (out)
+R_X = 8  # x = D1E0ᵀ L (out)
+R_MINVX = 9  # M̂⁻¹ x (out, Cholesky)
+R_Q = 10  # copy of q (out)
+R_V = 11  # copy of v (out)
+R_G = 12  # g (in for ERR_GIVEN)
+R_TMP = 13  # scratch
+R_TMP2 = 14  # scratch
+R_TMP3 = 15  # scratch
+R_DIAG = 16  # tridiagonal diagonal (scratch)
+R_OFF = 17  # tridiagonal off-diagonal (scratch)
+ROWS = 18  # then n rows of Cholesky factor, n rows of tridiagonalisation scratch
+
+# -- scalars --------------------------------------------------------------------
+S_PSI_M = 0  # r0/(1 − r0) (in)
+S_PSI_N = 1  # ψ_N = ψ̄_N/(1 − r0) (in, per call)
+S_INV_GAMMA = 2  # 1/γ (in)
+S_LAW = 3  # LAW_* (in)
+S_PHI_NORM = 4  # 0 exact √λ_max, 1 Gershgorin (in)
+S_ERR = 5  # ERR_* (in)
+S_PSI = 6  # ψ (out)
+S_WNORM = 7  # |W| (out)
+S_LAMMAX = 8  # λ_max(M̂) (out, and warm start)
+S_N = 9  # n (in)
+NSCALARS = 10
+
+LAW_CT = 0.0
+LAW_IDENTITY = 1.0
+LAW_CHOLESKY = 2.0
+
+ERR_JOINT = 0.0  # e = yd − q computed here (Euclidean joint space)
+ERR_GIVEN_MINUS_I = 1.0  # e, ė, g given in the workspace, D1E0 = −I
+
+# -- return codes -----------------------------------------------------------------
+OK = 0
+BAD_SIZE = 1  # + index of the argument (0..4) * 1
+NON_FINITE = 10  # + index of the argument
+NOT_PD = 20  # M̂ not positive definite
+BAD_RESULT = 21  # a non-finite acceleration from finite inputs
+
+_EPS = 2.220446049250313e-16
+
+
+@nb.njit(cache=True, fastmath=False)
+def _all_finite(x) -> bool:
+    for i in range(x.size):
+        if not math.isfinite(x[i]):
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def lambda_max(A, T, d, off, v, p, n, warm):
+    """Largest eigenvalue of the symmetric n×n ``A`` (read only), to rounding.
+
+    Householder tridiagonalisation (into scratch ``T``), then Newton's method on
+    the characteristic polynomial started above the largest root (Gershgorin, or
+    the warm start ``warm`` when a Sturm count proves it lies above): for a
+    polynomial with real roots the iterates decrease monotonically to the
+    largest root, quadratically near it.
+    """
+    for i in range(n):
+        for j in range(n):
+            T[i, j] = A[i, j]
+    for k in range(n - 2):
+        alpha = 0.0
+        for i in range(k + 1, n):
+            alpha += T[i, k] * T[i, k]
+        alpha = math.sqrt(alpha)
+        if alpha == 0.0:
+            continue
+        if T[k + 1, k] > 0:
+            alpha = -alpha
+        vnorm2 = 0.0
+        for i in range(k + 1, n):
+            v[i] = T[i, k]
+        v[k + 1] -= alpha
+        for i in range(k + 1, n):
+            vnorm2 += v[i] * v[i]
+        if vnorm2 == 0.0:
+            continue
+        beta = 2.0 / vnorm2
+        # p = β T22 v, w = p − (β/2)(pᵀv) v, T22 −= v wᵀ + w vᵀ
+        pv = 0.0
+        for i in range(k + 1, n):
+            s = 0.0
+            for j in range(k + 1, n):
+                s += T[i, j] * v[j]
+            p[i] = beta * s
+            pv += p[i] * v[i]
+        c = 0.5 * beta * pv
+        for i in range(k + 1, n):
+            p[i] -= c * v[i]
+        for i in range(k + 1, n):
+            for j in range(k + 1, n):
+                T[i, j] -= v[i] * p[j] + p[i] * v[j]
+        T[k + 1, k] = alpha
+        T[k, k + 1] = alpha
+    for i in range(n):
+        d[i] = T[i, i]
+        off[i] = T[i + 1, i] if i + 1 < n else 0.0
+    # upper start: Gershgorin of the tridiagonal
+    upper = -1e300
+    for i in range(n):
+        r = abs(off[i]) + (abs(off[i - 1]) if i > 0 else 0.0)
+        if d[i] + r > upper:
+            upper = d[i] + r
+    x = upper
+    if warm > 0.0:
+        # Sturm count: number of eigenvalues below xw; all n below → xw is an upper bound
+        xw = warm * (1.0 + 1e-6)
+        count = 0
+        qv = d[0] - xw
+        if qv < 0:
+            count += 1
+        for i in range(1, n):
+            if qv == 0.0:
+                qv = _EPS * (abs(xw) + 1.0)
+            qv = d[i] - xw - off[i - 1] * off[i - 1] / qv
+            if qv < 0:
+                count += 1
+        if count == n and xw < x:
+            x = xw
+    for _ in range(200):
+        # p_k(x) and p_k'(x) by the three-term recurrence, scaled to avoid overflow
+        p0, p1 = 1.0, d[0] - x
+        dp0, dp1 = 0.0, -1.0
+        for i in range(1, n):
+            e2 = off[i - 1] * off[i - 1]
+            p2 = (d[i] - x) * p1 - e2 * p0
+            dp2 = (d[i] - x) * dp1 - p1 - e2 * dp0
+            p0, p1, dp0, dp1 = p1, p2, dp1, dp2
+            s = abs(p1) + abs(dp1)
+            if s > 1e100:
+                p0 /= s
+                p1 /= s
+                dp0 /= s
+                dp1 /= s
+        if dp1 == 0.0:
+            break
+        step = p1 / dp1
+        if not (step > 0.0):  # at (or below, by rounding) the root
+            break
+        x -= step
+        if step <= 4.0 * _EPS * abs(x):
+            break
+    return x
+
+
+@nb.njit(cache=True, inline="always")
+def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
+    """One control step up to the RNEA call. Returns a code (:data:`OK` = 0)."""
+    n = work.shape[1]
+    # -- sizes and finiteness of the inputs
+    if q.size != n:
+        return BAD_SIZE + 0
+    if v.size != n:
+        return BAD_SIZE + 1
+    if yd.size != n:
+        return BAD_SIZE + 2
+    if yd_dot.size != n:
+        return BAD_SIZE + 3
+    if yd_ddot.size != n:
+        return BAD_SIZE + 4
+    if not _all_finite(q):
+        return NON_FINITE + 0
+    if not _all_finite(v):
+        return NON_FINITE + 1
+    if not _all_finite(yd):
+        return NON_FINITE + 2
+    if not _all_finite(yd_dot):
+        return NON_FINITE + 3
+    if not _all_finite(yd_ddot):
+        return NON_FINITE + 4
+    sigma = work[R_SIGMA]
+    h_e = work[R_HE]
+    h_ed = work[R_HED]
+    lscale = work[R_LSCALE]
+    e = work[R_E]
+    ed = work[R_ED]
+    U = work[R_U]
+    acc = work[R_ACC]
+    x = work[R_X]
+    minvx = work[R_MINVX]
+    g = work[R_G]
+    joint = sc[S_ERR] == ERR_JOINT
+    law = sc[S_LAW]
+    normU2 = 0.0
+    for i in range(n):
+        work[R_Q, i] = q[i]
+        work[R_V, i] = v[i]
+        if joint:
+            e[i] = yd[i] - q[i]  # e = yd − q
+            ed[i] = yd_dot[i] - v[i]  # ė = ẏd − q̇
+            g[i] = yd_ddot[i]  # g = ÿd
+        HT = h_e[i] * e[i] + h_ed[i] * ed[i]  # (3.19)
+        U[i] = g[i] - HT  # U = D1E0⁻¹(HT − g), D1E0 = −I
+        normU2 += U[i] * U[i]
+        x[i] = -(ed[i] - sigma[i] * e[i]) * lscale[i]  # x = D1E0ᵀ L, L_i = (ė_i − σ_i e_i)/(θ_i² ω_i²)
+    if law == LAW_CT:  # K1 alone (3.26)
+        for i in range(n):
+            acc[i] = U[i]
+        sc[S_PSI] = 0.0
+        sc[S_WNORM] = 0.0
+        return OK
+    normU = math.sqrt(normU2)
+    inv_gamma = sc[S_INV_GAMMA]
+    if law == LAW_IDENTITY:
+        psi = sc[S_PSI_M] * normU + sc[S_PSI_N]  # (3.24), ‖Φ⁻¹‖ = 1
+        c = inv_gamma * psi
+        xx = 0.0
+        for i in range(n):
+            xx += x[i] * x[i]
+        w_norm = c * math.sqrt(xx)  # |W| = γ⁻¹ψ|x|   (3.28)
+        k = c * c / max(1.0, w_norm)  # γ⁻¹ψ η(W) = k x
+        for i in range(n):
+            acc[i] = U[i] - k * x[i]  # K1 + K2 = N̂ + M̂(U − γ⁻¹ψ η(W))   (3.25)–(3.27)
+    else:
+        # Cholesky M̂ = L Lᵀ (dense, lower), then M̂⁻¹ x
+        L = work[ROWS : ROWS + n]
+        for j in range(n):
+            s = M[j, j]
+            for k2 in range(j):
+                s -= L[j, k2] * L[j, k2]
+            if not (s > 0.0):
+                return NOT_PD
+            L[j, j] = math.sqrt(s)
+            for i in range(j + 1, n):
+                s = M[i, j]
+                for k2 in range(j):
+                    s -= L[i, k2] * L[j, k2]
+                L[i, j] = s / L[j, j]
+            for i in range(j):
+                L[i, j] = 0.0
+        y = work[R_TMP]
+        for i in range(n):  # L y = x
+            s = x[i]
+            for k2 in range(i):
+                s -= L[i, k2] * y[k2]
+            y[i] = s / L[i, i]
+        for i in range(n - 1, -1, -1):  # Lᵀ z = y
+            s = y[i]
+            for k2 in range(i + 1, n):
+                s -= L[k2, i] * minvx[k2]
+            minvx[i] = s / L[i, i]
+        xMx = 0.0
+        for i in range(n):
+            xMx += x[i] * minvx[i]
+        # ‖Φ⁻¹‖ = ‖Lᵀ‖ = √λ_max(M̂)
+        if sc[S_PHI_NORM] == 0.0:
+            lam = lambda_max(M, work[ROWS + n : ROWS + 2 * n], work[R_DIAG], work[R_OFF],
+                             work[R_TMP2], work[R_TMP3], n, sc[S_LAMMAX])
+        else:
+            lam = 0.0
+            for i in range(n):
+                s = 0.0
+                for j in range(n):
+                    s += abs(M[i, j])
+                lam = max(lam, s)
+        sc[S_LAMMAX] = lam
+        psi = sc[S_PSI_M] * math.sqrt(lam) * normU + sc[S_PSI_N]  # (3.24)
+        c = inv_gamma * psi
+        w_norm = c * math.sqrt(max(xMx, 0.0))  # |W| = γ⁻¹ψ √(xᵀM̂⁻¹x)   (3.28)
+        k = c * c / max(1.0, w_norm)  # K2 = −k x = M̂ (−k M̂⁻¹x)   (3.27)
+        for i in range(n):
+            acc[i] = U[i] - k * minvx[i]  # u = rnea(q, q̇, U − k M̂⁻¹x) = K1 + K2   (3.25)
+    sc[S_PSI] = psi
+    sc[S_WNORM] = w_norm
+    if not _all_finite(acc):
+        return BAD_RESULT
+    return OK
+
+
+# The dispatcher's cost grows with the number of array arguments (~50 ns each), so
+# the workspace and the scalars travel as one flat buffer ``[sc | work]`` and the
+# law without M̂ has its own entry point.
+#: C-contiguous float64 vectors (and any-layout M̂: Pinocchio returns it C- or
+#: F-ordered). Any other argument type is refused by the dispatcher with a
+#: TypeError (no silent recompilation inside a control loop).
+_VEC = "f8[::1]"
+SIG_PLAIN = f"i8({_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC})"
+SIG_WITH_M = f"i8({_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC}, f8[:, :], {_VEC})"
+
+
+def workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A flat buffer and its two views: scalars ``sc`` and workspace ``work`` (rows × n)."""
+    buf = np.zeros(NSCALARS + (ROWS + 2 * n) * n)
+    buf[S_N] = n
+    return buf, buf[:NSCALARS], buf[NSCALARS:].reshape(ROWS + 2 * n, n)
+
+
+@nb.njit(SIG_PLAIN, cache=True)
+def step_plain(q, v, yd, yd_dot, yd_ddot, buf):
+    """Computed torque or Φ = I: everything up to the RNEA call. Returns a code (0 = OK)."""
+    n = int(buf[S_N])
+    sc = buf[:NSCALARS]
+    work = buf[NSCALARS:].reshape((ROWS + 2 * n, n))
+    return _law(q, v, yd, yd_dot, yd_ddot, work[:1], work, sc)
+
+
+@nb.njit(SIG_WITH_M, cache=True)
+def step_with_m(q, v, yd, yd_dot, yd_ddot, M, buf):
+    """Φ = Cholesky (needs M̂ from CRBA): everything up to the RNEA call."""
+    n = int(buf[S_N])
+    if M.shape[0] != n or M.shape[1] != n:
+        return BAD_SIZE + 0
+    sc = buf[:NSCALARS]
+    work = buf[NSCALARS:].reshape((ROWS + 2 * n, n))
+    return _law(q, v, yd, yd_dot, yd_ddot, M, work, sc)

@@ -205,3 +205,33 @@ def test_boundary_layer_gain_matches_spec_formulas(ur5, rng):
             lam = np.max(np.linalg.eigvals(G).real)
             assert law.boundary_layer_gain() == pytest.approx(lam, rel=1e-9)
             assert lam <= c * np.linalg.eigvalsh(Mi)[-1] * np.max(1 / (theta**2 * omega**2))
+
+
+@pytest.mark.parametrize("phi", ["identity", "cholesky"])
+def test_continuous_joint_robot_matches_general_form(rng, phi):
+    """kinova has continuous joints (nq = 9, nv = 6): e = yd ⊖ q on the manifold, same law."""
+    kinova = pr.load_robot("kinova")
+    law = pr.RobustTracking(kinova, -3.0, 4.0, 0.2, pr.Uncertainty(0.25, 1.5), phi=phi)
+    for _ in range(20):
+        q = pin.randomConfiguration(kinova.model)
+        v = rng.normal(size=6)
+        x = kinova.coordinates_from_q(q)
+        e = rng.normal(0, 0.05, 6)
+        yd, yd_dot, yd_ddot = x + e, v + rng.normal(0, 0.05, 6), rng.normal(size=6)
+        u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
+        e_manifold = pin.difference(kinova.model, q, kinova.q_from_coordinates(yd))
+        u_ref, *_ = general_form(
+            kinova.model, q, v, e_manifold, yd_dot - v, -np.eye(6), yd_ddot, [-3.0] * 6, [4.0] * 6, [0.2] * 6,
+            0.25, 1.5, phi,
+        )
+        assert_close(u, u_ref, rtol=0, atol=RTOL * np.linalg.norm(u_ref), what="u (kinova)")
+        np.testing.assert_array_equal(law.last.q, q)
+
+
+def test_float32_input_is_refused_not_recompiled(ur5, rng):
+    law = pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0))
+    q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
+    with pytest.raises(pr.InvalidParameterError, match=r"q must be a float64 numpy array of shape \(6,\), got ndarray of dtype float32"):
+        law.torque(q.astype(np.float32), v, yd, yd_dot, yd_ddot)
+    with pytest.raises(pr.InvalidParameterError, match=r"yd must be a contiguous array"):
+        law.torque(q, v, np.repeat(yd, 2)[::2], yd_dot, yd_ddot)

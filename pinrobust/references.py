@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import abc
 import math
-from typing import Optional
 
+import numba as nb
 import numpy as np
 
 from .exceptions import InvalidParameterError, ShapeError, broadcast_parameter, check_vector
@@ -31,6 +31,27 @@ class Reference(abc.ABC):
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(yd, ẏd, ÿd)`` at time ``t`` [s], three new arrays of shape ``(size,)``."""
 
+    def sample_into(self, t: float, out: np.ndarray) -> None:
+        """Write ``(yd, ẏd, ÿd)`` at time ``t`` [s] into the rows of ``out`` (shape ``(3, size)``).
+
+        The allocation-free form used by the simulator and control loops;
+        subclasses override it with a compiled version where it matters.
+        """
+        yd, yd_dot, yd_ddot = self(t)
+        out[0] = yd
+        out[1] = yd_dot
+        out[2] = yd_ddot
+
+
+@nb.njit("void(f8, f8[::1], f8[::1], f8[::1], f8[::1], f8[:, ::1])", cache=True)
+def _sinusoid_into(t, center, amplitude, w, phase, out):
+    for i in range(center.size):
+        arg = w[i] * t + phase[i]
+        s, c = math.sin(arg), math.cos(arg)
+        out[0, i] = center[i] + amplitude[i] * s
+        out[1, i] = amplitude[i] * w[i] * c
+        out[2, i] = -amplitude[i] * w[i] * w[i] * s
+
 
 class Sinusoid(Reference):
     """``yd(t) = center + amplitude · sin(2π · frequency · t + phase)``, per component.
@@ -47,13 +68,20 @@ class Sinusoid(Reference):
         if center.ndim != 1 or center.size == 0:
             raise ShapeError("center", "(m,) with m ≥ 1", center.shape)
         self.size = center.size
-        self.center = check_vector("center", center, self.size)
+        self.center = check_vector("center", center, self.size).copy()
         self.amplitude = broadcast_parameter("amplitude", amplitude, self.size)
         self.frequency = broadcast_parameter("frequency", frequency, self.size)
         self.phase = broadcast_parameter("phase", phase, self.size)
         if np.any(self.frequency < 0):
             raise InvalidParameterError(f"frequency must be ≥ 0 [Hz], got {self.frequency.tolist()}")
         self._w = 2.0 * math.pi * self.frequency
+        # writeable contiguous copies for the compiled sampler (numba types read-only arrays apart)
+        self._kc, self._ka = np.array(self.center), np.array(self.amplitude)
+        self._kw, self._kp = np.array(self._w), np.array(self.phase)
+        self.center.setflags(write=False)
+
+    def sample_into(self, t: float, out: np.ndarray) -> None:
+        _sinusoid_into(float(t), self._kc, self._ka, self._kw, self._kp, out)
 
     def __call__(self, t: float):
         arg = self._w * t + self.phase

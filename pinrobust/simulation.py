@@ -25,7 +25,10 @@ from typing import Callable, Optional
 import numpy as np
 import pinocchio as pin
 
-from .controllers import RobustTracking, SAFE_GAIN_STEP, TrackingController
+from . import _integrate as _I
+from .controllers import SAFE_GAIN_STEP, RobustTracking, TrackingController
+from .controllers import _kernel as _K
+from .error_functions import JointSpaceError
 from .exceptions import InvalidParameterError, PinrobustError, StiffnessWarning, check_vector
 from .guarantee import Guarantee, modal_norm
 from .monitor import AssumptionMonitor
@@ -313,99 +316,139 @@ def simulate(
         raise InvalidParameterError(f"duration {duration} s is shorter than one step dt = {dt} s")
     robust = isinstance(controller, RobustTracking)
     h = dt if mode == "continuous" else n_hold * dt
-
     T = steps
-    rec = {
-        "t": np.zeros(T),
-        "q": np.zeros((T, nq)),
-        "v": np.zeros((T, nv)),
-        "e": np.zeros((T, m)),
-        "e_dot": np.zeros((T, m)),
-        "u": np.zeros((T, nv)),
-        "k1": np.zeros((T, nv)),
-        "k2": np.zeros((T, nv)),
-        "w_norm": np.zeros(T),
-        "psi": np.zeros(T),
-        "gain_step": np.full(T, np.nan),
-        "r_actual": np.full(T, np.nan),
-        "psi_actual": np.full(T, np.nan),
-        "psi_declared": np.full(T, np.nan),
-    }
+    # record matrix: one row per step, columns [q | v | u | e | ė]
+    width = nq + 2 * nv + 2 * m
+    R = np.zeros((T, width))
+    k1_rec = np.full((T, nv), np.nan)
+    w_rec = np.zeros(T)
+    psi_rec = np.zeros(T)
+    gain_rec = np.full(T, np.nan)
+    mon_rec = np.full((T, 3), np.nan)
     mon = None
     if monitor_every and robust:
         mon = AssumptionMonitor(robot, plant, controller.phi, controller.uncertainty, disturbance)
     euclid = plant.euclidean
-
-    def accel(t: float, qq: np.ndarray, vv: np.ndarray, u: np.ndarray) -> np.ndarray:
-        tau = u if disturbance is None else u - np.asarray(disturbance(t, qq, vv), dtype=float)
-        return pin.aba(model, data, qq, vv, tau).copy()
-
-    def control(t: float, qq: np.ndarray, vv: np.ndarray) -> np.ndarray:
-        yd, yd_dot, yd_ddot = reference(t)
-        return np.array(controller.torque(qq, vv, yd, yd_dot, yd_ddot, t))
-
-    def advance(qq: np.ndarray, dv: np.ndarray) -> np.ndarray:
-        return qq + dv if euclid else pin.integrate(model, qq, dv)
-
+    joint = isinstance(controller.error, JointSpaceError) and euclid
     error = controller.error
-    u_held = np.zeros(nv)
-    k1_held = np.zeros(nv)
-    w_held = psi_held = 0.0
-    stopped = None
     last = controller.last
+    sc = controller._sc
+    aba = pin.aba
+    torque = controller.torque
+    # reference samples at t, t + dt/2 and t + dt: rows [yd, ẏd, ÿd]
+    ref0 = np.zeros((3, m))
+    refh = np.zeros((3, m))
+    ref1 = np.zeros((3, m))
+    reference.sample_into(0.0, ref0)
+    flat0 = ref0.reshape(-1)
+    q2, q3, q4 = np.zeros(nq), np.zeros(nq), np.zeros(nq)
+    v2, v3, v4 = np.zeros(nv), np.zeros(nv), np.zeros(nv)
+    tangent = np.zeros(nv)
+    zero_e = np.zeros(m)
+    u_held = np.zeros(nv)
+    k1_held = np.full(nv, np.nan)
+    w_held = psi_held = 0.0
+    cont = mode == "continuous"
+    rk4 = integrator == "rk4"
+    no_dist = disturbance is None
+
+    def tau_of(tt: float, qq: np.ndarray, vv: np.ndarray, uu: np.ndarray) -> np.ndarray:
+        return uu - np.asarray(disturbance(tt, qq, vv), dtype=float)  # M q̈ + N + D = u
+    stopped = None
     k_done = 0
     try:
         for k in range(steps):
             t = k * dt
-            # -- torque at the start of the step
-            if mode == "continuous" or k % n_hold == 0:
-                u_held = control(t, q, v)
+            # -- torque at the start of the step (controller at the state at t)
+            if cont or k % n_hold == 0:
+                u_held = torque(q, v, ref0[0], ref0[1], ref0[2], t)
                 if record_terms:
-                    k1_held = np.array(last.k1)
-                w_held, psi_held = last.w_norm, last.psi
+                    k1_held = last.k1.copy()
+                w_held, psi_held = sc[_K.S_WNORM], sc[_K.S_PSI]
                 if gain_every and robust and (k // n_hold) % gain_every == 0:
-                    rec["gain_step"][k] = controller.boundary_layer_gain() * h
+                    gain_rec[k] = controller.boundary_layer_gain() * h
             # -- record the state at t
-            yd, yd_dot, yd_ddot = reference(t)
-            error.evaluate(q, v, yd, yd_dot, yd_ddot)
-            rec["t"][k] = t
-            rec["q"][k] = q
-            rec["v"][k] = v
-            rec["e"][k] = error.e
-            rec["e_dot"][k] = error.e_dot
-            rec["u"][k] = u_held
-            rec["k1"][k] = k1_held if record_terms else np.nan
-            rec["k2"][k] = u_held - k1_held if record_terms else np.nan
-            rec["w_norm"][k] = w_held
-            rec["psi"][k] = psi_held
-            if mon is not None and k % monitor_every == 0:
-                s = mon.sample(q, v, t)
-                rec["r_actual"][k], rec["psi_actual"][k], rec["psi_declared"][k] = s.r, s.psi, s.psi_declared
-            # -- integrate one step
-            if integrator == "rk4":
-                cont = mode == "continuous"
-                a1 = accel(t, q, v, u_held)
-                q2, v2 = advance(q, 0.5 * dt * v), v + 0.5 * dt * a1
-                a2 = accel(t + 0.5 * dt, q2, v2, control(t + 0.5 * dt, q2, v2) if cont else u_held)
-                q3, v3 = advance(q, 0.5 * dt * v2), v + 0.5 * dt * a2
-                a3 = accel(t + 0.5 * dt, q3, v3, control(t + 0.5 * dt, q3, v3) if cont else u_held)
-                q4, v4 = advance(q, dt * v3), v + dt * a3
-                a4 = accel(t + dt, q4, v4, control(t + dt, q4, v4) if cont else u_held)
-                q = advance(q, dt / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4))
-                v = v + dt / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            if joint:
+                _I.record(R, k, q, v, u_held, flat0, zero_e, zero_e, True)
             else:
-                a1 = accel(t, q, v, u_held)
-                v = v + dt * a1
-                q = advance(q, dt * v)
+                error.evaluate(q, v, ref0[0], ref0[1], ref0[2])
+                _I.record(R, k, q, v, u_held, flat0, error.e, error.e_dot, False)
+            k1_rec[k] = k1_held
+            w_rec[k] = w_held
+            psi_rec[k] = psi_held
+            if mon is not None and k % monitor_every == 0:
+                smp = mon.sample(q, v, t)
+                mon_rec[k] = (smp.r, smp.psi, smp.psi_declared)
+            # -- integrate one step
+            if rk4:
+                th = t + 0.5 * dt
+                if cont:
+                    reference.sample_into(th, refh)
+                reference.sample_into(t + dt, ref1)
+                a1 = aba(model, data, q, v, u_held if no_dist else tau_of(t, q, v, u_held))
+                if euclid:
+                    _I.stage(q, v, v, a1, 0.5 * dt, q2, v2)
+                else:
+                    q2[:] = pin.integrate(model, q, 0.5 * dt * v)
+                    _I.stage(v, v, a1, a1, 0.5 * dt, v4, v2)
+                u2 = torque(q2, v2, refh[0], refh[1], refh[2], th) if cont else u_held
+                a2 = aba(model, data, q2, v2, u2 if no_dist else tau_of(th, q2, v2, u2))
+                if euclid:
+                    _I.stage(q, v, v2, a2, 0.5 * dt, q3, v3)
+                else:
+                    q3[:] = pin.integrate(model, q, 0.5 * dt * v2)
+                    _I.stage(v, v, a2, a2, 0.5 * dt, v4, v3)
+                u3 = torque(q3, v3, refh[0], refh[1], refh[2], th) if cont else u_held
+                a3 = aba(model, data, q3, v3, u3 if no_dist else tau_of(th, q3, v3, u3))
+                if euclid:
+                    _I.stage(q, v, v3, a3, dt, q4, v4)
+                else:
+                    q4[:] = pin.integrate(model, q, dt * v3)
+                    _I.stage(v, v, a3, a3, dt, tangent, v4)
+                u4 = torque(q4, v4, ref1[0], ref1[1], ref1[2], t + dt) if cont else u_held
+                a4 = aba(model, data, q4, v4, u4 if no_dist else tau_of(t + dt, q4, v4, u4))
+                if euclid:
+                    ok = _I.rk4_update(q, v, v2, v3, v4, a1, a2, a3, a4, dt)
+                else:
+                    _I.rk4_velocity(v, v2, v3, v4, tangent)
+                    q = pin.integrate(model, q, dt * tangent)
+                    ok = _I.rk4_update(tangent, v, v2, v3, v4, a1, a2, a3, a4, dt)
+                ref0, ref1 = ref1, ref0
+            else:
+                a1 = aba(model, data, q, v, u_held if no_dist else tau_of(t, q, v, u_held))
+                if euclid:
+                    ok = _I.euler_update(q, v, a1, dt)
+                else:
+                    v += dt * a1
+                    q = pin.integrate(model, q, dt * v)
+                    ok = bool(np.all(np.isfinite(q)) and np.all(np.isfinite(v)))
+                reference.sample_into(t + dt, ref0)
+            flat0 = ref0.reshape(-1)
             k_done = k + 1
-            if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            if not ok:
                 stopped = f"state diverged (non-finite) at t = {t + dt:.6g} s"
                 break
     except PinrobustError as err:
         stopped = f"{type(err).__name__} at t = {k_done * dt:.6g} s: {err}"
         logger.warning("simulation stopped: %s", stopped)
-    for key in rec:
-        rec[key] = rec[key][: max(k_done, 1)] if k_done else rec[key][:0]
+    n_rec = max(k_done, 1) if k_done else 0
+    R = R[:n_rec]
+    rec = {
+        "t": np.arange(n_rec) * dt,
+        "q": R[:, :nq],
+        "v": R[:, nq : nq + nv],
+        "u": R[:, nq + nv : nq + 2 * nv],
+        "e": R[:, nq + 2 * nv : nq + 2 * nv + m],
+        "e_dot": R[:, nq + 2 * nv + m :],
+        "k1": k1_rec[:n_rec],
+        "k2": R[:, nq + nv : nq + 2 * nv] - k1_rec[:n_rec],
+        "w_norm": w_rec[:n_rec],
+        "psi": psi_rec[:n_rec],
+        "gain_step": gain_rec[:n_rec],
+        "r_actual": mon_rec[:n_rec, 0],
+        "psi_actual": mon_rec[:n_rec, 1],
+        "psi_declared": mon_rec[:n_rec, 2],
+    }
 
     guarantee = None
     theta = getattr(controller, "theta", np.ones(m))

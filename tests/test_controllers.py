@@ -235,3 +235,12 @@ def test_float32_input_is_refused_not_recompiled(ur5, rng):
         law.torque(q.astype(np.float32), v, yd, yd_dot, yd_ddot)
     with pytest.raises(pr.InvalidParameterError, match=r"yd must be a contiguous array"):
         law.torque(q, v, np.repeat(yd, 2)[::2], yd_dot, yd_ddot)
+
+
+def test_read_only_inputs_are_accepted(ur5):
+    law = pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), phi="identity")
+    q0 = ur5.q0  # read-only
+    assert not q0.flags.writeable
+    u_ro = np.array(law.torque(q0, np.zeros(6), q0, np.zeros(6), np.zeros(6)))
+    u_rw = law.torque(np.array(q0), np.zeros(6), np.array(q0), np.zeros(6), np.zeros(6))
+    np.testing.assert_array_equal(u_ro, u_rw)

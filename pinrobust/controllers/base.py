@@ -242,6 +242,9 @@ class TrackingController(Controller):
                 return self._torque_checked(q, v, yd, yd_dot, yd_ddot, t)
         except (TypeError, ValueError, RuntimeError):
             self._check_inputs(q, v, yd, yd_dot, yd_ddot)
+            args = (q, v, yd, yd_dot, yd_ddot)
+            if any(not a.flags.writeable for a in args):  # the compiled step types read-only arrays apart
+                return self.torque(*(a if a.flags.writeable else np.array(a) for a in args), t)
             raise
         if code:
             self._fail(code, (q, v, yd, yd_dot, yd_ddot))
@@ -262,10 +265,11 @@ class TrackingController(Controller):
             self._load_error(q, v, yd, yd_dot, yd_ddot)
             x = self.robot.coordinates_from_q(q)
             self._last.q[:] = q
+        args = [np.array(a) if not a.flags.writeable else a for a in (x, v, yd, yd_dot, yd_ddot)]
         if self._law == K.LAW_CHOLESKY:
-            code = _step_with_m(x, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
+            code = _step_with_m(*args, _crba(self._model, self._data, q), self._buf)
         else:
-            code = _step_plain(x, v, yd, yd_dot, yd_ddot, self._buf)
+            code = _step_plain(*args, self._buf)
         if code:
             self._fail(code, (q, v, yd, yd_dot, yd_ddot))
         self._u = u = _rnea(self._model, self._data, q, v, self._acc)

@@ -135,6 +135,13 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_bench(args: argparse.Namespace) -> int:
+    from .benchmarks import run_benchmarks
+
+    run_benchmarks(args.out, quick=args.quick, log=lambda m: print(m, flush=True))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pinrobust",
@@ -152,6 +159,10 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=_cmd_demo)
     robots = sub.add_parser("robots", help="list loadable robot names")
     robots.set_defaults(func=_cmd_robots)
+    bench = sub.add_parser("bench", help="control-step and simulation benchmarks (ratios to bare Pinocchio calls)")
+    bench.add_argument("--quick", action="store_true", help="smoke run: fewer rounds, noisier numbers")
+    bench.add_argument("--out", default="bench/results", help="results folder (default bench/results)")
+    bench.set_defaults(func=_cmd_bench)
     return parser
 
 

@@ -244,3 +244,22 @@ def test_read_only_inputs_are_accepted(ur5):
     u_ro = np.array(law.torque(q0, np.zeros(6), q0, np.zeros(6), np.zeros(6)))
     u_rw = law.torque(np.array(q0), np.zeros(6), np.array(q0), np.zeros(6), np.zeros(6))
     np.testing.assert_array_equal(u_ro, u_rw)
+
+
+@pytest.mark.parametrize("phi", ["identity", "cholesky"])
+def test_branched_robot_block_diagonal_mass_matrix(rng, phi):
+    """Baxter (19 joints, three subtrees of the base): M̂ is factored per block; same torque."""
+    from pinrobust.controllers.base import mass_matrix_blocks
+
+    baxter = pr.load_robot("baxter")
+    assert mass_matrix_blocks(baxter) == [1, 10, 19]
+    m = baxter.nv
+    law = pr.RobustTracking(baxter, -4.0, 4.0, 0.1, pr.Uncertainty(0.3, 2.0), phi=phi)
+    for _ in range(30):
+        q, v, yd, yd_dot, yd_ddot = random_state(baxter, rng, 10 ** rng.uniform(-5, -1))
+        u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
+        u_ref, *_ = general_form(
+            baxter.model, q, v, yd - q, yd_dot - v, -np.eye(m), yd_ddot, [-4.0] * m, [4.0] * m, [0.1] * m,
+            0.3, 2.0, phi,
+        )
+        assert_close(u, u_ref, rtol=0, atol=RTOL * np.linalg.norm(u_ref), what="u (baxter)")

@@ -35,7 +35,9 @@ R_TMP2 = 14  # scratch
 R_TMP3 = 15  # scratch
 R_DIAG = 16  # tridiagonal diagonal (scratch)
 R_OFF = 17  # tridiagonal off-diagonal (scratch)
-ROWS = 18  # then n rows of Cholesky factor, n rows of tridiagonalisation scratch
+R_BLOCK = 18  # end index of each diagonal block of M̂ (in; see S_NBLOCKS)
+R_LAMS = 19  # λ_max of each block (out, and warm start)
+ROWS = 20  # then n rows of Cholesky factor, n rows of tridiagonalisation scratch
 
 # -- scalars --------------------------------------------------------------------
 S_PSI_M = 0  # r0/(1 − r0) (in)
@@ -48,7 +50,8 @@ S_PSI = 6  # ψ (out)
 S_WNORM = 7  # |W| (out)
 S_LAMMAX = 8  # λ_max(M̂) (out, and warm start)
 S_N = 9  # n (in)
-NSCALARS = 10
+S_NBLOCKS = 10  # number of diagonal blocks of M̂ (in): the root subtrees of the kinematic tree
+NSCALARS = 11
 
 LAW_CT = 0.0
 LAW_IDENTITY = 1.0
@@ -242,47 +245,56 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
         for i in range(n):
             acc[i] = U[i] - k * x[i]  # K1 + K2 = N̂ + M̂(U − γ⁻¹ψ η(W))   (3.25)–(3.27)
     else:
-        # Cholesky M̂ = L Lᵀ (dense, lower), then M̂⁻¹ x
+        # M̂ is block diagonal, one block per subtree of the fixed base (joints in
+        # different subtrees do not couple); each block is factored on its own.
+        # Cholesky M̂ = L Lᵀ (dense within blocks, lower), then M̂⁻¹ x
         L = work[ROWS : ROWS + n]
-        for j in range(n):
-            s = M[j, j]
-            for k2 in range(j):
-                s -= L[j, k2] * L[j, k2]
-            if not (s > 0.0):
-                return NOT_PD
-            L[j, j] = math.sqrt(s)
-            for i in range(j + 1, n):
-                s = M[i, j]
-                for k2 in range(j):
-                    s -= L[i, k2] * L[j, k2]
-                L[i, j] = s / L[j, j]
-            for i in range(j):
-                L[i, j] = 0.0
         y = work[R_TMP]
-        for i in range(n):  # L y = x
-            s = x[i]
-            for k2 in range(i):
-                s -= L[i, k2] * y[k2]
-            y[i] = s / L[i, i]
-        for i in range(n - 1, -1, -1):  # Lᵀ z = y
-            s = y[i]
-            for k2 in range(i + 1, n):
-                s -= L[k2, i] * minvx[k2]
-            minvx[i] = s / L[i, i]
+        nblocks = int(sc[S_NBLOCKS])
+        lam = 0.0
         xMx = 0.0
-        for i in range(n):
-            xMx += x[i] * minvx[i]
-        # ‖Φ⁻¹‖ = ‖Lᵀ‖ = √λ_max(M̂)
-        if sc[S_PHI_NORM] == 0.0:
-            lam = lambda_max(M, work[ROWS + n : ROWS + 2 * n], work[R_DIAG], work[R_OFF],
-                             work[R_TMP2], work[R_TMP3], n, sc[S_LAMMAX])
-        else:
-            lam = 0.0
-            for i in range(n):
-                s = 0.0
-                for j in range(n):
-                    s += abs(M[i, j])
-                lam = max(lam, s)
+        b0 = 0
+        for b in range(nblocks):
+            b1 = int(work[R_BLOCK, b])
+            for j in range(b0, b1):
+                s = M[j, j]
+                for k2 in range(b0, j):
+                    s -= L[j, k2] * L[j, k2]
+                if not (s > 0.0):
+                    return NOT_PD
+                L[j, j] = math.sqrt(s)
+                for i in range(j + 1, b1):
+                    s = M[i, j]
+                    for k2 in range(b0, j):
+                        s -= L[i, k2] * L[j, k2]
+                    L[i, j] = s / L[j, j]
+            for i in range(b0, b1):  # L y = x
+                s = x[i]
+                for k2 in range(b0, i):
+                    s -= L[i, k2] * y[k2]
+                y[i] = s / L[i, i]
+            for i in range(b1 - 1, b0 - 1, -1):  # Lᵀ z = y
+                s = y[i]
+                for k2 in range(i + 1, b1):
+                    s -= L[k2, i] * minvx[k2]
+                minvx[i] = s / L[i, i]
+            for i in range(b0, b1):
+                xMx += x[i] * minvx[i]
+            # ‖Φ⁻¹‖ = ‖Lᵀ‖ = √λ_max(M̂) = √max_b λ_max(M̂_b)
+            nb_ = b1 - b0
+            if sc[S_PHI_NORM] == 0.0:
+                lb = lambda_max(M[b0:b1, b0:b1], work[ROWS + n : ROWS + n + nb_, :nb_], work[R_DIAG, :nb_],
+                                work[R_OFF, :nb_], work[R_TMP2, :nb_], work[R_TMP3, :nb_], nb_, work[R_LAMS, b])
+            else:
+                lb = 0.0
+                for i in range(b0, b1):
+                    s = 0.0
+                    for j in range(b0, b1):
+                        s += abs(M[i, j])
+                    lb = max(lb, s)
+            work[R_LAMS, b] = lb
+            lam = max(lam, lb)
+            b0 = b1
         sc[S_LAMMAX] = lam
         psi = sc[S_PSI_M] * math.sqrt(lam) * normU + sc[S_PSI_N]  # (3.24)
         c = inv_gamma * psi
@@ -308,11 +320,20 @@ SIG_PLAIN = f"i8({_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC})"
 SIG_WITH_M = f"i8({_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC}, f8[:, :], {_VEC})"
 
 
-def workspace(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A flat buffer and its two views: scalars ``sc`` and workspace ``work`` (rows × n)."""
+def workspace(n: int, block_ends=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A flat buffer and its two views: scalars ``sc`` and workspace ``work`` (rows × n).
+
+    Args:
+        n: Number of degrees of freedom.
+        block_ends: End index of each diagonal block of M̂ (default: one block).
+    """
     buf = np.zeros(NSCALARS + (ROWS + 2 * n) * n)
     buf[S_N] = n
-    return buf, buf[:NSCALARS], buf[NSCALARS:].reshape(ROWS + 2 * n, n)
+    sc, work = buf[:NSCALARS], buf[NSCALARS:].reshape(ROWS + 2 * n, n)
+    ends = [n] if block_ends is None else list(block_ends)
+    sc[S_NBLOCKS] = len(ends)
+    work[R_BLOCK, : len(ends)] = ends
+    return buf, sc, work
 
 
 @nb.njit(SIG_PLAIN, cache=True)

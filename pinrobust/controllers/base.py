@@ -30,6 +30,28 @@ _step_plain = K.step_plain
 _step_with_m = K.step_with_m
 
 
+def mass_matrix_blocks(robot: Robot) -> list[int]:
+    """End indices (in velocity order) of the diagonal blocks of ``M(q)``.
+
+    Joints in different subtrees of the fixed base never couple, so ``M`` is
+    block diagonal with one block per subtree (e.g. Baxter: head, right arm, left
+    arm). Pinocchio numbers joints depth first, so each subtree is a contiguous
+    range; if it were not, one block is returned.
+    """
+    model = robot.model
+    ends: list[int] = []
+    covered = 0
+    for j in range(1, model.njoints):
+        if model.parents[j] == 0 and covered > 0:
+            ends.append(covered)
+        joint = model.joints[j]
+        if joint.idx_v != covered:
+            return [robot.nv]
+        covered += joint.nv
+    ends.append(covered)
+    return ends
+
+
 class StepTerms:
     """The terms of the last control step (views: read or copy them before the next call).
 
@@ -158,7 +180,7 @@ class TrackingController(Controller):
         self._data_diag = robot.create_data()
         self._nq = robot.nq
         n = self.nv
-        self._buf, self._sc, self._work = K.workspace(n)
+        self._buf, self._sc, self._work = K.workspace(n, mass_matrix_blocks(robot))
         w = self._work
         w[K.R_SIGMA] = self.sigma
         w[K.R_HE] = -(self.sigma**2 + self.omega**2)  # (3.19)

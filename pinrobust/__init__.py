@@ -34,6 +34,7 @@ from .exceptions import (
 from .guarantee import Guarantee
 from .monitor import AssumptionMonitor
 from .plant import perturb_inertia
+from .realtime import LoopStats, RealTimeLoop
 from .references import Reference, Setpoint, Sinusoid
 from .robot import Robot, available_robots, load_robot
 from .simulation import SimulationResult, simulate
@@ -64,6 +65,8 @@ __all__ = [
     "SimulationResult",
     "tune_theta",
     "ThetaTuning",
+    "RealTimeLoop",
+    "LoopStats",
     "PinrobustError",
     "InvalidParameterError",
     "ShapeError",

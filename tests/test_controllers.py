@@ -263,3 +263,26 @@ def test_branched_robot_block_diagonal_mass_matrix(rng, phi):
             0.3, 2.0, phi,
         )
         assert_close(u, u_ref, rtol=0, atol=RTOL * np.linalg.norm(u_ref), what="u (baxter)")
+
+
+@pytest.mark.parametrize("phi", ["identity", "cholesky"])
+def test_no_heap_growth_over_many_steps(ur5, rng, phi):
+    """tracemalloc: the traced heap after 50 000 more steps is what it was (no per-step growth)."""
+    import gc
+    import tracemalloc
+
+    law = pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.2, 1.0), phi=phi)
+    states = [random_state(ur5, rng, 1e-2) for _ in range(16)]
+    for i in range(2000):
+        law.torque(*states[i % 16])
+    gc.collect()
+    tracemalloc.start()
+    for i in range(5000):
+        law.torque(*states[i % 16])
+    first, _ = tracemalloc.get_traced_memory()
+    for i in range(50_000):
+        law.torque(*states[i % 16])
+    second, _ = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    # 8 bytes per step would be 400 kB; allow 4 kB of tracemalloc's own bookkeeping
+    assert second - first < 4096, (first, second)

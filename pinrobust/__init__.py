@@ -15,9 +15,10 @@ are not imported here (meshcat and matplotlib are optional extras).
 """
 
 from .controllers import SAFE_GAIN_STEP, ComputedTorque, Controller, RobustTracking, StepTerms
-from .error_functions import ErrorFunction, JointSpaceError
+from .error_functions import ErrorFunction, FDReport, FramePosition, JointSpaceError, check_error_function
 from .exceptions import (
     FloatingBaseError,
+    FrameNotFoundError,
     InvalidParameterError,
     JointNotFoundError,
     NonFiniteError,
@@ -33,9 +34,9 @@ from .exceptions import (
 )
 from .guarantee import Guarantee
 from .monitor import AssumptionMonitor
-from .plant import perturb_inertia
+from .plant import Payload, add_payload, perturb_inertia
 from .realtime import LoopStats, RealTimeLoop
-from .references import Reference, Setpoint, Sinusoid
+from .references import Circle, Quintic, Reference, Setpoint, Sinusoid
 from .robot import Robot, available_robots, load_robot
 from .simulation import SimulationResult, simulate
 from .tuning import ThetaTuning, tune_theta
@@ -48,12 +49,19 @@ __all__ = [
     "available_robots",
     "Robot",
     "perturb_inertia",
+    "add_payload",
+    "Payload",
     "Uncertainty",
     "Reference",
     "Sinusoid",
     "Setpoint",
     "ErrorFunction",
     "JointSpaceError",
+    "FramePosition",
+    "check_error_function",
+    "FDReport",
+    "Circle",
+    "Quintic",
     "Controller",
     "ComputedTorque",
     "RobustTracking",
@@ -78,6 +86,7 @@ __all__ = [
     "UnsupportedJointError",
     "JointNotFoundError",
     "SingularErrorJacobianError",
+    "FrameNotFoundError",
     "PinrobustWarning",
     "StiffnessWarning",
 ]

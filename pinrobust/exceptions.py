@@ -94,6 +94,20 @@ class JointNotFoundError(RobotLoadError, KeyError):
         return str(self.args[0])
 
 
+class FrameNotFoundError(PinrobustError, KeyError):
+    """A frame name is not in the model."""
+
+    def __init__(self, frame: str, names: Iterable[str]):
+        self.frame = frame
+        names = list(dict.fromkeys(names))
+        close = difflib.get_close_matches(frame, names, n=5, cutoff=0.4)
+        hint = f"; close names: {close}" if close else f"; frames: {names}"
+        super().__init__(f"frame {frame!r} is not in the model{hint}")
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
 class SingularErrorJacobianError(PinrobustError, ArithmeticError):
     """``D1E0(q, yd)`` is singular or too ill-conditioned (Condition C.3 fails)."""
 

@@ -13,12 +13,104 @@ from typing import Mapping, Optional, Sequence, Union
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidParameterError, JointNotFoundError, ShapeError
+from dataclasses import dataclass
+
+from .exceptions import FrameNotFoundError, InvalidParameterError, JointNotFoundError, ShapeError
 from .robot import Robot
 
-__all__ = ["perturb_inertia", "inertia_scales"]
+__all__ = ["perturb_inertia", "inertia_scales", "add_payload", "Payload", "inertia_components"]
 
 logger = logging.getLogger(__name__)
+
+@dataclass(frozen=True)
+class Payload:
+    """A rigid payload carried by a joint's body.
+
+    Attributes:
+        frame: The frame it was attached at.
+        joint_id: The Pinocchio joint whose body carries it.
+        inertia: Its spatial inertia expressed in that joint's frame.
+    """
+
+    frame: str
+    joint_id: int
+    inertia: pin.Inertia
+
+    @property
+    def mass(self) -> float:
+        """Mass [kg]."""
+        return float(self.inertia.mass)
+
+
+def add_payload(
+    robot: Robot,
+    frame: str,
+    mass: float,
+    offset=(0.0, 0.0, 0.0),
+    inertia: Optional[np.ndarray] = None,
+    name: Optional[str] = None,
+) -> Robot:
+    """A copy of ``robot`` carrying a payload at ``frame``.
+
+    The payload's inertia is added to the body of the frame's parent joint, and
+    remembered (:attr:`Robot.payloads`) so that perturbations and uncertainty
+    sets can treat it as its own part.
+
+    Args:
+        robot: The robot (left unchanged).
+        frame: Frame the payload is attached to (e.g. the tool frame).
+        mass: Payload mass [kg], > 0.
+        offset: Payload centre of mass in ``frame`` coordinates [m].
+        inertia: Rotational inertia about its centre of mass [kg·m²], 3×3
+            (default zero: a point mass).
+        name: Name of the returned robot.
+
+    Raises:
+        FrameNotFoundError: unknown frame.
+        InvalidParameterError: non-positive or non-finite mass, bad offset or inertia.
+    """
+    model = robot.model
+    names = [f.name for f in model.frames]
+    if frame not in names:
+        raise FrameNotFoundError(frame, names)
+    if not (np.isfinite(mass) and mass > 0):
+        raise InvalidParameterError(f"payload mass must be > 0 [kg], got {mass!r}")
+    offset = np.asarray(offset, dtype=float)
+    if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+        raise InvalidParameterError(f"payload offset must be a finite 3-vector [m], got {offset.tolist()}")
+    rot = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
+    if rot.shape != (3, 3) or not np.allclose(rot, rot.T) or np.min(np.linalg.eigvalsh(rot)) < -1e-12:
+        raise InvalidParameterError("payload inertia must be a symmetric positive semi-definite 3×3 matrix [kg·m²]")
+    f = model.frames[model.getFrameId(frame)]
+    joint_id = int(f.parentJoint)
+    if joint_id == 0:
+        raise InvalidParameterError(f"frame {frame!r} is fixed to the base; a payload there does not move")
+    in_joint = f.placement.act(pin.Inertia(float(mass), offset, rot))
+    out = robot.copy(name=name or robot.name)
+    out.model.inertias[joint_id] = out.model.inertias[joint_id] + in_joint
+    out.payloads = robot.payloads + (Payload(frame, joint_id, in_joint),)
+    return out
+
+
+def inertia_components(robot: Robot) -> list[tuple[int, np.ndarray, str]]:
+    """The parts whose inertias make up the model: bodies (without payloads), then payloads.
+
+    Returns:
+        ``(joint_id, dynamic parameters π (10,), label)`` per part, where
+        ``Σ π`` over the parts of a joint is that joint's inertia in the model.
+    """
+    model = robot.model
+    parts = []
+    for j in range(1, model.njoints):
+        pi = model.inertias[j].toDynamicParameters().copy()
+        for p in robot.payloads:
+            if p.joint_id == j:
+                pi -= p.inertia.toDynamicParameters()
+        parts.append((j, pi, model.names[j]))
+    for p in robot.payloads:
+        parts.append((p.joint_id, p.inertia.toDynamicParameters().copy(), f"payload@{p.frame}"))
+    return parts
+
 
 Scale = Union[tuple[float, float], Sequence[float], np.ndarray, Mapping[str, float]]
 
@@ -57,6 +149,7 @@ def perturb_inertia(
     scale: Scale = (0.8, 1.2),
     seed: Optional[int] = None,
     name: Optional[str] = None,
+    payload_scale: Optional[Union[tuple[float, float], Sequence[float], float]] = None,
 ) -> Robot:
     """A true plant whose bodies' spatial inertias are scaled.
 
@@ -73,6 +166,9 @@ def perturb_inertia(
             ``{body_name: factor}`` (others keep factor 1).
         seed: Seed of the random generator used for a range (reproducible plants).
         name: Name of the returned robot (default ``"<name>-perturbed"``).
+        payload_scale: Factors for the robot's payloads (:func:`add_payload`), in
+            the same forms as ``scale`` (default: payloads unchanged). The body
+            factors then apply to each body without its payload.
 
     Returns:
         A new robot with an independent, perturbed model.
@@ -88,12 +184,29 @@ def perturb_inertia(
         raise InvalidParameterError(
             f"inertia scale factors must be finite and > 0, got {factors.tolist()}"
         )
+    np_ = len(robot.payloads)
+    if payload_scale is None:
+        pfactors = np.ones(np_)
+    elif isinstance(payload_scale, tuple) and len(payload_scale) == 2:
+        lo, hi = float(payload_scale[0]), float(payload_scale[1])
+        if not (0.0 < lo <= hi) or not np.isfinite(hi):
+            raise InvalidParameterError(f"payload_scale range {payload_scale!r} must satisfy 0 < lo ≤ hi")
+        pfactors = rng.uniform(lo, hi, size=np_)
+    else:
+        pfactors = np.broadcast_to(np.asarray(payload_scale, dtype=float), (np_,)).copy()
+    if not np.all(np.isfinite(pfactors)) or np.any(pfactors <= 0):
+        raise InvalidParameterError(f"payload scale factors must be finite and > 0, got {pfactors.tolist()}")
     plant = robot.copy(name=name or f"{robot.name}-perturbed")
     model = plant.model
-    for k, s in enumerate(factors, start=1):
-        inertia = model.inertias[k]
-        model.inertias[k] = pin.Inertia(s * inertia.mass, inertia.lever.copy(), s * inertia.inertia)
+    parts = inertia_components(robot)
+    total = {j: np.zeros(10) for j in range(1, model.njoints)}
+    nb = model.njoints - 1
+    for i, (j, pi, _) in enumerate(parts):
+        total[j] += (factors[i] if i < nb else pfactors[i - nb]) * pi
+    for j, pi in total.items():
+        model.inertias[j] = pin.Inertia.FromDynamicParameters(pi)
     plant.inertia_scales = factors
+    plant.payload_scales = pfactors
     logger.debug("perturbed %s with factors %s", robot.name, factors)
     return plant
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from .exceptions import InvalidParameterError, ShapeError, broadcast_parameter, check_vector
 
-__all__ = ["Reference", "Sinusoid", "Setpoint"]
+__all__ = ["Reference", "Sinusoid", "Setpoint", "Circle", "Quintic"]
 
 
 class Reference(abc.ABC):
@@ -115,3 +115,90 @@ class Setpoint(Reference):
 
     def __repr__(self) -> str:
         return f"Setpoint({self.value.tolist()})"
+
+
+class Circle(Reference):
+    """``yd(t) = center + radius (cos φ(t) · u + sin φ(t) · w)``, ``φ(t) = 2π f t + phase``.
+
+    A circle in the plane spanned by ``u`` and ``w`` (made orthonormal), e.g. a
+    Cartesian circle for a frame-position error [m], or a 2-D circle for a
+    planar point.
+
+    Args:
+        center: Centre, shape ``(m,)`` with m ≥ 2 [m].
+        radius: Radius [m], > 0.
+        frequency: Revolutions per second [Hz].
+        u, w: Two vectors spanning the plane (default the first two axes).
+        phase: Angle at t = 0 [rad].
+    """
+
+    def __init__(self, center, radius: float, frequency: float = 0.2, u=None, w=None, phase: float = 0.0):
+        center = np.asarray(center, dtype=float)
+        if center.ndim != 1 or center.size < 2:
+            raise ShapeError("center", "(m,) with m ≥ 2", center.shape)
+        self.size = center.size
+        self.center = check_vector("center", center, self.size).copy()
+        if not (math.isfinite(radius) and radius > 0):
+            raise InvalidParameterError(f"radius must be > 0 [m], got {radius!r}")
+        if not (math.isfinite(frequency) and frequency >= 0):
+            raise InvalidParameterError(f"frequency must be ≥ 0 [Hz], got {frequency!r}")
+        eye = np.eye(self.size)
+        u = eye[0] if u is None else check_vector("u", u, self.size)
+        w = eye[1] if w is None else check_vector("w", w, self.size)
+        nu = np.linalg.norm(u)
+        w = w - (w @ u) / nu**2 * u
+        if nu == 0 or np.linalg.norm(w) < 1e-12 * nu:
+            raise InvalidParameterError("u and w must span a plane (non-zero, not parallel)")
+        self.u, self.w = u / nu, w / np.linalg.norm(w)
+        self.radius, self.frequency, self.phase = float(radius), float(frequency), float(phase)
+        self._om = 2.0 * math.pi * self.frequency
+
+    def __call__(self, t: float):
+        a = self._om * t + self.phase
+        c, s = math.cos(a), math.sin(a)
+        r, om = self.radius, self._om
+        return (
+            self.center + r * (c * self.u + s * self.w),
+            r * om * (-s * self.u + c * self.w),
+            -r * om**2 * (c * self.u + s * self.w),
+        )
+
+    def __repr__(self) -> str:
+        return f"Circle(center={self.center.tolist()}, radius={self.radius}, frequency={self.frequency})"
+
+
+class Quintic(Reference):
+    """Point-to-point motion with zero velocity and acceleration at both ends.
+
+    ``yd(t) = start + (goal − start) s(τ)``, ``τ = (t − t0)/T`` clipped to [0, 1],
+    ``s(τ) = 10τ³ − 15τ⁴ + 6τ⁵``: before ``t0`` it rests at ``start``, after
+    ``t0 + T`` at ``goal``.
+
+    Args:
+        start, goal: End points, shape ``(m,)``.
+        duration: Motion time ``T`` [s], > 0.
+        t0: Start time [s].
+    """
+
+    def __init__(self, start, goal, duration: float, t0: float = 0.0):
+        start = np.asarray(start, dtype=float)
+        if start.ndim != 1 or start.size == 0:
+            raise ShapeError("start", "(m,) with m ≥ 1", start.shape)
+        self.size = start.size
+        self.start = check_vector("start", start, self.size).copy()
+        self.goal = check_vector("goal", goal, self.size).copy()
+        if not (math.isfinite(duration) and duration > 0):
+            raise InvalidParameterError(f"duration must be > 0 [s], got {duration!r}")
+        self.duration, self.t0 = float(duration), float(t0)
+
+    def __call__(self, t: float):
+        T = self.duration
+        tau = min(max((t - self.t0) / T, 0.0), 1.0)
+        s = tau**3 * (10 - 15 * tau + 6 * tau**2)
+        ds = 30 * tau**2 * (1 - tau) ** 2 / T
+        dds = 60 * tau * (1 - tau) * (1 - 2 * tau) / T**2
+        d = self.goal - self.start
+        return self.start + d * s, d * ds, d * dds
+
+    def __repr__(self) -> str:
+        return f"Quintic({self.start.tolist()} → {self.goal.tolist()}, {self.duration} s)"

@@ -88,6 +88,9 @@ class Robot:
         package_dirs: Folders searched for ``package://`` mesh paths.
         inertia_scales: For a perturbed plant, the per-body factors applied to
             the nominal spatial inertias; ``None`` for a nominal model.
+        payloads: Payloads added with :func:`pinrobust.add_payload`
+            (:class:`pinrobust.plant.Payload`); their inertia is part of the model.
+        payload_scales: For a perturbed plant, the factors applied to the payloads.
     """
 
     name: str
@@ -99,6 +102,8 @@ class Robot:
     locked_joints: tuple[str, ...] = ()
     package_dirs: tuple[str, ...] = ()
     inertia_scales: Optional[np.ndarray] = None
+    payloads: tuple = ()
+    payload_scales: Optional[np.ndarray] = None
 
     def __post_init__(self) -> None:
         if self.q0.shape != (self.model.nq,):
@@ -164,6 +169,8 @@ class Robot:
             locked_joints=self.locked_joints,
             package_dirs=self.package_dirs,
             inertia_scales=None if self.inertia_scales is None else np.array(self.inertia_scales),
+            payloads=self.payloads,
+            payload_scales=None if self.payload_scales is None else np.array(self.payload_scales),
         )
 
     def __repr__(self) -> str:

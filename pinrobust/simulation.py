@@ -65,6 +65,11 @@ class SimulationResult:
         component_bound: Remark 3.2 per-component bounds, ``(T, m)``.
         gain_step: ``λ_max(G) × h`` where evaluated (``nan`` elsewhere), ``(T,)``.
         r_actual, psi_actual, psi_declared: Assumption monitor along the run.
+        stopped: Why the run stopped early (``None`` if it ran to the end); the
+            arrays hold the steps before the stop.
+        stop_error: The package exception that stopped it (e.g.
+            :class:`~pinrobust.SingularErrorJacobianError`, with ``q`` and the
+            condition number), or ``None``.
         mode, dt, control_period, integrator: How it was run.
         guarantee: The :class:`~pinrobust.guarantee.Guarantee` of the run, or ``None``.
     """
@@ -96,6 +101,7 @@ class SimulationResult:
     plant: str = ""
     tail_fraction: float = 1.0 / 3.0
     stopped: Optional[str] = None
+    stop_error: Optional[Exception] = None
     notes: list = field(default_factory=list)
 
     # -- summaries -------------------------------------------------------------
@@ -355,6 +361,7 @@ def simulate(
     def tau_of(tt: float, qq: np.ndarray, vv: np.ndarray, uu: np.ndarray) -> np.ndarray:
         return uu - np.asarray(disturbance(tt, qq, vv), dtype=float)  # M q̈ + N + D = u
     stopped = None
+    stop_error = None
     k_done = 0
     try:
         for k in range(steps):
@@ -429,6 +436,7 @@ def simulate(
                 stopped = f"state diverged (non-finite) at t = {t + dt:.6g} s"
                 break
     except PinrobustError as err:
+        stop_error = err
         stopped = f"{type(err).__name__} at t = {k_done * dt:.6g} s: {err}"
         logger.warning("simulation stopped: %s", stopped)
     n_rec = max(k_done, 1) if k_done else 0
@@ -480,6 +488,7 @@ def simulate(
         controller=repr(controller),
         plant=plant.name,
         stopped=stopped,
+        stop_error=stop_error,
     )
     if warn and robust and not result.resolved:
         warnings.warn(

@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .controllers.robust_tracking import SAFE_GAIN_STEP
+from .error_functions import ErrorFunction, JointSpaceError
 from .exceptions import InvalidParameterError, broadcast_parameter
 from .guarantee import beta_h
 from .references import Reference
@@ -63,26 +64,32 @@ def tune_theta(
     c: float = SAFE_GAIN_STEP,
     shaped: bool = True,
     psi_margin: float = 2.0,
+    error: Optional[ErrorFunction] = None,
+    q0: Optional[np.ndarray] = None,
 ) -> ThetaTuning:
-    """Smallest θ (with a fixed shape) that keeps ``λ_max(G) · h ≤ c`` along a joint-space reference.
+    """Smallest θ (with a fixed shape) that keeps ``λ_max(G) · h ≤ c`` along a reference.
 
-    The gain is evaluated on the reference itself (``q = yd``, ``q̇ = ẏd``,
-    ``U = ÿd``: the state the loop is near when it is inside the layer), with
-    ``ψ`` multiplied by ``psi_margin`` to cover the extra ``|U|`` of a small
-    error and the variation between samples.
+    The gain is evaluated at states the loop visits when it tracks well: for a
+    joint-space error the reference itself (``q = yd``, ``q̇ = ẏd``, ``U = ÿd``);
+    for another error function (e.g. :class:`~pinrobust.FramePosition`) the
+    states of a computed-torque run on the nominal model from ``q0``. ``ψ`` is
+    multiplied by ``psi_margin`` to cover the extra ``|U|`` of a small error and
+    the variation between samples.
 
     Args:
         robot: Nominal model.
         control_rate: Control rate [Hz] (or ``1/dt`` for a continuous-mode simulation).
-        reference: Joint-space reference the loop will follow.
+        reference: The reference the loop will follow.
         uncertainty: Declared bounds (they set ψ and γ).
         sigma, omega: Pole parameters as given to the law.
         phi: ``"identity"`` or ``"cholesky"``.
         duration: Time span of the reference sampled [s].
         samples: Number of sample times.
         c: Target ``gain × h``.
-        shaped: Shape θ by ``√(M̂⁻¹)_ii`` (True) or keep it uniform.
+        shaped: Shape θ by ``√(D1E0 Φ Φᵀ D1E0ᵀ)_ii`` (True) or keep it uniform.
         psi_margin: Safety factor on ψ (≥ 1).
+        error: Error function (default joint space).
+        q0: Initial configuration of the sampling run (non-joint errors; default ``robot.q0``).
 
     Returns:
         The tuning, with the θ and the guaranteed bound it gives.
@@ -97,33 +104,34 @@ def tune_theta(
         raise InvalidParameterError(f"phi must be 'identity' or 'cholesky', got {phi!r}")
     m = robot.nv
     if reference.size != m:
-        raise InvalidParameterError(f"tune_theta needs a joint-space reference of size {m}, got {reference.size}")
+        raise InvalidParameterError(f"the reference has size {reference.size}, the robot {m} joints")
     sigma = broadcast_parameter("sigma", sigma, m)
     omega = broadcast_parameter("omega", omega, m)
     h = 1.0 / control_rate
     model, data = robot.model, robot.create_data()
-    times = np.linspace(0.0, duration, samples)
-    minv, psis = [], []
     gamma = uncertainty.gamma
-    for t in times:
-        yd, yd_dot, yd_ddot = reference(t)
-        q = robot.q_from_coordinates(yd)
+    states = _sample_states(robot, reference, sigma, omega, duration, samples, error, q0)
+    S_list, psis = [], []
+    for t, q, v, D, U in states:
         M = pin.crba(model, data, q)
-        Mi = np.linalg.inv(M)
-        norm_phi_inv = math.sqrt(np.linalg.eigvalsh(M)[-1]) if phi == "cholesky" else 1.0
-        psi = uncertainty.psi_m_factor * norm_phi_inv * np.linalg.norm(yd_ddot) + uncertainty.psi_n_bar(
-            q, yd_dot, t
-        ) / (1.0 - uncertainty.r0)
-        minv.append(Mi if phi == "cholesky" else np.eye(m))
+        if phi == "cholesky":
+            PP = np.linalg.inv(M)
+            norm_phi_inv = math.sqrt(np.linalg.eigvalsh(M)[-1])
+        else:
+            PP, norm_phi_inv = np.eye(m), 1.0
+        psi = uncertainty.psi_m_factor * norm_phi_inv * np.linalg.norm(U) + uncertainty.psi_n_bar(q, v, t) / (
+            1.0 - uncertainty.r0
+        )
+        S_list.append(D @ PP @ D.T)
         psis.append(psi * psi_margin)
-    diag_max = np.max([np.diag(Mi) for Mi in minv], axis=0)
+    diag_max = np.max([np.diag(S) for S in S_list], axis=0)
     shape = np.sqrt(diag_max) / omega if shaped else np.ones(m)
     shape = shape / np.max(shape)
     d = 1.0 / (shape * omega)  # sqrt of diag(1/(θ_i² ω_i²)) for θ = shape
     lam = 0.0
-    for Mi, psi in zip(minv, psis):
-        sym = d[:, None] * Mi * d[None, :]
-        lam = max(lam, (psi / gamma) ** 2 * float(np.linalg.eigvalsh(sym)[-1]))
+    for S, psi in zip(S_list, psis):
+        sym = d[:, None] * S * d[None, :]
+        lam = max(lam, (psi / gamma) ** 2 * float(np.linalg.eigvalsh(0.5 * (sym + sym.T))[-1]))
     # λ_max(G(s·shape)) = lam / s²  →  s = √(lam h / c)
     s = math.sqrt(lam * h / c) if lam > 0 else 1e-3
     theta = s * shape
@@ -136,3 +144,35 @@ def tune_theta(
         delta_h=float(np.max(theta)) * ult,
         component_ultimate=theta * ult,
     )
+
+
+def _sample_states(robot, reference, sigma, omega, duration, samples, error, q0):
+    """``(t, q, q̇, D1E0, U)`` at the sample times."""
+    times = np.linspace(0.0, duration, samples)
+    m = robot.nv
+    if error is None or isinstance(error, JointSpaceError):
+        out = []
+        for t in times:
+            yd, yd_dot, yd_ddot = reference(t)
+            out.append((t, robot.q_from_coordinates(yd), yd_dot, -np.eye(m), yd_ddot))
+        return out
+    from .controllers import ComputedTorque
+    from .simulation import simulate
+
+    ct = ComputedTorque(robot, sigma, omega, error=error)
+    dt = 1e-3
+    res = simulate(robot, ct, reference, q0=np.array(robot.q0 if q0 is None else q0), duration=duration,
+                   dt=dt, record_terms=False, warn=False)
+    if res.stopped:
+        raise InvalidParameterError(f"tune_theta's sampling run on the nominal model stopped: {res.stopped}")
+    idx = np.linspace(0, len(res.t) - 1, samples).astype(int)
+    out = []
+    for k in idx:
+        t, q, v = res.t[k], res.q[k], res.v[k]
+        yd, yd_dot, yd_ddot = reference(t)
+        error.evaluate(q, v, yd, yd_dot, yd_ddot)
+        D = error.jacobian.copy()
+        HT = -(sigma**2 + omega**2) * error.e + 2 * sigma * error.e_dot
+        U = np.linalg.solve(D, HT - error.g)
+        out.append((t, q, v, D, U))
+    return out

@@ -24,7 +24,7 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
-from typing import Callable, Union
+from typing import Callable, Optional, Union
 
 import numpy as np
 import pinocchio as pin
@@ -113,81 +113,104 @@ class Uncertainty:
 
     @classmethod
     def from_scaling(
-        cls, robot: Robot, scale: tuple[float, float], phi: str = "cholesky"
+        cls,
+        robot: Robot,
+        scale: tuple[float, float],
+        phi: str = "cholesky",
+        payload_scale: Optional[tuple[float, float]] = None,
     ) -> "Uncertainty":
-        """Proven bounds for plants whose body inertias are scaled within ``scale``.
+        """Proven bounds for plants whose body (and payload) inertias are scaled within ranges.
 
         The set is every plant whose body ``k`` has spatial inertia ``s_k I_k``
         (mass and rotational inertia about the centre of mass scaled together,
-        centre of mass unchanged) with ``s_k ∈ [lo, hi]``, which is what
-        :func:`pinrobust.perturb_inertia` draws. With ``Φ`` = Cholesky
-        (spec §6) ``r0 = max(1 − lo, hi − 1)`` exactly, and ``ψ̄_N(q, q̇)`` is the
-        exact maximum of ``|L⁻¹ ΔN|`` over the box of factors (a convex function
-        of the factors, maximised at a vertex), computed from Pinocchio's
-        per-body bias torques.
+        centre of mass unchanged) with ``s_k ∈ [lo, hi]``, and whose payloads
+        (:func:`pinrobust.add_payload`) are scaled likewise within
+        ``payload_scale`` — what :func:`pinrobust.perturb_inertia` draws. With
+        ``Φ`` = Cholesky (spec §6): every part's mass matrix is positive
+        semi-definite and they sum to ``M̂`` (up to the unscaled rotor
+        armature), so ``−a M̂ ⪯ ΔM ⪯ b M̂`` and ``r0 = max(a, b)`` exactly, with
+        ``a = 1 − lo``, ``b = hi − 1`` over all ranges. ``ψ̄_N(q, q̇)`` is the exact
+        maximum of ``|L⁻¹ ΔN|`` over the box of factors (a convex function of
+        them, maximised at a vertex), computed from Pinocchio's joint-torque
+        regressor.
 
         Raises:
-            InvalidParameterError: ``lo > 1 > hi`` violated, ``r0 ≥ 0.5``, or a ``phi``
-                other than Cholesky (for which no proven r0 is available here).
+            InvalidParameterError: a range without 1 inside, ``r0 ≥ 0.5``, or a
+                ``phi`` other than Cholesky (no proven r0 is available there).
         """
-        lo, hi = (float(x) for x in scale)
-        if not (0.0 < lo <= 1.0 <= hi):
-            raise InvalidParameterError(
-                f"scale = {scale!r}: expected (lo, hi) with 0 < lo ≤ 1 ≤ hi, so that the "
-                f"nominal model lies inside the set"
-            )
+        ranges = [("scale", scale)]
+        if payload_scale is not None:
+            ranges.append(("payload_scale", payload_scale))
+        for label, rng_ in ranges:
+            lo_, hi_ = (float(x) for x in rng_)
+            if not (0.0 < lo_ <= 1.0 <= hi_):
+                raise InvalidParameterError(
+                    f"{label} = {rng_!r}: expected (lo, hi) with 0 < lo ≤ 1 ≤ hi, so that the "
+                    f"nominal model lies inside the set"
+                )
         if phi != "cholesky":
             raise InvalidParameterError(
                 f"from_scaling proves r0 for phi='cholesky' only (got phi={phi!r}); with "
                 f"Φ = I, ‖M̂⁻¹ΔM‖ depends on the conditioning of M̂ and is not bounded by the "
                 f"scale range"
             )
-        r0 = max(1.0 - lo, hi - 1.0)
-        return cls(
-            r0,
-            ScalingPsiBound(robot, lo, hi),
-            proven=True,
-            description=f"body inertias scaled in [{lo}, {hi}], Φ = Cholesky",
-        )
+        lo, hi = (float(x) for x in scale)
+        plo, phi_ = (float(x) for x in (payload_scale or (1.0, 1.0)))
+        r_body, r_pay = max(1.0 - lo, hi - 1.0), max(1.0 - plo, phi_ - 1.0)
+        r0 = max(r_body, r_pay)
+        if r0 >= 0.5:
+            part = "the link inertia range" if r_body >= r_pay else "the payload range"
+            raise InvalidParameterError(
+                f"r0 = {r0:.3g} is outside [0, 0.5): {part} makes ‖L⁻¹ΔM L⁻ᵀ‖ reach {r0:.3g} "
+                f"(links ±{r_body:.0%}, payload ±{r_pay:.0%}); Theorem 2.1 needs r0 < 0.5 — put the "
+                f"nominal model nearer the middle of the set or narrow it"
+            )
+        text = f"body inertias scaled in [{lo}, {hi}]"
+        if robot.payloads:
+            text += f", payloads in [{plo}, {phi_}]"
+        return cls(r0, ScalingPsiBound(robot, (lo, hi), (plo, phi_)), proven=True, description=text + ", Φ = Cholesky")
 
 
 class ScalingPsiBound:
-    """``ψ̄_N(q, q̇) = max_{s ∈ [lo, hi]^K} |L⁻¹ Σ_k (s_k − 1) N_k(q, q̇)|`` (Φ = Cholesky).
+    """``ψ̄_N(q, q̇) = max_{s ∈ box} |L⁻¹ Σ_k (s_k − 1) N_k(q, q̇)|`` (Φ = Cholesky).
 
-    ``N_k`` is the bias torque (Coriolis, centrifugal and gravity) that body
-    ``k`` alone contributes; RNEA is linear in the inertial parameters, so
-    ``ΔN = Σ_k (s_k − 1) N_k`` exactly. The maximum of a convex function over a
-    box is reached at a vertex: for up to 12 bodies every vertex is tried (exact
-    maximum), beyond that the triangle inequality gives ``ρ Σ_k |L⁻¹ N_k|``
-    with ``ρ = max(1 − lo, hi − 1)`` (a valid, looser bound).
+    ``N_k`` is the bias torque (Coriolis, centrifugal and gravity) that part
+    ``k`` (a body, or a payload) alone contributes; RNEA is linear in the
+    inertial parameters, so ``ΔN = Σ_k (s_k − 1) N_k`` exactly. The maximum of a
+    convex function over a box is reached at a vertex: for up to 12 parts every
+    vertex is tried (exact maximum), beyond that the triangle inequality gives
+    ``Σ_k ρ_k |L⁻¹ N_k|`` (a valid, looser bound).
     """
 
-    def __init__(self, robot: Robot, lo: float, hi: float):
+    def __init__(self, robot: Robot, scale: tuple[float, float], payload_scale: tuple[float, float] = (1.0, 1.0)):
+        from .plant import inertia_components
+
         self._model = robot.model
         self._data = robot.create_data()
+        parts = inertia_components(robot)
         nb = robot.model.njoints - 1
-        self._bodies = nb
-        self._rho = max(1.0 - lo, hi - 1.0)
-        if nb <= 12:
-            self._vertices = np.array(list(itertools.product((lo - 1.0, hi - 1.0), repeat=nb)))
-        else:
-            self._vertices = None
-        self._params = np.concatenate(
-            [self._model.inertias[j].toDynamicParameters() for j in range(1, nb + 1)]
-        )
+        lows = np.array([scale[0] if i < nb else payload_scale[0] for i in range(len(parts))]) - 1.0
+        highs = np.array([scale[1] if i < nb else payload_scale[1] for i in range(len(parts))]) - 1.0
+        self._rho = np.maximum(-lows, highs)
+        self._cols = np.array([j - 1 for j, _, _ in parts])  # regressor block of each part
+        self._params = np.array([pi for _, pi, _ in parts])  # (K, 10)
+        K = len(parts)
+        self._vertices = None
+        if K <= 12:
+            self._vertices = np.array(list(itertools.product(*zip(lows, highs))))
         self._zero = np.zeros(robot.nv)
 
-    def per_body_bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    def per_part_bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Matrix whose column ``k`` is ``N_k(q, q̇)`` [N·m], shape ``(nv, K)``."""
         Y = pin.computeJointTorqueRegressor(self._model, self._data, q, v, self._zero)
-        nb = self._bodies
-        return (Y.reshape(Y.shape[0], nb, 10) * self._params.reshape(1, nb, 10)).sum(axis=2)
+        Yb = Y.reshape(Y.shape[0], -1, 10)[:, self._cols, :]  # (nv, K, 10)
+        return np.einsum("nkp,kp->nk", Yb, self._params)
 
     def __call__(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> float:
-        Nk = self.per_body_bias(q, v)
+        Nk = self.per_part_bias(q, v)
         M = pin.crba(self._model, self._data, q)
         L = np.linalg.cholesky(M)
         Wk = np.linalg.solve(L, Nk)  # columns L⁻¹ N_k
         if self._vertices is not None:
             return float(np.sqrt(np.max(np.sum((self._vertices @ Wk.T) ** 2, axis=1))))
-        return float(self._rho * np.sum(np.linalg.norm(Wk, axis=0)))
+        return float(np.sum(self._rho * np.linalg.norm(Wk, axis=0)))

@@ -63,3 +63,41 @@ def test_per_body_factors_and_mapping(ur5):
 def test_bad_scales(ur5, scale, error, message):
     with pytest.raises(error, match=message):
         pr.perturb_inertia(ur5, scale=scale)
+
+
+def test_payload_is_added_and_remembered(ur5):
+    loaded = pr.add_payload(ur5, "tool0", mass=2.0, offset=(0, 0, 0.05))
+    j = loaded.payloads[0].joint_id
+    assert loaded.model.names[j] == "wrist_3_joint"
+    assert loaded.model.inertias[j].mass == pytest.approx(ur5.model.inertias[j].mass + 2.0)
+    assert ur5.payloads == () and ur5.model.inertias[j].mass < loaded.model.inertias[j].mass
+    # gravity torque grows by the payload's weight times its lever arm
+    q = pin.neutral(ur5.model)
+    g0 = pin.computeGeneralizedGravity(ur5.model, ur5.create_data(), q)
+    g1 = pin.computeGeneralizedGravity(loaded.model, loaded.create_data(), q)
+    assert np.linalg.norm(g1 - g0) > 1.0
+
+
+def test_perturbing_a_payload_keeps_the_links(ur5):
+    loaded = pr.add_payload(ur5, "tool0", mass=1.0)
+    plant = pr.perturb_inertia(loaded, scale=1.0, payload_scale=1.5)
+    j = loaded.payloads[0].joint_id
+    assert plant.model.inertias[j].mass == pytest.approx(loaded.model.inertias[j].mass + 0.5, rel=1e-12)
+    for k in range(1, j):
+        np.testing.assert_allclose(plant.model.inertias[k].toDynamicParameters(),
+                                   loaded.model.inertias[k].toDynamicParameters(), rtol=1e-14)
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, message",
+    [
+        (dict(frame="tool1", mass=1.0), pr.FrameNotFoundError, r"frame 'tool1' is not in the model"),
+        (dict(frame="tool0", mass=0.0), pr.InvalidParameterError, r"payload mass must be > 0"),
+        (dict(frame="tool0", mass=1.0, offset=(0, 0)), pr.InvalidParameterError, r"offset must be a finite 3-vector"),
+        (dict(frame="tool0", mass=1.0, inertia=-np.eye(3)), pr.InvalidParameterError, r"positive semi-definite"),
+        (dict(frame="base_link", mass=1.0), pr.InvalidParameterError, r"fixed to the base"),
+    ],
+)
+def test_bad_payloads(ur5, kwargs, error, message):
+    with pytest.raises(error, match=message):
+        pr.add_payload(ur5, **kwargs)

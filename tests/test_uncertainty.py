@@ -96,3 +96,24 @@ def test_scaling_bound_is_tight_at_a_vertex(ur5, rng):
     s = mon.sample(q, rng.normal(size=6))
     # armature is not scaled, so r is a little below 0.3
     assert s.r == pytest.approx(0.3, rel=0.05) and s.r <= 0.3 + 1e-12
+
+
+def test_payload_range_bounds_hold_on_sampled_plants(ur5, rng):
+    """±20 % links and a 0.8–1.2 kg payload (nominal 1 kg, the midpoint, as spec §5 advises)."""
+    loaded = pr.add_payload(ur5, "tool0", mass=1.0)
+    unc = pr.Uncertainty.from_scaling(loaded, (0.8, 1.2), payload_scale=(0.8, 1.2))
+    assert unc.r0 == pytest.approx(0.2)
+    for seed in range(30):
+        plant = pr.perturb_inertia(loaded, scale=(0.8, 1.2), payload_scale=(0.8, 1.2), seed=seed)
+        mon = AssumptionMonitor(loaded, plant, "cholesky", unc)
+        for _ in range(4):
+            s = mon.sample(pin.randomConfiguration(ur5.model), rng.normal(0, 1.5, 6))
+            assert s.held, s
+
+
+def test_too_large_payload_range_names_the_payload():
+    ur5 = pr.load_robot("ur5")
+    loaded = pr.add_payload(ur5, "tool0", mass=1.0)
+    # spec §5: a model with a 1 kg payload and a true one anywhere in 0–2 kg is ±100 %
+    with pytest.raises(pr.InvalidParameterError, match=r"r0 = 1 is outside \[0, 0.5\): the payload range makes"):
+        pr.Uncertainty.from_scaling(loaded, (0.8, 1.2), payload_scale=(1e-9, 2.0))

@@ -37,7 +37,8 @@ R_DIAG = 16  # tridiagonal diagonal (scratch)
 R_OFF = 17  # tridiagonal off-diagonal (scratch)
 R_BLOCK = 18  # end index of each diagonal block of M̂ (in; see S_NBLOCKS)
 R_LAMS = 19  # λ_max of each block (out, and warm start)
-ROWS = 20  # then n rows of Cholesky factor, n rows of tridiagonalisation scratch
+ROWS = 20  # then n rows each: Cholesky factor, tridiagonalisation scratch, D1E0 (in), LU scratch
+NBLOCK_ROWS = 4
 
 # -- scalars --------------------------------------------------------------------
 S_PSI_M = 0  # r0/(1 − r0) (in)
@@ -51,7 +52,9 @@ S_WNORM = 7  # |W| (out)
 S_LAMMAX = 8  # λ_max(M̂) (out, and warm start)
 S_N = 9  # n (in)
 S_NBLOCKS = 10  # number of diagonal blocks of M̂ (in): the root subtrees of the kinematic tree
-NSCALARS = 11
+S_COND = 11  # κ₂(D1E0) (out, general error functions)
+S_COND_LIMIT = 12  # largest κ₂(D1E0) accepted (in)
+NSCALARS = 13
 
 LAW_CT = 0.0
 LAW_IDENTITY = 1.0
@@ -59,6 +62,7 @@ LAW_CHOLESKY = 2.0
 
 ERR_JOINT = 0.0  # e = yd − q computed here (Euclidean joint space)
 ERR_GIVEN_MINUS_I = 1.0  # e, ė, g given in the workspace, D1E0 = −I
+ERR_GIVEN = 2.0  # e, ė, g and D1E0 given in the workspace
 
 # -- return codes -----------------------------------------------------------------
 OK = 0
@@ -66,6 +70,7 @@ BAD_SIZE = 1  # + index of the argument (0..4) * 1
 NON_FINITE = 10  # + index of the argument
 NOT_PD = 20  # M̂ not positive definite
 BAD_RESULT = 21  # a non-finite acceleration from finite inputs
+NEAR_SINGULAR = 22  # κ₂(D1E0) above the limit (Condition C.3), see S_COND
 
 _EPS = 2.220446049250313e-16
 
@@ -176,6 +181,77 @@ def lambda_max(A, T, d, off, v, p, n, warm):
     return x
 
 
+@nb.njit(cache=True)
+def _general_jacobian(work, sc, n):
+    """General D1E0 (in rows R_D): check κ₂, then U = D1E0⁻¹(HT − g) and x = D1E0ᵀ L."""
+    D = work[ROWS + 2 * n : ROWS + 3 * n]
+    A = work[ROWS : ROWS + n]  # scratch (the Cholesky rows are filled later)
+    T = work[ROWS + n : ROWS + 2 * n]
+    LU = work[ROWS + 3 * n : ROWS + 4 * n]
+    e, ed, g, U, x = work[R_E], work[R_ED], work[R_G], work[R_U], work[R_X]
+    sigma, h_e, h_ed, lscale = work[R_SIGMA], work[R_HE], work[R_HED], work[R_LSCALE]
+    # κ₂(D) = √(λ_max(DᵀD) / λ_min(DᵀD)), λ_min(A) = −λ_max(−A)
+    for i in range(n):
+        for j in range(n):
+            s = 0.0
+            for k in range(n):
+                s += D[k, i] * D[k, j]
+            A[i, j] = s
+    lmax = lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, 0.0)
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = -A[i, j]
+    lmin = -lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, 0.0)
+    if not (lmin > 0.0) or not math.isfinite(lmax):
+        sc[S_COND] = math.inf
+        return NEAR_SINGULAR
+    cond = math.sqrt(lmax / lmin)
+    sc[S_COND] = cond
+    if cond > sc[S_COND_LIMIT]:
+        return NEAR_SINGULAR
+    # LU with partial pivoting of D; permutation kept in R_TMP (as floats)
+    perm = work[R_TMP]
+    for i in range(n):
+        perm[i] = i
+        for j in range(n):
+            LU[i, j] = D[i, j]
+    for k in range(n):
+        p = k
+        big = abs(LU[k, k])
+        for i in range(k + 1, n):
+            if abs(LU[i, k]) > big:
+                big = abs(LU[i, k])
+                p = i
+        if p != k:
+            for j in range(n):
+                LU[k, j], LU[p, j] = LU[p, j], LU[k, j]
+            perm[k], perm[p] = perm[p], perm[k]
+        for i in range(k + 1, n):
+            LU[i, k] /= LU[k, k]
+            for j in range(k + 1, n):
+                LU[i, j] -= LU[i, k] * LU[k, j]
+    # U = D⁻¹ (HT − g)
+    y = work[R_TMP2]
+    for i in range(n):
+        r = int(perm[i])
+        s = h_e[r] * e[r] + h_ed[r] * ed[r] - g[r]  # (HT − g)_r   (3.19)
+        for k in range(i):
+            s -= LU[i, k] * y[k]
+        y[i] = s
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= LU[i, k] * U[k]
+        U[i] = s / LU[i, i]
+    # x = D1E0ᵀ L
+    for j in range(n):
+        s = 0.0
+        for i in range(n):
+            s += D[i, j] * (ed[i] - sigma[i] * e[i]) * lscale[i]
+        x[j] = s
+    return OK
+
+
 @nb.njit(cache=True, inline="always")
 def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
     """One control step up to the RNEA call. Returns a code (:data:`OK` = 0)."""
@@ -226,6 +302,13 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
         U[i] = g[i] - HT  # U = D1E0⁻¹(HT − g), D1E0 = −I
         normU2 += U[i] * U[i]
         x[i] = -(ed[i] - sigma[i] * e[i]) * lscale[i]  # x = D1E0ᵀ L, L_i = (ė_i − σ_i e_i)/(θ_i² ω_i²)
+    if sc[S_ERR] == ERR_GIVEN:
+        code = _general_jacobian(work, sc, n)
+        if code != OK:
+            return code
+        normU2 = 0.0
+        for i in range(n):
+            normU2 += U[i] * U[i]
     if law == LAW_CT:  # K1 alone (3.26)
         for i in range(n):
             acc[i] = U[i]
@@ -327,9 +410,11 @@ def workspace(n: int, block_ends=None) -> tuple[np.ndarray, np.ndarray, np.ndarr
         n: Number of degrees of freedom.
         block_ends: End index of each diagonal block of M̂ (default: one block).
     """
-    buf = np.zeros(NSCALARS + (ROWS + 2 * n) * n)
+    rows = ROWS + NBLOCK_ROWS * n
+    buf = np.zeros(NSCALARS + rows * n)
     buf[S_N] = n
-    sc, work = buf[:NSCALARS], buf[NSCALARS:].reshape(ROWS + 2 * n, n)
+    sc, work = buf[:NSCALARS], buf[NSCALARS:].reshape(rows, n)
+    sc[S_COND_LIMIT] = np.inf
     ends = [n] if block_ends is None else list(block_ends)
     sc[S_NBLOCKS] = len(ends)
     work[R_BLOCK, : len(ends)] = ends
@@ -341,7 +426,7 @@ def step_plain(q, v, yd, yd_dot, yd_ddot, buf):
     """Computed torque or Φ = I: everything up to the RNEA call. Returns a code (0 = OK)."""
     n = int(buf[S_N])
     sc = buf[:NSCALARS]
-    work = buf[NSCALARS:].reshape((ROWS + 2 * n, n))
+    work = buf[NSCALARS:].reshape((ROWS + NBLOCK_ROWS * n, n))
     return _law(q, v, yd, yd_dot, yd_ddot, work[:1], work, sc)
 
 
@@ -352,5 +437,5 @@ def step_with_m(q, v, yd, yd_dot, yd_ddot, M, buf):
     if M.shape[0] != n or M.shape[1] != n:
         return BAD_SIZE + 0
     sc = buf[:NSCALARS]
-    work = buf[NSCALARS:].reshape((ROWS + 2 * n, n))
+    work = buf[NSCALARS:].reshape((ROWS + NBLOCK_ROWS * n, n))
     return _law(q, v, yd, yd_dot, yd_ddot, M, work, sc)

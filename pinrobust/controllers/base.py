@@ -15,13 +15,23 @@ import numpy as np
 import pinocchio as pin
 
 from ..error_functions import ErrorFunction, JointSpaceError
-from ..exceptions import InvalidParameterError, NonFiniteError, ShapeError, broadcast_parameter
+from ..exceptions import (
+    InvalidParameterError,
+    NonFiniteError,
+    ShapeError,
+    SingularErrorJacobianError,
+    broadcast_parameter,
+)
 from ..robot import Robot
 from . import _kernel as K
 
 __all__ = ["Controller", "TrackingController", "StepTerms"]
 
 _ARG_NAMES = ("q", "v", "yd", "yd_dot", "yd_ddot")
+
+#: Default largest condition number of D1E0 a step accepts. Near a singularity
+#: the torque grows like κ₂(D1E0); 1e3 stops well before it is unbounded.
+DEFAULT_COND_LIMIT = 1e3
 
 # bound once: a module attribute lookup per call is measurable at this scale
 _rnea = pin.rnea
@@ -145,15 +155,26 @@ class TrackingController(Controller):
             or per error component.
         omega: Imaginary parts ``ω_i > 0`` [rad/s], scalar or per component.
         error: Tracking-error function (default: joint space, ``e = yd − q``).
+        cond_limit: Largest condition number ``κ₂(D1E0)`` accepted; past it a step
+            raises :class:`~pinrobust.SingularErrorJacobianError` instead of
+            returning a torque from a near-singular solve (Condition C.3). Only
+            error functions whose ``D1E0`` is not ``−I`` are checked.
 
     Raises:
-        InvalidParameterError: ``σ_i ≥ 0``, ``ω_i ≤ 0`` or non-finite gains.
+        InvalidParameterError: ``σ_i ≥ 0``, ``ω_i ≤ 0``, non-finite gains, ``cond_limit ≤ 1``.
         ShapeError: gains of the wrong length.
     """
 
     _law = K.LAW_CT
 
-    def __init__(self, robot: Robot, sigma=-4.0, omega=4.0, error: Optional[ErrorFunction] = None):
+    def __init__(
+        self,
+        robot: Robot,
+        sigma=-4.0,
+        omega=4.0,
+        error: Optional[ErrorFunction] = None,
+        cond_limit: float = DEFAULT_COND_LIMIT,
+    ):
         if not isinstance(robot, Robot):
             raise InvalidParameterError(
                 f"robot must be a pinrobust Robot (from pinrobust.load_robot), got {type(robot).__name__}"
@@ -190,12 +211,17 @@ class TrackingController(Controller):
         self._t = 0.0
         if isinstance(self.error, JointSpaceError) and robot.euclidean:
             self._sc[K.S_ERR] = K.ERR_JOINT
-            self._general_error = False
         elif self.error.minus_identity:
             self._sc[K.S_ERR] = K.ERR_GIVEN_MINUS_I
-            self._general_error = False
         else:
-            self._general_error = True
+            self._sc[K.S_ERR] = K.ERR_GIVEN
+        if not (isinstance(cond_limit, (int, float)) and cond_limit > 1):
+            raise InvalidParameterError(
+                f"cond_limit must be a number > 1 (largest accepted condition number of D1E0), got {cond_limit!r}"
+            )
+        self.cond_limit = float(cond_limit)
+        self._sc[K.S_COND_LIMIT] = self.cond_limit
+        self._D = w[K.ROWS + 2 * n : K.ROWS + 3 * n]
         self._sc[K.S_LAW] = self._law
         self._psi_callable = None
         self._last = StepTerms(self)
@@ -203,7 +229,7 @@ class TrackingController(Controller):
 
     def _select_mode(self) -> None:
         """Pick the step's entry: 0 kernel alone, 1 CRBA + kernel, 2 checked path."""
-        checked = self._psi_callable is not None or self._general_error or self._sc[K.S_ERR] != K.ERR_JOINT
+        checked = self._psi_callable is not None or self._sc[K.S_ERR] != K.ERR_JOINT
         self._mode = 2 if checked else (1 if self._law == K.LAW_CHOLESKY else 0)
 
     # -- input checks -------------------------------------------------------------
@@ -230,6 +256,8 @@ class TrackingController(Controller):
     def _fail(self, code: int, args) -> None:
         """Raise the package error that explains a kernel return code."""
         self._check_inputs(*args)  # shape, dtype and finiteness, with their messages
+        if code == K.NEAR_SINGULAR:
+            raise SingularErrorJacobianError(np.asarray(args[0]), float(self._sc[K.S_COND]), self.cond_limit)
         if code == K.NOT_PD:
             raise InvalidParameterError(
                 f"the nominal mass matrix M̂(q) is not positive definite at q = {np.asarray(args[0]).tolist()}; "
@@ -280,8 +308,6 @@ class TrackingController(Controller):
         sc = self._sc
         if self._psi_callable is not None:
             sc[K.S_PSI_N] = self._psi_callable(q, v, t)
-        if self._general_error:
-            return self._general_step(q, v, yd, yd_dot, yd_ddot, t)
         x = q
         if sc[K.S_ERR] != K.ERR_JOINT:
             self._load_error(q, v, yd, yd_dot, yd_ddot)
@@ -306,11 +332,8 @@ class TrackingController(Controller):
         w[K.R_E] = err.e
         w[K.R_ED] = err.e_dot
         w[K.R_G] = err.g
-
-    def _general_step(self, q, v, yd, yd_dot, yd_ddot, t: float) -> np.ndarray:
-        raise NotImplementedError(
-            "error functions with a general D1E0 (not −I) are not supported yet (task-space issue)"
-        )
+        if not err.minus_identity:
+            self._D[:] = err.jacobian
 
     def _rnea_diag(self, q, v, a) -> np.ndarray:
         return pin.rnea(self._model, self._data_diag, q, v, a)
@@ -321,3 +344,8 @@ class TrackingController(Controller):
     @property
     def last(self) -> StepTerms:
         return self._last
+
+    @property
+    def condition_number(self) -> float:
+        """``κ₂(D1E0)`` of the last step (1 for joint space)."""
+        return 1.0 if self._sc[K.S_ERR] != K.ERR_GIVEN else float(self._sc[K.S_COND])

@@ -43,7 +43,7 @@ from ..exceptions import InvalidParameterError, StiffnessWarning, broadcast_para
 from ..robot import Robot
 from ..uncertainty import Uncertainty
 from . import _kernel as K
-from .base import TrackingController
+from .base import DEFAULT_COND_LIMIT, TrackingController
 
 __all__ = ["RobustTracking", "SAFE_GAIN_STEP"]
 
@@ -77,6 +77,7 @@ class RobustTracking(TrackingController):
             ``"exact"`` (``√λ_max(M̂)``, the default, reproducible) or
             ``"gershgorin"`` (``√(max_i Σ_j |M̂_ij|)``, a cheaper upper bound that
             gives a larger, still valid ψ).
+        cond_limit: Largest ``κ₂(D1E0)`` a step accepts (general error functions).
 
     Raises:
         InvalidParameterError: out-of-range gains, unknown ``phi``, wrong type of
@@ -94,13 +95,14 @@ class RobustTracking(TrackingController):
         phi: str = "cholesky",
         error: Optional[ErrorFunction] = None,
         phi_norm: str = "exact",
+        cond_limit: float = DEFAULT_COND_LIMIT,
     ):
         if phi not in _PHIS:
             raise InvalidParameterError(f"phi must be one of {_PHIS}, got {phi!r}")
         if phi_norm not in _PHI_NORMS:
             raise InvalidParameterError(f"phi_norm must be one of {_PHI_NORMS}, got {phi_norm!r}")
         self._law = K.LAW_IDENTITY if phi == "identity" else K.LAW_CHOLESKY
-        super().__init__(robot, sigma, omega, error)
+        super().__init__(robot, sigma, omega, error, cond_limit)
         self.theta = broadcast_parameter("theta", theta, self.m)
         if np.any(self.theta <= 0):
             raise InvalidParameterError(
@@ -160,7 +162,7 @@ class RobustTracking(TrackingController):
         last = self._last
         q = last.q if q is None else q
         psi = last.psi if psi is None else psi
-        D = self.error.jacobian
+        D = -np.eye(self.nv) if self.error.minus_identity else self._D
         if self.phi == "identity":
             PP = np.eye(self.nv)
         else:

@@ -1,0 +1,85 @@
+"""Frame-position tracking error ``e = yd − p(q)`` (spec §2, second row of the table).
+
+With this error K1 is resolved-acceleration control (Luh–Walker–Paul) and K2 its
+robust complement. ``D1E0 = −J`` (translational Jacobian, world-aligned) must be
+square, so the frame position has as many components as the robot has joints:
+3 for a 3-joint arm, or 2 (a planar point, ``axes``) for a planar 2-link arm.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from ..exceptions import FrameNotFoundError, InvalidParameterError
+from ..robot import Robot
+from .base import ErrorFunction
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class FramePosition(ErrorFunction):
+    """``e = yd − p(q)[axes]``, ``D1E0 = −J[axes]``, ``g = ÿd − (J̇ q̇)[axes]``.
+
+    ``p`` is the frame's origin in the world [m], ``J`` its world-aligned
+    translational Jacobian, and ``J̇ q̇`` Pinocchio's classical acceleration of
+    the frame at ``q̈ = 0`` (spec §2).
+
+    Args:
+        robot: The robot (its nominal model: the controller's error is computed on it).
+        frame: Name of a frame of the model (a link, joint or fixed frame).
+        axes: World axes tracked (0 = x, 1 = y, 2 = z); default ``(0, 1, 2)``.
+            Their number must equal the number of joints.
+
+    Raises:
+        FrameNotFoundError: unknown frame (the message lists close names).
+        InvalidParameterError: axes that are not distinct indices in 0..2, or a
+            number of axes different from the number of joints.
+    """
+
+    def __init__(self, robot: Robot, frame: str, axes: Optional[Sequence[int]] = None):
+        model = robot.model
+        names = [f.name for f in model.frames]
+        if frame not in names:
+            raise FrameNotFoundError(frame, names)
+        axes = (0, 1, 2) if axes is None else tuple(int(a) for a in axes)
+        if len(set(axes)) != len(axes) or not all(0 <= a <= 2 for a in axes) or not axes:
+            raise InvalidParameterError(f"axes must be distinct world axes among 0 (x), 1 (y), 2 (z), got {axes}")
+        if len(axes) != robot.nv:
+            raise InvalidParameterError(
+                f"frame position on axes {axes} has {len(axes)} components but {robot.name!r} has "
+                f"{robot.nv} joints: D1E0 must be square and nonsingular (Condition C.3). Lock joints "
+                f"(e.g. load_robot('ur5', locked_joints=[wrist joints])) or choose {robot.nv} axes"
+            )
+        super().__init__(len(axes), robot.nv)
+        self.robot = robot
+        self.frame = frame
+        self.frame_id = model.getFrameId(frame)
+        self.axes = axes
+        self._model = model
+        self._data = robot.create_data()
+        self._zero = np.zeros(robot.nv)
+        self._idx = np.array(axes)
+
+    def evaluate(self, q, v, yd, yd_dot, yd_ddot) -> None:
+        model, data, fid, idx = self._model, self._data, self.frame_id, self._idx
+        pin.computeJointJacobians(model, data, q)
+        pin.forwardKinematics(model, data, q, v, self._zero)  # velocities and q̈ = 0 accelerations
+        pin.updateFramePlacement(model, data, fid)
+        p = data.oMf[fid].translation
+        J = pin.getFrameJacobian(model, data, fid, _LWA)[:3][idx]
+        jdqd = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
+        np.subtract(yd, p[idx], out=self.e)  # e = yd − p(q)
+        np.subtract(yd_dot, J @ v, out=self.e_dot)  # ė = ẏd − J q̇
+        np.negative(J, out=self.jacobian)  # D1E0 = −J
+        np.subtract(yd_ddot, jdqd[idx], out=self.g)  # g = ÿd − J̇ q̇
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        """``p(q)[axes]`` [m]: where the frame is (a new array)."""
+        pin.framesForwardKinematics(self._model, self._data, q)
+        return self._data.oMf[self.frame_id].translation[self._idx].copy()
+
+    def __repr__(self) -> str:
+        return f"FramePosition({self.robot.name!r}, frame={self.frame!r}, axes={self.axes})"

@@ -1,0 +1,201 @@
+"""Task-space tracking: frame-position errors, resolved acceleration, singularities, references."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import pinrobust as pr
+from conftest import assert_close
+from oracle import general_form
+from pinrobust.error_functions import ErrorFunction
+
+UR5_WRIST = ["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]
+TALOS_WRIST = ["arm_left_4_joint", "arm_left_5_joint", "arm_left_6_joint", "arm_left_7_joint"]
+SIGMA, OMEGA = -4.0, 4.0
+
+#: Central differences: ė and D1E0 use h = 1e-6 (truncation ~1e-12, rounding ~1e-10);
+#: g uses a second difference with h = 1e-4 (truncation ~1e-8, rounding ε/h² ~ 2e-8).
+#: A correct implementation stays below ~1e-7; a missing or wrong term is O(1e-2) or more.
+FD_TOL = 1e-6
+
+
+@pytest.fixture(scope="module")
+def ur5_3():
+    return pr.load_robot("ur5", locked_joints=UR5_WRIST)
+
+
+@pytest.fixture(scope="module")
+def talos_3():
+    return pr.load_robot("talos_arm", locked_joints=TALOS_WRIST)
+
+
+def q_start(robot):
+    return np.array(robot.q0) + np.array([0.2, -0.8, 1.2])[: robot.nv]
+
+
+def test_fd_checks_on_three_robots(ur5_3, talos_3, robots):
+    arm = robots["planar_2link"]
+    cases = [
+        (pr.FramePosition(ur5_3, "ee_link"), ur5_3, q_start(ur5_3)),
+        (pr.FramePosition(talos_3, "arm_left_4_link"), talos_3, np.array([0.4, 0.3, -0.5])),
+        (pr.FramePosition(arm, "tool", axes=(0, 2)), arm, np.array([0.3, 0.8])),
+    ]
+    for err, robot, q in cases:
+        report = pr.check_error_function(err, robot, err.position(q), q_center=q, samples=25)
+        assert report.ok(FD_TOL), (err, str(report))
+
+
+class MissingDrift(ErrorFunction):
+    """A wrong user error function: forgets the J̇ q̇ term of g."""
+
+    def __init__(self, inner):
+        super().__init__(inner.size, inner.jacobian.shape[1])
+        self.inner = inner
+
+    def evaluate(self, q, v, yd, yd_dot, yd_ddot):
+        self.inner.evaluate(q, v, yd, yd_dot, yd_ddot)
+        self.e[:], self.e_dot[:], self.jacobian[:] = self.inner.e, self.inner.e_dot, self.inner.jacobian
+        self.g[:] = yd_ddot
+
+
+def test_fd_check_catches_a_wrong_drift_term(ur5_3):
+    err = MissingDrift(pr.FramePosition(ur5_3, "ee_link"))
+    report = pr.check_error_function(err, ur5_3, err.inner.position(q_start(ur5_3)), q_center=q_start(ur5_3))
+    assert report.e_dot < FD_TOL and report.jacobian < FD_TOL
+    assert report.g > 1e-3 and not report.ok(FD_TOL)
+
+
+@pytest.mark.parametrize("phi", ["identity", "cholesky"])
+def test_task_space_law_matches_general_form(ur5_3, rng, phi):
+    fp = pr.FramePosition(ur5_3, "ee_link")
+    law = pr.RobustTracking(ur5_3, [-3.0, -4.0, -5.0], 4.0, [0.02, 0.05, 0.1], pr.Uncertainty(0.3, 2.0),
+                            phi=phi, error=fp)
+    for _ in range(50):
+        q = q_start(ur5_3) + rng.normal(0, 0.3, 3)
+        v = rng.normal(0, 1, 3)
+        p = fp.position(q)
+        yd, yd_dot, yd_ddot = p + rng.normal(0, 10 ** rng.uniform(-5, -2), 3), rng.normal(0, 0.1, 3), rng.normal(0, 1, 3)
+        u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
+        fp.evaluate(q, v, yd, yd_dot, yd_ddot)
+        u_ref, k1, k2, W, psi = general_form(
+            ur5_3.model, q, v, fp.e.copy(), fp.e_dot.copy(), fp.jacobian.copy(), fp.g.copy(),
+            [-3.0, -4.0, -5.0], [4.0] * 3, [0.02, 0.05, 0.1], 0.3, 2.0, phi,
+        )
+        assert_close(u, u_ref, rtol=0, atol=1e-9 * np.linalg.norm(u_ref), what="u (task space)")
+        assert_close(law.last.k1, k1, rtol=0, atol=1e-9 * np.linalg.norm(k1), what="K1 (resolved acceleration)")
+        assert 1 <= law.condition_number < 1e3
+
+
+def circle_for(robot, fp, q0, radius=0.08):
+    p0 = fp.position(q0)
+    return pr.Circle(p0 - np.array([radius, 0, 0])[: fp.size], radius, 0.3)
+
+
+def test_exact_model_task_space_obeys_2_25(ur5_3):
+    fp = pr.FramePosition(ur5_3, "ee_link")
+    q0 = q_start(ur5_3)
+    ref = circle_for(ur5_3, fp, q0)
+    unc = pr.Uncertainty.from_scaling(ur5_3, (0.8, 1.25))
+    theta = pr.tune_theta(ur5_3, 5000.0, ref, unc, SIGMA, OMEGA, error=fp, q0=q0).theta
+    for law in (pr.ComputedTorque(ur5_3, SIGMA, OMEGA, error=fp),
+                pr.RobustTracking(ur5_3, SIGMA, OMEGA, theta, unc, error=fp)):
+        res = pr.simulate(ur5_3, law, ref, q0=q0, duration=3.0, dt=2e-4, monitor_every=0)
+        assert res.stopped is None
+        assert res.exact_bound_held, np.max(res.error_norm / res.exact_bound)
+        assert res.error_norm[-1] < 1e-3 * np.max(res.error_norm)  # e(0) = 0, ė(0) ≠ 0
+
+
+def test_perturbed_task_space_obeys_2_24(ur5_3):
+    fp = pr.FramePosition(ur5_3, "ee_link")
+    q0 = q_start(ur5_3)
+    ref = circle_for(ur5_3, fp, q0)
+    lo, hi = 0.8, 1.3
+    unc = pr.Uncertainty.from_scaling(ur5_3, (lo, hi))
+    theta = pr.tune_theta(ur5_3, 5000.0, ref, unc, SIGMA, OMEGA, error=fp, q0=q0).theta
+    for seed in range(5):
+        plant = pr.perturb_inertia(ur5_3, scale=(lo, hi), seed=seed)
+        law = pr.RobustTracking(ur5_3, SIGMA, OMEGA, theta, unc, error=fp)
+        res = pr.simulate(plant, law, ref, q0=q0, duration=3.0, dt=2e-4, monitor_every=5)
+        s = res.summary()
+        assert res.assumptions_held and res.resolved and res.bound_held and res.component_bound_held, s
+        assert res.verdict == "held"
+        ct = pr.simulate(plant, pr.ComputedTorque(ur5_3, SIGMA, OMEGA, error=fp), ref, q0=q0, duration=3.0, dt=2e-4)
+        assert res.ultimate_error < ct.ultimate_error
+
+
+def test_driving_into_a_singularity_raises_instead_of_huge_torques(robots):
+    arm = robots["planar_2link"]
+    fp = pr.FramePosition(arm, "tool", axes=(0, 2))
+    law = pr.RobustTracking(arm, SIGMA, OMEGA, 0.5, pr.Uncertainty(0.1, 1.0), error=fp, cond_limit=200.0)
+    q = np.array([0.3, 1e-3])  # elbow almost straight: J nearly rank 1
+    with pytest.raises(pr.SingularErrorJacobianError, match=r"D1E0 is near-singular at q = \[.*\]: condition number .* exceeds the limit 200") as info:
+        law.torque(q, np.zeros(2), fp.position(q), np.zeros(2), np.zeros(2))
+    assert info.value.condition_number > 200 and np.array_equal(info.value.q, q)
+
+
+def test_simulation_stops_cleanly_at_a_singularity(robots):
+    arm = robots["planar_2link"]
+    fp = pr.FramePosition(arm, "tool", axes=(0, 2))
+    q0 = np.array([0.3, 0.9])
+    p0 = fp.position(q0)
+    # a straight line outwards past the arm's reach (2 m): the elbow must straighten
+    goal = p0 / np.linalg.norm(p0) * 2.3
+    ref = pr.Quintic(p0, goal, duration=2.0)
+    law = pr.ComputedTorque(arm, SIGMA, OMEGA, error=fp, cond_limit=100.0)
+    res = pr.simulate(arm, law, ref, q0=q0, duration=3.0, dt=1e-3)
+    assert res.stopped is not None and "SingularErrorJacobianError" in res.stopped
+    assert isinstance(res.stop_error, pr.SingularErrorJacobianError)
+    assert res.stop_error.condition_number > 100
+    assert 0 < len(res.t) < 3000  # the data up to the stop is kept
+    assert np.all(np.isfinite(res.u)) and np.max(np.abs(res.u)) < 1e4
+
+
+@pytest.mark.parametrize(
+    "kwargs, error, message",
+    [
+        (dict(frame="ee_lnk"), pr.FrameNotFoundError, r"frame 'ee_lnk' is not in the model; close names: \['ee_link'"),
+        (dict(frame="ee_link", axes=(0, 2)), pr.InvalidParameterError, r"has 2 components but 'ur5' has 3 joints"),
+        (dict(frame="ee_link", axes=(0, 0, 1)), pr.InvalidParameterError, r"axes must be distinct world axes"),
+    ],
+)
+def test_bad_frame_position_arguments(ur5_3, kwargs, error, message):
+    with pytest.raises(error, match=message):
+        pr.FramePosition(ur5_3, **kwargs)
+
+
+def test_full_ur5_refuses_a_3d_position_error(ur5):
+    with pytest.raises(pr.InvalidParameterError, match=r"has 3 components but 'ur5' has 6 joints.*Condition C.3"):
+        pr.FramePosition(ur5, "ee_link")
+
+
+@pytest.mark.parametrize(
+    "ref",
+    [
+        pr.Circle([0.1, 0.2, 0.3], 0.05, 0.4, u=[1, 1, 0], w=[0, 0, 1], phase=0.3),
+        pr.Quintic([0.0, 1.0], [0.5, -1.0], duration=1.5, t0=0.2),
+        pr.Sinusoid([0.1, 0.2], amplitude=[0.3, 0.1], frequency=[0.5, 1.0]),
+    ],
+)
+def test_reference_derivatives_match_finite_differences(ref):
+    h = 1e-5
+    for t in (0.1, 0.5, 0.9, 1.3, 1.69):
+        y, yd, ydd = ref(t)
+        assert_close(yd, (ref(t + h)[0] - ref(t - h)[0]) / (2 * h), rtol=1e-6, atol=1e-8, what="ẏd")
+        assert_close(ydd, (ref(t + h)[1] - ref(t - h)[1]) / (2 * h), rtol=1e-6, atol=1e-6, what="ÿd")
+
+
+def test_quintic_rests_at_both_ends():
+    ref = pr.Quintic([0.0, 1.0], [0.5, -1.0], duration=1.5, t0=0.2)
+    for t, where in ((0.0, [0.0, 1.0]), (0.2, [0.0, 1.0]), (1.7, [0.5, -1.0]), (5.0, [0.5, -1.0])):
+        y, yd, ydd = ref(t)
+        np.testing.assert_allclose(y, where, atol=1e-15)
+        np.testing.assert_allclose(yd, 0, atol=1e-15)
+        np.testing.assert_allclose(ydd, 0, atol=1e-12)
+
+
+def test_circle_stays_on_its_circle():
+    ref = pr.Circle([0.1, 0.2, 0.3], 0.05, 0.4, u=[1, 1, 0], w=[0, 0, 1])
+    for t in np.linspace(0, 3, 7):
+        assert np.linalg.norm(ref(t)[0] - ref.center) == pytest.approx(0.05, rel=1e-12)

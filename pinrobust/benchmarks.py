@@ -198,9 +198,50 @@ def bench_step(robot: Robot, rounds: int = 15, block: int = 2000, sigma=-4.0, om
                 "ratio": float(np.median(vals / ref)),
             }
         )
-    rows.append({"method": "pinrobust task-space law", "us_median": None, "ratio": None,
-                 "note": "not implemented yet (task-space issue)"})
     return {"robot": robot.name, "nv": robot.nv, "rows": rows, "notes": notes}
+
+
+def bench_frame_step(rounds: int = 15, block: int = 2000) -> dict:
+    """Frame-position robust step on the 3-joint UR5 (wrist locked) vs 2.5 × reference + Jacobian call."""
+    from .error_functions import FramePosition
+
+    robot = load_robot("ur5", locked_joints=["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"])
+    fp = FramePosition(robot, "ee_link")
+    model, data = robot.model, robot.create_data()
+    fid = fp.frame_id
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    states = _States.random(robot, 64, seed=4)
+    states.yd = [fp.position(q) + 1e-3 for q in states.q]
+
+    def reference(q, v, yd, yd_dot, yd_ddot):
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, v)
+
+    def jacobian(q, v, yd, yd_dot, yd_ddot):
+        pin.computeFrameJacobian(model, data, q, fid, lwa)
+
+    unc = Uncertainty(0.3, 2.0)
+    methods = {
+        "reference": reference,
+        "jacobian": jacobian,
+        "FramePosition.evaluate": lambda q, v, yd, yd_dot, yd_ddot: fp.evaluate(q, v, yd, yd_dot, yd_ddot),
+        "robust Φ = I": RobustTracking(robot, -4.0, 4.0, 0.1, unc, phi="identity", error=fp).torque,
+        "robust Φ = Cholesky": RobustTracking(robot, -4.0, 4.0, 0.1, unc, phi="cholesky", error=fp).torque,
+    }
+    for f in methods.values():
+        _time_block(f, states, 200)
+    samples = {k: [] for k in methods}
+    for _ in range(rounds):
+        for name, f in methods.items():
+            samples[name].append(_time_block(f, states, block))
+    med = {k: float(np.median(v)) for k, v in samples.items()}
+    budget = 2.5 * med["reference"] + med["jacobian"]
+    return {
+        "robot": "ur5 (wrist locked, 3 joints), frame ee_link",
+        "us": med,
+        "budget_us": budget,
+        "ratio_to_budget": {k: med[k] / budget for k in ("robust Φ = I", "robust Φ = Cholesky")},
+    }
 
 
 def bench_latency(robot: Robot, n: int = 200_000, phi: str = "identity") -> dict:
@@ -353,6 +394,8 @@ def run_benchmarks(
         loaded[name] = load_robot(name, **kw)
         log(f"step cost: {name}")
         results["steps"].append(bench_step(loaded[name], rounds=rounds, block=block))
+    log("step cost: frame position (ur5, wrist locked)")
+    results["frame_step"] = bench_frame_step(rounds=rounds, block=block)
     first = loaded[next(iter(loaded))]
     for phi in ("identity", "cholesky"):
         log(f"latency: {first.name}, {phi}")
@@ -374,6 +417,12 @@ def run_benchmarks(
                               else r.get("note", "—")] for r in s["rows"]]))
         if s["notes"].get("mujoco"):
             md.append(f"\npeer: {s['notes']['mujoco']}")
+    fs = results["frame_step"]
+    md.append(f"\n**Frame-position law**, {fs['robot']}: µs per step, and ratio to the budget "
+              f"2.5 × reference + one `computeFrameJacobian` = {fs['budget_us']:.2f} µs")
+    md.append(_md_table(["method", "µs", "ratio to budget"],
+                        [[k, _f(v), _f(fs["ratio_to_budget"].get(k)) if k in fs["ratio_to_budget"] else "—"]
+                         for k, v in fs["us"].items()]))
     md.append("\n**Latency per step** (GC disabled; µs)")
     md.append(_md_table(["robot", "Φ", "p50", "p99", "p99.9", "max", "p99/p50", "ref p50"],
                         [[l["robot"], l["phi"], _f(l["step_us"]["p50"]), _f(l["step_us"]["p99"]),

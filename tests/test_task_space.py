@@ -199,3 +199,20 @@ def test_circle_stays_on_its_circle():
     ref = pr.Circle([0.1, 0.2, 0.3], 0.05, 0.4, u=[1, 1, 0], w=[0, 0, 1])
     for t in np.linspace(0, 3, 7):
         assert np.linalg.norm(ref(t)[0] - ref.center) == pytest.approx(0.05, rel=1e-12)
+
+
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")
+@pytest.mark.parametrize("phi", ["identity", "cholesky"])
+def test_task_space_bad_inputs_have_messages(ur5_3, phi):
+    fp = pr.FramePosition(ur5_3, "ee_link")
+    law = pr.RobustTracking(ur5_3, uncertainty=pr.Uncertainty(0.1, 1.0), phi=phi, error=fp)
+    q = q_start(ur5_3)
+    z = np.zeros(3)
+    bad = q.copy()
+    bad[1] = np.nan
+    with pytest.raises(pr.NonFiniteError, match=r"q must be finite, but entries \[1\] are \[nan\]"):
+        law.torque(bad, z, fp.position(q), z, z)
+    with pytest.raises(pr.ShapeError, match=r"q has shape \(2,\), expected \(3,\)"):
+        law.torque(q[:2], z, fp.position(q), z, z)
+    with pytest.raises(pr.NonFiniteError, match=r"yd_ddot must be finite"):
+        law.torque(q, z, fp.position(q), z, np.array([0.0, np.inf, 0.0]))

@@ -228,9 +228,16 @@ class TrackingController(Controller):
         self._select_mode()
 
     def _select_mode(self) -> None:
-        """Pick the step's entry: 0 kernel alone, 1 CRBA + kernel, 2 checked path."""
-        checked = self._psi_callable is not None or self._sc[K.S_ERR] != K.ERR_JOINT
-        self._mode = 2 if checked else (1 if self._law == K.LAW_CHOLESKY else 0)
+        """Pick the step's entry: 0 kernel alone, 1 CRBA + kernel, 3 error function + kernel, 2 checked path."""
+        w = self._work
+        self._eval_into = self.error.evaluate_into
+        self._err_out = (w[K.R_E], w[K.R_ED], self._D, w[K.R_G])
+        if self._psi_callable is not None or not self.robot.euclidean:
+            self._mode = 2
+        elif self._sc[K.S_ERR] != K.ERR_JOINT:
+            self._mode = 3
+        else:
+            self._mode = 1 if self._law == K.LAW_CHOLESKY else 0
 
     # -- input checks -------------------------------------------------------------
     def _check_shapes(self, q, v, yd, yd_dot, yd_ddot) -> None:
@@ -288,6 +295,12 @@ class TrackingController(Controller):
                 code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
             elif mode == 1:
                 code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
+            elif mode == 3:  # error function evaluated in Python, checked by the kernel
+                self._eval_into(q, v, yd, yd_dot, yd_ddot, *self._err_out)
+                if self._law == K.LAW_CHOLESKY:
+                    code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
+                else:
+                    code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
             else:
                 return self._torque_checked(q, v, yd, yd_dot, yd_ddot, t)
         except (TypeError, ValueError, RuntimeError):
@@ -303,7 +316,13 @@ class TrackingController(Controller):
         return u
 
     def _torque_checked(self, q, v, yd, yd_dot, yd_ddot, t: float) -> np.ndarray:
-        """The step with Python-side checks: state-dependent ψ̄_N, continuous joints, general E0."""
+        """The step with a Python-side error function, state-dependent ψ̄_N or continuous joints.
+
+        (With a constant ψ̄_N on a Euclidean robot, :meth:`torque` runs the error
+        function itself and lets the kernel check the inputs: NaNs the error
+        function propagates are caught there, shape errors it raises are
+        re-diagnosed.)
+        """
         self._check_inputs(q, v, yd, yd_dot, yd_ddot)
         sc = self._sc
         if self._psi_callable is not None:
@@ -326,14 +345,8 @@ class TrackingController(Controller):
 
     def _load_error(self, q, v, yd, yd_dot, yd_ddot) -> None:
         """Evaluate a non-kernel error function into the workspace (``ERR_GIVEN_*``)."""
-        err = self.error
-        err.evaluate(q, v, yd, yd_dot, yd_ddot)
         w = self._work
-        w[K.R_E] = err.e
-        w[K.R_ED] = err.e_dot
-        w[K.R_G] = err.g
-        if not err.minus_identity:
-            self._D[:] = err.jacobian
+        self.error.evaluate_into(q, v, yd, yd_dot, yd_ddot, w[K.R_E], w[K.R_ED], self._D, w[K.R_G])
 
     def _rnea_diag(self, q, v, a) -> np.ndarray:
         return pin.rnea(self._model, self._data_diag, q, v, a)

@@ -63,6 +63,18 @@ class ErrorFunction(abc.ABC):
                 shape ``(m,)`` each.
         """
 
+    def evaluate_into(self, q, v, yd, yd_dot, yd_ddot, e, e_dot, jacobian, g) -> None:
+        """Like :meth:`evaluate`, but write into the given arrays (the controller's workspace).
+
+        The default evaluates into this object's buffers and copies; subclasses
+        on a hot path override it to write directly.
+        """
+        self.evaluate(q, v, yd, yd_dot, yd_ddot)
+        e[:] = self.e
+        e_dot[:] = self.e_dot
+        jacobian[:] = self.jacobian
+        g[:] = self.g
+
     def error(self, q: np.ndarray, yd: np.ndarray) -> np.ndarray:
         """``E0(q, yd)`` alone (a new array); used by finite-difference checks."""
         zeros_v = np.zeros(self.jacobian.shape[1])

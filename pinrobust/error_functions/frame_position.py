@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from typing import Optional, Sequence
 
+import numba as nb
 import numpy as np
 import pinocchio as pin
 
@@ -18,6 +19,29 @@ from ..robot import Robot
 from .base import ErrorFunction
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_fk = pin.forwardKinematics
+_jacobians = pin.computeJointJacobians
+_place = pin.updateFramePlacement
+_jac = pin.getFrameJacobian
+_acc = pin.getFrameClassicalAcceleration
+
+
+_V = "f8[::1]"
+
+
+@nb.njit(f"void({_V}, f8[:, :], {_V}, {_V}, {_V}, {_V}, {_V}, i8[::1], {_V}, {_V}, f8[:, ::1], {_V})", cache=True)
+def _finish(p, J6, acc, v, yd, yd_dot, yd_ddot, idx, e, e_dot, jac, g):
+    """e = yd − p[idx], ė = ẏd − J q̇, D1E0 = −J, g = ÿd − (J̇q̇)[idx]."""
+    m, n = idx.size, v.size
+    for r in range(m):
+        a = idx[r]
+        e[r] = yd[r] - p[a]
+        s = 0.0
+        for j in range(n):
+            s += J6[a, j] * v[j]
+            jac[r, j] = -J6[a, j]
+        e_dot[r] = yd_dot[r] - s
+        g[r] = yd_ddot[r] - acc[a]
 
 
 class FramePosition(ErrorFunction):
@@ -61,20 +85,19 @@ class FramePosition(ErrorFunction):
         self._model = model
         self._data = robot.create_data()
         self._zero = np.zeros(robot.nv)
-        self._idx = np.array(axes)
+        self._idx = np.array(axes, dtype=np.int64)
 
     def evaluate(self, q, v, yd, yd_dot, yd_ddot) -> None:
-        model, data, fid, idx = self._model, self._data, self.frame_id, self._idx
-        pin.computeJointJacobians(model, data, q)
-        pin.forwardKinematics(model, data, q, v, self._zero)  # velocities and q̈ = 0 accelerations
-        pin.updateFramePlacement(model, data, fid)
-        p = data.oMf[fid].translation
-        J = pin.getFrameJacobian(model, data, fid, _LWA)[:3][idx]
-        jdqd = pin.getFrameClassicalAcceleration(model, data, fid, _LWA).linear
-        np.subtract(yd, p[idx], out=self.e)  # e = yd − p(q)
-        np.subtract(yd_dot, J @ v, out=self.e_dot)  # ė = ẏd − J q̇
-        np.negative(J, out=self.jacobian)  # D1E0 = −J
-        np.subtract(yd_ddot, jdqd[idx], out=self.g)  # g = ÿd − J̇ q̇
+        self.evaluate_into(q, v, yd, yd_dot, yd_ddot, self.e, self.e_dot, self.jacobian, self.g)
+
+    def evaluate_into(self, q, v, yd, yd_dot, yd_ddot, e, e_dot, jacobian, g) -> None:
+        model, data, fid = self._model, self._data, self.frame_id
+        _fk(model, data, q, v, self._zero)  # placements, velocities, accelerations at q̈ = 0
+        _jacobians(model, data)  # joint Jacobians from those placements
+        p = _place(model, data, fid).translation
+        J6 = _jac(model, data, fid, _LWA)
+        acc = _acc(model, data, fid, _LWA).linear  # J̇ q̇ (classical, world-aligned)
+        _finish(p, J6, acc, v, yd, yd_dot, yd_ddot, self._idx, e, e_dot, jacobian, g)
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """``p(q)[axes]`` [m]: where the frame is (a new array)."""

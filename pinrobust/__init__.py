@@ -14,7 +14,16 @@ guarantee of Theorem 2.1 in :mod:`pinrobust.guarantee`. Visualisation helpers
 are not imported here (meshcat and matplotlib are optional extras).
 """
 
-from .controllers import SAFE_GAIN_STEP, ComputedTorque, Controller, RobustTracking, StepTerms
+from .controllers import (
+    SAFE_GAIN_STEP,
+    ComputedTorque,
+    Controller,
+    HighGain,
+    PDGravity,
+    RobustTracking,
+    SlidingMode,
+    StepTerms,
+)
 from .error_functions import ErrorFunction, FDReport, FramePosition, JointSpaceError, check_error_function
 from .exceptions import (
     FloatingBaseError,
@@ -65,6 +74,9 @@ __all__ = [
     "Controller",
     "ComputedTorque",
     "RobustTracking",
+    "SlidingMode",
+    "HighGain",
+    "PDGravity",
     "StepTerms",
     "SAFE_GAIN_STEP",
     "Guarantee",

@@ -135,6 +135,38 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def run_comparison(out_dir: str = "bench/results", quick: bool = False, duration: float = 3.0,
+                   log=lambda m: print(m, flush=True)) -> list:
+    """Run the controller comparison and write comparison.md / .json / .png into ``out_dir``."""
+    import json
+    from pathlib import Path
+
+    from .studies import comparison_markdown, comparison_plot, controller_comparison
+
+    kw = dict(robots=("ur5",), levels=("exact", "±30 %"), rates=(None, 1000.0)) if quick else {}
+    rows = controller_comparison(duration=duration, log=log, **kw)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    header = (
+        f"Controller comparison{' (quick grid)' if quick else ''}: {duration} s, sinusoid 0.3 rad at 0.3 Hz, "
+        f"start 0.05 rad off, poles −4 ± 4j for all, torques clipped to the URDF effort limits, "
+        f"statistics after t = 1 s. Command: `pinrobust compare{' --quick' if quick else ''}`.\n\n"
+    )
+    (out / "comparison.md").write_text(header + comparison_markdown(rows))
+    (out / "comparison.json").write_text(json.dumps([r.as_dict() for r in rows], indent=2))
+    try:
+        comparison_plot(rows, out / "comparison.png")
+    except ImportError:
+        log("matplotlib is not installed: no plot (pip install pinrobust[plot])")
+    log(f"wrote {out / 'comparison.md'}")
+    return rows
+
+
+def _cmd_compare(args: argparse.Namespace) -> int:
+    run_comparison(args.out, quick=args.quick, duration=args.duration)
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .benchmarks import run_benchmarks
 
@@ -163,6 +195,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--quick", action="store_true", help="smoke run: fewer rounds, noisier numbers")
     bench.add_argument("--out", default="bench/results", help="results folder (default bench/results)")
     bench.set_defaults(func=_cmd_bench)
+    compare = sub.add_parser("compare", help="PD, computed torque, sliding mode, high gain and Ha–Gilbert side by side")
+    compare.add_argument("--quick", action="store_true", help="reduced grid (UR5, exact and ±30 %%, continuous and 1 kHz)")
+    compare.add_argument("--duration", type=float, default=3.0, help="simulated time per run [s] (default 3)")
+    compare.add_argument("--out", default="bench/results", help="results folder (default bench/results)")
+    compare.set_defaults(func=_cmd_compare)
     return parser
 
 

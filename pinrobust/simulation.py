@@ -268,6 +268,7 @@ def simulate(
     gain_every: int = 50,
     record_terms: bool = True,
     warn: bool = True,
+    torque_limit=None,
 ) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
@@ -288,6 +289,10 @@ def simulate(
         gain_every: Evaluate ``gain × h`` every this many steps (0: never).
         record_terms: Record ``K1``/``K2`` separately (one extra RNEA per step for Φ = I).
         warn: Emit a :class:`StiffnessWarning` when the run does not resolve the law.
+        torque_limit: Actuator saturation applied to every torque the plant gets:
+            ``None`` (none), ``"effort"`` (the model's URDF effort limits) or a
+            bound per joint [N·m]. The theorem does not cover a saturated loop;
+            this is for comparing controllers under one torque budget.
 
     Returns:
         The :class:`SimulationResult`.
@@ -341,6 +346,17 @@ def simulate(
     sc = controller._sc
     aba = pin.aba
     torque = controller.torque
+    if torque_limit is not None:
+        lim = np.asarray(plant.model.effortLimit if isinstance(torque_limit, str) else torque_limit, dtype=float)
+        if isinstance(torque_limit, str) and torque_limit != "effort":
+            raise InvalidParameterError(f"torque_limit must be None, 'effort' or per-joint bounds, got {torque_limit!r}")
+        lim = np.broadcast_to(lim, (nv,)).copy()
+        if np.any(~(lim > 0)):
+            raise InvalidParameterError(f"torque limits must be > 0 [N·m], got {lim.tolist()}")
+        raw_torque = controller.torque
+
+        def torque(qq, vv, a, b, c, tt):
+            return np.clip(raw_torque(qq, vv, a, b, c, tt), -lim, lim)
     # reference samples at t, t + dt/2 and t + dt: rows [yd, ẏd, ÿd]
     ref0 = np.zeros((3, m))
     refh = np.zeros((3, m))

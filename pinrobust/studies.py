@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass
 from typing import Callable, Optional, Sequence
 
 import numpy as np
+import pinocchio as pin
 
 from .controllers import RobustTracking
 from .exceptions import StiffnessWarning
@@ -17,7 +18,15 @@ from .simulation import simulate
 from .tuning import tune_theta
 from .uncertainty import Uncertainty
 
-__all__ = ["SampledRow", "sampled_data_study"]
+__all__ = [
+    "SampledRow",
+    "sampled_data_study",
+    "ComparisonRow",
+    "controller_comparison",
+    "comparison_markdown",
+    "comparison_plot",
+    "fair_gains",
+]
 
 
 @dataclass
@@ -96,3 +105,198 @@ def sampled_data_study(
                 f"bound {row.ultimate_bound:8.3g}  within: {row.within_bound}")
             rows.append(row)
     return rows
+
+
+# -- controller comparison (the report's conclusion) ------------------------------------
+
+#: Tool frames where the comparison puts its payload.
+TOOL_FRAMES = {"ur5": "tool0", "panda": "panda_hand_tcp"}
+
+#: Model-error levels: name → (link scale range of the true plant, payload factor
+#: range or None). "exact" is the exact plant, but the designer declares ±10 %.
+ERROR_LEVELS = {
+    "exact": ((1.0, 1.0), None),
+    "±10 %": ((0.9, 1.1), None),
+    "±30 %": ((0.7, 1.3), None),
+    "payload 1 kg ±30 %": ((1.0, 1.0), (0.7, 1.3)),
+}
+
+CONTROLLERS = ("PD + gravity", "computed torque", "sliding mode", "high gain", "Ha–Gilbert")
+
+
+@dataclass
+class ComparisonRow:
+    """One (robot, error level, rate, controller) cell of the comparison."""
+
+    robot: str
+    level: str
+    rate: str
+    controller: str
+    rms_error: float
+    max_error: float
+    peak_torque: float
+    rms_torque: float
+    chattering: float
+    bound_held: Optional[bool]
+    stopped: Optional[str]
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+def fair_gains(robot: Robot, reference, unc: Uncertainty, theta: np.ndarray, sigma: float, omega: float,
+               duration: float, psi_margin: float = 2.0) -> dict:
+    """The tuning rule that gives every robust baseline the Ha–Gilbert law's budget.
+
+    Along the reference (as :func:`tune_theta`), with ``ψ̄ = psi_margin · max ψ`` and
+    ``m_i = max (M̂⁻¹)_ii``:
+
+    * the Ha–Gilbert law (Φ = Cholesky) has inner-layer gain
+      ``G_i = (ψ̄/γ)² m_i / (θ_i² ω²)`` on ``s_i`` and adds at most
+      ``γ⁻¹ψ̄ √m_i`` to each joint's acceleration;
+    * sliding mode gets that amplitude, ``k_i = γ⁻¹ψ̄ √m_i``, and the boundary layer
+      with the same inner gain, ``φ_i = k_i / G_i``;
+    * high gain gets the same linear gain ``κ_i = G_i`` everywhere (no saturation).
+
+    All use the poles ``σ ± jω``; the simulation clips every controller's torque to the
+    same effort limits.
+    """
+    from .tuning import _sample_states
+
+    sig = np.full(robot.nv, sigma)
+    om = np.full(robot.nv, omega)
+    model, data = robot.model, robot.create_data()
+    psi_max, minv = 0.0, np.zeros(robot.nv)
+    for t, q, v, D, U in _sample_states(robot, reference, sig, om, duration, 100, None, None):
+        M = pin.crba(model, data, q)
+        minv = np.maximum(minv, np.diag(np.linalg.inv(M)))
+        psi = unc.psi_m_factor * np.sqrt(np.linalg.eigvalsh(M)[-1]) * np.linalg.norm(U) + unc.psi_n_bar(q, v, t) / (
+            1 - unc.r0)
+        psi_max = max(psi_max, psi)
+    psi_bar = psi_margin * psi_max
+    G = (psi_bar / unc.gamma) ** 2 * minv / (theta**2 * omega**2)
+    k = psi_bar / unc.gamma * np.sqrt(minv)
+    return {"sliding_gain": k, "sliding_boundary": k / G, "high_gain": G}
+
+
+def controller_comparison(
+    robots: Sequence[str] = ("ur5", "panda"),
+    levels: Sequence[str] = tuple(ERROR_LEVELS),
+    rates: Sequence[Optional[float]] = (None, 1000.0, 2000.0, 5000.0, 10000.0),
+    duration: float = 3.0,
+    transient: float = 1.0,
+    dt: float = 1e-4,
+    sigma: float = -4.0,
+    omega: float = 4.0,
+    seed: int = 0,
+    log: Callable[[str], None] = lambda s: None,
+) -> list[ComparisonRow]:
+    """Every controller on the same plant, model error, control rate and torque budget.
+
+    Args:
+        robots: Robot names (``panda`` gets its fingers locked).
+        levels: Keys of :data:`ERROR_LEVELS`.
+        rates: Control rates [Hz] for zero-order hold; ``None`` is continuous mode.
+        duration: Simulated time [s].
+        transient: Time excluded from the error and torque statistics [s].
+        dt: Integration step [s] (every ZOH period must be a multiple of it).
+        sigma, omega: The nominal poles every controller gets.
+        seed: Seed of the true plants.
+
+    Returns:
+        One row per cell (``bound_held`` only for the Ha–Gilbert law in continuous mode).
+    """
+    from .controllers import ComputedTorque, HighGain, PDGravity, SlidingMode
+    from .plant import add_payload
+    from .robot import load_robot
+
+    rows = []
+    for name in robots:
+        kw = {"locked_joints": ["panda_finger_joint1", "panda_finger_joint2"]} if name == "panda" else {}
+        arm = load_robot(name, **kw)
+        for level in levels:
+            link_range, payload_range = ERROR_LEVELS[level]
+            nominal = add_payload(arm, TOOL_FRAMES[name], 1.0) if payload_range else arm
+            plant = perturb_inertia(nominal, scale=link_range, payload_scale=payload_range, seed=seed)
+            declared = link_range if level != "exact" else (0.9, 1.1)
+            unc = Uncertainty.from_scaling(nominal, declared, payload_scale=payload_range)
+            ref = Sinusoid(center=np.array(nominal.q0), amplitude=0.3, frequency=0.3)
+            q0 = nominal.q_from_coordinates(nominal.coordinates_from_q(nominal.q0) + 0.05)
+            for rate in rates:
+                label = "continuous" if rate is None else f"{rate / 1e3:g} kHz"
+                theta = tune_theta(nominal, 1.0 / dt if rate is None else rate, ref, unc, sigma, omega,
+                                   duration=duration).theta
+                gains = fair_gains(nominal, ref, unc, theta, sigma, omega, duration)
+                ctrls = {
+                    "PD + gravity": PDGravity(nominal, sigma, omega),
+                    "computed torque": ComputedTorque(nominal, sigma, omega),
+                    "sliding mode": SlidingMode(nominal, sigma, omega, gains["sliding_gain"], gains["sliding_boundary"]),
+                    "high gain": HighGain(nominal, sigma, omega, gains["high_gain"]),
+                    "Ha–Gilbert": RobustTracking(nominal, sigma, omega, theta, unc, phi="cholesky"),
+                }
+                for cname, ctrl in ctrls.items():
+                    mode = dict(mode="continuous") if rate is None else dict(mode="zoh", control_rate=rate)
+                    with warnings.catch_warnings():
+                        warnings.simplefilter("ignore", StiffnessWarning)
+                        res = simulate(plant, ctrl, ref, q0=q0, duration=duration, dt=dt, record_terms=False,
+                                       monitor_every=0, gain_every=0, torque_limit="effort", **mode)
+                    tail = res.t >= transient
+                    en = res.error_norm[tail]
+                    u = res.u[tail]
+                    du = np.linalg.norm(np.diff(u, axis=0), axis=1) if len(u) > 1 else np.zeros(1)
+                    robust = isinstance(ctrl, RobustTracking)
+                    row = ComparisonRow(
+                        robot=name, level=level, rate=label, controller=cname,
+                        rms_error=float(np.sqrt(np.mean(en**2))) if en.size else float("nan"),
+                        max_error=float(np.max(en)) if en.size else float("nan"),
+                        peak_torque=float(np.max(np.abs(res.u))) if len(res.u) else float("nan"),
+                        rms_torque=float(np.sqrt(np.mean(np.sum(u**2, axis=1)))) if len(u) else float("nan"),
+                        chattering=float(np.mean(du)),
+                        bound_held=(res.bound_held if robust and rate is None else None),
+                        stopped=res.stopped,
+                    )
+                    log(f"{name:6} {level:18} {label:10} {cname:16} rms {row.rms_error:9.3g} max {row.max_error:9.3g} "
+                        f"peak {row.peak_torque:7.1f} chat {row.chattering:8.3g}")
+                    rows.append(row)
+    return rows
+
+
+def comparison_markdown(rows: Sequence[ComparisonRow]) -> str:
+    """The comparison as a markdown table (one line per cell)."""
+    lines = [
+        "| robot | model error | rate | controller | RMS |e| [rad] | max |e| [rad] | peak |u| [N·m] | RMS |u| [N·m] "
+        "| mean |Δu| per step [N·m] | (2.24) held |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        held = "—" if r.bound_held is None else ("yes" if r.bound_held else "NO")
+        lines.append(
+            f"| {r.robot} | {r.level} | {r.rate} | {r.controller} | {r.rms_error:.2e} | {r.max_error:.2e} | "
+            f"{r.peak_torque:.1f} | {r.rms_torque:.1f} | {r.chattering:.3g} | {held} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def comparison_plot(rows: Sequence[ComparisonRow], path) -> None:
+    """RMS tracking error per controller against the control rate, one panel per (robot, error level)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = sorted({(r.robot, r.level) for r in rows}, key=lambda p: (p[0], list(ERROR_LEVELS).index(p[1])))
+    rates = list(dict.fromkeys(r.rate for r in rows))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False, sharey=True)
+    for ax, (robot, level) in zip(axes[0], panels):
+        for c in CONTROLLERS:
+            ys = [next((r.rms_error for r in rows if (r.robot, r.level, r.rate, r.controller) == (robot, level, x, c)),
+                       np.nan) for x in rates]
+            ax.semilogy(range(len(rates)), ys, marker="o", label=c)
+        ax.set_xticks(range(len(rates)), rates, rotation=30)
+        ax.set_title(f"{robot}, {level}", fontsize=10)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0][0].set_ylabel("RMS |e| after the transient [rad]")
+    axes[0][-1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)

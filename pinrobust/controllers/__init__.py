@@ -2,7 +2,10 @@
 
 from .base import Controller, StepTerms, TrackingController
 from .computed_torque import ComputedTorque
+from .high_gain import HighGain
+from .pd_gravity import PDGravity
 from .robust_tracking import SAFE_GAIN_STEP, RobustTracking
+from .sliding_mode import SlidingMode
 
 __all__ = [
     "Controller",
@@ -10,5 +13,8 @@ __all__ = [
     "StepTerms",
     "ComputedTorque",
     "RobustTracking",
+    "SlidingMode",
+    "HighGain",
+    "PDGravity",
     "SAFE_GAIN_STEP",
 ]

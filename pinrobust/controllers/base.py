@@ -113,7 +113,7 @@ class StepTerms:
     def k1(self) -> np.ndarray:
         """``K1 = N̂ + M̂ U`` (3.26) [N·m] (one RNEA, computed on first access)."""
         if self._k1_of is not self._owner._u:
-            self._k1[:] = self._owner._rnea_diag(self.q, self.v, self.U)
+            self._k1[:] = self._owner._k1_of_last()
             self._k1_of = self._owner._u
         return self._k1
 
@@ -224,6 +224,8 @@ class TrackingController(Controller):
         self._D = w[K.ROWS + 2 * n : K.ROWS + 3 * n]
         self._sc[K.S_LAW] = self._law
         self._psi_callable = None
+        #: hook for baselines: called with the acceleration passed to RNEA, may add to it in place
+        self._extra_acceleration = None
         self._last = StepTerms(self)
         self._select_mode()
 
@@ -311,6 +313,8 @@ class TrackingController(Controller):
             raise
         if code:
             self._fail(code, (q, v, yd, yd_dot, yd_ddot))
+        if self._extra_acceleration is not None:  # baselines with their own robust term
+            self._extra_acceleration(self._acc)
         self._u = u = _rnea(self._model, self._data, q, v, self._acc)
         self._t = t
         return u
@@ -339,6 +343,8 @@ class TrackingController(Controller):
             code = _step_plain(*args, self._buf)
         if code:
             self._fail(code, (q, v, yd, yd_dot, yd_ddot))
+        if self._extra_acceleration is not None:  # baselines with their own robust term
+            self._extra_acceleration(self._acc)
         self._u = u = _rnea(self._model, self._data, q, v, self._acc)
         self._t = t
         return u
@@ -347,6 +353,11 @@ class TrackingController(Controller):
         """Evaluate a non-kernel error function into the workspace (``ERR_GIVEN_*``)."""
         w = self._work
         self.error.evaluate_into(q, v, yd, yd_dot, yd_ddot, w[K.R_E], w[K.R_ED], self._D, w[K.R_G])
+
+    def _k1_of_last(self) -> np.ndarray:
+        """``K1 = N̂ + M̂ U`` at the last step's state (for :attr:`StepTerms.k1`)."""
+        last = self._last
+        return self._rnea_diag(last.q, last.v, last.U)
 
     def _rnea_diag(self, q, v, a) -> np.ndarray:
         return pin.rnea(self._model, self._data_diag, q, v, a)

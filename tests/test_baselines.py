@@ -1,0 +1,106 @@
+"""The controllers the robust law is compared with: convergence on the exact model, bad parameters."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pinrobust as pr
+from pinrobust.studies import comparison_markdown, comparison_plot, controller_comparison
+
+SIGMA, OMEGA = -4.0, 4.0
+
+
+def moving_reference(robot):
+    return pr.Sinusoid(center=np.array(robot.q0), amplitude=0.3, frequency=0.3)
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda r: pr.ComputedTorque(r, SIGMA, OMEGA),
+        lambda r: pr.SlidingMode(r, SIGMA, OMEGA, gain=20.0, boundary=0.05),
+        lambda r: pr.HighGain(r, SIGMA, OMEGA, gain=50.0),
+    ],
+    ids=["computed torque", "sliding mode", "high gain"],
+)
+def test_model_based_baselines_converge_exponentially_on_a_moving_reference(robots, make):
+    robot = robots["ur5"]
+    res = pr.simulate(robot, make(robot), moving_reference(robot), q0=np.array(robot.q0) + 0.05,
+                      duration=5.0, dt=5e-4)
+    e = res.error_norm
+    assert e[-1] < 1e-6, e[-1]
+    # exponential: the error keeps shrinking by orders of magnitude, second by second
+    at = lambda s: np.max(e[(res.t >= s) & (res.t < s + 1.0)])  # noqa: E731
+    assert at(3.0) < 1e-1 * at(1.0) and at(4.0) < at(3.0)
+
+
+def test_pd_gravity_converges_on_a_set_point(robots):
+    robot = robots["ur5"]
+    pd = pr.PDGravity(robot, SIGMA, OMEGA)
+    res = pr.simulate(robot, pd, pr.Setpoint(np.array(robot.q0)), q0=np.array(robot.q0) + 0.05, duration=8.0, dt=1e-3)
+    assert res.error_norm[-1] < 1e-6
+    # but it does not track a moving reference exactly (shown in the study, not a defect)
+    res = pr.simulate(robot, pd, moving_reference(robot), q0=np.array(robot.q0), duration=4.0, dt=1e-3)
+    assert res.ultimate_error > 1e-3
+
+
+def test_pd_gravity_gains_follow_the_pole_rule(robots):
+    import pinocchio as pin
+
+    robot = robots["ur5"]
+    pd = pr.PDGravity(robot, -3.0, 2.0)
+    Mii = np.diag(pin.crba(robot.model, robot.create_data(), np.array(robot.q0)))
+    np.testing.assert_allclose(pd.kp, Mii * 13.0)
+    np.testing.assert_allclose(pd.kd, Mii * 6.0)
+
+
+@pytest.mark.parametrize(
+    "make, message",
+    [
+        (lambda r: pr.SlidingMode(r, gain=0.0), r"gain must be > 0 \(switching amplitude"),
+        (lambda r: pr.SlidingMode(r, boundary=-1.0), r"boundary must be > 0 \(boundary-layer width"),
+        (lambda r: pr.SlidingMode(r, sigma=1.0), r"sigma must be < 0"),
+        (lambda r: pr.HighGain(r, gain=[1, 1, 1, 1, 1, -1]), r"gain must be > 0 \(linear gain"),
+        (lambda r: pr.HighGain(r, gain=[1, 1]), r"gain has shape \(2,\)"),
+        (lambda r: pr.PDGravity(r, kp=-1.0), r"kp and kd must be > 0"),
+        (lambda r: pr.PDGravity(r, omega=0.0), r"omega must be > 0"),
+    ],
+)
+def test_bad_baseline_parameters(robots, make, message):
+    with pytest.raises(pr.PinrobustError, match=message):  # InvalidParameterError or ShapeError
+        make(robots["ur5"])
+
+
+def test_sliding_mode_term_matches_its_formula(robots, rng):
+    import pinocchio as pin
+
+    robot = robots["ur5"]
+    sm = pr.SlidingMode(robot, SIGMA, OMEGA, gain=3.0, boundary=0.01)
+    q = np.array(robot.q0) + rng.normal(0, 0.1, 6)
+    v = rng.normal(0, 0.5, 6)
+    yd, yd_dot, yd_ddot = q + rng.normal(0, 0.01, 6), v + rng.normal(0, 0.02, 6), rng.normal(0, 1, 6)
+    u = sm.torque(q, v, yd, yd_dot, yd_ddot)
+    e, ed = yd - q, yd_dot - v
+    s = ed - SIGMA * e
+    U = yd_ddot - (-(SIGMA**2 + OMEGA**2) * e + 2 * SIGMA * ed)
+    data = robot.create_data()
+    M, N = pin.crba(robot.model, data, q), pin.nonLinearEffects(robot.model, data, q, v)
+    np.testing.assert_allclose(u, N + M @ (U + 3.0 * np.clip(s / 0.01, -1, 1)), rtol=1e-12, atol=1e-10)
+
+
+def test_comparison_smoke_run(tmp_path):
+    rows = controller_comparison(robots=("ur5",), levels=("exact", "±30 %"), rates=(None, 1000.0), duration=1.5,
+                                 transient=0.75)
+    assert len(rows) == 2 * 2 * 5
+    cell = {(r.level, r.rate, r.controller): r for r in rows}
+    # under ±30 % error the robust laws beat computed torque, and Ha–Gilbert's bound held
+    for c in ("sliding mode", "high gain", "Ha–Gilbert"):
+        assert cell[("±30 %", "continuous", c)].rms_error < cell[("±30 %", "continuous", "computed torque")].rms_error
+    assert cell[("±30 %", "continuous", "Ha–Gilbert")].bound_held is True
+    assert cell[("exact", "continuous", "Ha–Gilbert")].bound_held is True
+    md = comparison_markdown(rows)
+    assert md.count("\n") == len(rows) + 2 and "Ha–Gilbert" in md
+    png = tmp_path / "comparison.png"
+    comparison_plot(rows, png)
+    assert png.stat().st_size > 10_000

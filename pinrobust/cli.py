@@ -16,9 +16,9 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .controllers import ComputedTorque, RobustTracking
-from .exceptions import PinrobustError
-from .plant import perturb_inertia
+from .controllers import SAFE_GAIN_STEP, ComputedTorque, RobustTracking
+from .exceptions import InvalidParameterError, PinrobustError
+from .plant import add_payload, perturb_inertia
 from .references import Sinusoid
 from .robot import available_robots, load_robot
 from .simulation import SimulationResult, simulate
@@ -174,14 +174,147 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (``pinrobust: error: ...``) and exit code 2."""
+
+    def error(self, message: str):  # noqa: D401 - argparse API
+        self.exit(2, f"pinrobust: error: {message} (see --help)\n")
+
+
+class _Progress:
+    """A tqdm bar shown only on a terminal and only for runs longer than a second."""
+
+    def __init__(self, label: str):
+        self.label, self.bar, self.t0 = label, None, time.perf_counter()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self.bar is None:
+            if not sys.stderr.isatty() or time.perf_counter() - self.t0 < 1.0:
+                return
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=self.label, unit="step", leave=False, file=sys.stderr)
+            self.bar.update(done)
+            return
+        self.bar.update(done - self.bar.n)
+        if done >= total:
+            self.bar.close()
+
+
+def _positive(kind: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+        if not (np.isfinite(value) and value > 0):
+            raise argparse.ArgumentTypeError(f"{kind} must be > 0, got {text}")
+        return value
+
+    return parse
+
+
+def _theta(text: str):
+    if text == "auto":
+        return "auto"
+    values = [float(x) for x in text.split(",")]
+    if any(not (v > 0) for v in values):
+        raise argparse.ArgumentTypeError(f"theta must be > 0 (or 'auto'), got {text}")
+    return values[0] if len(values) == 1 else values
+
+
+def build_simulation(args: argparse.Namespace) -> dict:
+    """The objects ``pinrobust simulate`` runs, from its arguments (shared with tests)."""
+    robot = load_robot(args.robot, locked_joints=args.lock or ())
+    if args.payload:
+        robot = add_payload(robot, args.payload_frame, args.payload)
+    lo, hi = args.scale
+    plant = robot if args.exact else perturb_inertia(robot, scale=(lo, hi), seed=args.seed,
+                                                     payload_scale=(lo, hi) if args.payload else None)
+    declared = tuple(args.declared) if args.declared else (lo, hi)
+    unc = Uncertainty.from_scaling(robot, declared, payload_scale=declared if args.payload else None)
+    ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=args.amplitude, frequency=args.frequency)
+    q0 = robot.q_from_coordinates(robot.coordinates_from_q(robot.q0) + args.offset)
+    rate = args.rate if args.mode == "zoh" else 1.0 / args.dt
+    if args.controller == "computed-torque":
+        law = ComputedTorque(robot, args.sigma, args.omega)
+        theta = None
+    else:
+        theta = args.theta
+        if theta == "auto":
+            theta = tune_theta(robot, rate, ref, unc, args.sigma, args.omega, phi=args.phi, duration=args.duration).theta
+        law = RobustTracking(robot, args.sigma, args.omega, theta, unc, phi=args.phi)
+    kw = dict(q0=q0, duration=args.duration, dt=args.dt, mode=args.mode, monitor_every=args.monitor_every)
+    if args.mode == "zoh":
+        kw["control_rate"] = args.rate
+    return dict(robot=robot, plant=plant, uncertainty=unc, reference=ref, law=law, theta=theta, simulate_kwargs=kw)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    import json
+    from pathlib import Path
+
+    if args.mode == "zoh" and args.rate is None:
+        raise InvalidParameterError("--mode zoh needs --rate [Hz]")
+    built = build_simulation(args)
+    res = simulate(built["plant"], built["law"], built["reference"], progress=_Progress("simulate"),
+                   **built["simulate_kwargs"])
+    summary = res.summary()
+    out = Path(args.out) if args.out else None
+    if out:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{built['robot'].name}: {summary['controller']}")
+        print(f"plant: {res.plant}, {summary['mode']}, dt = {res.dt:g} s, control period {res.control_period:g} s")
+        for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
+                    "max_gain_step", "verdict", "stopped"):
+            print(f"  {key:<18} {summary[key]}")
+    if args.plot or args.meshcat or args.html:
+        if out is None:
+            raise InvalidParameterError("--plot, --meshcat and --html write files: give --out DIR")
+    if args.plot:
+        from .plots import plot_summary
+
+        plot_summary(res, out / "summary.png")
+        print(f"wrote {out / 'summary.png'}")
+    if args.html:
+        from .viz import export_html
+
+        export_html(res, built["plant"], out / "playback.html", reference=built["reference"])
+        print(f"wrote {out / 'playback.html'}")
+    if args.meshcat:
+        from .viz import play
+
+        url = play(res, built["plant"], reference=built["reference"], speed=args.speed)
+        print(f"meshcat viewer: {url}")
+    return 0
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    robot = load_robot(args.robot, locked_joints=args.lock or ())
+    unc = Uncertainty.from_scaling(robot, tuple(args.scale))
+    ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=args.amplitude, frequency=args.frequency)
+    tune = tune_theta(robot, args.rate, ref, unc, args.sigma, args.omega, phi=args.phi, duration=args.duration)
+    print(f"{robot.name}: control rate {args.rate:g} Hz (h = {1e3 / args.rate:g} ms), declared r0 = {unc.r0:.3g}, "
+          f"phi = {args.phi}")
+    print(f"  theta per joint            {np.array2string(tune.theta, precision=4)}")
+    print(f"  predicted gain × h         {tune.gain_step:.3g} (safe limit {SAFE_GAIN_STEP})")
+    print(f"  guaranteed δ_H (2.23)      {tune.delta_h:.4g}")
+    print(f"  per-joint ultimate bounds  {np.array2string(tune.component_ultimate, precision=4)}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pinrobust",
         description="Ha–Gilbert robust tracking on Pinocchio dynamics. With no command: the demo.",
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
-    sub = parser.add_subparsers(dest="command")
-    demo = sub.add_parser("demo", help="perturbed robot: achieved error vs guaranteed bound, robust vs computed torque")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    demo = sub.add_parser("demo", help="perturbed UR5: achieved error vs guaranteed bound, robust vs computed torque")
     demo.add_argument("--robot", default="ur5", help="robot name or URDF path (default ur5)")
     demo.add_argument("--lo", type=float, default=0.8, help="lowest inertia factor of the true plant (default 0.8)")
     demo.add_argument("--hi", type=float, default=1.4, help="highest inertia factor (default 1.4)")
@@ -191,6 +324,52 @@ def build_parser() -> argparse.ArgumentParser:
     demo.set_defaults(func=_cmd_demo)
     robots = sub.add_parser("robots", help="list loadable robot names")
     robots.set_defaults(func=_cmd_robots)
+    sim = sub.add_parser("simulate", help="simulate a perturbed robot under the robust law (or computed torque)")
+    sim.add_argument("--robot", default="ur5", help="robot name or URDF path (default ur5)")
+    sim.add_argument("--lock", nargs="*", metavar="JOINT", help="joints to lock at the reference posture")
+    sim.add_argument("--scale", nargs=2, type=_positive("scale"), default=(0.8, 1.2), metavar=("LO", "HI"),
+                     help="range of the true plant's per-body inertia factors (default 0.8 1.2)")
+    sim.add_argument("--declared", nargs=2, type=_positive("declared"), metavar=("LO", "HI"),
+                     help="declared uncertainty range (default: --scale)")
+    sim.add_argument("--exact", action="store_true", help="simulate the nominal model itself (no model error)")
+    sim.add_argument("--payload", type=_positive("payload"), help="nominal payload mass [kg] at --payload-frame")
+    sim.add_argument("--payload-frame", default="tool0", help="frame of the payload (default tool0)")
+    sim.add_argument("--seed", type=int, default=0, help="seed of the true plant (default 0)")
+    sim.add_argument("--amplitude", type=float, default=0.3, help="sinusoid amplitude [rad] (default 0.3)")
+    sim.add_argument("--frequency", type=float, default=0.3, help="sinusoid frequency [Hz] (default 0.3)")
+    sim.add_argument("--offset", type=float, default=0.05, help="initial offset from the reference [rad]")
+    sim.add_argument("--controller", choices=("robust", "computed-torque"), default="robust")
+    sim.add_argument("--sigma", type=float, default=-4.0, help="σ < 0, real part of the poles [1/s] (default −4)")
+    sim.add_argument("--omega", type=float, default=4.0, help="ω > 0, imaginary part of the poles [rad/s] (default 4)")
+    sim.add_argument("--theta", type=_theta, default="auto",
+                     help="θ > 0 (scalar, comma-separated per joint, or 'auto' = tune_theta for the rate)")
+    sim.add_argument("--phi", choices=("identity", "cholesky"), default="cholesky", help="Φ (default cholesky)")
+    sim.add_argument("--mode", choices=("continuous", "zoh"), default="continuous",
+                     help="controller at every RK4 stage, or zero-order hold at --rate")
+    sim.add_argument("--rate", type=_positive("rate"), help="control rate [Hz] for --mode zoh")
+    sim.add_argument("--dt", type=_positive("dt"), default=2e-4, help="integration step [s] (default 2e-4)")
+    sim.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time [s] (default 3)")
+    sim.add_argument("--monitor-every", type=int, default=5, help="assumption monitor period [steps] (0: off)")
+    sim.add_argument("--out", help="output folder (summary.json, summary.png, playback.html)")
+    sim.add_argument("--plot", action="store_true", help="write summary.png (needs matplotlib)")
+    sim.add_argument("--html", action="store_true", help="write playback.html, a static meshcat animation")
+    sim.add_argument("--meshcat", action="store_true", help="play the run in a meshcat viewer (browser)")
+    sim.add_argument("--speed", type=_positive("speed"), default=1.0, help="meshcat playback speed (1 = real time)")
+    sim.add_argument("--json", action="store_true", help="print the summary as JSON")
+    sim.set_defaults(func=_cmd_simulate)
+    tune = sub.add_parser("tune", help="suggest θ for a control rate (spec §8) and the bound it guarantees")
+    tune.add_argument("--robot", default="ur5", help="robot name or URDF path (default ur5)")
+    tune.add_argument("--lock", nargs="*", metavar="JOINT", help="joints to lock")
+    tune.add_argument("--rate", type=_positive("rate"), required=True, help="control rate [Hz]")
+    tune.add_argument("--scale", nargs=2, type=_positive("scale"), default=(0.8, 1.2), metavar=("LO", "HI"),
+                      help="declared per-body inertia factor range (default 0.8 1.2)")
+    tune.add_argument("--sigma", type=float, default=-4.0, help="σ < 0 [1/s]")
+    tune.add_argument("--omega", type=float, default=4.0, help="ω > 0 [rad/s]")
+    tune.add_argument("--phi", choices=("identity", "cholesky"), default="cholesky")
+    tune.add_argument("--amplitude", type=float, default=0.3, help="reference sinusoid amplitude [rad]")
+    tune.add_argument("--frequency", type=float, default=0.3, help="reference sinusoid frequency [Hz]")
+    tune.add_argument("--duration", type=_positive("duration"), default=3.0, help="time span sampled [s]")
+    tune.set_defaults(func=_cmd_tune)
     bench = sub.add_parser("bench", help="control-step and simulation benchmarks (ratios to bare Pinocchio calls)")
     bench.add_argument("--quick", action="store_true", help="smoke run: fewer rounds, noisier numbers")
     bench.add_argument("--out", default="bench/results", help="results folder (default bench/results)")
@@ -206,7 +385,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Optional[Sequence[str]] = None) -> int:
     """Entry point of the ``pinrobust`` console script; returns the exit code."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a one-line argument error (2)
+        return int(exc.code or 0)
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     if args.command is None:
         args = parser.parse_args(["demo"])

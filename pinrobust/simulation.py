@@ -102,7 +102,13 @@ class SimulationResult:
     tail_fraction: float = 1.0 / 3.0
     stopped: Optional[str] = None
     stop_error: Optional[Exception] = None
+    error_function: Optional[object] = None
     notes: list = field(default_factory=list)
+
+    @property
+    def joint_space(self) -> bool:
+        """The tracked error was the joint-space one (``e = yd − q``)."""
+        return self.error_function is None or isinstance(self.error_function, JointSpaceError)
 
     # -- summaries -------------------------------------------------------------
     @property
@@ -269,6 +275,7 @@ def simulate(
     record_terms: bool = True,
     warn: bool = True,
     torque_limit=None,
+    progress: Optional[Callable[[int, int], None]] = None,
 ) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
@@ -293,6 +300,8 @@ def simulate(
             ``None`` (none), ``"effort"`` (the model's URDF effort limits) or a
             bound per joint [N·m]. The theorem does not cover a saturated loop;
             this is for comparing controllers under one torque budget.
+        progress: Called as ``progress(steps_done, steps_total)`` about 200 times
+            over the run (e.g. to drive a progress bar).
 
     Returns:
         The :class:`SimulationResult`.
@@ -379,6 +388,7 @@ def simulate(
     stopped = None
     stop_error = None
     k_done = 0
+    progress_every = max(1, steps // 200)
     try:
         for k in range(steps):
             t = k * dt
@@ -448,6 +458,8 @@ def simulate(
                 reference.sample_into(t + dt, ref0)
             flat0 = ref0.reshape(-1)
             k_done = k + 1
+            if progress is not None and (k_done % progress_every == 0 or k_done == steps):
+                progress(k_done, steps)
             if not ok:
                 stopped = f"state diverged (non-finite) at t = {t + dt:.6g} s"
                 break
@@ -505,6 +517,7 @@ def simulate(
         plant=plant.name,
         stopped=stopped,
         stop_error=stop_error,
+        error_function=controller.error,
     )
     if warn and robust and not result.resolved:
         warnings.warn(

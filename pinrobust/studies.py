@@ -284,19 +284,23 @@ def comparison_plot(rows: Sequence[ComparisonRow], path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    panels = sorted({(r.robot, r.level) for r in rows}, key=lambda p: (p[0], list(ERROR_LEVELS).index(p[1])))
+    robots = list(dict.fromkeys(r.robot for r in rows))
+    levels = [lv for lv in ERROR_LEVELS if any(r.level == lv for r in rows)]
     rates = list(dict.fromkeys(r.rate for r in rows))
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 3.6), squeeze=False, sharey=True)
-    for ax, (robot, level) in zip(axes[0], panels):
-        for c in CONTROLLERS:
-            ys = [next((r.rms_error for r in rows if (r.robot, r.level, r.rate, r.controller) == (robot, level, x, c)),
-                       np.nan) for x in rates]
-            ax.semilogy(range(len(rates)), ys, marker="o", label=c)
-        ax.set_xticks(range(len(rates)), rates, rotation=30)
-        ax.set_title(f"{robot}, {level}", fontsize=10)
-        ax.grid(True, which="both", alpha=0.3)
-    axes[0][0].set_ylabel("RMS |e| after the transient [rad]")
-    axes[0][-1].legend(fontsize=8)
+    fig, axes = plt.subplots(len(robots), len(levels), figsize=(3.6 * len(levels), 3.2 * len(robots)),
+                             squeeze=False, sharey=True)
+    for i, robot in enumerate(robots):
+        for j, level in enumerate(levels):
+            ax = axes[i][j]
+            for c in CONTROLLERS:
+                ys = [next((r.rms_error for r in rows if (r.robot, r.level, r.rate, r.controller) == (robot, level, x, c)),
+                           np.nan) for x in rates]
+                ax.semilogy(range(len(rates)), ys, marker="o", label=c)
+            ax.set_xticks(range(len(rates)), rates, rotation=30, fontsize=8)
+            ax.set_title(f"{robot}, {level}", fontsize=10)
+            ax.grid(True, which="both", alpha=0.3)
+        axes[i][0].set_ylabel("RMS |e| after 1 s [rad]")
+    axes[0][-1].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -43,3 +43,76 @@ def test_examples_run(script):
     proc = subprocess.run([sys.executable, str(ROOT / "examples" / script)], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip()
+
+
+def _simulate_args():
+    return ["simulate", "--robot", "ur5", "--scale", "0.8", "1.3", "--seed", "3", "--duration", "0.6",
+            "--dt", "2e-4", "--mode", "continuous", "--monitor-every", "10"]
+
+
+def test_simulate_json_matches_the_python_api(capsys):
+    import json
+
+    import numpy as np
+
+    import pinrobust as pr
+
+    assert cli.main(_simulate_args() + ["--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    # the same run written with the Python API
+    robot = pr.load_robot("ur5")
+    plant = pr.perturb_inertia(robot, scale=(0.8, 1.3), seed=3)
+    unc = pr.Uncertainty.from_scaling(robot, (0.8, 1.3))
+    ref = pr.Sinusoid(center=np.array(robot.q0), amplitude=0.3, frequency=0.3)
+    theta = pr.tune_theta(robot, 1 / 2e-4, ref, unc, -4.0, 4.0, duration=0.6).theta
+    law = pr.RobustTracking(robot, -4.0, 4.0, theta, unc)
+    res = pr.simulate(plant, law, ref, q0=np.array(robot.q0) + 0.05, duration=0.6, dt=2e-4, monitor_every=10)
+    api = res.summary()
+    for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "max_gain_step", "max_r_actual"):
+        assert summary[key] == pytest.approx(api[key], rel=1e-12), key
+    for key in ("bound_held", "assumptions_held", "verdict", "mode", "dt"):
+        assert summary[key] == api[key], key
+
+
+def test_simulate_writes_plot_and_summary(tmp_path, capsys):
+    pytest.importorskip("matplotlib")
+    assert cli.main(_simulate_args() + ["--out", str(tmp_path), "--plot"]) == 0
+    assert (tmp_path / "summary.png").stat().st_size > 10_000
+    assert (tmp_path / "summary.json").is_file()
+    assert "verdict" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["simulate", "--robot", "ur55"], "unknown robot 'ur55'"),
+        (["simulate", "--mode", "zoh", "--rate", "-5"], "argument --rate: rate must be > 0, got -5"),
+        (["simulate", "--theta", "0"], "theta must be > 0"),
+        (["simulate", "--theta=-0.1,0.2"], "theta must be > 0"),
+        (["simulate", "--mode", "zoh"], "--mode zoh needs --rate"),
+        (["simulate", "--mode", "zoh", "--rate", "3000", "--dt", "2e-4"], "must be an integer multiple of dt"),
+        (["tune", "--rate", "0"], "rate must be > 0"),
+        (["simulate", "--scale", "0.3", "1.2"], "r0 = 0.7 is outside"),
+        (["frobnicate"], "invalid choice: 'frobnicate'"),
+    ],
+)
+def test_bad_cli_arguments_are_one_line_errors(capsys, argv, message):
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "Traceback" not in err, err
+    assert err.startswith("pinrobust: error:") and message in err, err
+
+
+def test_tune_prints_theta_and_bound(capsys):
+    assert cli.main(["tune", "--robot", "ur5", "--rate", "1000"]) == 0
+    out = capsys.readouterr().out
+    assert "theta per joint" in out and "guaranteed δ_H" in out
+
+
+@pytest.mark.parametrize("command", ["demo", "robots", "simulate", "tune", "bench", "compare"])
+def test_every_command_has_help_with_units(capsys, command):
+    assert cli.main([command, "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "usage: pinrobust" in out
+    if command in ("simulate", "tune", "demo"):
+        assert "[s]" in out or "[Hz]" in out

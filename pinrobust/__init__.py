@@ -43,7 +43,8 @@ from .exceptions import (
 )
 from .guarantee import Guarantee
 from .monitor import AssumptionMonitor
-from .plant import Payload, add_payload, perturb_inertia
+from .plant import Payload, add_payload, perturb_inertia, write_urdf
+from .uncertainty_set import TruePlant, UncertaintySet
 from .realtime import LoopStats, RealTimeLoop
 from .references import Circle, Quintic, Reference, Setpoint, Sinusoid
 from .robot import Robot, available_robots, load_robot
@@ -60,6 +61,9 @@ __all__ = [
     "perturb_inertia",
     "add_payload",
     "Payload",
+    "write_urdf",
+    "UncertaintySet",
+    "TruePlant",
     "Uncertainty",
     "Reference",
     "Sinusoid",

@@ -174,6 +174,8 @@ def bench_step(robot: Robot, rounds: int = 15, block: int = 2000, sigma=-4.0, om
         "pinrobust ComputedTorque": ComputedTorque(robot, sigma, omega).torque,
         "pinrobust RobustTracking Φ = I": RobustTracking(robot, sigma, omega, 0.1, unc, phi="identity").torque,
         "pinrobust RobustTracking Φ = Cholesky": RobustTracking(robot, sigma, omega, 0.1, unc, phi="cholesky").torque,
+        "pinrobust RobustTracking Φ = Cholesky, ψ̄_N(q, q̇) from the regressor": RobustTracking(
+            robot, sigma, omega, 0.1, Uncertainty.from_scaling(robot, (0.8, 1.2)), phi="cholesky").torque,
     }
     notes = {}
     mj, note = _mujoco_computed_torque(robot, sigma, omega)

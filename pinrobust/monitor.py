@@ -61,12 +61,14 @@ class AssumptionMonitor:
         phi: str,
         uncertainty: Uncertainty,
         disturbance: Optional[Callable[[float, np.ndarray, np.ndarray], np.ndarray]] = None,
+        q_weights: Optional[np.ndarray] = None,
     ):
         self._nom, self._nom_data = nominal.model, nominal.create_data()
         self._true, self._true_data = plant.model, plant.create_data()
         self.phi = phi
         self.uncertainty = uncertainty
         self.disturbance = disturbance
+        self.q_weights = None if q_weights is None else np.asarray(q_weights, dtype=float)
 
     def sample(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> AssumptionSample:
         """Actual and declared bounds at state ``(q, v)`` and time ``t`` [s]."""
@@ -78,7 +80,11 @@ class AssumptionMonitor:
         dN = N - Nh
         if self.disturbance is not None:
             dN = dN + np.asarray(self.disturbance(t, q, v), dtype=float)
-        if self.phi == "cholesky":
+        if self.phi == "actuator":  # Φ = M̂⁻¹Q: Φ⁻¹M̂⁻¹ΔMΦ = Q⁻¹ΔM M̂⁻¹Q, Φ⁻¹M̂⁻¹ΔN = Q⁻¹ΔN
+            Qd = self.q_weights
+            r = float(np.linalg.norm((dM @ np.linalg.solve(Mh, np.diag(Qd))) / Qd[:, None], 2))
+            psi = float(np.linalg.norm(dN / Qd))
+        elif self.phi == "cholesky":
             L = np.linalg.cholesky(Mh)
             X = np.linalg.solve(L, dM)
             S = np.linalg.solve(L, X.T)  # L⁻¹ ΔM L⁻ᵀ (ΔM symmetric)

@@ -280,7 +280,8 @@ def simulate(
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
     Args:
-        plant: The true robot (e.g. from :func:`pinrobust.perturb_inertia`).
+        plant: The true robot (e.g. from :func:`pinrobust.perturb_inertia`), or a
+            :class:`~pinrobust.TruePlant` (its friction and disturbance are used).
         controller: A controller built on the nominal model.
         reference: ``t ↦ (yd, ẏd, ÿd)``.
         q0: Initial configuration (default: the reference at ``t = 0``).
@@ -311,6 +312,10 @@ def simulate(
         ShapeError, NonFiniteError: bad initial state.
     """
     n_hold = _check_mode(mode, dt, control_rate, integrator, duration)
+    if hasattr(plant, "robot") and hasattr(plant, "disturbance"):  # a TruePlant: inertias + friction/disturbance
+        if disturbance is None:
+            disturbance = plant.disturbance
+        plant = plant.robot
     robot = controller.robot
     if plant.nq != robot.nq or plant.nv != robot.nv:
         raise InvalidParameterError(
@@ -347,7 +352,8 @@ def simulate(
     mon_rec = np.full((T, 3), np.nan)
     mon = None
     if monitor_every and robust:
-        mon = AssumptionMonitor(robot, plant, controller.phi, controller.uncertainty, disturbance)
+        mon = AssumptionMonitor(robot, plant, controller.phi, controller.uncertainty, disturbance,
+                                q_weights=controller.q_weights)
     euclid = plant.euclidean
     joint = isinstance(controller.error, JointSpaceError) and euclid
     error = controller.error

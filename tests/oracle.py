@@ -24,7 +24,7 @@ def block_diag(blocks):
     return out
 
 
-def general_form(model, q, v, e, e_dot, D1E0, g, sigma, omega, theta, r0, psi_n_bar, phi):
+def general_form(model, q, v, e, e_dot, D1E0, g, sigma, omega, theta, r0, psi_n_bar, phi, Q=None):
     """Return ``(u, K1, K2, W, psi)`` from (2.14), (2.17), (2.19) with explicit matrices."""
     data = model.createData()
     M = pin.crba(model, data, q).copy()
@@ -36,6 +36,8 @@ def general_form(model, q, v, e, e_dot, D1E0, g, sigma, omega, theta, r0, psi_n_
     alpha = g - D1E0 @ Minv @ N
     if phi == "identity":
         Phi = np.eye(m)
+    elif phi == "actuator":
+        Phi = Minv @ np.diag(Q)  # Φ = M̂⁻¹Q (Remark 3.4)
     else:
         Phi = np.linalg.inv(np.linalg.cholesky(M)).T  # Φ = L⁻ᵀ
     S = D1E0 @ Phi

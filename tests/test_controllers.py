@@ -286,3 +286,29 @@ def test_no_heap_growth_over_many_steps(ur5, rng, phi):
     tracemalloc.stop()
     # 8 bytes per step would be 400 kB; allow 4 kB of tracemalloc's own bookkeeping
     assert second - first < 4096, (first, second)
+
+
+def test_actuator_shaped_phi_matches_general_form(robots, rng):
+    robot = robots["ur5"]
+    Q = np.array([40.0, 40.0, 30.0, 8.0, 8.0, 8.0])
+    law = pr.RobustTracking(robot, -4.0, 4.0, 0.1, pr.Uncertainty(0.2, 2.0), phi="actuator", q_weights=Q)
+    for _ in range(60):
+        q, v, yd, yd_dot, yd_ddot = random_state(robot, rng, 10 ** rng.uniform(-6, -1))
+        u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
+        u_ref, k1, k2, W, psi = general_form(robot.model, q, v, yd - q, yd_dot - v, -np.eye(6), yd_ddot,
+                                             [-4.0] * 6, [4.0] * 6, [0.1] * 6, 0.2, 2.0, "actuator", Q)
+        assert_close(u, u_ref, rtol=0, atol=RTOL * np.linalg.norm(u_ref), what="u (actuator Φ)")
+        assert law.last.psi == pytest.approx(psi, rel=1e-9)
+        assert_close(law.last.w, W, rtol=0, atol=RTOL * max(1, np.linalg.norm(W)), what="W")
+        # Remark 3.4: |K2_i| ≤ γ⁻¹ψ Q_i
+        assert np.all(np.abs(law.last.k2) <= law.last.psi / law.gamma * Q * (1 + 1e-9))
+
+
+def test_actuator_phi_needs_weights():
+    ur5 = pr.load_robot("ur5")
+    with pytest.raises(pr.InvalidParameterError, match=r"phi='actuator' .* needs q_weights"):
+        pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), phi="actuator")
+    with pytest.raises(pr.InvalidParameterError, match=r"q_weights must be > 0"):
+        pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), phi="actuator", q_weights=[1, 1, 1, 1, 1, 0])
+    with pytest.raises(pr.InvalidParameterError, match=r"q_weights is only used with phi='actuator'"):
+        pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), q_weights=1.0)

@@ -37,7 +37,8 @@ R_DIAG = 16  # tridiagonal diagonal (scratch)
 R_OFF = 17  # tridiagonal off-diagonal (scratch)
 R_BLOCK = 18  # end index of each diagonal block of M̂ (in; see S_NBLOCKS)
 R_LAMS = 19  # λ_max of each block (out, and warm start)
-ROWS = 20  # then n rows each: Cholesky factor, tridiagonalisation scratch, D1E0 (in), LU scratch
+R_QACT = 20  # diagonal Q of the actuator-shaped Φ = M̂⁻¹Q (in, LAW_ACTUATOR)
+ROWS = 21  # then n rows each: Cholesky factor, tridiagonalisation scratch, D1E0 (in), LU scratch
 NBLOCK_ROWS = 4
 
 # -- scalars --------------------------------------------------------------------
@@ -59,6 +60,7 @@ NSCALARS = 13
 LAW_CT = 0.0
 LAW_IDENTITY = 1.0
 LAW_CHOLESKY = 2.0
+LAW_ACTUATOR = 3.0  # Φ = M̂⁻¹ Q (Remark 3.4)
 
 ERR_JOINT = 0.0  # e = yd − q computed here (Euclidean joint space)
 ERR_GIVEN_MINUS_I = 1.0  # e, ė, g given in the workspace, D1E0 = −I
@@ -252,6 +254,69 @@ def _general_jacobian(work, sc, n):
     return OK
 
 
+@nb.njit(cache=True)
+def _actuator(work, sc, M, n, normU, inv_gamma):
+    """Φ = M̂⁻¹Q (Remark 3.4), with M̂ = L Lᵀ already factored and M̂⁻¹x in R_MINVX.
+
+    ``‖Φ⁻¹‖ = ‖Q⁻¹M̂‖ = √λ_max(M̂ Q⁻² M̂)``; ``W = γ⁻¹ψ Φᵀ x = γ⁻¹ψ Q M̂⁻¹x``;
+    ``K2 = −γ⁻¹ψ M̂ Φ η(W) = −γ⁻¹ψ Q η(W)``, so ``|K2_i| ≤ γ⁻¹ψ |Q_i|``; the
+    acceleration passed to RNEA is ``U + M̂⁻¹K2``.
+    """
+    Q = work[R_QACT]
+    minvx = work[R_MINVX]
+    U = work[R_U]
+    acc = work[R_ACC]
+    L = work[ROWS : ROWS + n]
+    A = work[ROWS + 3 * n : ROWS + 4 * n]  # LU rows as scratch
+    nblocks = int(sc[S_NBLOCKS])
+    lam = 0.0
+    b0 = 0
+    for b in range(nblocks):
+        b1 = int(work[R_BLOCK, b])
+        for i in range(b0, b1):
+            for j in range(b0, b1):
+                s = 0.0
+                for k in range(b0, b1):
+                    s += M[i, k] * M[k, j] / (Q[k] * Q[k])
+                A[i - b0, j - b0] = s
+        nb_ = b1 - b0
+        lb = lambda_max(A[:nb_, :nb_], work[ROWS + n : ROWS + n + nb_, :nb_], work[R_DIAG, :nb_],
+                        work[R_OFF, :nb_], work[R_TMP2, :nb_], work[R_TMP3, :nb_], nb_, 0.0)
+        lam = max(lam, lb)
+        b0 = b1
+    psi = sc[S_PSI_M] * math.sqrt(lam) * normU + sc[S_PSI_N]  # (3.24), ‖Φ⁻¹‖ = ‖Q⁻¹M̂‖
+    c = inv_gamma * psi
+    w2 = 0.0
+    for i in range(n):
+        wi = c * Q[i] * minvx[i]  # W = γ⁻¹ψ Q M̂⁻¹ x   (3.28)
+        w2 += wi * wi
+    w_norm = math.sqrt(w2)
+    scale = 1.0 / max(1.0, w_norm)
+    k2 = work[R_TMP2]
+    for i in range(n):
+        k2[i] = -c * Q[i] * (c * Q[i] * minvx[i]) * scale  # K2 = −γ⁻¹ψ Q η(W)   (3.27)
+    # acc = U + M̂⁻¹ K2 (block solves with the Cholesky factor)
+    y = work[R_TMP]
+    z = work[R_TMP3]
+    b0 = 0
+    for b in range(nblocks):
+        b1 = int(work[R_BLOCK, b])
+        for i in range(b0, b1):
+            s = k2[i]
+            for k in range(b0, i):
+                s -= L[i, k] * y[k]
+            y[i] = s / L[i, i]
+        for i in range(b1 - 1, b0 - 1, -1):
+            s = y[i]
+            for k in range(i + 1, b1):
+                s -= L[k, i] * z[k]
+            z[i] = s / L[i, i]
+        b0 = b1
+    for i in range(n):
+        acc[i] = U[i] + z[i]
+    return psi, w_norm
+
+
 @nb.njit(cache=True, inline="always")
 def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
     """One control step up to the RNEA call. Returns a code (:data:`OK` = 0)."""
@@ -379,6 +444,13 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
             lam = max(lam, lb)
             b0 = b1
         sc[S_LAMMAX] = lam
+        if law == LAW_ACTUATOR:
+            psi, w_norm = _actuator(work, sc, M, n, normU, inv_gamma)
+            sc[S_PSI] = psi
+            sc[S_WNORM] = w_norm
+            if not _all_finite(acc):
+                return BAD_RESULT
+            return OK
         psi = sc[S_PSI_M] * math.sqrt(lam) * normU + sc[S_PSI_N]  # (3.24)
         c = inv_gamma * psi
         w_norm = c * math.sqrt(max(xMx, 0.0))  # |W| = γ⁻¹ψ √(xᵀM̂⁻¹x)   (3.28)

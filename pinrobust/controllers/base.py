@@ -239,7 +239,7 @@ class TrackingController(Controller):
         elif self._sc[K.S_ERR] != K.ERR_JOINT:
             self._mode = 3
         else:
-            self._mode = 1 if self._law == K.LAW_CHOLESKY else 0
+            self._mode = 1 if self._law in (K.LAW_CHOLESKY, K.LAW_ACTUATOR) else 0
 
     # -- input checks -------------------------------------------------------------
     def _check_shapes(self, q, v, yd, yd_dot, yd_ddot) -> None:
@@ -299,7 +299,7 @@ class TrackingController(Controller):
                 code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
             elif mode == 3:  # error function evaluated in Python, checked by the kernel
                 self._eval_into(q, v, yd, yd_dot, yd_ddot, *self._err_out)
-                if self._law == K.LAW_CHOLESKY:
+                if self._law != K.LAW_IDENTITY and self._law != K.LAW_CT:
                     code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
                 else:
                     code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
@@ -337,7 +337,7 @@ class TrackingController(Controller):
             x = self.robot.coordinates_from_q(q)
             self._last.q[:] = q
         args = [np.array(a) if not a.flags.writeable else a for a in (x, v, yd, yd_dot, yd_ddot)]
-        if self._law == K.LAW_CHOLESKY:
+        if self._law != K.LAW_IDENTITY and self._law != K.LAW_CT:
             code = _step_with_m(*args, _crba(self._model, self._data, q), self._buf)
         else:
             code = _step_plain(*args, self._buf)

@@ -56,7 +56,7 @@ logger = logging.getLogger(__name__)
 #: ``M̂`` between samples.
 SAFE_GAIN_STEP = 0.5
 
-_PHIS = ("identity", "cholesky")
+_PHIS = ("identity", "cholesky", "actuator")
 _PHI_NORMS = ("exact", "gershgorin")
 
 
@@ -71,13 +71,18 @@ class RobustTracking(TrackingController):
             units of ``e`` (e.g. [rad]). Sets the guaranteed ultimate error
             ``δ_H = max θ_i (γ/(4β_H))^½`` and the boundary-layer gain ∝ 1/θ².
         uncertainty: Declared bounds ``r0``, ``ψ̄_N`` (spec §5).
-        phi: ``"identity"`` (Φ = I) or ``"cholesky"`` (Φ = L⁻ᵀ, M̂ = L Lᵀ, spec §6).
+        phi: ``"identity"`` (Φ = I), ``"cholesky"`` (Φ = L⁻ᵀ, M̂ = L Lᵀ, spec §6) or
+            ``"actuator"`` (Φ = M̂⁻¹Q, Remark 3.4: ``|K2_i| ≤ γ⁻¹ψ Q_i``).
         error: Tracking-error function (default joint space).
         phi_norm: How ``‖Φ(q)⁻¹‖`` in ``ψ_M`` is evaluated for Φ = Cholesky:
             ``"exact"`` (``√λ_max(M̂)``, the default, reproducible) or
             ``"gershgorin"`` (``√(max_i Σ_j |M̂_ij|)``, a cheaper upper bound that
             gives a larger, still valid ψ).
         cond_limit: Largest ``κ₂(D1E0)`` a step accepts (general error functions).
+        q_weights: Diagonal of ``Q`` [N·m] for ``phi="actuator"``. Choose
+            ``Q_i = τ_i / (γ⁻¹ ψ_max)`` with ``τ_i`` the torque joint ``i`` can spare
+            beyond ``K1`` (its effort limit minus the largest computed torque along
+            the motion) and ``ψ_max`` the largest ψ expected: then ``|K2_i| ≤ τ_i``.
 
     Raises:
         InvalidParameterError: out-of-range gains, unknown ``phi``, wrong type of
@@ -96,13 +101,26 @@ class RobustTracking(TrackingController):
         error: Optional[ErrorFunction] = None,
         phi_norm: str = "exact",
         cond_limit: float = DEFAULT_COND_LIMIT,
+        q_weights=None,
     ):
         if phi not in _PHIS:
             raise InvalidParameterError(f"phi must be one of {_PHIS}, got {phi!r}")
         if phi_norm not in _PHI_NORMS:
             raise InvalidParameterError(f"phi_norm must be one of {_PHI_NORMS}, got {phi_norm!r}")
-        self._law = K.LAW_IDENTITY if phi == "identity" else K.LAW_CHOLESKY
+        self._law = {"identity": K.LAW_IDENTITY, "cholesky": K.LAW_CHOLESKY, "actuator": K.LAW_ACTUATOR}[phi]
         super().__init__(robot, sigma, omega, error, cond_limit)
+        self.q_weights = None
+        if phi == "actuator":
+            if q_weights is None:
+                raise InvalidParameterError(
+                    "phi='actuator' (Φ = M̂⁻¹Q, Remark 3.4) needs q_weights: the diagonal of Q [N·m], one per joint"
+                )
+            self.q_weights = broadcast_parameter("q_weights", q_weights, self.nv)
+            if np.any(self.q_weights <= 0):
+                raise InvalidParameterError(f"q_weights must be > 0 [N·m], got {self.q_weights.tolist()}")
+            self._work[K.R_QACT] = self.q_weights
+        elif q_weights is not None:
+            raise InvalidParameterError("q_weights is only used with phi='actuator'")
         self.theta = broadcast_parameter("theta", theta, self.m)
         if np.any(self.theta <= 0):
             raise InvalidParameterError(
@@ -143,6 +161,8 @@ class RobustTracking(TrackingController):
         if self.phi == "identity":
             return np.eye(self.nv)
         M = pin.crba(self._model, self._data_diag, q)
+        if self.phi == "actuator":
+            return np.linalg.solve(M, np.diag(self.q_weights))
         Lc = np.linalg.cholesky(M)
         return np.linalg.inv(Lc).T
 
@@ -165,6 +185,9 @@ class RobustTracking(TrackingController):
         D = -np.eye(self.nv) if self.error.minus_identity else self._D
         if self.phi == "identity":
             PP = np.eye(self.nv)
+        elif self.phi == "actuator":
+            Phi = self._phi_matrix(q)
+            PP = Phi @ Phi.T
         else:
             PP = np.linalg.inv(pin.crba(self._model, self._data_diag, q))
         S = D @ PP @ D.T

@@ -1,0 +1,175 @@
+"""Campaigns: many true plants from an uncertainty set, simulated, tallied, worst cases kept.
+
+Each plant ``i`` gets its own seed, drawn from ``numpy.random.SeedSequence(seed)``,
+so a campaign's results do not depend on how many workers ran it or in what
+order. Runs go to local processes by default (all cores) or to a Dask
+distributed cluster given its scheduler address (``pip install pinrobust[campaign]``).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+
+from .controllers import RobustTracking
+from .exceptions import InvalidParameterError, StiffnessWarning
+from .references import Sinusoid
+from .simulation import simulate
+from .uncertainty import Uncertainty
+from .uncertainty_set import UncertaintySet
+
+__all__ = ["CampaignSpec", "CampaignResult", "run_campaign", "plant_seeds"]
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class CampaignSpec:
+    """What every run of a campaign does (picklable, sent to the workers).
+
+    Attributes:
+        uset: The uncertainty set plants are drawn from (its robot is the nominal model).
+        uncertainty: The declared bounds the law uses (e.g. ``uset.bounds()``).
+        sigma, omega, theta: The law's parameters; ``phi`` its Φ.
+        amplitude, frequency: The joint-space sinusoid about the robot's ``q0`` [rad], [Hz].
+        offset: Initial offset from the reference [rad].
+        duration, dt: Simulated time and RK4 step [s] (continuous mode).
+        monitor_every: Assumption-monitor period [steps].
+    """
+
+    uset: UncertaintySet
+    uncertainty: Uncertainty
+    theta: Sequence[float] | float
+    sigma: float = -4.0
+    omega: float = 4.0
+    phi: str = "cholesky"
+    amplitude: float = 0.3
+    frequency: float = 0.3
+    offset: float = 0.05
+    duration: float = 2.0
+    dt: float = 2e-4
+    monitor_every: int = 10
+
+
+def plant_seeds(seed: int, n: int) -> list[int]:
+    """The ``n`` per-plant seeds of a campaign (independent streams of ``SeedSequence(seed)``)."""
+    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(n)]
+
+
+def run_one(spec: CampaignSpec, plant_seed: int) -> dict:
+    """Simulate one plant of the campaign; returns its summary (with its seed for replay)."""
+    robot = spec.uset.robot
+    plant = spec.uset.sample(plant_seed)
+    ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=spec.amplitude, frequency=spec.frequency)
+    law = RobustTracking(robot, spec.sigma, spec.omega, spec.theta, spec.uncertainty, phi=spec.phi)
+    q0 = robot.q_from_coordinates(robot.coordinates_from_q(robot.q0) + spec.offset)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StiffnessWarning)  # reported in the summary ("resolved")
+        res = simulate(plant, law, ref, q0=q0, duration=spec.duration, dt=spec.dt,
+                       monitor_every=spec.monitor_every, record_terms=False)
+    out = res.summary()
+    out["seed"] = plant_seed
+    out.pop("controller", None)
+    return out
+
+
+def _run_batch(args) -> list[dict]:
+    spec, seeds = args
+    return [run_one(spec, s) for s in seeds]
+
+
+@dataclass
+class CampaignResult:
+    """Per-plant summaries, in plant order, and what they add up to."""
+
+    runs: list[dict]
+    keep_worst: int = 5
+    workers: str = ""
+    notes: list = field(default_factory=list)
+
+    @property
+    def n(self) -> int:
+        return len(self.runs)
+
+    @property
+    def assumptions_held(self) -> int:
+        """Plants whose actual error stayed within the declared bounds at every monitored step."""
+        return sum(r["assumptions_held"] for r in self.runs)
+
+    @property
+    def bound_held(self) -> int:
+        """Plants whose |e(t)| stayed within (2.24) at every step."""
+        return sum(r["bound_held"] for r in self.runs)
+
+    @property
+    def resolved(self) -> int:
+        return sum(r["resolved"] for r in self.runs)
+
+    @property
+    def worst(self) -> list[dict]:
+        """The ``keep_worst`` runs with the largest ``max |e|/bound`` (replay with ``uset.sample(seed)``)."""
+        return sorted(self.runs, key=lambda r: -r["max_ratio"])[: self.keep_worst]
+
+    def summary(self) -> str:
+        worst = self.worst[0] if self.runs else None
+        return (
+            f"{self.n} plants ({self.workers}): declared bounds held for {self.assumptions_held}, "
+            f"(2.24) held for {self.bound_held}, loop resolved for {self.resolved}; worst max|e|/bound "
+            f"{worst['max_ratio']:.3g} (seed {worst['seed']})" if worst else "no runs"
+        )
+
+
+def run_campaign(
+    spec: CampaignSpec,
+    n: int = 100,
+    seed: int = 0,
+    workers: Optional[int] = None,
+    scheduler: Optional[str] = None,
+    keep_worst: int = 5,
+    batch: int = 10,
+) -> CampaignResult:
+    """Sample ``n`` plants, simulate each, tally.
+
+    Args:
+        spec: What each run does.
+        n: Number of plants.
+        seed: Campaign seed (per-plant seeds from :func:`plant_seeds`).
+        workers: Local processes (default: all cores; 1 runs in this process).
+        scheduler: Address of a Dask distributed scheduler (``"tcp://host:8786"``):
+            runs go to its workers instead.
+        keep_worst: How many worst runs :attr:`CampaignResult.worst` keeps.
+        batch: Plants per task (amortises the per-task overhead).
+
+    Returns:
+        The runs in plant order (the same whatever the workers).
+    """
+    if n < 1:
+        raise InvalidParameterError(f"n must be ≥ 1 plants, got {n}")
+    seeds = plant_seeds(seed, n)
+    chunks = [seeds[i : i + batch] for i in range(0, n, batch)]
+    tasks = [(spec, c) for c in chunks]
+    if scheduler is not None:
+        try:
+            from dask.distributed import Client
+        except ImportError as err:
+            raise InvalidParameterError("a Dask scheduler needs dask.distributed: pip install pinrobust[campaign]") from err
+        with Client(scheduler) as client:
+            futures = client.map(_run_batch, tasks, pure=False)
+            parts = client.gather(futures)
+        how = f"Dask scheduler {scheduler}"
+    else:
+        workers = workers or os.cpu_count() or 1
+        if workers == 1:
+            parts = [_run_batch(t) for t in tasks]
+        else:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                parts = list(pool.map(_run_batch, tasks))
+        how = f"{workers} local process{'es' if workers > 1 else ''}"
+    runs = [r for part in parts for r in part]
+    return CampaignResult(runs=runs, keep_worst=keep_worst, workers=how)

@@ -12,7 +12,7 @@ import logging
 import os
 import warnings
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Optional, Sequence
 
 import numpy as np
@@ -84,6 +84,17 @@ def _run_batch(args) -> list[dict]:
     return [run_one(spec, s) for s in seeds]
 
 
+def _run_seeds(spec: CampaignSpec, seeds: list[int]) -> list[dict]:
+    return [run_one(spec, s) for s in seeds]
+
+
+def _light(spec: CampaignSpec) -> CampaignSpec:
+    """The spec without the robot's display geometry (meshes): what workers need, much smaller to send."""
+    robot = spec.uset.robot.copy()
+    robot.visual_model = robot.collision_model = None
+    return replace(spec, uset=replace(spec.uset, robot=robot))
+
+
 @dataclass
 class CampaignResult:
     """Per-plant summaries, in plant order, and what they add up to."""
@@ -153,6 +164,7 @@ def run_campaign(
         raise InvalidParameterError(f"n must be ≥ 1 plants, got {n}")
     seeds = plant_seeds(seed, n)
     chunks = [seeds[i : i + batch] for i in range(0, n, batch)]
+    spec = _light(spec)
     tasks = [(spec, c) for c in chunks]
     if scheduler is not None:
         try:
@@ -160,7 +172,8 @@ def run_campaign(
         except ImportError as err:
             raise InvalidParameterError("a Dask scheduler needs dask.distributed: pip install pinrobust[campaign]") from err
         with Client(scheduler) as client:
-            futures = client.map(_run_batch, tasks, pure=False)
+            shared = client.scatter(spec, broadcast=True)  # sent once to each worker
+            futures = client.map(_run_seeds, [shared] * len(chunks), chunks, pure=False)
             parts = client.gather(futures)
         how = f"Dask scheduler {scheduler}"
     else:

@@ -286,10 +286,17 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         export_html(res, built["plant"], out / "playback.html", reference=built["reference"])
         print(f"wrote {out / 'playback.html'}")
     if args.meshcat:
-        from .viz import play
+        from .viz import play, viewer
 
-        url = play(res, built["plant"], reference=built["reference"], speed=args.speed)
-        print(f"meshcat viewer: {url}")
+        vis = viewer()
+        print(f"meshcat viewer: {vis.url()}")
+        interactive = sys.stdin.isatty()
+        if interactive:
+            input("open it in a browser, then press Enter to play ")
+        play(res, built["plant"].robot if hasattr(built["plant"], "robot") else built["plant"],
+             reference=built["reference"], speed=args.speed, vis=vis)
+        if interactive:
+            input("press Enter to close the viewer ")
     return 0
 
 

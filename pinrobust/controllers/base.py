@@ -341,6 +341,7 @@ class TrackingController(Controller):
             code = _step_with_m(*args, _crba(self._model, self._data, q), self._buf)
         else:
             code = _step_plain(*args, self._buf)
+        # the same tail as torque()'s, which keeps it inline: a call costs ~5 % of a step there
         if code:
             self._fail(code, (q, v, yd, yd_dot, yd_ddot))
         if self._extra_acceleration is not None:  # baselines with their own robust term
@@ -353,6 +354,20 @@ class TrackingController(Controller):
         """Evaluate a non-kernel error function into the workspace (``ERR_GIVEN_*``)."""
         w = self._work
         self.error.evaluate_into(q, v, yd, yd_dot, yd_ddot, w[K.R_E], w[K.R_ED], self._D, w[K.R_G])
+
+    def _sliding_variable(self, out: np.ndarray) -> np.ndarray:
+        """``s = ė − σ e`` of the last step, written into ``out``."""
+        last = self._last
+        np.multiply(self.sigma, last.e, out=out)
+        np.subtract(last.e_dot, out, out=out)
+        return out
+
+    def _add_error_acceleration(self, acc: np.ndarray, a_e: np.ndarray) -> None:
+        """Add to the RNEA acceleration what makes ``ë`` change by ``−a_e``: ``−D1E0⁻¹ a_e``."""
+        if self.error.minus_identity:
+            acc += a_e
+        else:
+            acc -= np.linalg.solve(self._D, a_e)
 
     def _k1_of_last(self) -> np.ndarray:
         """``K1 = N̂ + M̂ U`` at the last step's state (for :attr:`StepTerms.k1`)."""

@@ -51,15 +51,9 @@ class HighGain(TrackingController):
         self._extra_acceleration = self._linear
 
     def _linear(self, acc: np.ndarray) -> None:
-        last = self._last
-        s = self._s
-        np.multiply(self.sigma, last.e, out=s)
-        np.subtract(last.e_dot, s, out=s)
+        s = self._sliding_variable(self._s)
         s *= self.gain  # κ ⊙ s
-        if self.error.minus_identity:
-            acc += s
-        else:
-            acc -= np.linalg.solve(self._D, s)
+        self._add_error_acceleration(acc, s)
 
     def __repr__(self) -> str:
         return f"HighGain({self.robot.name!r}, gain={self.gain.tolist()})"

@@ -64,17 +64,11 @@ class SlidingMode(TrackingController):
         self._extra_acceleration = self._switching
 
     def _switching(self, acc: np.ndarray) -> None:
-        last = self._last
-        s = self._s
-        np.multiply(self.sigma, last.e, out=s)
-        np.subtract(last.e_dot, s, out=s)  # s = ė − σ e
+        s = self._sliding_variable(self._s)  # s = ė − σ e
         s /= self.boundary
         np.clip(s, -1.0, 1.0, out=s)
         s *= self.gain  # k ⊙ sat(s/φ)
-        if self.error.minus_identity:
-            acc += s  # −D1E0⁻¹ (k sat) with D1E0 = −I
-        else:
-            acc -= np.linalg.solve(self._D, s)
+        self._add_error_acceleration(acc, s)
 
     def __repr__(self) -> str:
         return f"SlidingMode({self.robot.name!r}, gain={self.gain.tolist()}, boundary={self.boundary.tolist()})"

@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 from typing import Callable, Optional, Union
 
+import numba as nb
 import numpy as np
 import pinocchio as pin
 
@@ -197,7 +198,12 @@ class ScalingPsiBound:
         K = len(parts)
         self._vertices = None
         if K <= 12:
-            self._vertices = np.array(list(itertools.product(*zip(lows, highs))))
+            self._vertices = np.ascontiguousarray(np.array(list(itertools.product(*zip(lows, highs)))))
+        self._empty = np.zeros((1, K))
+        self._cols = np.ascontiguousarray(self._cols, dtype=np.int64)
+        self._params = np.ascontiguousarray(self._params)
+        self._rho = np.ascontiguousarray(self._rho, dtype=float)
+        self._scratch = np.zeros((2 * robot.nv, max(robot.nv, K)))
         self._zero = np.zeros(robot.nv)
 
     def per_part_bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -207,10 +213,59 @@ class ScalingPsiBound:
         return np.einsum("nkp,kp->nk", Yb, self._params)
 
     def __call__(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> float:
-        Nk = self.per_part_bias(q, v)
+        Y = pin.computeJointTorqueRegressor(self._model, self._data, q, v, self._zero)
         M = pin.crba(self._model, self._data, q)
-        L = np.linalg.cholesky(M)
-        Wk = np.linalg.solve(L, Nk)  # columns L⁻¹ N_k
-        if self._vertices is not None:
-            return float(np.sqrt(np.max(np.sum((self._vertices @ Wk.T) ** 2, axis=1))))
-        return float(np.sum(self._rho * np.linalg.norm(Wk, axis=0)))
+        if self._vertices is None:
+            return _box_max(Y, M, self._params, self._cols, self._empty, self._rho, self._scratch, False)
+        return _box_max(Y, M, self._params, self._cols, self._vertices, self._rho, self._scratch, True)
+
+
+@nb.njit(cache=True)
+def _box_max(Y, M, params, cols, vertices, rho, scratch, exact):
+    """``max_s |L⁻¹ Σ_k s_k N_k|`` over the vertices (exact) or ``Σ_k ρ_k |L⁻¹ N_k|`` (triangle).
+
+    ``N_k = Y[:, 10 c_k : 10 c_k + 10] π_k`` (RNEA is linear in the parameters);
+    ``M̂ = L Lᵀ``. One compiled pass: a per-step cost of a few µs.
+    """
+    n = M.shape[0]
+    K = params.shape[0]
+    L = scratch[:n, :n]
+    W = scratch[n : 2 * n, :K]  # columns L⁻¹ N_k
+    for j in range(n):  # Cholesky
+        s = M[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    for c in range(K):
+        base = 10 * cols[c]
+        for i in range(n):  # N_k(i), then forward substitution
+            s = 0.0
+            for p in range(10):
+                s += Y[i, base + p] * params[c, p]
+            for k in range(i):
+                s -= L[i, k] * W[k, c]
+            W[i, c] = s / L[i, i]
+    if not exact:
+        total = 0.0
+        for c in range(K):
+            s = 0.0
+            for i in range(n):
+                s += W[i, c] * W[i, c]
+            total += rho[c] * math.sqrt(s)
+        return total
+    best = 0.0
+    for r in range(vertices.shape[0]):
+        s2 = 0.0
+        for i in range(n):
+            s = 0.0
+            for c in range(K):
+                s += W[i, c] * vertices[r, c]
+            s2 += s * s
+        if s2 > best:
+            best = s2
+    return math.sqrt(best)

@@ -117,3 +117,16 @@ def test_too_large_payload_range_names_the_payload():
     # spec §5: a model with a 1 kg payload and a true one anywhere in 0–2 kg is ±100 %
     with pytest.raises(pr.InvalidParameterError, match=r"r0 = 1 is outside \[0, 0.5\): the payload range makes"):
         pr.Uncertainty.from_scaling(loaded, (0.8, 1.2), payload_scale=(1e-9, 2.0))
+
+
+def test_compiled_box_maximum_equals_its_numpy_definition(robots, rng):
+    """ψ̄_N = max over the vertices of |L⁻¹ Σ_k (s_k − 1) N_k|, computed both ways (ε-level agreement)."""
+    for name in ("ur5", "panda"):
+        robot = robots[name]
+        bound = pr.Uncertainty.from_scaling(robot, (0.7, 1.2)).psi_n
+        data = robot.create_data()
+        for _ in range(20):
+            q, v = pin.randomConfiguration(robot.model), rng.normal(size=robot.nv)
+            W = np.linalg.solve(np.linalg.cholesky(pin.crba(robot.model, data, q)), bound.per_part_bias(q, v))
+            expected = np.sqrt(np.max(np.sum((bound._vertices @ W.T) ** 2, axis=1)))
+            assert bound(q, v) == pytest.approx(expected, rel=1e-12)

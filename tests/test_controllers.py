@@ -312,3 +312,17 @@ def test_actuator_phi_needs_weights():
         pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), phi="actuator", q_weights=[1, 1, 1, 1, 1, 0])
     with pytest.raises(pr.InvalidParameterError, match=r"q_weights is only used with phi='actuator'"):
         pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), q_weights=1.0)
+
+
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")
+def test_state_dependent_psi_with_bad_inputs_names_the_input(ur5, rng):
+    law = pr.RobustTracking(ur5, uncertainty=pr.Uncertainty.from_scaling(ur5, (0.8, 1.2)))
+    q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
+    bad = q.copy()
+    bad[3] = np.nan
+    with pytest.raises(pr.NonFiniteError, match=r"q must be finite, but entries \[3\] are \[nan\]"):
+        law.torque(bad, v, yd, yd_dot, yd_ddot)
+    with pytest.raises(pr.ShapeError, match=r"v has shape \(4,\), expected \(6,\)"):
+        law.torque(q, v[:4], yd, yd_dot, yd_ddot)
+    u = law.torque(q, v, yd, yd_dot, yd_ddot, t=0.2)
+    assert np.all(np.isfinite(u)) and law.last.psi > 0

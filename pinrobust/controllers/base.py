@@ -18,6 +18,7 @@ from ..error_functions import ErrorFunction, JointSpaceError
 from ..exceptions import (
     InvalidParameterError,
     NonFiniteError,
+    PinrobustError,
     ShapeError,
     SingularErrorJacobianError,
     broadcast_parameter,
@@ -230,16 +231,19 @@ class TrackingController(Controller):
         self._select_mode()
 
     def _select_mode(self) -> None:
-        """Pick the step's entry: 0 kernel alone, 1 CRBA + kernel, 3 error function + kernel, 2 checked path."""
+        """Pick the step's entry: 0 kernel alone, 1 CRBA + kernel, 3 error function + kernel, 2 checked
+        path (continuous joints); +4: evaluate a state-dependent ψ̄_N first."""
         w = self._work
         self._eval_into = self.error.evaluate_into
         self._err_out = (w[K.R_E], w[K.R_ED], self._D, w[K.R_G])
-        if self._psi_callable is not None or not self.robot.euclidean:
+        if not self.robot.euclidean:
             self._mode = 2
         elif self._sc[K.S_ERR] != K.ERR_JOINT:
             self._mode = 3
         else:
             self._mode = 1 if self._law in (K.LAW_CHOLESKY, K.LAW_ACTUATOR) else 0
+        if self._psi_callable is not None and self._mode != 2:
+            self._mode += 4
 
     # -- input checks -------------------------------------------------------------
     def _check_shapes(self, q, v, yd, yd_dot, yd_ddot) -> None:
@@ -293,6 +297,9 @@ class TrackingController(Controller):
         """
         mode = self._mode
         try:
+            if mode >= 4:  # state-dependent ψ̄_N (it sees the inputs first; failures are re-diagnosed)
+                self._sc[K.S_PSI_N] = self._psi_callable(q, v, t)
+                mode -= 4
             if mode == 0:
                 code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
             elif mode == 1:
@@ -305,7 +312,7 @@ class TrackingController(Controller):
                     code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
             else:
                 return self._torque_checked(q, v, yd, yd_dot, yd_ddot, t)
-        except (TypeError, ValueError, RuntimeError):
+        except (TypeError, ValueError, RuntimeError, PinrobustError):
             self._check_inputs(q, v, yd, yd_dot, yd_ddot)
             args = (q, v, yd, yd_dot, yd_ddot)
             if any(not a.flags.writeable for a in args):  # the compiled step types read-only arrays apart

@@ -216,3 +216,49 @@ def test_task_space_bad_inputs_have_messages(ur5_3, phi):
         law.torque(q[:2], z, fp.position(q), z, z)
     with pytest.raises(pr.NonFiniteError, match=r"yd_ddot must be finite"):
         law.torque(q, z, fp.position(q), z, np.array([0.0, np.inf, 0.0]))
+
+
+@pytest.mark.parametrize(
+    "name, kw, frame",
+    [
+        ("ur5", dict(locked_joints=UR5_WRIST), "ee_link"),
+        ("ur5", {}, "tool0"),
+        ("panda", dict(locked_joints=["panda_finger_joint1", "panda_finger_joint2"]), "panda_hand_tcp"),
+        ("baxter", {}, "right_gripper"),  # branched tree, prismatic finger joints
+        ("planar_2link", {}, "tool"),
+    ],
+)
+def test_compiled_frame_kinematics_match_pinocchio(rng, name, kw, frame):
+    """p, J and J̇q̇ from the compiled pass against Pinocchio's frame functions, to rounding (1e-12)."""
+    from pinrobust.error_functions import _kinematics as kk
+
+    robot = pr.load_robot(name, **kw)
+    model, data = robot.model, robot.create_data()
+    fid = model.getFrameId(frame)
+    kin, fr = kk.pack(model, fid)
+    n = robot.nv
+    scratch, p, J, a = np.zeros((n + 3, 24)), np.zeros(3), np.zeros((3, n)), np.zeros(3)
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    for _ in range(40):
+        q, v = pin.randomConfiguration(model), rng.normal(0, 2, n)
+        kk.frame_kinematics(q, v, kin, fr, scratch, p, J, a)
+        pin.forwardKinematics(model, data, q, v, np.zeros(n))
+        pin.computeJointJacobians(model, data)
+        pin.updateFramePlacement(model, data, fid)
+        np.testing.assert_allclose(p, data.oMf[fid].translation, atol=1e-12)
+        np.testing.assert_allclose(J, pin.getFrameJacobian(model, data, fid, lwa)[:3], atol=1e-12)
+        acc = pin.getFrameClassicalAcceleration(model, data, fid, lwa).linear
+        np.testing.assert_allclose(a, acc, atol=1e-12 * max(1.0, np.max(np.abs(acc))))
+
+
+def test_fused_and_pinocchio_frame_paths_give_the_same_torque(ur5_3, rng):
+    fast, slow = pr.FramePosition(ur5_3, "ee_link"), pr.FramePosition(ur5_3, "ee_link", compiled=False)
+    assert fast.compiled and not slow.compiled
+    for phi in ("identity", "cholesky"):
+        a = pr.RobustTracking(ur5_3, -4.0, 4.0, 0.1, pr.Uncertainty(0.2, 1.0), phi=phi, error=fast)
+        b = pr.RobustTracking(ur5_3, -4.0, 4.0, 0.1, pr.Uncertainty(0.2, 1.0), phi=phi, error=slow)
+        for _ in range(20):
+            q = q_start(ur5_3) + rng.normal(0, 0.3, 3)
+            v, yd = rng.normal(size=3), fast.position(q) + rng.normal(0, 1e-3, 3)
+            ua = np.array(a.torque(q, v, yd, np.zeros(3), np.ones(3)))
+            np.testing.assert_allclose(ua, b.torque(q, v, yd, np.zeros(3), np.ones(3)), rtol=1e-11, atol=1e-10)

@@ -16,6 +16,8 @@ import math
 import numba as nb
 import numpy as np
 
+from ..error_functions._kinematics import frame_error_flat
+
 # -- workspace rows -------------------------------------------------------------
 R_SIGMA = 0  # σ_i
 R_HE = 1  # −(σ_i² + ω_i²)
@@ -55,7 +57,9 @@ S_N = 9  # n (in)
 S_NBLOCKS = 10  # number of diagonal blocks of M̂ (in): the root subtrees of the kinematic tree
 S_COND = 11  # κ₂(D1E0) (out, general error functions)
 S_COND_LIMIT = 12  # largest κ₂(D1E0) accepted (in)
-NSCALARS = 13
+S_WARM_DTD = 13  # λ_max(D1E0ᵀD1E0) of the last step (warm start)
+S_WARM_NDTD = 14  # λ_max(−D1E0ᵀD1E0) of the last step (warm start)
+NSCALARS = 15
 
 LAW_CT = 0.0
 LAW_IDENTITY = 1.0
@@ -142,9 +146,9 @@ def lambda_max(A, T, d, off, v, p, n, warm):
         if d[i] + r > upper:
             upper = d[i] + r
     x = upper
-    if warm > 0.0:
+    if warm != 0.0:
         # Sturm count: number of eigenvalues below xw; all n below → xw is an upper bound
-        xw = warm * (1.0 + 1e-6)
+        xw = warm + 1e-6 * abs(warm)
         count = 0
         qv = d[0] - xw
         if qv < 0:
@@ -199,11 +203,13 @@ def _general_jacobian(work, sc, n):
             for k in range(n):
                 s += D[k, i] * D[k, j]
             A[i, j] = s
-    lmax = lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, 0.0)
+    lmax = lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, sc[S_WARM_DTD])
     for i in range(n):
         for j in range(n):
             A[i, j] = -A[i, j]
-    lmin = -lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, 0.0)
+    nlmin = lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, sc[S_WARM_NDTD])
+    sc[S_WARM_DTD], sc[S_WARM_NDTD] = lmax, nlmin
+    lmin = -nlmin
     if not (lmin > 0.0) or not math.isfinite(lmax):
         sc[S_COND] = math.inf
         return NEAR_SINGULAR
@@ -510,4 +516,24 @@ def step_with_m(q, v, yd, yd_dot, yd_ddot, M, buf):
         return BAD_SIZE + 0
     sc = buf[:NSCALARS]
     work = buf[NSCALARS:].reshape((ROWS + NBLOCK_ROWS * n, n))
+    return _law(q, v, yd, yd_dot, yd_ddot, M, work, sc)
+
+
+SIG_FRAME = f"i8({_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC}, f8[:, :], {_VEC}, {_VEC})"
+
+
+@nb.njit(SIG_FRAME, cache=True)
+def step_frame(q, v, yd, yd_dot, yd_ddot, M, buf, fbuf):
+    """Frame-position error (compiled kinematics) and the law in one call: ``ERR_GIVEN`` semantics."""
+    n = int(buf[S_N])
+    if q.size != n or v.size != n or yd.size != n or yd_dot.size != n or yd_ddot.size != n:
+        return BAD_SIZE + 0
+    if not (_all_finite(q) and _all_finite(v)):
+        return NON_FINITE + 0
+    sc = buf[:NSCALARS]
+    work = buf[NSCALARS:].reshape((ROWS + NBLOCK_ROWS * n, n))
+    frame_error_flat(q, v, yd, yd_dot, yd_ddot, fbuf, work[R_E], work[R_ED], work[ROWS + 2 * n : ROWS + 3 * n],
+                     work[R_G])
+    if sc[S_LAW] == LAW_CT or sc[S_LAW] == LAW_IDENTITY:
+        return _law(q, v, yd, yd_dot, yd_ddot, work[:1], work, sc)
     return _law(q, v, yd, yd_dot, yd_ddot, M, work, sc)

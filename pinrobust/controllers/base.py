@@ -39,6 +39,7 @@ _rnea = pin.rnea
 _crba = pin.crba
 _step_plain = K.step_plain
 _step_with_m = K.step_with_m
+_step_frame = K.step_frame
 
 
 def mass_matrix_blocks(robot: Robot) -> list[int]:
@@ -231,19 +232,22 @@ class TrackingController(Controller):
         self._select_mode()
 
     def _select_mode(self) -> None:
-        """Pick the step's entry: 0 kernel alone, 1 CRBA + kernel, 3 error function + kernel, 2 checked
-        path (continuous joints); +4: evaluate a state-dependent ψ̄_N first."""
+        """Pick the step's entry: 0 kernel alone, 1 CRBA + kernel, 3 error function + kernel, 5 compiled
+        frame error fused with the kernel, 2 checked path (continuous joints); ``_psi_first``:
+        evaluate a state-dependent ψ̄_N before."""
         w = self._work
         self._eval_into = self.error.evaluate_into
         self._err_out = (w[K.R_E], w[K.R_ED], self._D, w[K.R_G])
+        self._law_needs_m = self._law in (K.LAW_CHOLESKY, K.LAW_ACTUATOR)
+        self._M1 = np.zeros((1, 1))
+        self._fused = getattr(self.error, "fused_buffer", None)
         if not self.robot.euclidean:
             self._mode = 2
         elif self._sc[K.S_ERR] != K.ERR_JOINT:
-            self._mode = 3
+            self._mode = 5 if self._fused is not None else 3
         else:
             self._mode = 1 if self._law in (K.LAW_CHOLESKY, K.LAW_ACTUATOR) else 0
-        if self._psi_callable is not None and self._mode != 2:
-            self._mode += 4
+        self._psi_first = self._psi_callable is not None and self._mode != 2
 
     # -- input checks -------------------------------------------------------------
     def _check_shapes(self, q, v, yd, yd_dot, yd_ddot) -> None:
@@ -297,13 +301,15 @@ class TrackingController(Controller):
         """
         mode = self._mode
         try:
-            if mode >= 4:  # state-dependent ψ̄_N (it sees the inputs first; failures are re-diagnosed)
+            if self._psi_first:  # state-dependent ψ̄_N (it sees the inputs first; failures are re-diagnosed)
                 self._sc[K.S_PSI_N] = self._psi_callable(q, v, t)
-                mode -= 4
             if mode == 0:
                 code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
             elif mode == 1:
                 code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
+            elif mode == 5:  # compiled frame-position error fused with the law
+                M = _crba(self._model, self._data, q) if self._law_needs_m else self._M1
+                code = _step_frame(q, v, yd, yd_dot, yd_ddot, M, self._buf, self._fused)
             elif mode == 3:  # error function evaluated in Python, checked by the kernel
                 self._eval_into(q, v, yd, yd_dot, yd_ddot, *self._err_out)
                 if self._law != K.LAW_IDENTITY and self._law != K.LAW_CT:

@@ -16,6 +16,7 @@ import pinocchio as pin
 
 from ..exceptions import FrameNotFoundError, InvalidParameterError
 from ..robot import Robot
+from . import _kinematics as _kin
 from .base import ErrorFunction
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -56,6 +57,10 @@ class FramePosition(ErrorFunction):
         frame: Name of a frame of the model (a link, joint or fixed frame).
         axes: World axes tracked (0 = x, 1 = y, 2 = z); default ``(0, 1, 2)``.
             Their number must equal the number of joints.
+        compiled: Compute ``p``, ``J`` and ``J̇q̇`` in one compiled pass
+            (:mod:`._kinematics`, tested against Pinocchio to rounding) when every
+            joint is revolute or prismatic; ``False`` (or another joint type) uses
+            Pinocchio's frame functions (six calls, ~2 µs more per step).
 
     Raises:
         FrameNotFoundError: unknown frame (the message lists close names).
@@ -63,7 +68,7 @@ class FramePosition(ErrorFunction):
             number of axes different from the number of joints.
     """
 
-    def __init__(self, robot: Robot, frame: str, axes: Optional[Sequence[int]] = None):
+    def __init__(self, robot: Robot, frame: str, axes: Optional[Sequence[int]] = None, compiled: bool = True):
         model = robot.model
         names = [f.name for f in model.frames]
         if frame not in names:
@@ -86,11 +91,23 @@ class FramePosition(ErrorFunction):
         self._data = robot.create_data()
         self._zero = np.zeros(robot.nv)
         self._idx = np.array(axes, dtype=np.int64)
+        packed = _kin.pack(model, self.frame_id) if compiled and robot.euclidean else None
+        self.compiled = packed is not None
+        if packed is not None:
+            self._kin, self._frame = packed
+            self._scratch = np.zeros((robot.nv + 3, 24))
+            self._pj = np.zeros((5, max(3, robot.nv)))
+            #: everything the controller's fused kernel needs, in one flat buffer
+            self.fused_buffer = _kin.pack_flat(self._kin, self._frame, self._idx.astype(float))
 
     def evaluate(self, q, v, yd, yd_dot, yd_ddot) -> None:
         self.evaluate_into(q, v, yd, yd_dot, yd_ddot, self.e, self.e_dot, self.jacobian, self.g)
 
     def evaluate_into(self, q, v, yd, yd_dot, yd_ddot, e, e_dot, jacobian, g) -> None:
+        if self.compiled:
+            _kin.frame_error(q, v, yd, yd_dot, yd_ddot, self._kin, self._frame, self._scratch, self._pj,
+                             self._idx, e, e_dot, jacobian, g)
+            return
         model, data, fid = self._model, self._data, self.frame_id
         _fk(model, data, q, v, self._zero)  # placements, velocities, accelerations at q̈ = 0
         _jacobians(model, data)  # joint Jacobians from those placements

@@ -198,20 +198,12 @@ def frame_kinematics(q, v, kin, frame, scratch, p, J, jdqd):
         j = par
 
 
-@nb.njit(f"void({_V}, {_V}, {_V}, {_V}, {_V}, f8[:, ::1], {_V}, f8[:, ::1], f8[:, ::1], i8[::1], "
-         f"{_V}, {_V}, f8[:, ::1], {_V})", cache=True)
-def frame_error(q, v, yd, yd_dot, yd_ddot, kin, frame, scratch, pj, idx, e, e_dot, jac, g):
-    """``e = yd − p[idx]``, ``ė = ẏd − J q̇``, ``D1E0 = −J``, ``g = ÿd − (J̇q̇)[idx]`` in one call.
-
-    ``pj`` is a ``(5, n)`` buffer: rows 0–2 receive ``J``, row 3 ``p``, row 4 ``J̇q̇``.
-    """
-    n = q.size
-    J = pj[0:3]
-    p = pj[3, 0:3]
-    jdqd = pj[4, 0:3]
-    frame_kinematics(q, v, kin, frame, scratch, p, J, jdqd)
+@nb.njit(cache=True)
+def fill_error(p, J, jdqd, v, yd, yd_dot, yd_ddot, idx, e, e_dot, jac, g):
+    """``e = yd − p[idx]``, ``ė = ẏd − J q̇``, ``D1E0 = −J``, ``g = ÿd − (J̇q̇)[idx]`` (``idx`` as floats)."""
+    n = v.size
     for r in range(idx.size):
-        a = idx[r]
+        a = int(idx[r])
         e[r] = yd[r] - p[a]
         s = 0.0
         for j in range(n):
@@ -222,7 +214,10 @@ def frame_error(q, v, yd, yd_dot, yd_ddot, kin, frame, scratch, pj, idx, e, e_do
 
 
 def pack_flat(kin: np.ndarray, frame: np.ndarray, idx: np.ndarray) -> np.ndarray:
-    """One flat buffer ``[n, m, kin, frame, idx, scratch, pj]`` for :func:`frame_error_flat`."""
+    """One flat buffer ``[n, m, kin, frame, idx, scratch, pj]`` for :func:`frame_error_flat`.
+
+    ``pj`` receives ``J`` (rows 0–2), ``p`` (row 3) and ``J̇q̇`` (row 4).
+    """
     n, m = kin.shape[0], idx.size
     width = max(3, n)
     size = 2 + n * NCOL + 4 + m + (n + 3) * 24 + 5 * width
@@ -239,7 +234,7 @@ def pack_flat(kin: np.ndarray, frame: np.ndarray, idx: np.ndarray) -> np.ndarray
 
 @nb.njit(cache=True)
 def frame_error_flat(q, v, yd, yd_dot, yd_ddot, fbuf, e, e_dot, jac, g):
-    """:func:`frame_error` with every model array unpacked from one flat buffer (see :func:`pack_flat`)."""
+    """Frame kinematics and the error terms, every model array unpacked from one flat buffer (:func:`pack_flat`)."""
     n, m = int(fbuf[0]), int(fbuf[1])
     width = max(3, n)
     o = 2
@@ -256,12 +251,4 @@ def frame_error_flat(q, v, yd, yd_dot, yd_ddot, fbuf, e, e_dot, jac, g):
     p = pj[3, 0:3]
     jdqd = pj[4, 0:3]
     frame_kinematics(q, v, kin, frame, scratch, p, J, jdqd)
-    for r in range(m):
-        a = int(idxf[r])
-        e[r] = yd[r] - p[a]
-        s = 0.0
-        for j in range(n):
-            s += J[a, j] * v[j]
-            jac[r, j] = -J[a, j]
-        e_dot[r] = yd_dot[r] - s
-        g[r] = yd_ddot[r] - jdqd[a]
+    fill_error(p, J, jdqd, v, yd, yd_dot, yd_ddot, idxf, e, e_dot, jac, g)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from typing import Optional, Sequence
 
-import numba as nb
 import numpy as np
 import pinocchio as pin
 
@@ -25,24 +24,6 @@ _jacobians = pin.computeJointJacobians
 _place = pin.updateFramePlacement
 _jac = pin.getFrameJacobian
 _acc = pin.getFrameClassicalAcceleration
-
-
-_V = "f8[::1]"
-
-
-@nb.njit(f"void({_V}, f8[:, :], {_V}, {_V}, {_V}, {_V}, {_V}, i8[::1], {_V}, {_V}, f8[:, ::1], {_V})", cache=True)
-def _finish(p, J6, acc, v, yd, yd_dot, yd_ddot, idx, e, e_dot, jac, g):
-    """e = yd − p[idx], ė = ẏd − J q̇, D1E0 = −J, g = ÿd − (J̇q̇)[idx]."""
-    m, n = idx.size, v.size
-    for r in range(m):
-        a = idx[r]
-        e[r] = yd[r] - p[a]
-        s = 0.0
-        for j in range(n):
-            s += J6[a, j] * v[j]
-            jac[r, j] = -J6[a, j]
-        e_dot[r] = yd_dot[r] - s
-        g[r] = yd_ddot[r] - acc[a]
 
 
 class FramePosition(ErrorFunction):
@@ -91,22 +72,19 @@ class FramePosition(ErrorFunction):
         self._data = robot.create_data()
         self._zero = np.zeros(robot.nv)
         self._idx = np.array(axes, dtype=np.int64)
+        self._fidx = self._idx.astype(float)
         packed = _kin.pack(model, self.frame_id) if compiled and robot.euclidean else None
         self.compiled = packed is not None
         if packed is not None:
-            self._kin, self._frame = packed
-            self._scratch = np.zeros((robot.nv + 3, 24))
-            self._pj = np.zeros((5, max(3, robot.nv)))
-            #: everything the controller's fused kernel needs, in one flat buffer
-            self.fused_buffer = _kin.pack_flat(self._kin, self._frame, self._idx.astype(float))
+            #: everything the compiled pass needs (the controller fuses it with the law)
+            self.fused_buffer = _kin.pack_flat(*packed, self._fidx)
 
     def evaluate(self, q, v, yd, yd_dot, yd_ddot) -> None:
         self.evaluate_into(q, v, yd, yd_dot, yd_ddot, self.e, self.e_dot, self.jacobian, self.g)
 
     def evaluate_into(self, q, v, yd, yd_dot, yd_ddot, e, e_dot, jacobian, g) -> None:
         if self.compiled:
-            _kin.frame_error(q, v, yd, yd_dot, yd_ddot, self._kin, self._frame, self._scratch, self._pj,
-                             self._idx, e, e_dot, jacobian, g)
+            _kin.frame_error_flat(q, v, yd, yd_dot, yd_ddot, self.fused_buffer, e, e_dot, jacobian, g)
             return
         model, data, fid = self._model, self._data, self.frame_id
         _fk(model, data, q, v, self._zero)  # placements, velocities, accelerations at q̈ = 0
@@ -114,7 +92,7 @@ class FramePosition(ErrorFunction):
         p = _place(model, data, fid).translation
         J6 = _jac(model, data, fid, _LWA)
         acc = _acc(model, data, fid, _LWA).linear  # J̇ q̇ (classical, world-aligned)
-        _finish(p, J6, acc, v, yd, yd_dot, yd_ddot, self._idx, e, e_dot, jacobian, g)
+        _kin.fill_error(p, J6, acc, v, yd, yd_dot, yd_ddot, self._fidx, e, e_dot, jacobian, g)
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """``p(q)[axes]`` [m]: where the frame is (a new array)."""

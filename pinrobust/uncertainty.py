@@ -176,33 +176,45 @@ class ScalingPsiBound:
     """``ψ̄_N(q, q̇) = max_{s ∈ box} |L⁻¹ Σ_k (s_k − 1) N_k(q, q̇)|`` (Φ = Cholesky).
 
     ``N_k`` is the bias torque (Coriolis, centrifugal and gravity) that part
-    ``k`` (a body, or a payload) alone contributes; RNEA is linear in the
-    inertial parameters, so ``ΔN = Σ_k (s_k − 1) N_k`` exactly. The maximum of a
-    convex function over a box is reached at a vertex: for up to 12 parts every
-    vertex is tried (exact maximum), beyond that the triangle inequality gives
-    ``Σ_k ρ_k |L⁻¹ N_k|`` (a valid, looser bound).
+    ``k`` alone contributes: a body, or a payload; with ``inertia_scale`` each
+    body is split into its point mass at the centre of mass (factor range
+    ``scale``) and its rotational inertia about the centre of mass (factor range
+    ``inertia_scale``), both linear in the inertial parameters. RNEA is linear in
+    those parameters, so ``ΔN = Σ_k (s_k − 1) N_k`` exactly. The maximum of a
+    convex function over a box is reached at a vertex: for up to 10 parts every
+    vertex is tried (exact maximum); beyond that ``|Σ_k m_k w_k| + Σ_k r_k |w_k|``
+    (``w_k = L⁻¹N_k``, ``m_k``, ``r_k`` the centre and half-width of ``s_k − 1``),
+    a valid, looser bound.
     """
 
-    def __init__(self, robot: Robot, scale: tuple[float, float], payload_scale: tuple[float, float] = (1.0, 1.0)):
+    def __init__(self, robot: Robot, scale: tuple[float, float], payload_scale: tuple[float, float] = (1.0, 1.0),
+                 inertia_scale: Optional[tuple[float, float]] = None):
         from .plant import inertia_components
 
         self._model = robot.model
         self._data = robot.create_data()
-        parts = inertia_components(robot)
         nb = robot.model.njoints - 1
-        lows = np.array([scale[0] if i < nb else payload_scale[0] for i in range(len(parts))]) - 1.0
-        highs = np.array([scale[1] if i < nb else payload_scale[1] for i in range(len(parts))]) - 1.0
-        self._rho = np.maximum(-lows, highs)
-        self._cols = np.array([j - 1 for j, _, _ in parts])  # regressor block of each part
-        self._params = np.array([pi for _, pi, _ in parts])  # (K, 10)
+        parts, ranges = [], []
+        for i, (j, pi, _) in enumerate(inertia_components(robot)):
+            if i < nb and inertia_scale is not None and tuple(inertia_scale) != tuple(scale):
+                rot = np.zeros(10)
+                rot[4:] = pin.Inertia(0.0, np.zeros(3), pin.Inertia.FromDynamicParameters(pi).inertia).toDynamicParameters()[4:]
+                parts += [(j, pi - rot), (j, rot)]  # point mass at the centre of mass, rotation about it
+                ranges += [scale, inertia_scale]
+            else:
+                parts.append((j, pi))
+                ranges.append(scale if i < nb else payload_scale)
+        lows = np.array([r[0] for r in ranges], dtype=float) - 1.0
+        highs = np.array([r[1] for r in ranges], dtype=float) - 1.0
         K = len(parts)
+        self._cols = np.ascontiguousarray([j - 1 for j, _ in parts], dtype=np.int64)  # regressor block of each part
+        self._params = np.ascontiguousarray(np.array([pi for _, pi in parts]))  # (K, 10)
+        self._mid = np.ascontiguousarray(0.5 * (lows + highs))
+        self._half = np.ascontiguousarray(0.5 * (highs - lows))
         self._vertices = None
-        if K <= 12:
+        if K <= 10:
             self._vertices = np.ascontiguousarray(np.array(list(itertools.product(*zip(lows, highs)))))
         self._empty = np.zeros((1, K))
-        self._cols = np.ascontiguousarray(self._cols, dtype=np.int64)
-        self._params = np.ascontiguousarray(self._params)
-        self._rho = np.ascontiguousarray(self._rho, dtype=float)
         self._scratch = np.zeros((2 * robot.nv, max(robot.nv, K)))
         self._zero = np.zeros(robot.nv)
 
@@ -216,13 +228,13 @@ class ScalingPsiBound:
         Y = pin.computeJointTorqueRegressor(self._model, self._data, q, v, self._zero)
         M = pin.crba(self._model, self._data, q)
         if self._vertices is None:
-            return _box_max(Y, M, self._params, self._cols, self._empty, self._rho, self._scratch, False)
-        return _box_max(Y, M, self._params, self._cols, self._vertices, self._rho, self._scratch, True)
+            return _box_max(Y, M, self._params, self._cols, self._empty, self._mid, self._half, self._scratch, False)
+        return _box_max(Y, M, self._params, self._cols, self._vertices, self._mid, self._half, self._scratch, True)
 
 
 @nb.njit(cache=True)
-def _box_max(Y, M, params, cols, vertices, rho, scratch, exact):
-    """``max_s |L⁻¹ Σ_k s_k N_k|`` over the vertices (exact) or ``Σ_k ρ_k |L⁻¹ N_k|`` (triangle).
+def _box_max(Y, M, params, cols, vertices, mid, half, scratch, exact):
+    """``max_s |L⁻¹ Σ_k s_k N_k|`` over the vertices (exact) or ``|Σ m_k w_k| + Σ r_k |w_k|`` (bound).
 
     ``N_k = Y[:, 10 c_k : 10 c_k + 10] π_k`` (RNEA is linear in the parameters);
     ``M̂ = L Lᵀ``. One compiled pass: a per-step cost of a few µs.
@@ -251,12 +263,18 @@ def _box_max(Y, M, params, cols, vertices, rho, scratch, exact):
                 s -= L[i, k] * W[k, c]
             W[i, c] = s / L[i, i]
     if not exact:
-        total = 0.0
+        centre = 0.0
+        for i in range(n):
+            s = 0.0
+            for c in range(K):
+                s += W[i, c] * mid[c]
+            centre += s * s
+        total = math.sqrt(centre)
         for c in range(K):
             s = 0.0
             for i in range(n):
                 s += W[i, c] * W[i, c]
-            total += rho[c] * math.sqrt(s)
+            total += half[c] * math.sqrt(s)
         return total
     best = 0.0
     for r in range(vertices.shape[0]):

@@ -52,8 +52,9 @@ class SetPsiBound:
     A picklable callable (campaigns send it to worker processes).
     """
 
-    def __init__(self, robot: Robot, mass, payload, viscous_max: float, coulomb_max: float, disturbance: float):
-        self.inertial = ScalingPsiBound(robot, mass, payload)
+    def __init__(self, robot: Robot, mass, payload, viscous_max: float, coulomb_max: float, disturbance: float,
+                 inertia=None):
+        self.inertial = ScalingPsiBound(robot, mass, payload, inertia_scale=inertia)
         self.model = robot.model
         self.fv, self.fc, self.d = float(viscous_max), float(coulomb_max), float(disturbance)
 
@@ -106,6 +107,8 @@ class UncertaintySet:
         inertia: Range of each body's rotational-inertia factor (about its centre of mass).
         com_offset: Largest offset of each centre-of-mass coordinate [m].
         payload: Range of the payloads' factors (mass and inertia together).
+        payload_offset: Largest offset of each payload centre-of-mass coordinate [m]
+            (in the frame of the joint that carries it).
         viscous: Range of each joint's viscous friction [N·m·s/rad].
         coulomb: Range of each joint's Coulomb friction [N·m].
         disturbance: Bound ``d`` on ``|D_ext(t)|`` [N·m].
@@ -116,6 +119,7 @@ class UncertaintySet:
     inertia: tuple[float, float] = (1.0, 1.0)
     com_offset: float = 0.0
     payload: tuple[float, float] = (1.0, 1.0)
+    payload_offset: float = 0.0
     viscous: tuple[float, float] = (0.0, 0.0)
     coulomb: tuple[float, float] = (0.0, 0.0)
     disturbance: float = 0.0
@@ -129,6 +133,8 @@ class UncertaintySet:
         self.coulomb = _range("coulomb", self.coulomb, allow_zero=True)
         if not (math.isfinite(self.com_offset) and self.com_offset >= 0):
             raise InvalidParameterError(f"com_offset must be ≥ 0 [m], got {self.com_offset!r}")
+        if not (math.isfinite(self.payload_offset) and self.payload_offset >= 0):
+            raise InvalidParameterError(f"payload_offset must be ≥ 0 [m], got {self.payload_offset!r}")
         if not (math.isfinite(self.disturbance) and self.disturbance >= 0):
             raise InvalidParameterError(f"disturbance must be ≥ 0 [N·m], got {self.disturbance!r}")
         for label, (lo, hi) in (("mass", self.mass), ("inertia", self.inertia), ("payload", self.payload)):
@@ -139,8 +145,8 @@ class UncertaintySet:
 
     @property
     def scaling_only(self) -> bool:
-        """Body part is a pure scaling (equal mass and inertia ranges, no offset): r0 is provable."""
-        return self.mass == self.inertia and self.com_offset == 0.0
+        """Every part is scaled, nothing moves (no centre-of-mass or payload offset): r0 is provable."""
+        return self.com_offset == 0.0 and self.payload_offset == 0.0
 
     # -- sampling ---------------------------------------------------------------------
     def sample(self, seed: int) -> TruePlant:
@@ -153,15 +159,16 @@ class UncertaintySet:
         plant = robot.copy(name=f"{robot.name}-sample{seed}")
         total = {j: np.zeros(10) for j in range(1, model.njoints)}
         ms = rng.uniform(*self.mass, size=nb)
-        Is = ms.copy() if self.scaling_only else rng.uniform(*self.inertia, size=nb)
+        Is = ms.copy() if self.mass == self.inertia else rng.uniform(*self.inertia, size=nb)
         ps = rng.uniform(*self.payload, size=len(robot.payloads))
         offsets = rng.uniform(-self.com_offset, self.com_offset, size=(nb, 3))
+        poffsets = rng.uniform(-self.payload_offset, self.payload_offset, size=(len(robot.payloads), 3))
         for i, (j, pi, _) in enumerate(parts):
             inertia = pin.Inertia.FromDynamicParameters(pi)
             if i < nb:
                 new = pin.Inertia(ms[i] * inertia.mass, inertia.lever + offsets[i], Is[i] * inertia.inertia)
             else:
-                new = pin.Inertia(ps[i - nb] * inertia.mass, inertia.lever, ps[i - nb] * inertia.inertia)
+                new = pin.Inertia(ps[i - nb] * inertia.mass, inertia.lever + poffsets[i - nb], ps[i - nb] * inertia.inertia)
             total[j] += new.toDynamicParameters()
         for j, pi in total.items():
             plant.model.inertias[j] = pin.Inertia.FromDynamicParameters(pi)
@@ -185,9 +192,10 @@ class UncertaintySet:
                q_weights: Optional[np.ndarray] = None) -> Uncertainty:
         """Declared ``r0`` and ``ψ̄_N(q, q̇)`` for this set (spec §5).
 
-        Scaling-only body part with Φ = Cholesky: every part's mass matrix is
-        positive semi-definite and the parts sum to ``M̂``, so with link factors in
-        ``[1 − a, 1 + b]`` and payload factors in ``[1 − α, 1 + β]``, at each state
+        Scaling-only set (no offsets) with Φ = Cholesky: every part's mass matrix
+        (each body's point mass at its centre of mass, its rotational inertia about
+        it, each payload) is positive semi-definite and the parts sum to ``M̂``, so
+        with link factors (mass and inertia) in ``[1 − a, 1 + b]`` and payload factors in ``[1 − α, 1 + β]``, at each state
         ``‖L⁻¹ΔML⁻ᵀ‖ ≤ max(b + (β − b)⁺ ρ(q), a + (α − a)⁺ ρ(q))`` with
         ``ρ(q) = λ_max(L⁻¹ P L⁻ᵀ) ∈ [0, 1]`` the payload's share of the inertia.
         With ``ρ ≤ 1`` this gives the **proven** ``r0 = max(a, b, α, β)``; when that is
@@ -197,20 +205,22 @@ class UncertaintySet:
         + F_c,max| + d)`` is proven at every state (the inertial part the exact box
         maximum, the rest the triangle inequality).
 
-        Any other set (separate mass and inertia ranges, centre-of-mass offsets,
-        another Φ): both bounds are **estimated** from ``samples`` sampled plants ×
+        Any other set (centre-of-mass or payload offsets, another Φ): both bounds
+        are **estimated** from ``samples`` sampled plants ×
         random states (``|q̇_i| ≤ max_speed``), times ``margin``.
 
         Raises:
             InvalidParameterError: the set is too large (r0 ≥ 0.5), with the part responsible.
         """
         robot = self.robot
-        a, b = 1 - self.mass[0], self.mass[1] - 1
+        a = max(1 - self.mass[0], 1 - self.inertia[0])
+        b = max(self.mass[1] - 1, self.inertia[1] - 1)
         al, be = 1 - self.payload[0], self.payload[1] - 1
         if not robot.payloads:
             al = be = 0.0
         if self.scaling_only and phi == "cholesky":
-            psi_n = SetPsiBound(robot, self.mass, self.payload, self.viscous[1], self.coulomb[1], self.disturbance)
+            psi_n = SetPsiBound(robot, self.mass, self.payload, self.viscous[1], self.coulomb[1], self.disturbance,
+                                inertia=self.inertia)
             r_links, r_global = max(a, b), max(a, b, al, be)
             self._check_r0(r_links, {"link mass/inertia range": r_links, "payload range": 0.0})
             if r_global < 0.5:
@@ -310,5 +320,6 @@ class UncertaintySet:
 
     def __repr__(self) -> str:
         return (f"UncertaintySet({self.robot.name!r}, mass={self.mass}, inertia={self.inertia}, "
-                f"com_offset={self.com_offset}, payload={self.payload}, viscous={self.viscous}, "
+                f"com_offset={self.com_offset}, payload={self.payload}, payload_offset={self.payload_offset}, "
+                f"viscous={self.viscous}, "
                 f"coulomb={self.coulomb}, disturbance={self.disturbance})")

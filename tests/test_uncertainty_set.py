@@ -150,3 +150,29 @@ def test_campaign_on_a_dask_cluster(ur5):
         remote = run_campaign(spec, n=12, seed=3, scheduler=cluster.scheduler_address, batch=3)
     local = run_campaign(spec, n=12, seed=3, workers=1)
     assert remote.runs == local.runs and "Dask scheduler tcp://127.0.0.1" in remote.workers
+
+
+def test_separate_mass_and_inertia_ranges_are_proven_and_hold(ur5, rng):
+    """Point mass and rotational inertia are separate PSD parts: r0 = max |factor − 1| still holds."""
+    uset = pr.UncertaintySet(ur5, mass=(0.8, 1.2), inertia=(0.6, 1.3))
+    unc = uset.bounds()
+    assert unc.proven and unc.r0 == pytest.approx(0.4)
+    worst_r = 0.0
+    for seed in range(100):
+        plant = uset.sample(seed)
+        mon = AssumptionMonitor(ur5, plant.robot, "cholesky", unc, plant.disturbance)
+        for _ in range(3):
+            s = mon.sample(pin.randomConfiguration(ur5.model), rng.uniform(-2, 2, 6))
+            assert s.held, (seed, s)
+            worst_r = max(worst_r, s.r)
+    assert worst_r > 0.3  # tight: some sampled plant comes near r0
+
+
+def test_payload_offset_range_is_sampled_and_estimated(ur5):
+    robot = pr.add_payload(ur5, "tool0", 1.0)
+    uset = pr.UncertaintySet(robot, payload=(0.8, 1.2), payload_offset=0.03)
+    a = uset.sample(2).robot
+    j = robot.payloads[0].joint_id
+    assert not np.allclose(a.model.inertias[j].lever, robot.model.inertias[j].lever)
+    unc = uset.bounds(samples=40)
+    assert not unc.proven and "ESTIMATED" in unc.description

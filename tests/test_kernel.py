@@ -44,3 +44,15 @@ def test_lambda_max_hard_spectra(rng):
             A = 0.5 * (A + A.T)
             exact = np.linalg.eigvalsh(A)[-1]
             assert abs(lam(A) - exact) <= 1e-12 * exact, (n, spectrum)
+
+
+def test_closed_form_extremes_of_small_symmetric_matrices(rng):
+    for n in (1, 2, 3):
+        for _ in range(300):
+            Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
+            ev = 10.0 ** rng.uniform(-4, 2, n)
+            A = np.ascontiguousarray(0.5 * ((Q * ev) @ Q.T + ((Q * ev) @ Q.T).T))
+            lo, hi = K.sym_extremes_small(A, n)
+            exact = np.linalg.eigvalsh(A)
+            assert abs(hi - exact[-1]) <= 1e-12 * exact[-1]
+            assert abs(lo - exact[0]) <= 1e-9 * exact[-1]  # absolute in the scale of A: κ up to 1e6 here

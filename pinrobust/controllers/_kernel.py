@@ -188,6 +188,31 @@ def lambda_max(A, T, d, off, v, p, n, warm):
 
 
 @nb.njit(cache=True)
+def sym_extremes_small(A, n):
+    """``(λ_min, λ_max)`` of a symmetric 1×1, 2×2 or 3×3 ``A`` in closed form (Smith, 1961)."""
+    if n == 1:
+        return A[0, 0], A[0, 0]
+    if n == 2:
+        m = 0.5 * (A[0, 0] + A[1, 1])
+        d = math.sqrt(0.25 * (A[0, 0] - A[1, 1]) ** 2 + A[0, 1] * A[1, 0])
+        return m - d, m + d
+    p1 = A[0, 1] ** 2 + A[0, 2] ** 2 + A[1, 2] ** 2
+    qv = (A[0, 0] + A[1, 1] + A[2, 2]) / 3.0
+    p2 = (A[0, 0] - qv) ** 2 + (A[1, 1] - qv) ** 2 + (A[2, 2] - qv) ** 2 + 2.0 * p1
+    if p2 <= 0.0:
+        return qv, qv
+    p = math.sqrt(p2 / 6.0)
+    b00, b11, b22 = (A[0, 0] - qv) / p, (A[1, 1] - qv) / p, (A[2, 2] - qv) / p
+    b01, b02, b12 = A[0, 1] / p, A[0, 2] / p, A[1, 2] / p
+    r = 0.5 * (b00 * (b11 * b22 - b12 * b12) - b01 * (b01 * b22 - b12 * b02) + b02 * (b01 * b12 - b11 * b02))
+    r = min(1.0, max(-1.0, r))
+    phi = math.acos(r) / 3.0
+    lmax = qv + 2.0 * p * math.cos(phi)
+    lmin = qv + 2.0 * p * math.cos(phi + 2.0 * math.pi / 3.0)
+    return lmin, lmax
+
+
+@nb.njit(cache=True)
 def _general_jacobian(work, sc, n):
     """General D1E0 (in rows R_D): check κ₂, then U = D1E0⁻¹(HT − g) and x = D1E0ᵀ L."""
     D = work[ROWS + 2 * n : ROWS + 3 * n]
@@ -203,13 +228,16 @@ def _general_jacobian(work, sc, n):
             for k in range(n):
                 s += D[k, i] * D[k, j]
             A[i, j] = s
-    lmax = lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, sc[S_WARM_DTD])
-    for i in range(n):
-        for j in range(n):
-            A[i, j] = -A[i, j]
-    nlmin = lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, sc[S_WARM_NDTD])
-    sc[S_WARM_DTD], sc[S_WARM_NDTD] = lmax, nlmin
-    lmin = -nlmin
+    if n <= 3:  # closed form (task-space points: m = 2 or 3)
+        lmin, lmax = sym_extremes_small(A, n)
+    else:
+        lmax = lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, sc[S_WARM_DTD])
+        for i in range(n):
+            for j in range(n):
+                A[i, j] = -A[i, j]
+        nlmin = lambda_max(A, T, work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3], n, sc[S_WARM_NDTD])
+        sc[S_WARM_DTD], sc[S_WARM_NDTD] = lmax, nlmin
+        lmin = -nlmin
     if not (lmin > 0.0) or not math.isfinite(lmax):
         sc[S_COND] = math.inf
         return NEAR_SINGULAR
@@ -436,7 +464,9 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
                 xMx += x[i] * minvx[i]
             # ‖Φ⁻¹‖ = ‖Lᵀ‖ = √λ_max(M̂) = √max_b λ_max(M̂_b)
             nb_ = b1 - b0
-            if sc[S_PHI_NORM] == 0.0:
+            if sc[S_PHI_NORM] == 0.0 and nb_ <= 3:
+                lb = sym_extremes_small(M[b0:b1, b0:b1], nb_)[1]
+            elif sc[S_PHI_NORM] == 0.0:
                 lb = lambda_max(M[b0:b1, b0:b1], work[ROWS + n : ROWS + n + nb_, :nb_], work[R_DIAG, :nb_],
                                 work[R_OFF, :nb_], work[R_TMP2, :nb_], work[R_TMP3, :nb_], nb_, work[R_LAMS, b])
             else:

@@ -17,7 +17,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .controllers import SAFE_GAIN_STEP, ComputedTorque, RobustTracking
-from .exceptions import InvalidParameterError, PinrobustError
+from .exceptions import InvalidParameterError, PinrobustError, PinrobustWarning
 from .plant import add_payload, perturb_inertia
 from .references import Sinusoid
 from .robot import available_robots, load_robot
@@ -401,7 +401,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         args = parser.parse_args(["demo"])
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("default")
+            warnings.simplefilter("default", PinrobustWarning)  # show ours once; third parties' stay as they are
             return int(args.func(args))
     except PinrobustError as err:
         print(f"pinrobust: error: {err}", file=sys.stderr)

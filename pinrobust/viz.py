@@ -262,7 +262,12 @@ def export_html(res: SimulationResult, robot: Robot, path, reference=None, speed
     tube = _tube(vis, res, reference)
     anim = Animation(default_framerate=fps)
     frames = _frames(res, fps, speed)
-    scene.show(res.q[0])
+    scene.show(res.q[0])  # the static scene shows the first frame (and is what a non-animating viewer draws)
+    if ghost_scene is not None:
+        ghost_scene.show(_desired_q(robot, res, reference, 0))
+    if tube is not None:
+        for node, T in tube(0):
+            vis[node].set_transform(T)
     for i, k in enumerate(frames):
         with anim.at_frame(vis, i) as frame:
             for node, T in scene.transforms(res.q[k]):

@@ -8,6 +8,7 @@ modified.
 from __future__ import annotations
 
 import logging
+from pathlib import Path
 from typing import Mapping, Optional, Sequence, Union
 
 import numpy as np
@@ -218,7 +219,7 @@ def inertia_scales(nominal: Robot, plant: Robot) -> np.ndarray:
     )
 
 
-def write_urdf(robot: Robot, path) -> "Path":
+def write_urdf(robot: Robot, path) -> Path:
     """Write ``robot`` (e.g. a true plant) as a URDF file with its current inertial parameters.
 
     The robot's own URDF is read with yourdfpy and each moving joint's child link
@@ -230,8 +231,6 @@ def write_urdf(robot: Robot, path) -> "Path":
         InvalidParameterError: the robot has no URDF, or has locked joints (their
             subtree is merged in the model but still moves in the file).
     """
-    from pathlib import Path
-
     import yourdfpy
 
     if robot.urdf_path is None:

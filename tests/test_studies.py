@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import pytest
 
 from pinrobust.studies import sampled_data_study
 

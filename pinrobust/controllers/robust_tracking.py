@@ -31,7 +31,6 @@ Pinocchio call (tests compare it with the general form of Section 2):
 from __future__ import annotations
 
 import logging
-import math
 import warnings
 from typing import Optional
 

@@ -24,8 +24,10 @@ Pinocchio call (tests compare it with the general form of Section 2):
 * ``Φ = L⁻ᵀ`` with ``M̂ = L Lᵀ`` (Cholesky, spec §6): ``Φ Φᵀ = M̂⁻¹``, so with
   ``x = D1E0ᵀ L``, ``|W| = γ⁻¹ψ √(xᵀ M̂⁻¹ x)`` and
   ``K2 = −γ⁻¹ψ M̂ Φ η(W) = −(γ⁻¹ψ)² x / max(1, |W|)``: the law needs ``M̂⁻¹ x``
-  (Pinocchio's sparse ``M̂ = U D Uᵀ``) and ``‖Φ⁻¹‖ = √λ_max(M̂)``, not Φ itself
-  (the law is invariant under ``Φ → Φ R``, R orthogonal).
+  and ``‖Φ⁻¹‖ = √λ_max(M̂)``, not Φ itself (the law is invariant under ``Φ → Φ R``,
+  R orthogonal). The kernel factors M̂ per diagonal block (one per subtree of the
+  base) and folds K2 into the RNEA acceleration: ``u = rnea(q, q̇, U − (γ⁻¹ψ)² M̂⁻¹x / max(1, |W|))``.
+* ``Φ = M̂⁻¹ Q`` (Remark 3.4, ``phi="actuator"``): ``K2 = −γ⁻¹ψ Q η(W)``.
 """
 
 from __future__ import annotations

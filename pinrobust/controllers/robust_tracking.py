@@ -28,6 +28,11 @@ Pinocchio call (tests compare it with the general form of Section 2):
   R orthogonal). The kernel factors M̂ per diagonal block (one per subtree of the
   base) and folds K2 into the RNEA acceleration: ``u = rnea(q, q̇, U − (γ⁻¹ψ)² M̂⁻¹x / max(1, |W|))``.
 * ``Φ = M̂⁻¹ Q`` (Remark 3.4, ``phi="actuator"``): ``K2 = −γ⁻¹ψ Q η(W)``.
+
+This class validates the parameters and holds the law's constants; the
+arithmetic of one step, line by line with the same equation numbers, is
+``_law`` in :mod:`pinrobust.controllers._kernel` (one compiled call), and the
+explicit general form it is tested against is ``tests/oracle.py``.
 """
 
 from __future__ import annotations

@@ -12,7 +12,7 @@ import logging
 import os
 import warnings
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Optional, Sequence
 
 import numpy as np
@@ -79,11 +79,6 @@ def run_one(spec: CampaignSpec, plant_seed: int) -> dict:
     return out
 
 
-def _run_batch(args) -> list[dict]:
-    spec, seeds = args
-    return [run_one(spec, s) for s in seeds]
-
-
 def _run_seeds(spec: CampaignSpec, seeds: list[int]) -> list[dict]:
     return [run_one(spec, s) for s in seeds]
 
@@ -102,7 +97,6 @@ class CampaignResult:
     runs: list[dict]
     keep_worst: int = 5
     workers: str = ""
-    notes: list = field(default_factory=list)
 
     @property
     def n(self) -> int:
@@ -165,7 +159,6 @@ def run_campaign(
     seeds = plant_seeds(seed, n)
     chunks = [seeds[i : i + batch] for i in range(0, n, batch)]
     spec = _light(spec)
-    tasks = [(spec, c) for c in chunks]
     if scheduler is not None:
         try:
             from dask.distributed import Client
@@ -179,10 +172,10 @@ def run_campaign(
     else:
         workers = workers or os.cpu_count() or 1
         if workers == 1:
-            parts = [_run_batch(t) for t in tasks]
+            parts = [_run_seeds(spec, c) for c in chunks]
         else:
             with ProcessPoolExecutor(max_workers=workers) as pool:
-                parts = list(pool.map(_run_batch, tasks))
+                parts = list(pool.map(_run_seeds, [spec] * len(chunks), chunks))
         how = f"{workers} local process{'es' if workers > 1 else ''}"
     runs = [r for part in parts for r in part]
     return CampaignResult(runs=runs, keep_worst=keep_worst, workers=how)

@@ -23,8 +23,9 @@ from .uncertainty import Uncertainty
 __all__ = ["AssumptionMonitor", "AssumptionSample"]
 
 #: Relative slack allowed when comparing actual and declared bounds, to absorb
-#: floating-point rounding in the two computations (≈ 1e3 machine epsilons).
-RTOL = 1e-12 * 1e3
+#: floating-point rounding in the two computations (about 1e7 machine epsilons:
+#: the two sides come from different factorisations of ill-conditioned M̂).
+RTOL = 1e-9
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from .exceptions import FrameNotFoundError, InvalidParameterError, JointNotFoundError, ShapeError
 from .robot import Robot
 
-__all__ = ["perturb_inertia", "inertia_scales", "add_payload", "Payload", "inertia_components", "write_urdf"]
+__all__ = ["perturb_inertia", "add_payload", "Payload", "inertia_components", "write_urdf"]
 
 logger = logging.getLogger(__name__)
 
@@ -210,13 +210,6 @@ def perturb_inertia(
     plant.payload_scales = pfactors
     logger.debug("perturbed %s with factors %s", robot.name, factors)
     return plant
-
-
-def inertia_scales(nominal: Robot, plant: Robot) -> np.ndarray:
-    """Per-body ratio of the plant's mass to the nominal mass (diagnostic)."""
-    return np.array(
-        [plant.model.inertias[k].mass / nominal.model.inertias[k].mass for k in range(1, nominal.model.njoints)]
-    )
 
 
 def write_urdf(robot: Robot, path) -> Path:

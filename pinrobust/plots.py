@@ -59,7 +59,7 @@ def plot_error(res: SimulationResult, path=None, ax=None):
     ax.set_title("tracking error and Theorem 2.1's bound")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return _finish(fig, path) if path is not None else fig
+    return _finish(fig, path)
 
 
 def plot_components(res: SimulationResult, path=None, ax=None):
@@ -76,7 +76,7 @@ def plot_components(res: SimulationResult, path=None, ax=None):
     ax.set_title("per-component errors and bounds (Remark 3.2)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
-    return _finish(fig, path) if path is not None else fig
+    return _finish(fig, path)
 
 
 def plot_torques(res: SimulationResult, path=None, axes=None):
@@ -94,7 +94,7 @@ def plot_torques(res: SimulationResult, path=None, axes=None):
     axes[0].set_title("torques")
     axes[-1].set_xlabel("t [s]")
     axes[0].legend(fontsize=7, ncol=3)
-    return _finish(fig, path) if path is not None else fig
+    return _finish(fig, path)
 
 
 def plot_w(res: SimulationResult, path=None, ax=None):
@@ -107,7 +107,7 @@ def plot_w(res: SimulationResult, path=None, ax=None):
     ax.set_title("boundary layer")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return _finish(fig, path) if path is not None else fig
+    return _finish(fig, path)
 
 
 def plot_summary(res: SimulationResult, path=None):
@@ -123,4 +123,4 @@ def plot_summary(res: SimulationResult, path=None):
     fig.suptitle(f"{name} on {res.plant}: {res.mode}, dt = {res.dt:g} s, control period {res.control_period:g} s — "
                  f"Theorem 2.1 verdict: {res.verdict}", fontsize=10)
     fig.tight_layout()
-    return _finish(fig, path) if path is not None else fig
+    return _finish(fig, path)

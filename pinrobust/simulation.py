@@ -19,7 +19,7 @@ from __future__ import annotations
 import logging
 import math
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
@@ -31,6 +31,7 @@ from .controllers import _kernel as _K
 from .error_functions import JointSpaceError
 from .exceptions import InvalidParameterError, PinrobustError, StiffnessWarning, check_vector
 from .guarantee import Guarantee, modal_norm
+from .monitor import RTOL as MONITOR_RTOL
 from .monitor import AssumptionMonitor
 from .references import Reference
 from .robot import Robot
@@ -103,7 +104,6 @@ class SimulationResult:
     stopped: Optional[str] = None
     stop_error: Optional[Exception] = None
     error_function: Optional[object] = None
-    notes: list = field(default_factory=list)
 
     @property
     def joint_space(self) -> bool:
@@ -169,7 +169,7 @@ class SimulationResult:
         mask = np.isfinite(self.r_actual)
         if not np.any(mask):
             return False
-        slack = 1e-9
+        slack = MONITOR_RTOL  # the monitor's own comparison (AssumptionSample.held)
         ok_r = self.r_actual[mask] <= self.r0 * (1 + slack) + slack
         ok_p = self.psi_actual[mask] <= self.psi_declared[mask] * (1 + slack) + slack
         return bool(np.all(ok_r) and np.all(ok_p))
@@ -389,6 +389,12 @@ def simulate(
     rk4 = integrator == "rk4"
     no_dist = disturbance is None
 
+    def manifold_stage(qq, vv, vs, a, c, qo, vo) -> None:
+        """RK4 stage state on the configuration manifold: ``qo = qq ⊕ c·vs``, ``vo = vv + c·a``."""
+        qo[:] = pin.integrate(model, qq, c * vs)
+        np.multiply(a, c, out=vo)
+        vo += vv
+
     def tau_of(tt: float, qq: np.ndarray, vv: np.ndarray, uu: np.ndarray) -> np.ndarray:
         return uu - np.asarray(disturbance(tt, qq, vv), dtype=float)  # M q̈ + N + D = u
     stopped = None
@@ -428,22 +434,19 @@ def simulate(
                 if euclid:
                     _I.stage(q, v, v, a1, 0.5 * dt, q2, v2)
                 else:
-                    q2[:] = pin.integrate(model, q, 0.5 * dt * v)
-                    _I.stage(v, v, a1, a1, 0.5 * dt, v4, v2)
+                    manifold_stage(q, v, v, a1, 0.5 * dt, q2, v2)
                 u2 = torque(q2, v2, refh[0], refh[1], refh[2], th) if cont else u_held
                 a2 = aba(model, data, q2, v2, u2 if no_dist else tau_of(th, q2, v2, u2))
                 if euclid:
                     _I.stage(q, v, v2, a2, 0.5 * dt, q3, v3)
                 else:
-                    q3[:] = pin.integrate(model, q, 0.5 * dt * v2)
-                    _I.stage(v, v, a2, a2, 0.5 * dt, v4, v3)
+                    manifold_stage(q, v, v2, a2, 0.5 * dt, q3, v3)
                 u3 = torque(q3, v3, refh[0], refh[1], refh[2], th) if cont else u_held
                 a3 = aba(model, data, q3, v3, u3 if no_dist else tau_of(th, q3, v3, u3))
                 if euclid:
                     _I.stage(q, v, v3, a3, dt, q4, v4)
                 else:
-                    q4[:] = pin.integrate(model, q, dt * v3)
-                    _I.stage(v, v, a3, a3, dt, tangent, v4)
+                    manifold_stage(q, v, v3, a3, dt, q4, v4)
                 u4 = torque(q4, v4, ref1[0], ref1[1], ref1[2], t + dt) if cont else u_held
                 a4 = aba(model, data, q4, v4, u4 if no_dist else tau_of(t + dt, q4, v4, u4))
                 if euclid:
@@ -493,7 +496,7 @@ def simulate(
     }
 
     guarantee = None
-    theta = getattr(controller, "theta", np.ones(m))
+    theta = controller.theta  # ones for controllers without a modal scaling
     tt = rec["t"]
     if len(tt):
         v_start = modal_norm(rec["e"][0], rec["e_dot"][0], controller.sigma, controller.omega, theta)

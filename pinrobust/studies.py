@@ -161,7 +161,7 @@ def fair_gains(robot: Robot, reference, unc: Uncertainty, theta: np.ndarray, sig
     All use the poles ``σ ± jω``; the simulation clips every controller's torque to the
     same effort limits.
     """
-    from .tuning import _sample_states
+    from .tuning import _sample_states, psi_at
 
     sig = np.full(robot.nv, sigma)
     om = np.full(robot.nv, omega)
@@ -170,9 +170,7 @@ def fair_gains(robot: Robot, reference, unc: Uncertainty, theta: np.ndarray, sig
     for t, q, v, D, U in _sample_states(robot, reference, sig, om, duration, 100, None, None):
         M = pin.crba(model, data, q)
         minv = np.maximum(minv, np.diag(np.linalg.inv(M)))
-        psi = unc.psi_m_factor * np.sqrt(np.linalg.eigvalsh(M)[-1]) * np.linalg.norm(U) + unc.psi_n_bar(q, v, t) / (
-            1 - unc.r0)
-        psi_max = max(psi_max, psi)
+        psi_max = max(psi_max, psi_at(unc, M, U, q, v, t))
     psi_bar = psi_margin * psi_max
     G = (psi_bar / unc.gamma) ** 2 * minv / (theta**2 * omega**2)
     k = psi_bar / unc.gamma * np.sqrt(minv)

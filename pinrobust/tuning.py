@@ -114,14 +114,8 @@ def tune_theta(
     S_list, psis = [], []
     for t, q, v, D, U in states:
         M = pin.crba(model, data, q)
-        if phi == "cholesky":
-            PP = np.linalg.inv(M)
-            norm_phi_inv = math.sqrt(np.linalg.eigvalsh(M)[-1])
-        else:
-            PP, norm_phi_inv = np.eye(m), 1.0
-        psi = uncertainty.psi_m_factor * norm_phi_inv * np.linalg.norm(U) + uncertainty.psi_n_bar(q, v, t) / (
-            1.0 - uncertainty.r0
-        )
+        PP = np.linalg.inv(M) if phi == "cholesky" else np.eye(m)
+        psi = psi_at(uncertainty, M, U, q, v, t, phi)
         S_list.append(D @ PP @ D.T)
         psis.append(psi * psi_margin)
     diag_max = np.max([np.diag(S) for S in S_list], axis=0)
@@ -143,6 +137,14 @@ def tune_theta(
         gain_step=lam / s**2 * h,
         delta_h=float(np.max(theta)) * ult,
         component_ultimate=theta * ult,
+    )
+
+
+def psi_at(uncertainty: Uncertainty, M: np.ndarray, U: np.ndarray, q, v, t: float, phi: str = "cholesky") -> float:
+    """``ψ = ψ_M(q)|U| + ψ_N`` (3.24) with (3.8), for Φ = I or Cholesky (``‖Φ⁻¹‖ = √λ_max(M̂)``)."""
+    norm_phi_inv = math.sqrt(np.linalg.eigvalsh(M)[-1]) if phi == "cholesky" else 1.0
+    return uncertainty.psi_m_factor * norm_phi_inv * np.linalg.norm(U) + uncertainty.psi_n_bar(q, v, t) / (
+        1.0 - uncertainty.r0
     )
 
 

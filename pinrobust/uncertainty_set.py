@@ -20,7 +20,7 @@ part is a pure scaling (mass and inertia ranges equal, no offset; spec §6) and
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -123,7 +123,6 @@ class UncertaintySet:
     viscous: tuple[float, float] = (0.0, 0.0)
     coulomb: tuple[float, float] = (0.0, 0.0)
     disturbance: float = 0.0
-    notes: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.mass = _range("mass", self.mass)

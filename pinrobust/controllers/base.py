@@ -246,7 +246,7 @@ class TrackingController(Controller):
         elif self._sc[K.S_ERR] != K.ERR_JOINT:
             self._mode = 5 if self._fused is not None else 3
         else:
-            self._mode = 1 if self._law in (K.LAW_CHOLESKY, K.LAW_ACTUATOR) else 0
+            self._mode = 1 if self._law_needs_m else 0
         self._psi_first = self._psi_callable is not None and self._mode != 2
 
     # -- input checks -------------------------------------------------------------
@@ -312,7 +312,7 @@ class TrackingController(Controller):
                 code = _step_frame(q, v, yd, yd_dot, yd_ddot, M, self._buf, self._fused)
             elif mode == 3:  # error function evaluated in Python, checked by the kernel
                 self._eval_into(q, v, yd, yd_dot, yd_ddot, *self._err_out)
-                if self._law != K.LAW_IDENTITY and self._law != K.LAW_CT:
+                if self._law_needs_m:
                     code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
                 else:
                     code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
@@ -350,7 +350,7 @@ class TrackingController(Controller):
             x = self.robot.coordinates_from_q(q)
             self._last.q[:] = q
         args = [np.array(a) if not a.flags.writeable else a for a in (x, v, yd, yd_dot, yd_ddot)]
-        if self._law != K.LAW_IDENTITY and self._law != K.LAW_CT:
+        if self._law_needs_m:
             code = _step_with_m(*args, _crba(self._model, self._data, q), self._buf)
         else:
             code = _step_plain(*args, self._buf)

@@ -40,7 +40,8 @@ class LoopStats:
         rate_hz: Requested rate [Hz].
         cycles: Cycles run.
         overruns: Cycles whose callback ended after the next cycle's start.
-        skipped: Cycle starts dropped to catch up after overruns (``catch_up=False``).
+        skipped: Cycle starts dropped to catch up after overruns (``catch_up=False``);
+            the scheduled times passed to the callback then jump by ``skipped`` periods in all.
         lateness_us: Per-cycle wake-up lateness (actual − scheduled start) [µs].
         duration_us: Per-cycle callback duration [µs].
         hist_edges_us: Edges of the callback-duration histogram [µs].
@@ -158,7 +159,8 @@ class RealTimeLoop:
                 k += 1
                 if t_out > start + period:
                     overruns += 1
-                    if not self.catch_up:
+                    if not self.catch_up and done < n and ret is not False:
+                        # drop the starts already past; only starts the loop would have run count
                         behind = (t_out - t0) // period + 1 - k
                         if behind > 0:
                             k += behind

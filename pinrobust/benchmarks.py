@@ -427,9 +427,9 @@ def run_benchmarks(
                          for k, v in fs["us"].items()]))
     md.append("\n**Latency per step** (GC disabled; µs)")
     md.append(_md_table(["robot", "Φ", "p50", "p99", "p99.9", "max", "p99/p50", "ref p50"],
-                        [[l["robot"], l["phi"], _f(l["step_us"]["p50"]), _f(l["step_us"]["p99"]),
-                          _f(l["step_us"]["p99.9"]), _f(l["step_us"]["max"]), _f(l["p99_over_p50"]),
-                          _f(l["reference_us"]["p50"])] for l in results["latency"]]))
+                        [[lat["robot"], lat["phi"], _f(lat["step_us"]["p50"]), _f(lat["step_us"]["p99"]),
+                          _f(lat["step_us"]["p99.9"]), _f(lat["step_us"]["max"]), _f(lat["p99_over_p50"]),
+                          _f(lat["reference_us"]["p50"])] for lat in results["latency"]]))
     for mres in results["memory"]:
         md.append(f"\n**Heap** over {mres['steps']:,} steps ({mres['robot']}, Φ = {mres['phi']}, tracemalloc): "
                   f"traced {mres['traced_current_before_B']} B before, {mres['traced_current_after_B']} B after, "

@@ -72,11 +72,11 @@ class LoopStats:
         }
 
     def summary(self) -> str:
-        d, l = self.percentiles("duration"), self.percentiles("lateness")
+        d, late = self.percentiles("duration"), self.percentiles("lateness")
         return (
             f"{self.cycles} cycles at {self.rate_hz:g} Hz, {self.overruns} overruns, {self.skipped} skipped; "
             f"callback p50 {d['p50']:.1f} µs, p99 {d['p99']:.1f}, max {d['max']:.1f}; "
-            f"wake-up lateness p50 {l['p50']:.1f} µs, p99 {l['p99']:.1f}, max {l['max']:.1f}; "
+            f"wake-up lateness p50 {late['p50']:.1f} µs, p99 {late['p99']:.1f}, max {late['max']:.1f}; "
             f"GC {'off' if self.gc_disabled else 'on'}"
         )
 

@@ -30,10 +30,25 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidParameterError
+from .exceptions import InvalidParameterError, broadcast_parameter
 from .robot import Robot
 
-__all__ = ["Uncertainty", "PsiBound", "ScalingPsiBound"]
+__all__ = ["Uncertainty", "PsiBound", "ScalingPsiBound", "PHIS", "actuator_weights"]
+
+#: The choices of Φ (spec §6, Remark 3.4).
+PHIS = ("identity", "cholesky", "actuator")
+
+
+def actuator_weights(q_weights, size: int) -> np.ndarray:
+    """Validate the diagonal of ``Q`` [N·m] of ``Φ = M̂⁻¹Q`` (Remark 3.4): given, finite, > 0."""
+    if q_weights is None:
+        raise InvalidParameterError(
+            "phi='actuator' (Φ = M̂⁻¹Q, Remark 3.4) needs q_weights: the diagonal of Q [N·m], one per joint"
+        )
+    weights = broadcast_parameter("q_weights", q_weights, size)
+    if np.any(weights <= 0):
+        raise InvalidParameterError(f"q_weights must be > 0 [N·m], got {weights.tolist()}")
+    return weights
 
 #: ψ̄_N as a function of (q [nq], q̇ [nv], t [s]) → bound (float, ≥ 0).
 PsiBound = Callable[[np.ndarray, np.ndarray, float], float]
@@ -50,16 +65,24 @@ class Uncertainty:
         proven: True when the bounds are proven for the plant set they describe
             (e.g. :meth:`from_scaling`), False when estimated or guessed.
         description: Free text saying where the bounds come from.
+        phi: The ``Φ`` the bounds were derived for (``"identity"``, ``"cholesky"``,
+            ``"actuator"``), or None for a declaration the user makes for whatever
+            Φ the controller uses. Both bounds are norms *in Φ's coordinates*, so a
+            controller with another Φ refuses them (:class:`~pinrobust.RobustTracking`).
+        q_weights: For ``phi="actuator"``, the diagonal of ``Q`` the bounds were
+            derived for (they depend on it), else None.
 
     Raises:
         InvalidParameterError: ``r0`` outside ``[0, 0.5)`` or ``psi_n`` negative,
-            non-finite or of the wrong type.
+            non-finite or of the wrong type; an unknown ``phi``.
     """
 
     r0: float
     psi_n: Union[float, PsiBound] = 0.0
     proven: bool = False
     description: str = ""
+    phi: Optional[str] = None
+    q_weights: Optional[tuple] = None
 
     def __post_init__(self) -> None:
         r0 = self.r0
@@ -80,6 +103,25 @@ class Uncertainty:
                     f"psi_n must be a finite bound ≥ 0 or a callable psi_n(q, v, t), got {psi!r}"
                 )
             object.__setattr__(self, "psi_n", float(psi))
+        if self.phi not in PHIS + (None,):
+            raise InvalidParameterError(f"phi must be one of {PHIS} or None (any Φ), got {self.phi!r}")
+        if self.q_weights is not None:
+            object.__setattr__(self, "q_weights", tuple(float(x) for x in np.ravel(self.q_weights)))
+
+    def check_phi(self, phi: str, q_weights: Optional[np.ndarray] = None) -> None:
+        """Raise unless these bounds apply to a controller with this ``Φ`` (and ``Q``)."""
+        if self.phi is not None and self.phi != phi:
+            raise InvalidParameterError(
+                f"these bounds were derived for Φ = {self.phi} (r0 and ψ̄_N are norms in Φ's coordinates) "
+                f"but the controller uses phi={phi!r}; use phi={self.phi!r} or derive bounds for "
+                f"phi={phi!r} (e.g. UncertaintySet.bounds(phi={phi!r}))"
+            )
+        if self.phi == "actuator" and self.q_weights is not None and q_weights is not None:
+            if len(q_weights) != len(self.q_weights) or not np.allclose(q_weights, self.q_weights, rtol=1e-12):
+                raise InvalidParameterError(
+                    f"these bounds were derived for Φ = M̂⁻¹Q with Q = diag{list(self.q_weights)} but the "
+                    f"controller's q_weights are {np.asarray(q_weights, dtype=float).tolist()}; derive them for its Q"
+                )
 
     @property
     def gamma(self) -> float:
@@ -169,7 +211,8 @@ class Uncertainty:
         text = f"body inertias scaled in [{lo}, {hi}]"
         if robot.payloads:
             text += f", payloads in [{plo}, {phi_}]"
-        return cls(r0, ScalingPsiBound(robot, (lo, hi), (plo, phi_)), proven=True, description=text + ", Φ = Cholesky")
+        return cls(r0, ScalingPsiBound(robot, (lo, hi), (plo, phi_)), proven=True, description=text + ", Φ = Cholesky",
+                   phi="cholesky")
 
 
 class ScalingPsiBound:

@@ -29,7 +29,7 @@ import pinocchio as pin
 from .exceptions import InvalidParameterError
 from .plant import inertia_components
 from .robot import Robot
-from .uncertainty import ScalingPsiBound, Uncertainty
+from .uncertainty import PHIS, ScalingPsiBound, Uncertainty, actuator_weights
 
 __all__ = ["UncertaintySet", "TruePlant", "COULOMB_SMOOTHING"]
 
@@ -209,9 +209,14 @@ class UncertaintySet:
         random states (``|q̇_i| ≤ max_speed``), times ``margin``.
 
         Raises:
-            InvalidParameterError: the set is too large (r0 ≥ 0.5), with the part responsible.
+            InvalidParameterError: the set is too large (r0 ≥ 0.5), with the part responsible;
+                an unknown ``phi``; ``phi="actuator"`` without ``q_weights`` (Q's diagonal [N·m]).
         """
         robot = self.robot
+        if phi not in PHIS:
+            raise InvalidParameterError(f"phi must be one of {PHIS}, got {phi!r}")
+        if phi == "actuator":
+            q_weights = actuator_weights(q_weights, robot.nv)
         a = max(1 - self.mass[0], 1 - self.inertia[0])
         b = max(self.mass[1] - 1, self.inertia[1] - 1)
         al, be = 1 - self.payload[0], self.payload[1] - 1
@@ -223,7 +228,8 @@ class UncertaintySet:
             r_links, r_global = max(a, b), max(a, b, al, be)
             self._check_r0(r_links, {"link mass/inertia range": r_links, "payload range": 0.0})
             if r_global < 0.5:
-                return Uncertainty(r_global, psi_n, proven=True, description=f"proven bounds of {self!r}")
+                return Uncertainty(r_global, psi_n, proven=True, description=f"proven bounds of {self!r}",
+                                   phi="cholesky")
             rho = self._payload_share(samples, seed, configurations)
             per_state = max(b + max(be - b, 0.0) * rho, a + max(al - a, 0.0) * rho)
             r0 = max(r_links, min(r_global, margin * per_state))
@@ -233,6 +239,7 @@ class UncertaintySet:
                 description=(f"r0 ESTIMATED: sup over sampled configurations of the per-state bound "
                              f"(payload share of M̂ up to {rho:.3g}), margin {margin}; ψ̄_N proven per state; "
                              f"{self!r}"),
+                phi="cholesky",
             )
         return self._estimated(phi, samples, seed, margin, max_speed, q_weights)
 
@@ -292,6 +299,8 @@ class UncertaintySet:
             proven=False,
             description=(f"ESTIMATED from {samples} sampled plants × states (|q̇| ≤ {max_speed} rad/s), "
                          f"margin {margin}: max r = {worst_r:.3g}, max ψ = {worst_psi:.3g}"),
+            phi=phi,
+            q_weights=q_weights,
         )
 
     def report(self, reference, sigma=-4.0, omega=4.0, theta=0.1, phi: str = "cholesky",

@@ -39,6 +39,31 @@ def test_callable_psi_returning_garbage_is_caught():
         u.psi_n_bar(np.zeros(2), np.zeros(2))
 
 
+def test_bounds_derived_for_one_phi_are_refused_by_another(ur5):
+    # r0 and ψ̄_N are norms in Φ's coordinates: proven for Φ = Cholesky, they say nothing about Φ = I
+    proven = pr.Uncertainty.from_scaling(ur5, (0.8, 1.2))
+    assert proven.phi == "cholesky"
+    pr.RobustTracking(ur5, uncertainty=proven, phi="cholesky")  # accepted
+    for phi, extra in (("identity", {}), ("actuator", {"q_weights": 10.0})):
+        with pytest.raises(pr.InvalidParameterError, match=rf"derived for Φ = cholesky .* controller uses phi='{phi}'"):
+            pr.RobustTracking(ur5, uncertainty=proven, phi=phi, **extra)
+    with pytest.raises(pr.InvalidParameterError, match=r"derived for Φ = cholesky .* uses phi='identity'"):
+        AssumptionMonitor(ur5, ur5, "identity", proven)
+    # a declaration without a Φ is the user's statement for the controller's Φ
+    for phi, extra in (("identity", {}), ("cholesky", {}), ("actuator", {"q_weights": 10.0})):
+        pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.2, 1.0), phi=phi, **extra)
+
+
+def test_actuator_bounds_are_tied_to_their_weights(ur5):
+    unc = pr.Uncertainty(0.2, 1.0, phi="actuator", q_weights=[10.0] * 6)
+    pr.RobustTracking(ur5, uncertainty=unc, phi="actuator", q_weights=10.0)
+    mismatch = r"derived for Φ = M̂⁻¹Q with Q = diag\[10.0, .*q_weights are \[20.0"
+    with pytest.raises(pr.InvalidParameterError, match=mismatch):
+        pr.RobustTracking(ur5, uncertainty=unc, phi="actuator", q_weights=20.0)
+    with pytest.raises(pr.InvalidParameterError, match=r"phi must be one of .* or None \(any Φ\), got 'whitened'"):
+        pr.Uncertainty(0.2, 1.0, phi="whitened")
+
+
 def test_regressor_identity(robots, rng):
     # RNEA is linear in the inertial parameters: rnea(q, v, a) = Y(q, v, a) π
     for robot in robots.values():

@@ -106,6 +106,17 @@ def test_estimated_bounds_are_labelled(ur5):
     assert big.report(pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)).startswith("no guarantee: r0 = 0.7")
 
 
+def test_bounds_say_which_phi_they_are_for(ur5):
+    uset = pr.UncertaintySet(ur5, mass=(0.9, 1.1), inertia=(0.9, 1.1))
+    assert uset.bounds().phi == "cholesky" and uset.bounds(phi="identity", samples=10).phi == "identity"
+    with pytest.raises(pr.InvalidParameterError, match=r"phi='actuator' .* needs q_weights: the diagonal of Q"):
+        uset.bounds(phi="actuator")
+    with pytest.raises(pr.InvalidParameterError, match=r"phi must be one of \('identity', 'cholesky', 'actuator'\)"):
+        uset.bounds(phi="chol")
+    with pytest.raises(pr.InvalidParameterError, match=r"derived for Φ = cholesky"):
+        pr.RobustTracking(ur5, uncertainty=uset.bounds(), phi="identity")
+
+
 def test_actuator_shaped_phi_keeps_k2_within_its_limit_over_a_run(ur5):
     Q = np.array([20.0, 20.0, 10.0, 3.0, 3.0, 3.0])
     uset = pr.UncertaintySet(ur5, mass=(0.9, 1.1), inertia=(0.9, 1.1))

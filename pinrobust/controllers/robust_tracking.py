@@ -47,7 +47,7 @@ import pinocchio as pin
 from ..error_functions import ErrorFunction
 from ..exceptions import InvalidParameterError, StiffnessWarning, broadcast_parameter
 from ..robot import Robot
-from ..uncertainty import Uncertainty
+from ..uncertainty import PHIS, Uncertainty, actuator_weights
 from . import _kernel as K
 from .base import DEFAULT_COND_LIMIT, TrackingController
 
@@ -62,7 +62,6 @@ logger = logging.getLogger(__name__)
 #: ``M̂`` between samples.
 SAFE_GAIN_STEP = 0.5
 
-_PHIS = ("identity", "cholesky", "actuator")
 _PHI_NORMS = ("exact", "gershgorin")
 
 
@@ -76,7 +75,8 @@ class RobustTracking(TrackingController):
         theta: ``θ_i > 0``: scaling of the modal basis ``P_H`` (Remark 2.11), in the
             units of ``e`` (e.g. [rad]). Sets the guaranteed ultimate error
             ``δ_H = max θ_i (γ/(4β_H))^½`` and the boundary-layer gain ∝ 1/θ².
-        uncertainty: Declared bounds ``r0``, ``ψ̄_N`` (spec §5).
+        uncertainty: Declared bounds ``r0``, ``ψ̄_N`` (spec §5); bounds derived for
+            another Φ (``uncertainty.phi``) are refused.
         phi: ``"identity"`` (Φ = I), ``"cholesky"`` (Φ = L⁻ᵀ, M̂ = L Lᵀ, spec §6) or
             ``"actuator"`` (Φ = M̂⁻¹Q, Remark 3.4: ``|K2_i| ≤ γ⁻¹ψ Q_i``).
         error: Tracking-error function (default joint space).
@@ -92,7 +92,7 @@ class RobustTracking(TrackingController):
 
     Raises:
         InvalidParameterError: out-of-range gains, unknown ``phi``, wrong type of
-            uncertainty.
+            uncertainty, or bounds derived for another Φ.
         ShapeError: per-component gains of the wrong length.
     """
 
@@ -109,21 +109,15 @@ class RobustTracking(TrackingController):
         cond_limit: float = DEFAULT_COND_LIMIT,
         q_weights=None,
     ):
-        if phi not in _PHIS:
-            raise InvalidParameterError(f"phi must be one of {_PHIS}, got {phi!r}")
+        if phi not in PHIS:
+            raise InvalidParameterError(f"phi must be one of {PHIS}, got {phi!r}")
         if phi_norm not in _PHI_NORMS:
             raise InvalidParameterError(f"phi_norm must be one of {_PHI_NORMS}, got {phi_norm!r}")
         self._law = {"identity": K.LAW_IDENTITY, "cholesky": K.LAW_CHOLESKY, "actuator": K.LAW_ACTUATOR}[phi]
         super().__init__(robot, sigma, omega, error, cond_limit)
         self.q_weights = None
         if phi == "actuator":
-            if q_weights is None:
-                raise InvalidParameterError(
-                    "phi='actuator' (Φ = M̂⁻¹Q, Remark 3.4) needs q_weights: the diagonal of Q [N·m], one per joint"
-                )
-            self.q_weights = broadcast_parameter("q_weights", q_weights, self.nv)
-            if np.any(self.q_weights <= 0):
-                raise InvalidParameterError(f"q_weights must be > 0 [N·m], got {self.q_weights.tolist()}")
+            self.q_weights = actuator_weights(q_weights, self.nv)
             self._work[K.R_QACT] = self.q_weights
         elif q_weights is not None:
             raise InvalidParameterError("q_weights is only used with phi='actuator'")
@@ -141,6 +135,7 @@ class RobustTracking(TrackingController):
             raise InvalidParameterError(
                 f"uncertainty must be a pinrobust.Uncertainty, got {type(uncertainty).__name__}"
             )
+        uncertainty.check_phi(phi, self.q_weights)
         self.uncertainty = uncertainty
         self.phi = phi
         self.phi_norm = phi_norm

@@ -50,7 +50,7 @@ class AssumptionMonitor:
         nominal: The controller's model.
         plant: The true robot (same kinematics).
         phi: ``"identity"``, ``"cholesky"`` or ``"actuator"``, as in the controller.
-        uncertainty: The declared bounds (refused when derived for another Φ).
+        uncertainty: The declared bounds (refused when derived for another Φ or robot).
         q_weights: Diagonal of ``Q`` [N·m] for ``phi="actuator"``.
         disturbance: Optional ``D(t, q, v)`` [N·m] acting on the plant
             (``M q̈ + N + D = u``).
@@ -65,7 +65,7 @@ class AssumptionMonitor:
         disturbance: Optional[Callable[[float, np.ndarray, np.ndarray], np.ndarray]] = None,
         q_weights: Optional[np.ndarray] = None,
     ):
-        uncertainty.check_phi(phi, q_weights)
+        uncertainty.check_applies(nominal, phi, q_weights)
         self._nom, self._nom_data = nominal.model, nominal.create_data()
         self._true, self._true_data = plant.model, plant.create_data()
         self.phi = phi

@@ -71,6 +71,8 @@ class Uncertainty:
             controller with another Φ refuses them (:class:`~pinrobust.RobustTracking`).
         q_weights: For ``phi="actuator"``, the diagonal of ``Q`` the bounds were
             derived for (they depend on it), else None.
+        robot_name, joints: The nominal robot the bounds were derived for (its name and
+            joint names), or None; a controller on another robot refuses them.
 
     Raises:
         InvalidParameterError: ``r0`` outside ``[0, 0.5)`` or ``psi_n`` negative,
@@ -83,6 +85,8 @@ class Uncertainty:
     description: str = ""
     phi: Optional[str] = None
     q_weights: Optional[tuple] = None
+    robot_name: Optional[str] = None
+    joints: Optional[tuple] = None
 
     def __post_init__(self) -> None:
         r0 = self.r0
@@ -108,8 +112,21 @@ class Uncertainty:
         if self.q_weights is not None:
             object.__setattr__(self, "q_weights", tuple(float(x) for x in np.ravel(self.q_weights)))
 
-    def check_phi(self, phi: str, q_weights: Optional[np.ndarray] = None) -> None:
-        """Raise unless these bounds apply to a controller with this ``Φ`` (and ``Q``)."""
+    @classmethod
+    def derived(cls, robot: Robot, r0: float, psi_n, phi: str, proven: bool, description: str,
+                q_weights=None) -> "Uncertainty":
+        """Bounds computed by the library for ``robot`` and ``phi`` (they remember both)."""
+        return cls(r0, psi_n, proven=proven, description=description, phi=phi, q_weights=q_weights,
+                   robot_name=robot.name, joints=tuple(robot.joint_names))
+
+    def check_applies(self, robot: Robot, phi: str, q_weights: Optional[np.ndarray] = None) -> None:
+        """Raise unless these bounds apply to a controller on ``robot`` with this ``Φ`` (and ``Q``)."""
+        if self.joints is not None and tuple(robot.joint_names) != self.joints:
+            raise InvalidParameterError(
+                f"these bounds were derived for robot {self.robot_name!r} ({len(self.joints)} joints: "
+                f"{', '.join(self.joints)}) but the controller's robot is {robot.name!r} ({robot.nv} joints: "
+                f"{', '.join(robot.joint_names)}); derive them for the controller's nominal robot"
+            )
         if self.phi is not None and self.phi != phi:
             raise InvalidParameterError(
                 f"these bounds were derived for Φ = {self.phi} (r0 and ψ̄_N are norms in Φ's coordinates) "
@@ -211,8 +228,8 @@ class Uncertainty:
         text = f"body inertias scaled in [{lo}, {hi}]"
         if robot.payloads:
             text += f", payloads in [{plo}, {phi_}]"
-        return cls(r0, ScalingPsiBound(robot, (lo, hi), (plo, phi_)), proven=True, description=text + ", Φ = Cholesky",
-                   phi="cholesky")
+        return cls.derived(robot, r0, ScalingPsiBound(robot, (lo, hi), (plo, phi_)), "cholesky", proven=True,
+                           description=text + ", Φ = Cholesky")
 
 
 class ScalingPsiBound:

@@ -228,18 +228,17 @@ class UncertaintySet:
             r_links, r_global = max(a, b), max(a, b, al, be)
             self._check_r0(r_links, {"link mass/inertia range": r_links, "payload range": 0.0})
             if r_global < 0.5:
-                return Uncertainty(r_global, psi_n, proven=True, description=f"proven bounds of {self!r}",
-                                   phi="cholesky")
+                return Uncertainty.derived(robot, r_global, psi_n, "cholesky", proven=True,
+                                           description=f"proven bounds of {self!r}")
             rho = self._payload_share(samples, seed, configurations)
             per_state = max(b + max(be - b, 0.0) * rho, a + max(al - a, 0.0) * rho)
             r0 = max(r_links, min(r_global, margin * per_state))
             self._check_r0(r0, {"payload range": r0, "link mass/inertia range": r_links})
-            return Uncertainty(
-                r0, psi_n, proven=False,
+            return Uncertainty.derived(
+                robot, r0, psi_n, "cholesky", proven=False,
                 description=(f"r0 ESTIMATED: sup over sampled configurations of the per-state bound "
                              f"(payload share of M̂ up to {rho:.3g}), margin {margin}; ψ̄_N proven per state; "
                              f"{self!r}"),
-                phi="cholesky",
             )
         return self._estimated(phi, samples, seed, margin, max_speed, q_weights)
 
@@ -293,13 +292,10 @@ class UncertaintySet:
             worst_r, worst_psi = max(worst_r, s.r), max(worst_psi, s.psi)
         r0 = worst_r * margin
         self._check_r0(r0, {"sampled model error (estimated)": r0})
-        return Uncertainty(
-            r0,
-            worst_psi * margin,
-            proven=False,
+        return Uncertainty.derived(
+            robot, r0, worst_psi * margin, phi, proven=False,
             description=(f"ESTIMATED from {samples} sampled plants × states (|q̇| ≤ {max_speed} rad/s), "
                          f"margin {margin}: max r = {worst_r:.3g}, max ψ = {worst_psi:.3g}"),
-            phi=phi,
             q_weights=q_weights,
         )
 

@@ -54,6 +54,14 @@ def test_bounds_derived_for_one_phi_are_refused_by_another(ur5):
         pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.2, 1.0), phi=phi, **extra)
 
 
+def test_bounds_derived_for_one_robot_are_refused_by_another(robots):
+    unc = pr.Uncertainty.from_scaling(robots["ur5"], (0.9, 1.1))
+    assert unc.robot_name == "ur5" and unc.joints == tuple(robots["ur5"].joint_names)
+    with pytest.raises(pr.InvalidParameterError,
+                       match=r"derived for robot 'ur5' \(6 joints: shoulder_pan_joint, .*robot is 'panda' \(7 joints"):
+        pr.RobustTracking(robots["panda"], uncertainty=unc)
+
+
 def test_actuator_bounds_are_tied_to_their_weights(ur5):
     unc = pr.Uncertainty(0.2, 1.0, phi="actuator", q_weights=[10.0] * 6)
     pr.RobustTracking(ur5, uncertainty=unc, phi="actuator", q_weights=10.0)

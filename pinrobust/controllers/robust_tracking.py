@@ -76,7 +76,7 @@ class RobustTracking(TrackingController):
             units of ``e`` (e.g. [rad]). Sets the guaranteed ultimate error
             ``δ_H = max θ_i (γ/(4β_H))^½`` and the boundary-layer gain ∝ 1/θ².
         uncertainty: Declared bounds ``r0``, ``ψ̄_N`` (spec §5); bounds derived for
-            another Φ (``uncertainty.phi``) are refused.
+            another Φ or robot (``uncertainty.phi``, ``.joints``) are refused.
         phi: ``"identity"`` (Φ = I), ``"cholesky"`` (Φ = L⁻ᵀ, M̂ = L Lᵀ, spec §6) or
             ``"actuator"`` (Φ = M̂⁻¹Q, Remark 3.4: ``|K2_i| ≤ γ⁻¹ψ Q_i``).
         error: Tracking-error function (default joint space).
@@ -92,7 +92,7 @@ class RobustTracking(TrackingController):
 
     Raises:
         InvalidParameterError: out-of-range gains, unknown ``phi``, wrong type of
-            uncertainty, or bounds derived for another Φ.
+            uncertainty, or bounds derived for another Φ or robot.
         ShapeError: per-component gains of the wrong length.
     """
 
@@ -135,7 +135,7 @@ class RobustTracking(TrackingController):
             raise InvalidParameterError(
                 f"uncertainty must be a pinrobust.Uncertainty, got {type(uncertainty).__name__}"
             )
-        uncertainty.check_phi(phi, self.q_weights)
+        uncertainty.check_applies(robot, phi, self.q_weights)
         self.uncertainty = uncertainty
         self.phi = phi
         self.phi_norm = phi_norm

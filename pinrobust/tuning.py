@@ -80,7 +80,7 @@ def tune_theta(
         robot: Nominal model.
         control_rate: Control rate [Hz] (or ``1/dt`` for a continuous-mode simulation).
         reference: The reference the loop will follow.
-        uncertainty: Declared bounds (they set ψ and γ).
+        uncertainty: Declared bounds (they set ψ and γ; refused when derived for another Φ or robot).
         sigma, omega: Pole parameters as given to the law.
         phi: ``"identity"`` or ``"cholesky"``.
         duration: Time span of the reference sampled [s].
@@ -102,6 +102,7 @@ def tune_theta(
         raise InvalidParameterError(f"psi_margin must be ≥ 1, got {psi_margin!r}")
     if phi not in ("identity", "cholesky"):
         raise InvalidParameterError(f"phi must be 'identity' or 'cholesky', got {phi!r}")
+    uncertainty.check_applies(robot, phi)
     m = robot.nv
     if reference.size != m:
         raise InvalidParameterError(f"the reference has size {reference.size}, the robot {m} joints")

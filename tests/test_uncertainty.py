@@ -49,6 +49,8 @@ def test_bounds_derived_for_one_phi_are_refused_by_another(ur5):
             pr.RobustTracking(ur5, uncertainty=proven, phi=phi, **extra)
     with pytest.raises(pr.InvalidParameterError, match=r"derived for Φ = cholesky .* uses phi='identity'"):
         AssumptionMonitor(ur5, ur5, "identity", proven)
+    with pytest.raises(pr.InvalidParameterError, match=r"derived for Φ = cholesky .* uses phi='identity'"):
+        pr.tune_theta(ur5, 1000.0, pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3), proven, phi="identity")
     # a declaration without a Φ is the user's statement for the controller's Φ
     for phi, extra in (("identity", {}), ("cholesky", {}), ("actuator", {"q_weights": 10.0})):
         pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.2, 1.0), phi=phi, **extra)

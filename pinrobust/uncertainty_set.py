@@ -23,9 +23,11 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
+import numba as nb
 import numpy as np
 import pinocchio as pin
 
+from .controllers._kernel import lambda_max
 from .exceptions import InvalidParameterError
 from .plant import inertia_components
 from .robot import Robot
@@ -57,6 +59,8 @@ class SetPsiBound:
         self.inertial = ScalingPsiBound(robot, mass, payload, inertia_scale=inertia)
         self.model = robot.model
         self.fv, self.fc, self.d = float(viscous_max), float(coulomb_max), float(disturbance)
+        n = robot.nv
+        self._scratch = np.zeros((2 * n + 4, n))
 
     def __getstate__(self):
         return {k: v for k, v in self.__dict__.items() if k != "_data"}
@@ -66,9 +70,29 @@ class SetPsiBound:
         if self.fv or self.fc or self.d:
             if not hasattr(self, "_data"):
                 self._data = self.model.createData()
-            lam_min = float(np.linalg.eigvalsh(pin.crba(self.model, self._data, q))[0])
-            extra = (np.linalg.norm(self.fv * np.abs(v) + self.fc) + self.d) / math.sqrt(lam_min)  # ‖L⁻¹‖ = 1/√λ_min
+            M = pin.crba(self.model, self._data, q)
+            extra = _friction_term(M, v, self.fv, self.fc, self.d, self._scratch)
         return self.inertial(q, v, t) + extra
+
+
+@nb.njit(cache=True)
+def _friction_term(M, v, fv, fc, d, scratch):
+    """``‖L⁻¹‖ (|F_v ⊙ |q̇| + F_c| + d)`` with ``‖L⁻¹‖ = 1/√λ_min(M̂)`` (``M̂ = L Lᵀ``), compiled.
+
+    ``λ_min(M̂) = −λ_max(−M̂)`` by the kernel's tridiagonal Newton iteration (to rounding).
+    """
+    n = M.shape[0]
+    A = scratch[:n]
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = -M[i, j]
+    lam_min = -lambda_max(A, scratch[n : 2 * n], scratch[2 * n], scratch[2 * n + 1], scratch[2 * n + 2],
+                          scratch[2 * n + 3], n, 0.0)
+    s = 0.0
+    for i in range(n):
+        f = fv * abs(v[i]) + fc
+        s += f * f
+    return (math.sqrt(s) + d) / math.sqrt(lam_min)
 
 
 @dataclass

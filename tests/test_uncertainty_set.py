@@ -187,3 +187,18 @@ def test_payload_offset_range_is_sampled_and_estimated(ur5):
     assert not np.allclose(a.model.inertias[j].lever, robot.model.inertias[j].lever)
     unc = uset.bounds(samples=40)
     assert not unc.proven and "ESTIMATED" in unc.description
+
+
+def test_compiled_friction_term_equals_its_numpy_definition(robots, rng):
+    """The friction/disturbance part of ψ̄_N, ‖L⁻¹‖(|F_v|q̇| + F_c| + d) with ‖L⁻¹‖ = 1/√λ_min(M̂),
+    against eigvalsh (both double precision: 1e-12 relative is ~1e3 ulps of margin)."""
+    for name in ("ur5", "panda", "planar_2link"):
+        robot = robots[name]
+        uset = pr.UncertaintySet(robot, mass=(0.9, 1.1), viscous=(0.0, 0.5), coulomb=(0.0, 1.0), disturbance=2.0)
+        bound = uset.bounds().psi_n
+        data = robot.create_data()
+        for _ in range(50):
+            q, v = pin.randomConfiguration(robot.model), rng.normal(0, 2, robot.nv)
+            lam_min = np.linalg.eigvalsh(pin.crba(robot.model, data, q))[0]
+            expected = (np.linalg.norm(0.5 * np.abs(v) + 1.0) + 2.0) / np.sqrt(lam_min)
+            assert bound(q, v) - bound.inertial(q, v) == pytest.approx(expected, rel=1e-12)

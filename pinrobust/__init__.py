@@ -44,7 +44,7 @@ from .exceptions import (
 from .guarantee import Guarantee
 from .monitor import AssumptionMonitor
 from .plant import Payload, add_payload, perturb_inertia, write_urdf
-from .uncertainty_set import TruePlant, UncertaintySet
+from .uncertainty_set import JointFriction, TruePlant, UncertaintySet, urdf_friction
 from .realtime import LoopStats, RealTimeLoop
 from .references import Circle, Quintic, Reference, Setpoint, Sinusoid
 from .robot import Robot, available_robots, load_robot
@@ -63,6 +63,8 @@ __all__ = [
     "Payload",
     "write_urdf",
     "UncertaintySet",
+    "JointFriction",
+    "urdf_friction",
     "TruePlant",
     "Uncertainty",
     "Reference",

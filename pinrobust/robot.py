@@ -319,5 +319,12 @@ def load_robot(
     _check_fixed_base(robot.model, robot.name)
     if robot.model.nv == 0:
         raise UnsupportedJointError(f"robot {robot.name!r} has no moving joint left")
+    model = robot.model
+    if np.any(np.asarray(model.damping) != 0) or np.any(np.asarray(model.friction) != 0):
+        logger.info(
+            "%s: the URDF declares joint damping %s and friction %s; Pinocchio's dynamics ignore them "
+            "(simulate them with disturbance=pinrobust.urdf_friction(robot))",
+            robot.name, np.asarray(model.damping).tolist(), np.asarray(model.friction).tolist(),
+        )
     logger.debug("loaded %r", robot)
     return robot

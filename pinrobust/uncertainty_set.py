@@ -33,11 +33,42 @@ from .plant import inertia_components
 from .robot import Robot
 from .uncertainty import PHIS, ScalingPsiBound, Uncertainty, actuator_weights
 
-__all__ = ["UncertaintySet", "TruePlant", "COULOMB_SMOOTHING"]
+__all__ = ["UncertaintySet", "TruePlant", "JointFriction", "urdf_friction", "COULOMB_SMOOTHING"]
 
 #: Coulomb friction is ``f_c tanh(q̇ / COULOMB_SMOOTHING)`` [rad/s]: bounded by ``f_c``
 #: like ``f_c sign(q̇)``, and smooth enough for a fixed-step RK4.
 COULOMB_SMOOTHING = 1e-3
+
+
+@dataclass(frozen=True)
+class JointFriction:
+    """Joint friction as a disturbance ``D(t, q, q̇) = F_v q̇ + F_c tanh(q̇ / COULOMB_SMOOTHING)`` [N·m].
+
+    Args:
+        viscous: Per-joint viscous coefficients ``F_v`` [N·m·s/rad].
+        coulomb: Per-joint Coulomb levels ``F_c`` [N·m].
+
+    ``|D_i| ≤ F_v,i |q̇_i| + F_c,i``. Picklable, so campaigns can send it to workers.
+    """
+
+    viscous: np.ndarray
+    coulomb: np.ndarray
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return self.viscous * v + self.coulomb * np.tanh(v / COULOMB_SMOOTHING)
+
+
+def urdf_friction(robot: Robot) -> JointFriction:
+    """The joint ``damping`` and ``friction`` a URDF declares, as a disturbance for :func:`pinrobust.simulate`.
+
+    Pinocchio's rigid-body algorithms (CRBA, RNEA, ABA) ignore these URDF fields, so
+    the models and the simulator do too unless this is passed as ``disturbance=``.
+    A controller then needs them in its declared ``ψ̄_N`` (e.g.
+    ``UncertaintySet(viscous=(0, max damping), coulomb=(0, max friction))``), or the
+    assumption monitor reports them as undeclared.
+    """
+    model = robot.model
+    return JointFriction(np.array(model.damping, dtype=float), np.array(model.friction, dtype=float))
 
 
 def _range(name: str, value, allow_zero: bool = False) -> tuple[float, float]:
@@ -114,7 +145,7 @@ class TruePlant:
     def disturbance(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``D = F_v q̇ + F_c tanh(q̇/v_s) + D_ext(t)`` [N·m], ``|D_ext(t)| ≤ d``."""
         ext = self.disturbance_amplitude * math.sin(2 * math.pi * self.disturbance_frequency * t)
-        return self.viscous * v + self.coulomb * np.tanh(v / COULOMB_SMOOTHING) + ext
+        return JointFriction(self.viscous, self.coulomb)(t, q, v) + ext
 
     @property
     def name(self) -> str:

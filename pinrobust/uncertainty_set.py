@@ -40,7 +40,7 @@ __all__ = ["UncertaintySet", "TruePlant", "JointFriction", "urdf_friction", "COU
 COULOMB_SMOOTHING = 1e-3
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class JointFriction:
     """Joint friction as a disturbance ``D(t, q, q̇) = F_v q̇ + F_c tanh(q̇ / COULOMB_SMOOTHING)`` [N·m].
 

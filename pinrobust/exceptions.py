@@ -168,3 +168,15 @@ def broadcast_parameter(name: str, value, size: int) -> np.ndarray:
         raise InvalidParameterError(f"{name} must be finite, got {arr.tolist()}")
     arr.setflags(write=False)
     return arr
+
+
+def positive_parameter(name: str, value, size: int, meaning: str) -> np.ndarray:
+    """:func:`broadcast_parameter`, then every entry must be > 0.
+
+    Raises:
+        InvalidParameterError: an entry ≤ 0, with ``meaning`` (what the parameter is, and its units).
+    """
+    arr = broadcast_parameter(name, value, size)
+    if np.any(arr <= 0):
+        raise InvalidParameterError(f"{name} must be > 0 ({meaning}), got {arr.tolist()}")
+    return arr

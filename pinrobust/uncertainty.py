@@ -30,7 +30,7 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidParameterError, broadcast_parameter
+from .exceptions import InvalidParameterError, positive_parameter
 from .robot import Robot
 
 __all__ = ["Uncertainty", "PsiBound", "ScalingPsiBound", "PHIS", "actuator_weights"]
@@ -45,10 +45,7 @@ def actuator_weights(q_weights, size: int) -> np.ndarray:
         raise InvalidParameterError(
             "phi='actuator' (Φ = M̂⁻¹Q, Remark 3.4) needs q_weights: the diagonal of Q [N·m], one per joint"
         )
-    weights = broadcast_parameter("q_weights", q_weights, size)
-    if np.any(weights <= 0):
-        raise InvalidParameterError(f"q_weights must be > 0 [N·m], got {weights.tolist()}")
-    return weights
+    return positive_parameter("q_weights", q_weights, size, "diagonal of Q, [N·m]")
 
 #: ψ̄_N as a function of (q [nq], q̇ [nv], t [s]) → bound (float, ≥ 0).
 PsiBound = Callable[[np.ndarray, np.ndarray, float], float]

@@ -22,6 +22,7 @@ from ..exceptions import (
     ShapeError,
     SingularErrorJacobianError,
     broadcast_parameter,
+    positive_parameter,
 )
 from ..robot import Robot
 from . import _kernel as K
@@ -188,15 +189,11 @@ class TrackingController(Controller):
         if self.m != self.nv:
             raise ShapeError("error function output", (self.nv,), (self.m,))
         self.sigma = broadcast_parameter("sigma", sigma, self.m)
-        self.omega = broadcast_parameter("omega", omega, self.m)
         if np.any(self.sigma >= 0):
             raise InvalidParameterError(
                 f"sigma must be < 0 (real part of the error poles σ ± jω, [1/s]), got {self.sigma.tolist()}"
             )
-        if np.any(self.omega <= 0):
-            raise InvalidParameterError(
-                f"omega must be > 0 (imaginary part of the error poles σ ± jω, [rad/s]), got {self.omega.tolist()}"
-            )
+        self.omega = positive_parameter("omega", omega, self.m, "imaginary part of the error poles σ ± jω, [rad/s]")
         self.theta = np.ones(self.m)  # overwritten by the robust law
         self._model = robot.model
         self._data = robot.create_data()

@@ -13,7 +13,7 @@ from typing import Optional
 import numpy as np
 
 from ..error_functions import ErrorFunction
-from ..exceptions import InvalidParameterError, broadcast_parameter
+from ..exceptions import positive_parameter
 from ..robot import Robot
 from .base import DEFAULT_COND_LIMIT, TrackingController
 
@@ -44,9 +44,7 @@ class HighGain(TrackingController):
         cond_limit: float = DEFAULT_COND_LIMIT,
     ):
         super().__init__(robot, sigma, omega, error, cond_limit)
-        self.gain = broadcast_parameter("gain", gain, self.m)
-        if np.any(self.gain <= 0):
-            raise InvalidParameterError(f"gain must be > 0 (linear gain κ on s = ė − σe, [1/s]), got {self.gain.tolist()}")
+        self.gain = positive_parameter("gain", gain, self.m, "linear gain κ on s = ė − σe, [1/s]")
         self._s = np.zeros(self.m)
         self._extra_acceleration = self._linear
 

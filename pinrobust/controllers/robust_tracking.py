@@ -45,7 +45,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..error_functions import ErrorFunction
-from ..exceptions import InvalidParameterError, StiffnessWarning, broadcast_parameter
+from ..exceptions import InvalidParameterError, StiffnessWarning, positive_parameter
 from ..robot import Robot
 from ..uncertainty import PHIS, Uncertainty, actuator_weights
 from . import _kernel as K
@@ -121,11 +121,7 @@ class RobustTracking(TrackingController):
             self._work[K.R_QACT] = self.q_weights
         elif q_weights is not None:
             raise InvalidParameterError("q_weights is only used with phi='actuator'")
-        self.theta = broadcast_parameter("theta", theta, self.m)
-        if np.any(self.theta <= 0):
-            raise InvalidParameterError(
-                f"theta must be > 0 (scaling of the modal basis P_H, Remark 2.11), got {self.theta.tolist()}"
-            )
+        self.theta = positive_parameter("theta", theta, self.m, "scaling of the modal basis P_H, Remark 2.11")
         if uncertainty is None:
             raise InvalidParameterError(
                 "uncertainty is required: pass pinrobust.Uncertainty(r0=..., psi_n=...) "

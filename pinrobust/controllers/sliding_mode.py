@@ -14,7 +14,7 @@ from typing import Optional
 import numpy as np
 
 from ..error_functions import ErrorFunction
-from ..exceptions import InvalidParameterError, broadcast_parameter
+from ..exceptions import positive_parameter
 from ..robot import Robot
 from .base import DEFAULT_COND_LIMIT, TrackingController
 
@@ -52,14 +52,8 @@ class SlidingMode(TrackingController):
         cond_limit: float = DEFAULT_COND_LIMIT,
     ):
         super().__init__(robot, sigma, omega, error, cond_limit)
-        self.gain = broadcast_parameter("gain", gain, self.m)
-        self.boundary = broadcast_parameter("boundary", boundary, self.m)
-        if np.any(self.gain <= 0):
-            raise InvalidParameterError(f"gain must be > 0 (switching amplitude k, [rad/s²]), got {self.gain.tolist()}")
-        if np.any(self.boundary <= 0):
-            raise InvalidParameterError(
-                f"boundary must be > 0 (boundary-layer width φ of s = ė − σe, [rad/s]), got {self.boundary.tolist()}"
-            )
+        self.gain = positive_parameter("gain", gain, self.m, "switching amplitude k, [rad/s²]")
+        self.boundary = positive_parameter("boundary", boundary, self.m, "boundary-layer width φ of s = ė − σe, [rad/s]")
         self._s = np.zeros(self.m)
         self._extra_acceleration = self._switching
 

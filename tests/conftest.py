@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import pinrobust as pr
@@ -45,3 +46,18 @@ def assert_close(actual, expected, rtol: float, atol: float = 0.0, what: str = "
             f"{what} mismatch (rtol={rtol}, atol={atol}):\n actual   = {actual!r}\n expected = {expected!r}\n"
             f" |diff|   = {np.abs(actual - expected)!r}"
         )
+
+
+def random_state(robot, rng, scale_e):
+    """A random state ``(q, v)`` and a reference ``(yd, ẏd, ÿd)`` at error size ``|e| = scale_e``."""
+    model = robot.model
+    lo = np.maximum(model.lowerPositionLimit, -np.pi)
+    hi = np.minimum(model.upperPositionLimit, np.pi)
+    q = rng.uniform(lo, hi) if robot.euclidean else pin.randomConfiguration(model)
+    v = rng.normal(0, 1.0, robot.nv)
+    e = rng.normal(0, 1, robot.nv)
+    e *= scale_e / np.linalg.norm(e)
+    yd = robot.coordinates_from_q(q) + e
+    yd_dot = v + rng.normal(0, scale_e, robot.nv)
+    yd_ddot = rng.normal(0, 2.0, robot.nv)
+    return q, v, yd, yd_dot, yd_ddot

@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 import pinrobust as pr
-from conftest import assert_close
+from conftest import assert_close, random_state
 from oracle import general_form
 
 #: Both implementations are double-precision evaluations of the same formula with
@@ -16,20 +16,6 @@ from oracle import general_form
 #: margin of 1e3 while still catching any wrong term (a wrong sign, factor or
 #: transpose changes the torque at order 1).
 RTOL = 1e-9
-
-
-def random_state(robot, rng, scale_e):
-    model = robot.model
-    lo = np.maximum(model.lowerPositionLimit, -np.pi)
-    hi = np.minimum(model.upperPositionLimit, np.pi)
-    q = rng.uniform(lo, hi) if robot.euclidean else pin.randomConfiguration(model)
-    v = rng.normal(0, 1.0, robot.nv)
-    e = rng.normal(0, 1, robot.nv)
-    e *= scale_e / np.linalg.norm(e)
-    yd = robot.coordinates_from_q(q) + e
-    yd_dot = v + rng.normal(0, scale_e, robot.nv)
-    yd_ddot = rng.normal(0, 2.0, robot.nv)
-    return q, v, yd, yd_dot, yd_ddot
 
 
 @pytest.mark.parametrize("phi", ["identity", "cholesky"])

@@ -14,9 +14,8 @@ import numpy as np
 import pytest
 
 import pinrobust as pr
-from conftest import assert_close
+from conftest import assert_close, random_state
 from reference_step import reference_step
-from test_controllers import random_state
 
 RTOL = 1e-12
 

@@ -282,8 +282,11 @@ class ScalingPsiBound:
         return np.einsum("nkp,kp->nk", Yb, self._params)
 
     def __call__(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> float:
+        return self.at_mass_matrix(q, v, pin.crba(self._model, self._data, q))
+
+    def at_mass_matrix(self, q: np.ndarray, v: np.ndarray, M: np.ndarray) -> float:
+        """The bound at ``(q, q̇)`` given ``M̂(q)`` (for callers that already computed it)."""
         Y = pin.computeJointTorqueRegressor(self._model, self._data, q, v, self._zero)
-        M = pin.crba(self._model, self._data, q)
         if self._vertices is None:
             return _box_max(Y, M, self._params, self._cols, self._empty, self._mid, self._half, self._scratch, False)
         return _box_max(Y, M, self._params, self._cols, self._vertices, self._mid, self._half, self._scratch, True)

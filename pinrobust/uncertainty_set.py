@@ -97,13 +97,12 @@ class SetPsiBound:
         return {k: v for k, v in self.__dict__.items() if k != "_data"}
 
     def __call__(self, q, v, t: float = 0.0) -> float:
-        extra = 0.0
-        if self.fv or self.fc or self.d:
-            if not hasattr(self, "_data"):
-                self._data = self.model.createData()
-            M = pin.crba(self.model, self._data, q)
-            extra = _friction_term(M, v, self.fv, self.fc, self.d, self._scratch)
-        return self.inertial(q, v, t) + extra
+        if not (self.fv or self.fc or self.d):
+            return self.inertial(q, v, t)
+        if not hasattr(self, "_data"):
+            self._data = self.model.createData()
+        M = pin.crba(self.model, self._data, q)  # one CRBA for both terms
+        return self.inertial.at_mass_matrix(q, v, M) + _friction_term(M, v, self.fv, self.fc, self.d, self._scratch)
 
 
 @nb.njit(cache=True)

@@ -55,7 +55,12 @@ class JointFriction:
     coulomb: np.ndarray
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return self.viscous * v + self.coulomb * np.tanh(v / COULOMB_SMOOTHING)
+        return friction_torque(self.viscous, self.coulomb, v)
+
+
+def friction_torque(viscous: np.ndarray, coulomb: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``F_v q̇ + F_c tanh(q̇ / COULOMB_SMOOTHING)`` [N·m]: the one friction model of the package."""
+    return viscous * v + coulomb * np.tanh(v / COULOMB_SMOOTHING)
 
 
 def urdf_friction(robot: Robot) -> JointFriction:
@@ -144,7 +149,7 @@ class TruePlant:
     def disturbance(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``D = F_v q̇ + F_c tanh(q̇/v_s) + D_ext(t)`` [N·m], ``|D_ext(t)| ≤ d``."""
         ext = self.disturbance_amplitude * math.sin(2 * math.pi * self.disturbance_frequency * t)
-        return JointFriction(self.viscous, self.coulomb)(t, q, v) + ext
+        return friction_torque(self.viscous, self.coulomb, v) + ext
 
     @property
     def name(self) -> str:

@@ -24,6 +24,7 @@ from .robot import available_robots, load_robot
 from .simulation import SimulationResult, simulate
 from .tuning import tune_theta
 from .uncertainty import Uncertainty
+from .uncertainty_set import UncertaintySet
 
 __all__ = ["main", "run_demo"]
 
@@ -223,6 +224,18 @@ def _theta(text: str):
     return values[0] if len(values) == 1 else values
 
 
+def declared_bounds(robot, declared: tuple, phi: str, payload: bool = False) -> Uncertainty:
+    """The bounds the CLI declares for per-body inertia factors in ``declared``, for the controller's Φ.
+
+    Φ = Cholesky: proven (:meth:`Uncertainty.from_scaling`); Φ = I: estimated from sampled
+    plants (:meth:`UncertaintySet.bounds`), since no proof exists there (spec §6).
+    """
+    if phi == "cholesky":
+        return Uncertainty.from_scaling(robot, declared, payload_scale=declared if payload else None)
+    uset = UncertaintySet(robot, mass=declared, inertia=declared, payload=declared if payload else (1.0, 1.0))
+    return uset.bounds(phi=phi)
+
+
 def build_simulation(args: argparse.Namespace) -> dict:
     """The objects ``pinrobust simulate`` runs, from its arguments (shared with tests)."""
     robot = load_robot(args.robot, locked_joints=args.lock or ())
@@ -232,7 +245,7 @@ def build_simulation(args: argparse.Namespace) -> dict:
     plant = robot if args.exact else perturb_inertia(robot, scale=(lo, hi), seed=args.seed,
                                                      payload_scale=(lo, hi) if args.payload else None)
     declared = tuple(args.declared) if args.declared else (lo, hi)
-    unc = Uncertainty.from_scaling(robot, declared, payload_scale=declared if args.payload else None)
+    unc = declared_bounds(robot, declared, args.phi, payload=bool(args.payload))
     ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=args.amplitude, frequency=args.frequency)
     q0 = robot.q_from_coordinates(robot.coordinates_from_q(robot.q0) + args.offset)
     rate = args.rate if args.mode == "zoh" else 1.0 / args.dt
@@ -302,7 +315,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot, locked_joints=args.lock or ())
-    unc = Uncertainty.from_scaling(robot, tuple(args.scale))
+    unc = declared_bounds(robot, tuple(args.scale), args.phi)
     ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=args.amplitude, frequency=args.frequency)
     tune = tune_theta(robot, args.rate, ref, unc, args.sigma, args.omega, phi=args.phi, duration=args.duration)
     print(f"{robot.name}: control rate {args.rate:g} Hz (h = {1e3 / args.rate:g} ms), declared r0 = {unc.r0:.3g}, "
@@ -350,7 +363,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--omega", type=float, default=4.0, help="ω > 0, imaginary part of the poles [rad/s] (default 4)")
     sim.add_argument("--theta", type=_theta, default="auto",
                      help="θ > 0 (scalar, comma-separated per joint, or 'auto' = tune_theta for the rate)")
-    sim.add_argument("--phi", choices=("identity", "cholesky"), default="cholesky", help="Φ (default cholesky)")
+    sim.add_argument("--phi", choices=("identity", "cholesky"), default="cholesky",
+                     help="Φ (default cholesky: proven bounds; identity: bounds estimated from sampled plants)")
     sim.add_argument("--mode", choices=("continuous", "zoh"), default="continuous",
                      help="controller at every RK4 stage, or zero-order hold at --rate")
     sim.add_argument("--rate", type=_positive("rate"), help="control rate [Hz] for --mode zoh")

@@ -93,6 +93,8 @@ def test_simulate_writes_plot_and_summary(tmp_path, capsys):
         (["simulate", "--mode", "zoh", "--rate", "3000", "--dt", "2e-4"], "must be an integer multiple of dt"),
         (["tune", "--rate", "0"], "rate must be > 0"),
         (["simulate", "--scale", "0.3", "1.2"], "r0 = 0.7 is outside"),
+        # with Φ = I, ±20 % link inertia gives ‖M̂⁻¹ΔM‖ ≈ 0.7 on the UR5: no guarantee (spec §6)
+        (["simulate", "--phi", "identity"], "the sampled model error (estimated) makes ‖Φ⁻¹M̂⁻¹ΔMΦ‖ reach"),
         (["frobnicate"], "invalid choice: 'frobnicate'"),
     ],
 )
@@ -101,6 +103,16 @@ def test_bad_cli_arguments_are_one_line_errors(capsys, argv, message):
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "Traceback" not in err, err
     assert err.startswith("pinrobust: error:") and message in err, err
+
+
+def test_identity_phi_gets_bounds_estimated_for_identity(capsys):
+    args = cli.build_parser().parse_args(["simulate", "--phi", "identity", "--scale", "0.95", "1.05"])
+    built = cli.build_simulation(args)
+    unc = built["uncertainty"]
+    assert unc.phi == "identity" and not unc.proven and "ESTIMATED" in unc.description
+    assert built["law"].phi == "identity"
+    assert cli.main(["tune", "--phi", "identity", "--scale", "0.95", "1.05", "--rate", "1000"]) == 0
+    assert "phi = identity" in capsys.readouterr().out
 
 
 def test_tune_prints_theta_and_bound(capsys):

@@ -8,7 +8,9 @@ either. Messages say what was wrong *and* what was expected.
 from __future__ import annotations
 
 import difflib
-from typing import Iterable, Sequence
+import math
+import numbers
+from typing import Iterable, Optional, Sequence
 
 import numpy as np
 
@@ -123,6 +125,43 @@ class SingularErrorJacobianError(PinrobustError, ArithmeticError):
         )
 
 
+class InertiaError(RobotLoadError):
+    """A body's inertial parameters are not physical (mass, rotational inertia), or M̂ is singular.
+
+    Attributes:
+        robot: The robot's name.
+        bodies: The offending bodies (named after the joint that carries them, as in Pinocchio).
+    """
+
+    def __init__(self, robot: str, bodies: Sequence[str], message: str):
+        self.robot = robot
+        self.bodies = tuple(bodies)
+        super().__init__(message)
+
+
+class MassMatrixError(PinrobustError, ArithmeticError):
+    """The nominal mass matrix ``M̂(q)`` is not positive definite at a state.
+
+    The law, the ψ̄_N bounds and the monitor all factor ``M̂ = L Lᵀ``; a model whose
+    ``M̂`` is singular (e.g. massless joints) has no such factor.
+
+    Attributes:
+        q: The configuration.
+        lambda_min: Smallest eigenvalue of ``M̂(q)`` found (``nan`` if not computed).
+    """
+
+    def __init__(self, q: np.ndarray, lambda_min: float = math.nan, where: str = ""):
+        self.q = np.array(q, dtype=float, copy=True)
+        self.lambda_min = float(lambda_min)
+        lam = "" if math.isnan(self.lambda_min) else f" (smallest eigenvalue {self.lambda_min:.3g})"
+        at = f" in {where}" if where else ""
+        super().__init__(
+            f"the nominal mass matrix M̂(q) is not positive definite at q = "
+            f"{np.array2string(self.q, precision=4)}{lam}{at}; expected a model whose every joint moves "
+            f"some mass: check the model's inertias, or lock massless joints (load_robot(..., locked_joints=[...]))"
+        )
+
+
 class PinrobustWarning(UserWarning):
     """Base class of pinrobust's warnings."""
 
@@ -135,19 +174,83 @@ class StiffnessWarning(PinrobustWarning):
     """
 
 
+def _float_array(name: str, value) -> np.ndarray:
+    """``np.asarray(value, dtype=float)``, with a package error for what cannot be read as numbers."""
+    if isinstance(value, (str, bytes)) or value is None:
+        raise InvalidParameterError(f"{name} must be numbers, got {type(value).__name__} {value!r}")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise InvalidParameterError(f"{name} must be numbers (a scalar or an array of floats), got {value!r}") from err
+
+
 def check_vector(name: str, value, size: int) -> np.ndarray:
     """Return ``value`` as a float vector of length ``size``, or raise.
 
     Raises:
+        InvalidParameterError: not numbers (a string, None, ragged nesting).
         ShapeError: wrong shape.
         NonFiniteError: NaN or infinite entries.
     """
-    arr = np.asarray(value, dtype=float)
+    arr = _float_array(name, value)
     if arr.shape != (size,):
         raise ShapeError(name, (size,), arr.shape)
     if not np.all(np.isfinite(arr)):
         raise NonFiniteError(name, arr)
     return arr
+
+
+def real_number(name: str, value, meaning: str) -> float:
+    """``value`` as a finite float (numbers and numpy scalars, not bools or strings), or raise.
+
+    Raises:
+        InvalidParameterError: not a real number, or NaN / infinite; the message says ``meaning``.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
+        raise InvalidParameterError(f"{name} must be a number ({meaning}), got {type(value).__name__} {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise InvalidParameterError(f"{name} must be a finite number ({meaning}), got {out!r}")
+    return out
+
+
+def positive_number(name: str, value, meaning: str, upper: Optional[float] = None) -> float:
+    """:func:`real_number`, then ``0 < value`` (and ``≤ upper`` when given).
+
+    Raises:
+        InvalidParameterError: the value is not a number, not finite, ≤ 0 or above ``upper``.
+    """
+    out = real_number(name, value, meaning)
+    if not out > 0:
+        raise InvalidParameterError(f"{name} must be > 0 ({meaning}), got {out!r}")
+    if upper is not None and out > upper:
+        raise InvalidParameterError(f"{name} must be ≤ {upper:g} ({meaning}), got {out!r}")
+    return out
+
+
+def count(name: str, value, meaning: str, minimum: int = 1) -> int:
+    """``value`` as an int ≥ ``minimum`` (ints and numpy integers only), or raise.
+
+    Raises:
+        InvalidParameterError: not an integer, or below ``minimum``.
+    """
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Integral, np.integer)):
+        raise InvalidParameterError(f"{name} must be an integer ({meaning}), got {type(value).__name__} {value!r}")
+    if value < minimum:
+        raise InvalidParameterError(f"{name} must be ≥ {minimum} ({meaning}), got {value}")
+    return int(value)
+
+
+def seed_value(name: str, value) -> int:
+    """A random seed: an integer in ``[0, 2**63)`` (numpy's generators refuse negative seeds).
+
+    Raises:
+        InvalidParameterError: not an integer, or negative / too large.
+    """
+    seed = count(name, value, "a random seed: an integer ≥ 0", minimum=0)
+    if seed >= 2**63:
+        raise InvalidParameterError(f"{name} must be < 2**63, got {seed}")
+    return seed
 
 
 def broadcast_parameter(name: str, value, size: int) -> np.ndarray:
@@ -157,7 +260,7 @@ def broadcast_parameter(name: str, value, size: int) -> np.ndarray:
         ShapeError: neither a scalar nor a vector of length ``size``.
         InvalidParameterError: NaN or infinite entries.
     """
-    arr = np.asarray(value, dtype=float)
+    arr = _float_array(name, value)
     if arr.ndim == 0:
         arr = np.full(size, float(arr))
     elif arr.shape != (size,):

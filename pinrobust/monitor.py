@@ -17,6 +17,7 @@ from typing import Callable, Optional
 import numpy as np
 import pinocchio as pin
 
+from .exceptions import MassMatrixError
 from .robot import Robot
 from .uncertainty import Uncertainty
 
@@ -74,7 +75,18 @@ class AssumptionMonitor:
         self.q_weights = None if q_weights is None else np.asarray(q_weights, dtype=float)
 
     def sample(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> AssumptionSample:
-        """Actual and declared bounds at state ``(q, v)`` and time ``t`` [s]."""
+        """Actual and declared bounds at state ``(q, v)`` and time ``t`` [s].
+
+        Raises:
+            MassMatrixError: ``M̂(q)`` is not positive definite (no Φ exists there).
+        """
+        try:
+            return self._sample(q, v, t)
+        except np.linalg.LinAlgError as err:
+            Mh = pin.crba(self._nom, self._nom_data, q)
+            raise MassMatrixError(q, float(np.linalg.eigvalsh(Mh)[0]), "the assumption monitor") from err
+
+    def _sample(self, q: np.ndarray, v: np.ndarray, t: float) -> AssumptionSample:
         Mh = pin.crba(self._nom, self._nom_data, q).copy()
         Nh = pin.nonLinearEffects(self._nom, self._nom_data, q, v).copy()
         M = pin.crba(self._true, self._true_data, q)

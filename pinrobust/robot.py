@@ -13,6 +13,7 @@ from __future__ import annotations
 import contextlib
 import io
 import logging
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Sequence
@@ -22,13 +23,16 @@ import pinocchio as pin
 
 from .exceptions import (
     FloatingBaseError,
+    InertiaError,
+    InvalidParameterError,
     JointNotFoundError,
     UnknownRobotError,
     UnsupportedJointError,
     URDFError,
+    check_vector,
 )
 
-__all__ = ["Robot", "load_robot", "available_robots", "shipped_urdf_dir"]
+__all__ = ["Robot", "load_robot", "available_robots", "shipped_urdf_dir", "check_inertias"]
 
 logger = logging.getLogger(__name__)
 
@@ -136,6 +140,29 @@ class Robot:
         """True when ``nq == nv`` (no continuous joints): ``q`` can be subtracted directly."""
         return self.model.nq == self.model.nv
 
+    def check_configuration(self, name: str, q) -> np.ndarray:
+        """``q`` as a finite float vector of size ``nq``; continuous joints' ``(cos, sin)`` pairs of unit norm.
+
+        Raises:
+            ShapeError, NonFiniteError: wrong size, NaN or infinite entries.
+            InvalidParameterError: a continuous joint's ``(cos θ, sin θ)`` pair that is not of unit norm
+                (to 1e-6), with the joint named.
+        """
+        q = check_vector(name, q, self.nq)
+        if not self.euclidean:
+            model = self.model
+            for j in range(1, model.njoints):
+                joint = model.joints[j]
+                if joint.nq == 2:
+                    pair = q[joint.idx_q : joint.idx_q + 2]
+                    if abs(math.hypot(pair[0], pair[1]) - 1.0) > 1e-6:
+                        raise InvalidParameterError(
+                            f"{name}: continuous joint {model.names[j]!r} has (cos θ, sin θ) = {pair.tolist()} "
+                            f"of norm {math.hypot(pair[0], pair[1]):.6g}; expected a unit vector "
+                            f"(use robot.q_from_coordinates(angles) to build q)"
+                        )
+        return q
+
     def create_data(self) -> pin.Data:
         """A fresh Pinocchio workspace for this model."""
         return self.model.createData()
@@ -193,6 +220,76 @@ def _check_fixed_base(model: pin.Model, name: str) -> None:
                 f"nv={joint.nv}; pinrobust supports 1-DoF joints only (revolute, "
                 f"prismatic, continuous). Lock it with locked_joints=[...] or use another model"
             )
+
+
+#: Relative tolerance of the inertia checks (eigenvalues, triangle inequality): URDF
+#: inertias are written with a few significant digits, so 1e-6 of the largest
+#: principal moment passes rounding and still refuses a real violation.
+INERTIA_RTOL = 1e-6
+
+
+def check_inertias(model: pin.Model, name: str, q: Optional[np.ndarray] = None) -> None:
+    """Refuse a model whose inertial parameters are not physical, naming the bodies.
+
+    Checks every moving body (named after the joint that carries it): a finite mass
+    ``≥ 0``; a rotational inertia about the centre of mass that is finite, symmetric
+    positive semi-definite and satisfies the triangle inequality ``I_a + I_b ≥ I_c``
+    of its principal moments (to :data:`INERTIA_RTOL`); and that ``M̂(q)`` is positive
+    definite at ``q`` (default: the neutral configuration). A body of zero mass is
+    allowed when the bodies it carries move some mass (a massless link between two
+    joints); joints that carry no mass at all make ``M̂`` singular and are named, with
+    the ``locked_joints`` call that removes them.
+
+    Raises:
+        InertiaError: with :attr:`~pinrobust.exceptions.InertiaError.bodies` the offending bodies.
+    """
+    bad_mass, bad_rot = [], []
+    for j in range(1, model.njoints):
+        inertia = model.inertias[j]
+        mass, lever, rot = float(inertia.mass), np.asarray(inertia.lever), np.asarray(inertia.inertia)
+        body = model.names[j]
+        if not (math.isfinite(mass) and mass >= 0 and np.all(np.isfinite(lever))):
+            bad_mass.append(f"{body} (mass {mass!r} kg, centre of mass {lever.tolist()})")
+            continue
+        if not np.all(np.isfinite(rot)):
+            bad_rot.append(f"{body} (inertia {rot.tolist()})")
+            continue
+        w = np.linalg.eigvalsh(0.5 * (rot + rot.T))
+        tol = INERTIA_RTOL * max(abs(w[-1]), 1e-12)
+        asym = np.max(np.abs(rot - rot.T)) > tol
+        if asym or w[0] < -tol or w[0] + w[1] < w[2] - tol:
+            bad_rot.append(f"{body} (principal moments {np.array2string(w, precision=4)} kg·m²)")
+    if bad_mass:
+        raise InertiaError(name, [b.split(" ")[0] for b in bad_mass],
+                           f"robot {name!r}: bodies with a negative or non-finite mass or centre of mass: "
+                           f"{'; '.join(bad_mass)}; expected a finite mass ≥ 0 [kg] (check the URDF's <mass>)")
+    if bad_rot:
+        raise InertiaError(name, [b.split(" ")[0] for b in bad_rot],
+                           f"robot {name!r}: bodies whose rotational inertia is not physical: {'; '.join(bad_rot)}; "
+                           f"expected a symmetric positive semi-definite matrix whose principal moments satisfy "
+                           f"the triangle inequality I_a + I_b ≥ I_c (check the URDF's <inertia>)")
+    # joints that carry no mass at all (their body and every body below it massless)
+    subtree_mass = np.zeros(model.njoints)
+    for j in range(model.njoints - 1, 0, -1):
+        subtree_mass[j] += model.inertias[j].mass
+        subtree_mass[model.parents[j]] += subtree_mass[j]
+    massless = [model.names[j] for j in range(1, model.njoints) if subtree_mass[j] <= 0]
+    if massless:
+        raise InertiaError(
+            name, massless,
+            f"robot {name!r}: joints {massless} move no mass (their links and everything they carry are "
+            f"massless), so M̂(q) is singular and no torque law can be computed; expected every joint to move "
+            f"some mass: lock them, e.g. load_robot({name!r}, locked_joints={massless})")
+    q = pin.neutral(model) if q is None else np.asarray(q, dtype=float)
+    M = pin.crba(model, model.createData(), q)
+    M = np.triu(M) + np.triu(M, 1).T
+    lam = float(np.linalg.eigvalsh(M)[0]) if np.all(np.isfinite(M)) else math.nan
+    if not lam > 0:
+        raise InertiaError(
+            name, [],
+            f"robot {name!r}: the mass matrix M̂(q) is not positive definite at q = "
+            f"{np.array2string(q, precision=4)} (smallest eigenvalue {lam:.3g}); expected every joint to move "
+            f"some inertia about its axis (a joint whose axis passes through point masses only moves none)")
 
 
 def _lock(robot: Robot, locked_joints: Sequence[str]) -> Robot:
@@ -319,6 +416,7 @@ def load_robot(
     _check_fixed_base(robot.model, robot.name)
     if robot.model.nv == 0:
         raise UnsupportedJointError(f"robot {robot.name!r} has no moving joint left")
+    check_inertias(robot.model, robot.name, robot.q0)
     model = robot.model
     if np.any(np.asarray(model.damping) != 0) or np.any(np.asarray(model.friction) != 0):
         logger.info(

@@ -29,14 +29,24 @@ from . import _integrate as _I
 from .controllers import SAFE_GAIN_STEP, RobustTracking, TrackingController
 from .controllers import _kernel as _K
 from .error_functions import JointSpaceError
-from .exceptions import InvalidParameterError, PinrobustError, StiffnessWarning, check_vector
+from .exceptions import (
+    InvalidParameterError,
+    PinrobustError,
+    ShapeError,
+    StiffnessWarning,
+    broadcast_parameter,
+    check_vector,
+    count,
+    positive_number,
+)
 from .guarantee import Guarantee, modal_norm
 from .monitor import RTOL as MONITOR_RTOL
 from .monitor import AssumptionMonitor
 from .references import Reference
 from .robot import Robot
+from .uncertainty_set import TruePlant
 
-__all__ = ["simulate", "SimulationResult", "BOUND_RTOL"]
+__all__ = ["simulate", "SimulationResult", "BOUND_RTOL", "theorem_verdict", "VERDICTS"]
 
 logger = logging.getLogger(__name__)
 
@@ -45,6 +55,84 @@ logger = logging.getLogger(__name__)
 BOUND_RTOL = 1e-6
 
 Disturbance = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+#: Largest record a run may allocate [bytes]: a longer run is refused up front
+#: instead of failing with a MemoryError (or swapping) part-way.
+MAX_RECORD_BYTES = 2 * 1024**3
+
+#: Every word :func:`theorem_verdict` can return, with what it means.
+VERDICTS = {
+    "held": "a continuous-mode run that reached its end, resolved the law (gain × h evaluated and safe), "
+            "had its declared bounds confirmed by the monitor, and stayed within (2.24) at every step",
+    "violated": "a resolved continuous-mode run whose declared bounds the monitor confirmed, and whose "
+                "|e(t)| exceeded (2.24) (reported even when the run stopped later: the violation is real)",
+    "stopped": "the run stopped before its end (divergence, a singular D1E0, a non-finite reference...): "
+               "no claim that the bound held",
+    "unchecked": "the stiffness check (gain_every=0) or the assumption monitor (monitor_every=0) was off, "
+                 "so nothing says the run tested the theorem",
+    "unresolved": "the step did not resolve the boundary layer (gain × h > SAFE_GAIN_STEP): the error is a "
+                  "numerical artefact, not a test of the theorem (spec §8)",
+    "n/a": "no guarantee: the controller has none, or the monitor found the declared bounds false for this plant",
+    "sampled": "zero-order hold: the continuous theorem does not cover the sampled loop (spec §8)",
+}
+
+
+def theorem_verdict(
+    *,
+    guaranteed: bool,
+    sampled: bool,
+    stopped: bool,
+    gain_evaluated: bool,
+    resolved: bool,
+    monitored: bool,
+    assumptions_held: bool,
+    bound_held: bool,
+) -> str:
+    """The one rule that turns a run's checks into its Theorem 2.1 verdict (see :data:`VERDICTS`).
+
+    ``held`` needs every check evaluated, not assumed: the run reached its end, the
+    stiffness check ran and passed, the monitor ran and confirmed the declared bounds,
+    and ``|e(t)| ≤ (2.24)`` at every recorded step. A violation on a resolved,
+    confirmed run is reported as ``violated`` even if the run stopped afterwards.
+    """
+    if not guaranteed:
+        return "n/a"
+    if sampled:
+        return "sampled"
+    if gain_evaluated and resolved and monitored and assumptions_held and not bound_held:
+        return "violated"
+    if stopped:
+        return "stopped"
+    if not gain_evaluated:
+        return "unchecked"
+    if not resolved:
+        return "unresolved"
+    if not monitored:
+        return "unchecked"
+    if not assumptions_held:
+        return "n/a"
+    return "held" if bound_held else "violated"
+
+
+def _json_value(x):
+    """A summary value as strict JSON allows it: non-finite floats become ``None``."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+class _CheckedDisturbance:
+    """``D(t, q, v)`` with its output checked: shape ``(nv,)``, finite (a package error otherwise)."""
+
+    def __init__(self, parts: tuple, nv: int):
+        self.parts, self.nv = parts, nv
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        total = None
+        for f in self.parts:
+            d = check_vector("disturbance(t, q, v) output [N·m]", f(t, q, v), self.nv)
+            total = d if total is None else total + d
+        return total
 
 
 @dataclass
@@ -117,14 +205,24 @@ class SimulationResult:
         return np.linalg.norm(self.e, axis=1)
 
     @property
+    def steps(self) -> int:
+        """Number of recorded steps (fewer than asked when the run :attr:`stopped`)."""
+        return len(self.t)
+
+    @property
     def _tail(self) -> slice:
         start = int(len(self.t) * (1.0 - self.tail_fraction))
-        return slice(min(start, len(self.t) - 1), None)
+        return slice(min(start, max(len(self.t) - 1, 0)), None)
+
+    @property
+    def max_error(self) -> float:
+        """``max_t |e(t)|`` (``nan`` when nothing was recorded)."""
+        return float(np.max(self.error_norm)) if self.steps else math.nan
 
     @property
     def ultimate_error(self) -> float:
-        """``max |e|`` over the last :attr:`tail_fraction` of the run (the ultimate error)."""
-        return float(np.max(self.error_norm[self._tail]))
+        """``max |e|`` over the last :attr:`tail_fraction` of the run (``nan`` when nothing was recorded)."""
+        return float(np.max(self.error_norm[self._tail])) if self.steps else math.nan
 
     @property
     def ultimate_bound(self) -> float:
@@ -134,21 +232,21 @@ class SimulationResult:
     @property
     def max_ratio(self) -> float:
         """``max_t |e(t)| / bound(t)`` (≤ 1 when the bound held; ``nan`` without a bound)."""
-        if not np.all(np.isfinite(self.bound)):
+        if not self.steps or not np.all(np.isfinite(self.bound)):
             return math.nan
         return float(np.max(self.error_norm / self.bound))
 
     @property
     def bound_held(self) -> bool:
-        """``|e(t)| ≤ (2.24)`` at every recorded step (within :data:`BOUND_RTOL`)."""
-        if not np.all(np.isfinite(self.bound)):
+        """``|e(t)| ≤ (2.24)`` at every recorded step (within :data:`BOUND_RTOL`); False when nothing was recorded."""
+        if not self.steps or not np.all(np.isfinite(self.bound)):
             return False
         return bool(np.all(self.error_norm <= self.bound * (1.0 + BOUND_RTOL)))
 
     @property
     def max_component_ratio(self) -> float:
         """``max_{t,i} |e_i(t)| / (θ_i |v(t)|-bound)`` (Remark 3.2; ≤ 1 when held)."""
-        if not np.all(np.isfinite(self.component_bound)):
+        if not self.steps or not np.all(np.isfinite(self.component_bound)):
             return math.nan
         return float(np.max(np.abs(self.e) / self.component_bound))
 
@@ -161,12 +259,20 @@ class SimulationResult:
     @property
     def exact_bound_held(self) -> bool:
         """``|e(t)| ≤ (2.25)`` at every recorded step (meaningful with an exact model)."""
-        return bool(np.all(self.error_norm <= self.exact_bound * (1.0 + BOUND_RTOL) + 1e-12))
+        return self.steps > 0 and bool(np.all(self.error_norm <= self.exact_bound * (1.0 + BOUND_RTOL) + 1e-12))
+
+    @property
+    def monitored(self) -> bool:
+        """The assumption monitor evaluated at least one step."""
+        return bool(np.any(~np.isnan(self.r_actual)))
 
     @property
     def assumptions_held(self) -> bool:
-        """The declared ``r0`` and ``ψ̄_N`` bounded the actual model error at every monitored step."""
-        mask = np.isfinite(self.r_actual)
+        """The declared ``r0`` and ``ψ̄_N`` bounded the actual model error at every monitored step.
+
+        False when the monitor never ran (``monitor_every=0``) or a monitored value is not finite.
+        """
+        mask = ~np.isnan(self.r_actual)
         if not np.any(mask):
             return False
         slack = MONITOR_RTOL  # the monitor's own comparison (AssumptionSample.held)
@@ -176,38 +282,51 @@ class SimulationResult:
 
     @property
     def max_gain_step(self) -> float:
-        """Largest ``λ_max(G) × h`` seen (``nan`` when not evaluated)."""
-        g = self.gain_step[np.isfinite(self.gain_step)]
+        """Largest ``λ_max(G) × h`` seen (``nan`` when not evaluated; ``inf`` when it overflowed)."""
+        g = self.gain_step[~np.isnan(self.gain_step)]
         return float(np.max(g)) if g.size else math.nan
 
     @property
-    def resolved(self) -> bool:
-        """The step or control period resolved the boundary layer (``gain × h ≤`` :data:`SAFE_GAIN_STEP`)."""
+    def gain_evaluated(self) -> bool:
+        """The stiffness check ``gain × h`` ran at least once (``gain_every > 0``, a robust law)."""
+        return bool(np.any(~np.isnan(self.gain_step)))
+
+    @property
+    def resolved(self) -> Optional[bool]:
+        """The loop resolved the boundary layer: ``gain × h`` was *evaluated* and ``≤`` :data:`SAFE_GAIN_STEP`.
+
+        False when it was never evaluated (nothing shows it was resolved); ``None`` for
+        controllers without a boundary layer (no guarantee to resolve).
+        """
+        if self.guarantee is None:
+            return None
         g = self.max_gain_step
-        return not math.isfinite(g) or g <= SAFE_GAIN_STEP
+        return self.gain_evaluated and g <= SAFE_GAIN_STEP
 
     @property
     def verdict(self) -> str:
-        """Theorem 2.1 check in one word.
+        """Theorem 2.1 check in one word, by :func:`theorem_verdict` (meanings in :data:`VERDICTS`)."""
+        return theorem_verdict(
+            guaranteed=self.guarantee is not None,
+            sampled=self.mode != "continuous",
+            stopped=self.stopped is not None,
+            gain_evaluated=self.gain_evaluated,
+            resolved=bool(self.resolved),
+            monitored=self.monitored,
+            assumptions_held=self.assumptions_held,
+            bound_held=self.bound_held,
+        )
 
-        ``held`` / ``violated``: a resolved continuous-mode run whose assumptions
-        held; ``sampled``: a zero-order-hold run (the theorem is for the
-        continuous law, spec §8); ``unresolved``: the step did not resolve the
-        boundary layer, so the error is a numerical artefact; ``n/a``: no
-        guarantee (computed torque) or the declared bounds did not hold.
-        """
-        if self.guarantee is None:
-            return "n/a"
-        if self.mode != "continuous":
-            return "sampled"
-        if not self.resolved:
-            return "unresolved"
-        if not self.assumptions_held:
-            return "n/a"
-        return "held" if self.bound_held else "violated"
+    def __repr__(self) -> str:
+        return (f"SimulationResult({self.controller}, plant={self.plant!r}, {self.mode}, {self.steps} steps, "
+                f"ultimate |e| = {self.ultimate_error:.3g}, bound = {self.ultimate_bound:.3g}, "
+                f"verdict={self.verdict!r}{', stopped' if self.stopped else ''})")
 
     def summary(self) -> dict:
-        """Machine-readable summary (floats, bools and strings only)."""
+        """Machine-readable summary (floats, bools, strings and ``None``: strict JSON, no NaN)."""
+        return {k: _json_value(v) for k, v in self._summary().items()}
+
+    def _summary(self) -> dict:
         return {
             "controller": self.controller,
             "plant": self.plant,
@@ -216,7 +335,8 @@ class SimulationResult:
             "control_period": self.control_period,
             "integrator": self.integrator,
             "duration": float(self.t[-1] + self.dt) if len(self.t) else 0.0,
-            "max_error": float(np.max(self.error_norm)),
+            "steps": self.steps,
+            "max_error": self.max_error,
             "ultimate_error": self.ultimate_error,
             "ultimate_bound": self.ultimate_bound,
             "max_ratio": self.max_ratio,
@@ -227,17 +347,17 @@ class SimulationResult:
             "max_r_actual": float(np.nanmax(self.r_actual)) if np.any(np.isfinite(self.r_actual)) else math.nan,
             "r0": self.r0,
             "max_gain_step": self.max_gain_step,
+            "gain_evaluated": self.gain_evaluated,
             "resolved": self.resolved,
+            "monitored": self.monitored,
             "verdict": self.verdict,
             "stopped": self.stopped,
         }
 
 
 def _check_mode(mode: str, dt: float, control_rate: Optional[float], integrator: str, duration: float) -> int:
-    if not (isinstance(dt, (int, float)) and math.isfinite(dt) and dt > 0):
-        raise InvalidParameterError(f"dt must be a positive step in [s], got {dt!r}")
-    if not (math.isfinite(duration) and duration > 0):
-        raise InvalidParameterError(f"duration must be > 0 [s], got {duration!r}")
+    dt = positive_number("dt", dt, "the integration step, [s]")
+    duration = positive_number("duration", duration, "the simulated time, [s]")
     if integrator not in ("rk4", "semi-implicit-euler"):
         raise InvalidParameterError(f"integrator must be 'rk4' or 'semi-implicit-euler', got {integrator!r}")
     if mode == "continuous":
@@ -246,8 +366,9 @@ def _check_mode(mode: str, dt: float, control_rate: Optional[float], integrator:
         return 1
     if mode != "zoh":
         raise InvalidParameterError(f"mode must be 'continuous' or 'zoh', got {mode!r}")
-    if control_rate is None or not (math.isfinite(control_rate) and control_rate > 0):
-        raise InvalidParameterError(f"mode='zoh' needs control_rate > 0 [Hz], got {control_rate!r}")
+    if control_rate is None:
+        raise InvalidParameterError("mode='zoh' needs control_rate > 0 [Hz], got None")
+    control_rate = positive_number("control_rate", control_rate, "the zero-order-hold rate, [Hz]")
     ratio = 1.0 / (control_rate * dt)
     n = int(round(ratio))
     if n < 1 or abs(ratio - n) > 1e-6 * n:
@@ -256,6 +377,22 @@ def _check_mode(mode: str, dt: float, control_rate: Optional[float], integrator:
             f"multiple of dt = {dt:.6g} s (ratio {ratio:.6g})"
         )
     return n
+
+
+def _check_reference(reference: Reference, m: int) -> np.ndarray:
+    """``yd(0)``, after checking that the reference returns three finite ``(m,)`` vectors at ``t = 0``."""
+    try:
+        out = reference(0.0)
+    except PinrobustError:
+        raise
+    except Exception as err:  # a user reference: report it as the reference's fault, with its error
+        raise InvalidParameterError(f"reference(0.0) raised {type(err).__name__}: {err}") from err
+    if not isinstance(out, tuple) or len(out) != 3:
+        raise InvalidParameterError(
+            f"reference(t) must return a tuple (yd, ẏd, ÿd) of three ({m},) arrays, got {type(out).__name__}"
+        )
+    names = ("reference(0.0) yd", "reference(0.0) ẏd", "reference(0.0) ÿd")
+    return [check_vector(n, x, m) for n, x in zip(names, out)][0]
 
 
 def simulate(
@@ -312,10 +449,30 @@ def simulate(
         ShapeError, NonFiniteError: bad initial state.
     """
     n_hold = _check_mode(mode, dt, control_rate, integrator, duration)
-    if hasattr(plant, "robot") and hasattr(plant, "disturbance"):  # a TruePlant: inertias + friction/disturbance
-        if disturbance is None:
-            disturbance = plant.disturbance
+    dt, duration = float(dt), float(duration)
+    if not isinstance(controller, TrackingController):
+        raise InvalidParameterError(
+            f"controller must be a pinrobust controller (RobustTracking, ComputedTorque, ...), "
+            f"got {type(controller).__name__}"
+        )
+    if not isinstance(reference, Reference):
+        raise InvalidParameterError(
+            f"reference must be a pinrobust Reference (Sinusoid, Quintic, ...; subclass pinrobust.Reference "
+            f"for your own), got {type(reference).__name__}"
+        )
+    disturbances = () if disturbance is None else (disturbance,)
+    if disturbance is not None and not callable(disturbance):
+        raise InvalidParameterError(f"disturbance must be a callable D(t, q, v) -> torque [N·m], got {disturbance!r}")
+    if isinstance(plant, TruePlant):  # inertias + its own friction/disturbance, to which `disturbance` adds
+        disturbances = (plant.disturbance,) + disturbances
         plant = plant.robot
+    elif not isinstance(plant, Robot):
+        raise InvalidParameterError(
+            f"plant must be a pinrobust Robot (e.g. perturb_inertia(...)) or a TruePlant "
+            f"(UncertaintySet.sample(...)), got {type(plant).__name__}"
+        )
+    monitor_every = count("monitor_every", monitor_every, "assumption-monitor period in steps, 0 = off", minimum=0)
+    gain_every = count("gain_every", gain_every, "stiffness-check period in control steps, 0 = off", minimum=0)
     robot = controller.robot
     if plant.nq != robot.nq or plant.nv != robot.nv:
         raise InvalidParameterError(
@@ -328,17 +485,26 @@ def simulate(
         )
     model, data = plant.model, plant.create_data()
     nq, nv, m = plant.nq, plant.nv, controller.m
-    yd0, _, _ = reference(0.0)
+    yd0 = _check_reference(reference, m)
     if q0 is None:
         if controller.error.minus_identity:
             q0 = robot.q_from_coordinates(yd0)
         else:
             q0 = np.array(robot.q0)
-    q = check_vector("q0", q0, nq).copy()
+    q = robot.check_configuration("q0", q0).copy()
     v = check_vector("v0", np.zeros(nv) if v0 is None else v0, nv).copy()
     steps = int(round(duration / dt))
     if steps < 1:
         raise InvalidParameterError(f"duration {duration} s is shorter than one step dt = {dt} s")
+    record_bytes = steps * (nq + 4 * nv + 2 * m + 6) * 8
+    if record_bytes > MAX_RECORD_BYTES:
+        raise InvalidParameterError(
+            f"duration / dt = {steps:.3g} steps would record {record_bytes / 1024**3:.3g} GiB (limit "
+            f"{MAX_RECORD_BYTES / 1024**3:.3g} GiB); expected a shorter duration or a larger dt"
+        )
+    disturbance = _CheckedDisturbance(disturbances, nv) if disturbances else None
+    if disturbance is not None:
+        disturbance(0.0, q, v)  # a wrong shape or type is reported here, before the run
     robust = isinstance(controller, RobustTracking)
     h = dt if mode == "continuous" else n_hold * dt
     T = steps
@@ -362,12 +528,16 @@ def simulate(
     aba = pin.aba
     torque = controller.torque
     if torque_limit is not None:
-        lim = np.asarray(plant.model.effortLimit if isinstance(torque_limit, str) else torque_limit, dtype=float)
         if isinstance(torque_limit, str) and torque_limit != "effort":
             raise InvalidParameterError(f"torque_limit must be None, 'effort' or per-joint bounds, got {torque_limit!r}")
-        lim = np.broadcast_to(lim, (nv,)).copy()
+        lim = broadcast_parameter("torque_limit", plant.model.effortLimit if isinstance(torque_limit, str)
+                                  else torque_limit, nv)
         if np.any(~(lim > 0)):
-            raise InvalidParameterError(f"torque limits must be > 0 [N·m], got {lim.tolist()}")
+            raise InvalidParameterError(
+                f"torque limits must be > 0 [N·m]"
+                f"{' (the URDF effort limits; set them in the URDF or pass per-joint bounds)' if isinstance(torque_limit, str) else ''}"
+                f", got {lim.tolist()}"
+            )
         raw_torque = controller.torque
 
         def torque(qq, vv, a, b, c, tt):
@@ -476,7 +646,7 @@ def simulate(
         stop_error = err
         stopped = f"{type(err).__name__} at t = {k_done * dt:.6g} s: {err}"
         logger.warning("simulation stopped: %s", stopped)
-    n_rec = max(k_done, 1) if k_done else 0
+    n_rec = k_done
     R = R[:n_rec]
     rec = {
         "t": np.arange(n_rec) * dt,
@@ -528,7 +698,7 @@ def simulate(
         stop_error=stop_error,
         error_function=controller.error,
     )
-    if warn and robust and not result.resolved:
+    if warn and robust and result.gain_evaluated and not result.resolved:
         warnings.warn(
             f"the run did not resolve the law: max gain × h = {result.max_gain_step:.3g} > "
             f"{SAFE_GAIN_STEP} (h = {h:.3g} s). Its error says nothing about Theorem 2.1 "

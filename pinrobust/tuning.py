@@ -21,7 +21,8 @@ import pinocchio as pin
 
 from .controllers.robust_tracking import SAFE_GAIN_STEP
 from .error_functions import ErrorFunction, JointSpaceError
-from .exceptions import InvalidParameterError, broadcast_parameter
+from .controllers.base import pole_parameters
+from .exceptions import InvalidParameterError, MassMatrixError, count, positive_number, real_number
 from .guarantee import beta_h
 from .references import Reference
 from .robot import Robot
@@ -94,20 +95,26 @@ def tune_theta(
     Returns:
         The tuning, with the θ and the guaranteed bound it gives.
     """
-    if not (math.isfinite(control_rate) and control_rate > 0):
-        raise InvalidParameterError(f"control_rate must be > 0 [Hz], got {control_rate!r}")
-    if not (0 < c <= 2):
-        raise InvalidParameterError(f"c must be in (0, 2] (gain × period), got {c!r}")
+    control_rate = positive_number("control_rate", control_rate, "the control rate, [Hz]")
+    c = positive_number("c", c, "the target gain × period", upper=2.0)
+    psi_margin = real_number("psi_margin", psi_margin, "the safety factor on ψ, ≥ 1")
     if psi_margin < 1:
-        raise InvalidParameterError(f"psi_margin must be ≥ 1, got {psi_margin!r}")
+        raise InvalidParameterError(f"psi_margin must be ≥ 1 (the safety factor on ψ), got {psi_margin!r}")
+    duration = positive_number("duration", duration, "the time span of the reference sampled, [s]")
+    samples = count("samples", samples, "the number of sample times", minimum=1)
+    if not isinstance(robot, Robot):
+        raise InvalidParameterError(f"robot must be a pinrobust Robot (from load_robot), got {type(robot).__name__}")
+    if not isinstance(uncertainty, Uncertainty):
+        raise InvalidParameterError(f"uncertainty must be a pinrobust.Uncertainty, got {type(uncertainty).__name__}")
+    if not isinstance(reference, Reference):
+        raise InvalidParameterError(f"reference must be a pinrobust Reference, got {type(reference).__name__}")
     if phi not in ("identity", "cholesky"):
         raise InvalidParameterError(f"phi must be 'identity' or 'cholesky', got {phi!r}")
     uncertainty.check_applies(robot, phi)
     m = robot.nv
     if reference.size != m:
         raise InvalidParameterError(f"the reference has size {reference.size}, the robot {m} joints")
-    sigma = broadcast_parameter("sigma", sigma, m)
-    omega = broadcast_parameter("omega", omega, m)
+    sigma, omega = pole_parameters(sigma, omega, m)
     h = 1.0 / control_rate
     model, data = robot.model, robot.create_data()
     gamma = uncertainty.gamma
@@ -115,6 +122,9 @@ def tune_theta(
     S_list, psis = [], []
     for t, q, v, D, U in states:
         M = pin.crba(model, data, q)
+        lam_min = float(np.linalg.eigvalsh(M)[0])
+        if not lam_min > 0:
+            raise MassMatrixError(q, lam_min, "tune_theta")
         PP = np.linalg.inv(M) if phi == "cholesky" else np.eye(m)
         psi = psi_at(uncertainty, M, U, q, v, t, phi)
         S_list.append(D @ PP @ D.T)

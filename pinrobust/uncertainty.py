@@ -30,7 +30,7 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import InvalidParameterError, positive_parameter
+from .exceptions import InvalidParameterError, MassMatrixError, positive_parameter
 from .robot import Robot
 
 __all__ = ["Uncertainty", "PsiBound", "ScalingPsiBound", "PHIS", "actuator_weights"]
@@ -45,7 +45,12 @@ def actuator_weights(q_weights, size: int) -> np.ndarray:
         raise InvalidParameterError(
             "phi='actuator' (Φ = M̂⁻¹Q, Remark 3.4) needs q_weights: the diagonal of Q [N·m], one per joint"
         )
-    return positive_parameter("q_weights", q_weights, size, "diagonal of Q, [N·m]")
+    weights = positive_parameter("q_weights", q_weights, size, "diagonal of Q, [N·m]")
+    if np.any(weights < 1e-9) or np.any(weights > 1e12):
+        raise InvalidParameterError(
+            f"q_weights must be in [1e-9, 1e12] [N·m] (the law divides by Q²), got {weights.tolist()}"
+        )
+    return weights
 
 #: ψ̄_N as a function of (q [nq], q̇ [nv], t [s]) → bound (float, ≥ 0).
 PsiBound = Callable[[np.ndarray, np.ndarray, float], float]
@@ -155,7 +160,14 @@ class Uncertainty:
     def psi_n_bar(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> float:
         """Declared ``ψ̄_N(q, q̇, t)`` (before the ``1/(1 − r0)`` of (3.8))."""
         if callable(self.psi_n):
-            value = float(self.psi_n(q, v, t))
+            raw = self.psi_n(q, v, t)
+            if isinstance(raw, np.ndarray) and raw.shape == ():
+                raw = raw[()]
+            if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, float, np.floating, np.integer)):
+                raise InvalidParameterError(
+                    f"psi_n(q, v, t) returned {type(raw).__name__} {raw!r}; expected one float, a bound ≥ 0"
+                )
+            value = float(raw)
             if not math.isfinite(value) or value < 0:
                 raise InvalidParameterError(
                     f"psi_n(q, v, t) returned {value!r}; a bound must be finite and ≥ 0"
@@ -288,8 +300,12 @@ class ScalingPsiBound:
         """The bound at ``(q, q̇)`` given ``M̂(q)`` (for callers that already computed it)."""
         Y = pin.computeJointTorqueRegressor(self._model, self._data, q, v, self._zero)
         if self._vertices is None:
-            return _box_max(Y, M, self._params, self._cols, self._empty, self._mid, self._half, self._scratch, False)
-        return _box_max(Y, M, self._params, self._cols, self._vertices, self._mid, self._half, self._scratch, True)
+            out = _box_max(Y, M, self._params, self._cols, self._empty, self._mid, self._half, self._scratch, False)
+        else:
+            out = _box_max(Y, M, self._params, self._cols, self._vertices, self._mid, self._half, self._scratch, True)
+        if out < 0.0:  # M̂ = L Lᵀ failed
+            raise MassMatrixError(q, float(np.linalg.eigvalsh(M)[0]), "the ψ̄_N bound")
+        return out
 
 
 @nb.njit(cache=True)
@@ -307,6 +323,8 @@ def _box_max(Y, M, params, cols, vertices, mid, half, scratch, exact):
         s = M[j, j]
         for k in range(j):
             s -= L[j, k] * L[j, k]
+        if not (s > 0.0):
+            return -1.0  # M̂ not positive definite: the caller raises MassMatrixError
         L[j, j] = math.sqrt(s)
         for i in range(j + 1, n):
             s = M[i, j]

@@ -107,7 +107,8 @@ class SetPsiBound:
         if not hasattr(self, "_data"):
             self._data = self.model.createData()
         M = pin.crba(self.model, self._data, q)  # one CRBA for both terms
-        return self.inertial.at_mass_matrix(q, v, M) + _friction_term(M, v, self.fv, self.fc, self.d, self._scratch)
+        inertial = self.inertial.at_mass_matrix(q, v, M)  # raises MassMatrixError when M̂ is not PD
+        return inertial + _friction_term(M, v, self.fv, self.fc, self.d, self._scratch)
 
 
 @nb.njit(cache=True)
@@ -127,6 +128,8 @@ def _friction_term(M, v, fv, fc, d, scratch):
     for i in range(n):
         f = fv * abs(v[i]) + fc
         s += f * f
+    if not (lam_min > 0.0):
+        return math.inf  # (not reached: the inertial term has refused a non-PD M̂ first)
     return (math.sqrt(s) + d) / math.sqrt(lam_min)
 
 

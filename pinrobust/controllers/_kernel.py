@@ -77,6 +77,13 @@ NON_FINITE = 10  # + index of the argument
 NOT_PD = 20  # M̂ not positive definite
 BAD_RESULT = 21  # a non-finite acceleration from finite inputs
 NEAR_SINGULAR = 22  # κ₂(D1E0) above the limit (Condition C.3), see S_COND
+TOO_LARGE = 30  # + index of the argument: a finite entry beyond INPUT_LIMIT
+
+#: Largest magnitude of a state or reference entry a step accepts ([rad], [rad/s], [rad/s²]
+#: or [m]...). Far beyond any physical state, and small enough that RNEA on such inputs
+#: (products of up to three of them with the model's parameters) cannot overflow a float64,
+#: so a finite input always gives a finite torque.
+INPUT_LIMIT = 1e50
 
 _EPS = 2.220446049250313e-16
 
@@ -87,6 +94,15 @@ def _all_finite(x) -> bool:
         if not math.isfinite(x[i]):
             return False
     return True
+
+
+@nb.njit(cache=True, fastmath=False)
+def _bad_entry(x) -> int:
+    """0 when every entry is finite and within :data:`INPUT_LIMIT`; 1 for a NaN/inf; 2 for a huge entry."""
+    for i in range(x.size):
+        if not abs(x[i]) <= INPUT_LIMIT:
+            return 1 if not math.isfinite(x[i]) else 2
+    return 0
 
 
 @nb.njit(cache=True)
@@ -366,16 +382,21 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
         return BAD_SIZE + 3
     if yd_ddot.size != n:
         return BAD_SIZE + 4
-    if not _all_finite(q):
-        return NON_FINITE + 0
-    if not _all_finite(v):
-        return NON_FINITE + 1
-    if not _all_finite(yd):
-        return NON_FINITE + 2
-    if not _all_finite(yd_dot):
-        return NON_FINITE + 3
-    if not _all_finite(yd_ddot):
-        return NON_FINITE + 4
+    bad = _bad_entry(q)
+    if bad:
+        return (NON_FINITE if bad == 1 else TOO_LARGE) + 0
+    bad = _bad_entry(v)
+    if bad:
+        return (NON_FINITE if bad == 1 else TOO_LARGE) + 1
+    bad = _bad_entry(yd)
+    if bad:
+        return (NON_FINITE if bad == 1 else TOO_LARGE) + 2
+    bad = _bad_entry(yd_dot)
+    if bad:
+        return (NON_FINITE if bad == 1 else TOO_LARGE) + 3
+    bad = _bad_entry(yd_ddot)
+    if bad:
+        return (NON_FINITE if bad == 1 else TOO_LARGE) + 4
     sigma = work[R_SIGMA]
     h_e = work[R_HE]
     h_ed = work[R_HED]
@@ -413,6 +434,8 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
             acc[i] = U[i]
         sc[S_PSI] = 0.0
         sc[S_WNORM] = 0.0
+        if not _all_finite(acc):
+            return BAD_RESULT
         return OK
     normU = math.sqrt(normU2)
     inv_gamma = sc[S_INV_GAMMA]
@@ -558,8 +581,8 @@ def step_frame(q, v, yd, yd_dot, yd_ddot, M, buf, fbuf):
     n = int(buf[S_N])
     if q.size != n or v.size != n or yd.size != n or yd_dot.size != n or yd_ddot.size != n:
         return BAD_SIZE + 0
-    if not (_all_finite(q) and _all_finite(v)):
-        return NON_FINITE + 0
+    if _bad_entry(q) or _bad_entry(v):
+        return NON_FINITE + 0  # re-diagnosed by the caller (NaN/inf or too large, and which argument)
     sc = buf[:NSCALARS]
     work = buf[NSCALARS:].reshape((ROWS + NBLOCK_ROWS * n, n))
     frame_error_flat(q, v, yd, yd_dot, yd_ddot, fbuf, work[R_E], work[R_ED], work[ROWS + 2 * n : ROWS + 3 * n],

@@ -17,12 +17,14 @@ import pinocchio as pin
 from ..error_functions import ErrorFunction, JointSpaceError
 from ..exceptions import (
     InvalidParameterError,
+    MassMatrixError,
     NonFiniteError,
     PinrobustError,
     ShapeError,
     SingularErrorJacobianError,
     broadcast_parameter,
     positive_parameter,
+    real_number,
 )
 from ..robot import Robot
 from . import _kernel as K
@@ -30,6 +32,38 @@ from . import _kernel as K
 __all__ = ["Controller", "TrackingController", "StepTerms"]
 
 _ARG_NAMES = ("q", "v", "yd", "yd_dot", "yd_ddot")
+
+#: Largest pole magnitude accepted, ``|σ_i|, ω_i ≤ POLE_LIMIT`` [1/s]: far past any actuator's
+#: bandwidth, and small enough that the law's constants (σ² + ω², 1/(θ²ω²)) stay finite.
+POLE_LIMIT = 1e6
+#: Smallest ``ω_i`` accepted [rad/s] (``1/(θ²ω²)`` must stay finite).
+OMEGA_MIN = 1e-6
+
+
+def pole_parameters(sigma, omega, m: int) -> tuple[np.ndarray, np.ndarray]:
+    """Validated ``σ_i < 0`` and ``ω_i > 0`` [1/s], broadcast to ``m`` components.
+
+    Raises:
+        InvalidParameterError: ``σ_i ≥ 0`` or ``ω_i ≤ 0``, or outside the ranges
+            ``−POLE_LIMIT ≤ σ_i`` and ``OMEGA_MIN ≤ ω_i ≤ POLE_LIMIT``.
+        ShapeError: neither a scalar nor ``m`` values.
+    """
+    sigma = broadcast_parameter("sigma", sigma, m)
+    if np.any(sigma >= 0):
+        raise InvalidParameterError(
+            f"sigma must be < 0 (real part of the error poles σ ± jω, [1/s]), got {sigma.tolist()}"
+        )
+    if np.any(sigma < -POLE_LIMIT):
+        raise InvalidParameterError(
+            f"sigma must be ≥ {-POLE_LIMIT:g} [1/s] (poles that fast are beyond any actuator), got {sigma.tolist()}"
+        )
+    omega = positive_parameter("omega", omega, m, "imaginary part of the error poles σ ± jω, [rad/s]")
+    if np.any(omega > POLE_LIMIT) or np.any(omega < OMEGA_MIN):
+        raise InvalidParameterError(
+            f"omega must be in [{OMEGA_MIN:g}, {POLE_LIMIT:g}] [rad/s], got {omega.tolist()}"
+        )
+    return sigma, omega
+
 
 #: Default largest condition number of D1E0 a step accepts. Near a singularity
 #: the torque grows like κ₂(D1E0); 1e3 stops well before it is unbounded.
@@ -188,12 +222,7 @@ class TrackingController(Controller):
         self.m = self.error.size
         if self.m != self.nv:
             raise ShapeError("error function output", (self.nv,), (self.m,))
-        self.sigma = broadcast_parameter("sigma", sigma, self.m)
-        if np.any(self.sigma >= 0):
-            raise InvalidParameterError(
-                f"sigma must be < 0 (real part of the error poles σ ± jω, [1/s]), got {self.sigma.tolist()}"
-            )
-        self.omega = positive_parameter("omega", omega, self.m, "imaginary part of the error poles σ ± jω, [rad/s]")
+        self.sigma, self.omega = pole_parameters(sigma, omega, self.m)
         self.theta = np.ones(self.m)  # overwritten by the robust law
         self._model = robot.model
         self._data = robot.create_data()
@@ -214,7 +243,7 @@ class TrackingController(Controller):
             self._sc[K.S_ERR] = K.ERR_GIVEN_MINUS_I
         else:
             self._sc[K.S_ERR] = K.ERR_GIVEN
-        if not (isinstance(cond_limit, (int, float)) and cond_limit > 1):
+        if not (isinstance(cond_limit, (int, float, np.floating)) and cond_limit > 1):
             raise InvalidParameterError(
                 f"cond_limit must be a number > 1 (largest accepted condition number of D1E0), got {cond_limit!r}"
             )
@@ -266,6 +295,14 @@ class TrackingController(Controller):
         for name, value in zip(_ARG_NAMES, (q, v, yd, yd_dot, yd_ddot)):
             if not np.all(np.isfinite(value)):
                 raise NonFiniteError(name, value)
+            big = float(np.max(np.abs(value)))
+            if big > K.INPUT_LIMIT:
+                raise InvalidParameterError(
+                    f"{name} has an entry of magnitude {big:.3g}, beyond {K.INPUT_LIMIT:g}: no physical state is "
+                    f"that large, and the dynamics would overflow; expected a state in SI units"
+                )
+        if not self.robot.euclidean:
+            self.robot.check_configuration("q", q)
 
     def _fail(self, code: int, args) -> None:
         """Raise the package error that explains a kernel return code."""
@@ -273,11 +310,11 @@ class TrackingController(Controller):
         if code == K.NEAR_SINGULAR:
             raise SingularErrorJacobianError(np.asarray(args[0]), float(self._sc[K.S_COND]), self.cond_limit)
         if code == K.NOT_PD:
-            raise InvalidParameterError(
-                f"the nominal mass matrix M̂(q) is not positive definite at q = {np.asarray(args[0]).tolist()}; "
-                f"check the model's inertias"
-            )
-        raise NonFiniteError("acceleration (from finite inputs: check the model and psi_n)", self._acc)
+            q = np.asarray(args[0])
+            M = pin.crba(self._model, self._data_diag, q)
+            raise MassMatrixError(q, float(np.linalg.eigvalsh(M)[0]) if np.all(np.isfinite(M)) else float("nan"),
+                                  f"{type(self).__name__}'s step")
+        raise NonFiniteError("acceleration (from finite inputs: check the model, the gains and psi_n)", self._acc)
 
     # -- the one step ---------------------------------------------------------------
     def torque(self, q, v, yd, yd_dot, yd_ddot, t: float = 0.0) -> np.ndarray:
@@ -296,6 +333,8 @@ class TrackingController(Controller):
             InvalidParameterError: an input that is not a contiguous float64 array.
             NonFiniteError: a NaN or infinite input.
         """
+        if t.__class__ is not float:
+            t = real_number("t", t, "the time of the step, [s]")
         mode = self._mode
         try:
             if self._psi_first:  # state-dependent ψ̄_N (it sees the inputs first; failures are re-diagnosed)
@@ -324,7 +363,7 @@ class TrackingController(Controller):
         if code:
             self._fail(code, (q, v, yd, yd_dot, yd_ddot))
         if self._extra_acceleration is not None:  # baselines with their own robust term
-            self._extra_acceleration(self._acc)
+            self._extra_baseline_acceleration()
         self._u = u = _rnea(self._model, self._data, q, v, self._acc)
         self._t = t
         return u
@@ -355,10 +394,16 @@ class TrackingController(Controller):
         if code:
             self._fail(code, (q, v, yd, yd_dot, yd_ddot))
         if self._extra_acceleration is not None:  # baselines with their own robust term
-            self._extra_acceleration(self._acc)
+            self._extra_baseline_acceleration()
         self._u = u = _rnea(self._model, self._data, q, v, self._acc)
         self._t = t
         return u
+
+    def _extra_baseline_acceleration(self) -> None:
+        """Add a baseline's robust term to the RNEA acceleration, refusing a non-finite result."""
+        self._extra_acceleration(self._acc)
+        if not np.all(np.isfinite(self._acc)):
+            raise NonFiniteError("acceleration (from finite inputs: check the gains)", self._acc)
 
     def _load_error(self, q, v, yd, yd_dot, yd_ddot) -> None:
         """Evaluate a non-kernel error function into the workspace (``ERR_GIVEN_*``)."""

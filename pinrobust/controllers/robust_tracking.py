@@ -64,6 +64,9 @@ SAFE_GAIN_STEP = 0.5
 
 _PHI_NORMS = ("exact", "gershgorin")
 
+#: Admissible ``θ_i`` (units of e): the gain ∝ 1/θ² must stay finite in float64.
+THETA_RANGE = (1e-9, 1e9)
+
 
 class RobustTracking(TrackingController):
     """Ha–Gilbert robust tracking law ``u = K1 + K2`` (3.25).
@@ -122,6 +125,11 @@ class RobustTracking(TrackingController):
         elif q_weights is not None:
             raise InvalidParameterError("q_weights is only used with phi='actuator'")
         self.theta = positive_parameter("theta", theta, self.m, "scaling of the modal basis P_H, Remark 2.11")
+        if np.any(self.theta < THETA_RANGE[0]) or np.any(self.theta > THETA_RANGE[1]):
+            raise InvalidParameterError(
+                f"theta must be in [{THETA_RANGE[0]:g}, {THETA_RANGE[1]:g}] (units of e; the boundary-layer gain "
+                f"grows as 1/θ², and below 1e-9 it overflows), got {self.theta.tolist()}"
+            )
         if uncertainty is None:
             raise InvalidParameterError(
                 "uncertainty is required: pass pinrobust.Uncertainty(r0=..., psi_n=...) "

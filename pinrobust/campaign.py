@@ -18,7 +18,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .controllers import RobustTracking
-from .exceptions import InvalidParameterError, StiffnessWarning
+from .exceptions import InvalidParameterError, StiffnessWarning, count, positive_number, seed_value
 from .references import Sinusoid
 from .simulation import simulate
 from .uncertainty import Uncertainty
@@ -138,6 +138,7 @@ def run_campaign(
     scheduler: Optional[str] = None,
     keep_worst: int = 5,
     batch: int = 10,
+    scheduler_timeout: float = 10.0,
 ) -> CampaignResult:
     """Sample ``n`` plants, simulate each, tally.
 
@@ -150,12 +151,19 @@ def run_campaign(
             runs go to its workers instead.
         keep_worst: How many worst runs :attr:`CampaignResult.worst` keeps.
         batch: Plants per task (amortises the per-task overhead).
+        scheduler_timeout: How long to wait for the Dask scheduler to answer [s].
 
     Returns:
         The runs in plant order (the same whatever the workers).
     """
-    if n < 1:
-        raise InvalidParameterError(f"n must be ≥ 1 plants, got {n}")
+    n = count("n", n, "the number of plants", minimum=1)
+    seed = seed_value("seed", seed)
+    batch = count("batch", batch, "plants per task", minimum=1)
+    keep_worst = count("keep_worst", keep_worst, "worst runs kept", minimum=0)
+    if workers is not None:
+        workers = count("workers", workers, "local processes; None = all cores", minimum=1)
+    if not isinstance(spec, CampaignSpec):
+        raise InvalidParameterError(f"spec must be a CampaignSpec, got {type(spec).__name__}")
     seeds = plant_seeds(seed, n)
     chunks = [seeds[i : i + batch] for i in range(0, n, batch)]
     spec = _light(spec)
@@ -164,7 +172,15 @@ def run_campaign(
             from dask.distributed import Client
         except ImportError as err:
             raise InvalidParameterError("a Dask scheduler needs dask.distributed: pip install pinrobust[campaign]") from err
-        with Client(scheduler) as client:
+        timeout = positive_number("scheduler_timeout", scheduler_timeout, "[s]")
+        try:
+            client = Client(scheduler, timeout=timeout)
+        except (OSError, TimeoutError, ValueError) as err:
+            raise InvalidParameterError(
+                f"could not reach the Dask scheduler at {scheduler!r} within {timeout:g} s ({type(err).__name__}: "
+                f"{err}); expected the address of a running scheduler, e.g. 'tcp://127.0.0.1:8786'"
+            ) from err
+        with client:
             shared = client.scatter(spec, broadcast=True)  # sent once to each worker
             futures = client.map(_run_seeds, [shared] * len(chunks), chunks, pure=False)
             parts = client.gather(futures)

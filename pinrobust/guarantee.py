@@ -77,7 +77,7 @@ def modal_norm(e, e_dot, sigma, omega, theta) -> np.ndarray | float:
 
 
 def _check_gamma(gamma: float) -> float:
-    if not (0.0 < gamma <= 1.0):
+    if not (isinstance(gamma, (int, float, np.floating)) and 0.0 < gamma <= 1.0):
         raise InvalidParameterError(f"gamma must be in (0, 1] (γ = (1 − 2 r0)/(1 − r0)), got {gamma}")
     return float(gamma)
 
@@ -175,6 +175,24 @@ class Guarantee:
     v0: float
     t0: float = 0.0
     delta_e: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("sigma", "omega", "theta"):
+            arr = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
+            if not np.all(np.isfinite(arr)):
+                raise InvalidParameterError(f"{name} must be finite, got {arr.tolist()}")
+            object.__setattr__(self, name, arr)
+        beta_h(self.sigma)
+        norm_cph(self.theta)
+        if np.any(self.omega <= 0):
+            raise InvalidParameterError(f"omega must be > 0 [rad/s], got {self.omega.tolist()}")
+        _check_gamma(self.gamma)
+        for name, lower in (("v0", "v(t0) = |P_H⁻¹ T(t0)| ≥ 0, a norm"), ("delta_e", "δ_E ≥ 0, a bound")):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float, np.floating)) and math.isfinite(value) and value >= 0):
+                raise InvalidParameterError(f"{name} must be finite and ≥ 0 ({lower}), got {value!r}")
+        if not (isinstance(self.t0, (int, float, np.floating)) and math.isfinite(self.t0)):
+            raise InvalidParameterError(f"t0 must be a finite time [s], got {self.t0!r}")
 
     @classmethod
     def for_controller(cls, law, e0, e_dot0, t0: float = 0.0) -> "Guarantee":

@@ -16,7 +16,7 @@ import pinocchio as pin
 
 from dataclasses import dataclass
 
-from .exceptions import FrameNotFoundError, InvalidParameterError, JointNotFoundError, ShapeError
+from .exceptions import FrameNotFoundError, InvalidParameterError, JointNotFoundError, ShapeError, _float_array, positive_number, seed_value
 from .robot import Robot
 
 __all__ = ["perturb_inertia", "add_payload", "Payload", "inertia_components", "write_urdf"]
@@ -74,12 +74,11 @@ def add_payload(
     names = [f.name for f in model.frames]
     if frame not in names:
         raise FrameNotFoundError(frame, names)
-    if not (np.isfinite(mass) and mass > 0):
-        raise InvalidParameterError(f"payload mass must be > 0 [kg], got {mass!r}")
-    offset = np.asarray(offset, dtype=float)
+    mass = positive_number("payload mass", mass, "[kg]")
+    offset = _float_array("payload offset", offset)
     if offset.shape != (3,) or not np.all(np.isfinite(offset)):
         raise InvalidParameterError(f"payload offset must be a finite 3-vector [m], got {offset.tolist()}")
-    rot = np.zeros((3, 3)) if inertia is None else np.asarray(inertia, dtype=float)
+    rot = np.zeros((3, 3)) if inertia is None else _float_array("payload inertia", inertia)
     if rot.shape != (3, 3) or not np.allclose(rot, rot.T) or np.min(np.linalg.eigvalsh(rot)) < -1e-12:
         raise InvalidParameterError("payload inertia must be a symmetric positive semi-definite 3×3 matrix [kg·m²]")
     f = model.frames[model.getFrameId(frame)]
@@ -124,16 +123,16 @@ def _factors(robot: Robot, scale: Scale, rng: np.random.Generator) -> np.ndarray
         for body, value in scale.items():
             if body not in names:
                 raise JointNotFoundError(body, names)
-            factors[names.index(body)] = float(value)
+            factors[names.index(body)] = float(_float_array(f"scale[{body!r}]", value))
         return factors
     if isinstance(scale, tuple) and len(scale) == 2:
-        lo, hi = float(scale[0]), float(scale[1])
+        lo, hi = (float(x) for x in _float_array("scale", scale))
         if not (0.0 < lo <= hi) or not np.isfinite(hi):
             raise InvalidParameterError(
                 f"scale range {scale!r} must satisfy 0 < lo ≤ hi (factors multiply masses and inertias)"
             )
         return rng.uniform(lo, hi, size=nb)
-    arr = np.asarray(scale, dtype=float)
+    arr = _float_array("scale", scale)
     if arr.ndim == 0:
         return np.full(nb, float(arr))
     if arr.shape != (nb,):
@@ -179,6 +178,8 @@ def perturb_inertia(
         ShapeError: a factor vector of the wrong length.
         JointNotFoundError: an unknown body name in a mapping.
     """
+    if seed is not None:
+        seed = seed_value("seed", seed)
     rng = np.random.default_rng(seed)
     factors = _factors(robot, scale, rng)
     if not np.all(np.isfinite(factors)) or np.any(factors <= 0):
@@ -189,12 +190,16 @@ def perturb_inertia(
     if payload_scale is None:
         pfactors = np.ones(np_)
     elif isinstance(payload_scale, tuple) and len(payload_scale) == 2:
-        lo, hi = float(payload_scale[0]), float(payload_scale[1])
+        lo, hi = (float(x) for x in _float_array("payload_scale", payload_scale))
         if not (0.0 < lo <= hi) or not np.isfinite(hi):
             raise InvalidParameterError(f"payload_scale range {payload_scale!r} must satisfy 0 < lo ≤ hi")
         pfactors = rng.uniform(lo, hi, size=np_)
     else:
-        pfactors = np.broadcast_to(np.asarray(payload_scale, dtype=float), (np_,)).copy()
+        pfactors = _float_array("payload_scale", payload_scale)
+        if pfactors.ndim == 0:
+            pfactors = np.full(np_, float(pfactors))
+        elif pfactors.shape != (np_,):
+            raise ShapeError("payload_scale", f"a (lo, hi) tuple, a scalar or ({np_},) factors", pfactors.shape)
     if not np.all(np.isfinite(pfactors)) or np.any(pfactors <= 0):
         raise InvalidParameterError(f"payload scale factors must be finite and > 0, got {pfactors.tolist()}")
     plant = robot.copy(name=name or f"{robot.name}-perturbed")

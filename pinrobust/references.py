@@ -13,9 +13,16 @@ import math
 import numba as nb
 import numpy as np
 
-from .exceptions import InvalidParameterError, ShapeError, broadcast_parameter, check_vector
+from .exceptions import InvalidParameterError, ShapeError, broadcast_parameter, check_vector, real_number
 
 __all__ = ["Reference", "Sinusoid", "Setpoint", "Circle", "Quintic"]
+
+
+def _time(t) -> float:
+    """A sample time [s]: a finite real number."""
+    if t.__class__ is float and math.isfinite(t):
+        return t
+    return real_number("t", t, "the sample time, [s]")
 
 
 class Reference(abc.ABC):
@@ -37,10 +44,13 @@ class Reference(abc.ABC):
         The allocation-free form used by the simulator and control loops;
         subclasses override it with a compiled version where it matters.
         """
-        yd, yd_dot, yd_ddot = self(t)
-        out[0] = yd
-        out[1] = yd_dot
-        out[2] = yd_ddot
+        parts = self(t)
+        shape = (self.size,)
+        if len(parts) != 3 or any(np.shape(x) != shape for x in parts):  # no silent broadcasting
+            for label, x in zip(("yd", "ẏd", "ÿd"), parts):
+                check_vector(f"reference({t:.6g}) {label}", x, self.size)
+            raise InvalidParameterError(f"reference({t:.6g}) must return (yd, ẏd, ÿd), got {len(parts)} values")
+        out[0], out[1], out[2] = parts
 
 
 @nb.njit("void(f8, f8[::1], f8[::1], f8[::1], f8[::1], f8[:, ::1])", cache=True)
@@ -81,9 +91,10 @@ class Sinusoid(Reference):
         self.center.setflags(write=False)
 
     def sample_into(self, t: float, out: np.ndarray) -> None:
-        _sinusoid_into(float(t), self._kc, self._ka, self._kw, self._kp, out)
+        _sinusoid_into(_time(t), self._kc, self._ka, self._kw, self._kp, out)
 
     def __call__(self, t: float):
+        t = _time(t)
         arg = self._w * t + self.phase
         s, c = np.sin(arg), np.cos(arg)
         return (
@@ -111,6 +122,7 @@ class Setpoint(Reference):
         self._zero = np.zeros(self.size)
 
     def __call__(self, t: float):
+        _time(t)
         return self.value.copy(), self._zero.copy(), self._zero.copy()
 
     def __repr__(self) -> str:
@@ -138,6 +150,9 @@ class Circle(Reference):
             raise ShapeError("center", "(m,) with m ≥ 2", center.shape)
         self.size = center.size
         self.center = check_vector("center", center, self.size).copy()
+        radius = real_number("radius", radius, "[m]")
+        frequency = real_number("frequency", frequency, "[Hz]")
+        phase = real_number("phase", phase, "[rad]")
         if not (math.isfinite(radius) and radius > 0):
             raise InvalidParameterError(f"radius must be > 0 [m], got {radius!r}")
         if not (math.isfinite(frequency) and frequency >= 0):
@@ -154,7 +169,7 @@ class Circle(Reference):
         self._om = 2.0 * math.pi * self.frequency
 
     def __call__(self, t: float):
-        a = self._om * t + self.phase
+        a = self._om * _time(t) + self.phase
         c, s = math.cos(a), math.sin(a)
         r, om = self.radius, self._om
         return (
@@ -187,11 +202,13 @@ class Quintic(Reference):
         self.size = start.size
         self.start = check_vector("start", start, self.size).copy()
         self.goal = check_vector("goal", goal, self.size).copy()
-        if not (math.isfinite(duration) and duration > 0):
+        duration = real_number("duration", duration, "the motion time, [s]")
+        if not duration > 0:
             raise InvalidParameterError(f"duration must be > 0 [s], got {duration!r}")
-        self.duration, self.t0 = float(duration), float(t0)
+        self.duration, self.t0 = duration, real_number("t0", t0, "the start time, [s]")
 
     def __call__(self, t: float):
+        t = _time(t)
         T = self.duration
         tau = min(max((t - self.t0) / T, 0.0), 1.0)
         s = tau**3 * (10 - 15 * tau + 6 * tau**2)

@@ -326,9 +326,43 @@ def _lock(robot: Robot, locked_joints: Sequence[str]) -> Robot:
     )
 
 
+def _check_urdf_inertials(path: Path) -> None:
+    """Read every link's ``<inertial>`` as text: urdfdom silently drops one it cannot parse (``mass="nan"``
+    becomes a massless link), so a bad number is refused here, with the link named."""
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError as err:
+        raise URDFError(f"could not parse URDF {str(path)!r}: {err} (expected a well-formed URDF robot description)") from err
+    bad = []
+    for link in root.iter("link"):
+        for inertial in link.findall("inertial"):
+            fields = [("mass", "value", inertial.find("mass"))]
+            fields += [("inertia", k, inertial.find("inertia")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")]
+            for tag, attr, elem in fields:
+                text = None if elem is None else elem.get(attr)
+                if text is None:
+                    continue
+                try:
+                    value = float(text)
+                except ValueError:
+                    value = math.nan
+                if not math.isfinite(value) or (tag == "mass" and value < 0):
+                    bad.append(f"{link.get('name')} (<{tag} {attr}=\"{text}\">)")
+    if bad:
+        name = path.stem
+        raise InertiaError(name, [b.split(" ")[0] for b in bad],
+                           f"robot {name!r}: links with a non-numeric, non-finite or negative inertial value: "
+                           f"{'; '.join(bad)}; expected finite numbers, a mass ≥ 0 [kg] and inertias [kg·m²]")
+
+
 def _load_urdf(path: Path, package_dirs: Sequence[str]) -> Robot:
+    if path.is_dir():
+        raise URDFError(f"{str(path)!r} is a directory; expected the path of a .urdf file")
     if not path.is_file():
         raise URDFError(f"URDF file {str(path)!r} does not exist")
+    _check_urdf_inertials(path)
     dirs = [str(p) for p in package_dirs] or [str(path.parent), str(path.parent.parent)]
     try:
         model = pin.buildModelFromUrdf(str(path))

@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from .controllers._kernel import lambda_max
-from .exceptions import InvalidParameterError
+from .exceptions import InvalidParameterError, _float_array, count, real_number, seed_value
 from .plant import inertia_components
 from .robot import Robot
 from .uncertainty import PHIS, ScalingPsiBound, Uncertainty, actuator_weights
@@ -77,7 +77,10 @@ def urdf_friction(robot: Robot) -> JointFriction:
 
 
 def _range(name: str, value, allow_zero: bool = False) -> tuple[float, float]:
-    lo, hi = (float(x) for x in value)
+    arr = _float_array(name, value)
+    if arr.shape != (2,):
+        raise InvalidParameterError(f"{name} = {value!r}: expected a range (lo, hi) of two numbers")
+    lo, hi = (float(x) for x in arr)
     ok = (0.0 <= lo if allow_zero else 0.0 < lo) and lo <= hi and math.isfinite(hi)
     if not ok:
         raise InvalidParameterError(f"{name} = {value!r}: expected (lo, hi) with {'0 ≤' if allow_zero else '0 <'} lo ≤ hi")
@@ -192,6 +195,9 @@ class UncertaintySet:
         self.payload = _range("payload", self.payload, allow_zero=True)
         self.viscous = _range("viscous", self.viscous, allow_zero=True)
         self.coulomb = _range("coulomb", self.coulomb, allow_zero=True)
+        self.com_offset = real_number("com_offset", self.com_offset, "largest centre-of-mass offset, [m]")
+        self.payload_offset = real_number("payload_offset", self.payload_offset, "largest payload offset, [m]")
+        self.disturbance = real_number("disturbance", self.disturbance, "bound on |D_ext(t)|, [N·m]")
         if not (math.isfinite(self.com_offset) and self.com_offset >= 0):
             raise InvalidParameterError(f"com_offset must be ≥ 0 [m], got {self.com_offset!r}")
         if not (math.isfinite(self.payload_offset) and self.payload_offset >= 0):
@@ -211,7 +217,8 @@ class UncertaintySet:
 
     # -- sampling ---------------------------------------------------------------------
     def sample(self, seed: int) -> TruePlant:
-        """A true plant drawn from the set (reproducible from ``seed``)."""
+        """A true plant drawn from the set (reproducible from ``seed``, an integer ≥ 0)."""
+        seed = seed_value("seed", seed)
         rng = np.random.default_rng(seed)
         robot = self.robot
         model = robot.model
@@ -277,6 +284,15 @@ class UncertaintySet:
         robot = self.robot
         if phi not in PHIS:
             raise InvalidParameterError(f"phi must be one of {PHIS}, got {phi!r}")
+        samples = count("samples", samples, "sampled plants or configurations for an estimate", minimum=1)
+        seed = seed_value("seed", seed)
+        margin = real_number("margin", margin, "safety factor on an estimated bound, ≥ 1")
+        if margin < 1:
+            raise InvalidParameterError(
+                f"margin must be ≥ 1 (a factor < 1 would label an under-estimate as a bound), got {margin}")
+        max_speed = real_number("max_speed", max_speed, "largest sampled joint speed, [rad/s]")
+        if max_speed < 0:
+            raise InvalidParameterError(f"max_speed must be ≥ 0 [rad/s], got {max_speed}")
         if phi == "actuator":
             q_weights = actuator_weights(q_weights, robot.nv)
         a = max(1 - self.mass[0], 1 - self.inertia[0])

@@ -54,7 +54,14 @@ class FramePosition(ErrorFunction):
         names = [f.name for f in model.frames]
         if frame not in names:
             raise FrameNotFoundError(frame, names)
-        axes = (0, 1, 2) if axes is None else tuple(int(a) for a in axes)
+        given = (0, 1, 2) if axes is None else axes
+        if isinstance(given, (str, bytes)) or not hasattr(given, "__iter__") or not all(
+            isinstance(a, (int, np.integer)) and not isinstance(a, bool) for a in given
+        ):
+            raise InvalidParameterError(
+                f"axes must be distinct world axes among 0 (x), 1 (y), 2 (z), given as integers, got {axes!r}"
+            )
+        axes = tuple(int(a) for a in given)
         if len(set(axes)) != len(axes) or not all(0 <= a <= 2 for a in axes) or not axes:
             raise InvalidParameterError(f"axes must be distinct world axes among 0 (x), 1 (y), 2 (z), got {axes}")
         if len(axes) != robot.nv:

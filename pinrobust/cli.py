@@ -145,22 +145,26 @@ def run_comparison(out_dir: str = "bench/results", quick: bool = False, duration
     from .studies import comparison_markdown, comparison_plot, controller_comparison
 
     kw = dict(robots=("ur5",), levels=("exact", "±30 %"), rates=(None, 1000.0)) if quick else {}
+    out = prepare_out(str(out_dir))
     rows = controller_comparison(duration=duration, log=log, **kw)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     header = (
         f"Controller comparison{' (quick grid)' if quick else ''}: {duration} s, sinusoid 0.3 rad at 0.3 Hz, "
         f"start 0.05 rad off, poles −4 ± 4j for all, torques clipped to the URDF effort limits, "
         f"statistics after t = 1 s. Command: `pinrobust compare{' --quick' if quick else ''}`.\n\n"
     )
-    (out / "comparison.md").write_text(header + comparison_markdown(rows))
-    (out / "comparison.json").write_text(json.dumps([r.as_dict() for r in rows], indent=2))
+    write_atomic(out / "comparison.md", header + comparison_markdown(rows))
+    write_atomic(out / "comparison.json", json.dumps([_strict(r.as_dict()) for r in rows], indent=2, allow_nan=False))
     try:
         comparison_plot(rows, out / "comparison.png")
     except ImportError:
         log("matplotlib is not installed: no plot (pip install pinrobust[plot])")
     log(f"wrote {out / 'comparison.md'}")
     return rows
+
+
+def _strict(row: dict) -> dict:
+    """A row for strict JSON: non-finite floats become ``None``."""
+    return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in row.items()}
 
 
 def _cmd_compare(args: argparse.Namespace) -> int:
@@ -171,6 +175,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 def _cmd_bench(args: argparse.Namespace) -> int:
     from .benchmarks import run_benchmarks
 
+    prepare_out(args.out)
     run_benchmarks(args.out, quick=args.quick, log=lambda m: print(m, flush=True))
     return 0
 
@@ -215,13 +220,84 @@ def _positive(kind: str):
     return parse
 
 
+def _finite(kind: str):
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
+        if not np.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{kind} must be finite, got {text}")
+        return value
+
+    return parse
+
+
+def _count(kind: str, minimum: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{kind} must be an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{kind} must be ≥ {minimum}, got {value}")
+        return value
+
+    return parse
+
+
 def _theta(text: str):
     if text == "auto":
         return "auto"
-    values = [float(x) for x in text.split(",")]
-    if any(not (v > 0) for v in values):
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"theta must be 'auto' or numbers > 0 (comma-separated), got {text!r}") from None
+    if any(not (np.isfinite(v) and v > 0) for v in values):
         raise argparse.ArgumentTypeError(f"theta must be > 0 (or 'auto'), got {text}")
     return values[0] if len(values) == 1 else values
+
+
+def prepare_out(path: str) -> "Path":
+    """Create the output folder and check it is writable, before any work is done.
+
+    Raises:
+        InvalidParameterError: the path is a file, or the folder cannot be created or written.
+    """
+    import os
+    import tempfile
+    from pathlib import Path
+
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InvalidParameterError(f"--out {path!r} is a file; expected a folder (it is created if missing)")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.NamedTemporaryFile(dir=out, prefix=".pinrobust-write-check-"):
+            pass
+    except OSError as err:
+        raise InvalidParameterError(f"--out {path!r} cannot be written ({err.strerror or err}); expected a writable folder") from err
+    if not os.access(out, os.W_OK):  # pragma: no cover - caught by the write check above
+        raise InvalidParameterError(f"--out {path!r} is not writable")
+    return out
+
+
+def write_atomic(path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder: a reader never sees half a file."""
+    import os
+    import tempfile
+    from pathlib import Path
+
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    try:
+        with os.fdopen(fd, "w") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
 
 
 def declared_bounds(robot, declared: tuple, phi: str, payload: bool = False) -> Uncertainty:
@@ -263,31 +339,42 @@ def build_simulation(args: argparse.Namespace) -> dict:
     return dict(robot=robot, plant=plant, uncertainty=unc, reference=ref, law=law, theta=theta, simulate_kwargs=kw)
 
 
+def _check_extras(plot: bool = False, viz: bool = False) -> None:
+    """Refuse, before any work, an option whose optional dependency is not installed."""
+    import importlib.util
+
+    for wanted, module, extra in ((plot, "matplotlib", "plot"), (viz, "meshcat", "viz")):
+        if wanted and importlib.util.find_spec(module) is None:
+            raise InvalidParameterError(
+                f"this option needs {module}, which is not installed; in this checkout: pip install -e \".[{extra}]\""
+            )
+
+
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
     from pathlib import Path
 
     if args.mode == "zoh" and args.rate is None:
         raise InvalidParameterError("--mode zoh needs --rate [Hz]")
+    if (args.plot or args.html) and not args.out:
+        raise InvalidParameterError("--plot and --html write files: give --out DIR")
+    _check_extras(plot=args.plot, viz=args.html or args.meshcat)
+    out = prepare_out(args.out) if args.out else None  # checked before the run, so no result is lost
     built = build_simulation(args)
     res = simulate(built["plant"], built["law"], built["reference"], progress=_Progress("simulate"),
                    **built["simulate_kwargs"])
     summary = res.summary()
-    out = Path(args.out) if args.out else None
+    text = json.dumps(summary, indent=2, allow_nan=False)
     if out:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2))
+        write_atomic(out / "summary.json", text + "\n")
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(text)
     else:
         print(f"{built['robot'].name}: {summary['controller']}")
         print(f"plant: {res.plant}, {summary['mode']}, dt = {res.dt:g} s, control period {res.control_period:g} s")
         for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
                     "max_gain_step", "verdict", "stopped"):
             print(f"  {key:<18} {summary[key]}")
-    if args.plot or args.meshcat or args.html:
-        if out is None:
-            raise InvalidParameterError("--plot, --meshcat and --html write files: give --out DIR")
     if args.plot:
         from .plots import plot_summary
 
@@ -336,11 +423,11 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     demo = sub.add_parser("demo", help="perturbed UR5: achieved error vs guaranteed bound, robust vs computed torque")
     demo.add_argument("--robot", default="ur5", help="robot name or URDF path (default ur5)")
-    demo.add_argument("--lo", type=float, default=0.8, help="lowest inertia factor of the true plant (default 0.8)")
-    demo.add_argument("--hi", type=float, default=1.4, help="highest inertia factor (default 1.4)")
-    demo.add_argument("--seed", type=int, default=0, help="seed of the true plant (default 0)")
-    demo.add_argument("--duration", type=float, default=3.0, help="simulated time [s] (default 3)")
-    demo.add_argument("--dt", type=float, default=2e-4, help="RK4 step [s] (default 2e-4)")
+    demo.add_argument("--lo", type=_positive("lo"), default=0.8, help="lowest inertia factor of the true plant (default 0.8)")
+    demo.add_argument("--hi", type=_positive("hi"), default=1.4, help="highest inertia factor (default 1.4)")
+    demo.add_argument("--seed", type=_count("seed", 0), default=0, help="seed of the true plant (default 0)")
+    demo.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time [s] (default 3)")
+    demo.add_argument("--dt", type=_positive("dt"), default=2e-4, help="RK4 step [s] (default 2e-4)")
     demo.set_defaults(func=_cmd_demo)
     robots = sub.add_parser("robots", help="list loadable robot names")
     robots.set_defaults(func=_cmd_robots)
@@ -354,13 +441,13 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--exact", action="store_true", help="simulate the nominal model itself (no model error)")
     sim.add_argument("--payload", type=_positive("payload"), help="nominal payload mass [kg] at --payload-frame")
     sim.add_argument("--payload-frame", default="tool0", help="frame of the payload (default tool0)")
-    sim.add_argument("--seed", type=int, default=0, help="seed of the true plant (default 0)")
-    sim.add_argument("--amplitude", type=float, default=0.3, help="sinusoid amplitude [rad] (default 0.3)")
-    sim.add_argument("--frequency", type=float, default=0.3, help="sinusoid frequency [Hz] (default 0.3)")
-    sim.add_argument("--offset", type=float, default=0.05, help="initial offset from the reference [rad]")
+    sim.add_argument("--seed", type=_count("seed", 0), default=0, help="seed of the true plant (default 0)")
+    sim.add_argument("--amplitude", type=_finite("amplitude"), default=0.3, help="sinusoid amplitude [rad] (default 0.3)")
+    sim.add_argument("--frequency", type=_finite("frequency"), default=0.3, help="sinusoid frequency [Hz] (default 0.3)")
+    sim.add_argument("--offset", type=_finite("offset"), default=0.05, help="initial offset from the reference [rad]")
     sim.add_argument("--controller", choices=("robust", "computed-torque"), default="robust")
-    sim.add_argument("--sigma", type=float, default=-4.0, help="σ < 0, real part of the poles [1/s] (default −4)")
-    sim.add_argument("--omega", type=float, default=4.0, help="ω > 0, imaginary part of the poles [rad/s] (default 4)")
+    sim.add_argument("--sigma", type=_finite("sigma"), default=-4.0, help="σ < 0, real part of the poles [1/s] (default −4)")
+    sim.add_argument("--omega", type=_positive("omega"), default=4.0, help="ω > 0, imaginary part of the poles [rad/s] (default 4)")
     sim.add_argument("--theta", type=_theta, default="auto",
                      help="θ > 0 (scalar, comma-separated per joint, or 'auto' = tune_theta for the rate)")
     sim.add_argument("--phi", choices=("identity", "cholesky"), default="cholesky",
@@ -370,7 +457,8 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--rate", type=_positive("rate"), help="control rate [Hz] for --mode zoh")
     sim.add_argument("--dt", type=_positive("dt"), default=2e-4, help="integration step [s] (default 2e-4)")
     sim.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time [s] (default 3)")
-    sim.add_argument("--monitor-every", type=int, default=5, help="assumption monitor period [steps] (0: off)")
+    sim.add_argument("--monitor-every", type=_count("monitor-every", 0), default=5,
+                     help="assumption monitor period [steps] (0: off, and the verdict is 'unchecked')")
     sim.add_argument("--out", help="output folder (summary.json, summary.png, playback.html)")
     sim.add_argument("--plot", action="store_true", help="write summary.png (needs matplotlib)")
     sim.add_argument("--html", action="store_true", help="write playback.html, a static meshcat animation")
@@ -384,11 +472,11 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--rate", type=_positive("rate"), required=True, help="control rate [Hz]")
     tune.add_argument("--scale", nargs=2, type=_positive("scale"), default=(0.8, 1.2), metavar=("LO", "HI"),
                       help="declared per-body inertia factor range (default 0.8 1.2)")
-    tune.add_argument("--sigma", type=float, default=-4.0, help="σ < 0 [1/s]")
-    tune.add_argument("--omega", type=float, default=4.0, help="ω > 0 [rad/s]")
+    tune.add_argument("--sigma", type=_finite("sigma"), default=-4.0, help="σ < 0 [1/s]")
+    tune.add_argument("--omega", type=_positive("omega"), default=4.0, help="ω > 0 [rad/s]")
     tune.add_argument("--phi", choices=("identity", "cholesky"), default="cholesky")
-    tune.add_argument("--amplitude", type=float, default=0.3, help="reference sinusoid amplitude [rad]")
-    tune.add_argument("--frequency", type=float, default=0.3, help="reference sinusoid frequency [Hz]")
+    tune.add_argument("--amplitude", type=_finite("amplitude"), default=0.3, help="reference sinusoid amplitude [rad]")
+    tune.add_argument("--frequency", type=_finite("frequency"), default=0.3, help="reference sinusoid frequency [Hz]")
     tune.add_argument("--duration", type=_positive("duration"), default=3.0, help="time span sampled [s]")
     tune.set_defaults(func=_cmd_tune)
     bench = sub.add_parser("bench", help="control-step and simulation benchmarks (ratios to bare Pinocchio calls)")
@@ -397,7 +485,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.set_defaults(func=_cmd_bench)
     compare = sub.add_parser("compare", help="PD, computed torque, sliding mode, high gain and Ha–Gilbert side by side")
     compare.add_argument("--quick", action="store_true", help="reduced grid (UR5, exact and ±30 %%, continuous and 1 kHz)")
-    compare.add_argument("--duration", type=float, default=3.0, help="simulated time per run [s] (default 3)")
+    compare.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time per run [s] (default 3)")
     compare.add_argument("--out", default="bench/results", help="results folder (default bench/results)")
     compare.set_defaults(func=_cmd_compare)
     return parser
@@ -418,6 +506,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             warnings.simplefilter("default", PinrobustWarning)  # show ours once; third parties' stay as they are
             return int(args.func(args))
     except PinrobustError as err:
+        print(f"pinrobust: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:  # the environment (a file, a socket), not the input: still one line, no traceback
         print(f"pinrobust: error: {err}", file=sys.stderr)
         return 2
 

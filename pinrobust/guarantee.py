@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import InvalidParameterError
+from .exceptions import InvalidParameterError, _float_array
 
 __all__ = [
     "beta_h",
@@ -177,11 +177,15 @@ class Guarantee:
     delta_e: float = 0.0
 
     def __post_init__(self) -> None:
+        sizes = set()
         for name in ("sigma", "omega", "theta"):
-            arr = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
-            if not np.all(np.isfinite(arr)):
-                raise InvalidParameterError(f"{name} must be finite, got {arr.tolist()}")
+            arr = np.atleast_1d(_float_array(name, getattr(self, name)))
+            if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
+                raise InvalidParameterError(f"{name} must be a finite scalar or vector (one per component), got {arr.tolist()}")
+            sizes.add(arr.size)
             object.__setattr__(self, name, arr)
+        if len(sizes - {1}) > 1:
+            raise InvalidParameterError(f"sigma, omega and theta must have one size (or be scalars), got sizes {sorted(sizes)}")
         beta_h(self.sigma)
         norm_cph(self.theta)
         if np.any(self.omega <= 0):

@@ -13,7 +13,7 @@ import math
 import numba as nb
 import numpy as np
 
-from .exceptions import InvalidParameterError, ShapeError, broadcast_parameter, check_vector, real_number
+from .exceptions import InvalidParameterError, ShapeError, _float_array, broadcast_parameter, check_vector, real_number
 
 __all__ = ["Reference", "Sinusoid", "Setpoint", "Circle", "Quintic"]
 
@@ -74,7 +74,7 @@ class Sinusoid(Reference):
     """
 
     def __init__(self, center, amplitude=0.5, frequency=0.3, phase=0.0):
-        center = np.asarray(center, dtype=float)
+        center = _float_array("center", center)
         if center.ndim != 1 or center.size == 0:
             raise ShapeError("center", "(m,) with m ≥ 1", center.shape)
         self.size = center.size
@@ -114,7 +114,7 @@ class Setpoint(Reference):
     """A constant reference: ``yd = value``, ``ẏd = ÿd = 0``."""
 
     def __init__(self, value):
-        value = np.asarray(value, dtype=float)
+        value = _float_array("value", value)
         if value.ndim != 1 or value.size == 0:
             raise ShapeError("value", "(m,) with m ≥ 1", value.shape)
         self.size = value.size
@@ -145,7 +145,7 @@ class Circle(Reference):
     """
 
     def __init__(self, center, radius: float, frequency: float = 0.2, u=None, w=None, phase: float = 0.0):
-        center = np.asarray(center, dtype=float)
+        center = _float_array("center", center)
         if center.ndim != 1 or center.size < 2:
             raise ShapeError("center", "(m,) with m ≥ 2", center.shape)
         self.size = center.size
@@ -196,7 +196,7 @@ class Quintic(Reference):
     """
 
     def __init__(self, start, goal, duration: float, t0: float = 0.0):
-        start = np.asarray(start, dtype=float)
+        start = _float_array("start", start)
         if start.ndim != 1 or start.size == 0:
             raise ShapeError("start", "(m,) with m ≥ 1", start.shape)
         self.size = start.size

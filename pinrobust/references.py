@@ -25,6 +25,17 @@ def _time(t) -> float:
     return real_number("t", t, "the sample time, [s]")
 
 
+def _check_derivatives(kind: str, bound) -> None:
+    """Refuse parameters whose ``yd``, ``ẏd`` or ``ÿd`` would overflow to inf or NaN (``bound()``: their bound)."""
+    with np.errstate(all="ignore"):
+        largest = np.asarray(bound(), dtype=float)
+    if not np.all(np.isfinite(largest)):
+        raise InvalidParameterError(
+            f"{kind}: these parameters make the reference or its derivatives overflow (|ÿd| bound "
+            f"{np.max(largest):.3g}); expected amplitudes, frequencies and durations of a physical motion"
+        )
+
+
 class Reference(abc.ABC):
     """Base class: a twice-differentiable reference ``yd(t)``.
 
@@ -85,6 +96,7 @@ class Sinusoid(Reference):
         if np.any(self.frequency < 0):
             raise InvalidParameterError(f"frequency must be ≥ 0 [Hz], got {self.frequency.tolist()}")
         self._w = 2.0 * math.pi * self.frequency
+        _check_derivatives("Sinusoid", lambda: self.amplitude * self._w**2 + self.center)
         # writeable contiguous copies for the compiled sampler (numba types read-only arrays apart)
         self._kc, self._ka = np.array(self.center), np.array(self.amplitude)
         self._kw, self._kp = np.array(self._w), np.array(self.phase)
@@ -167,6 +179,7 @@ class Circle(Reference):
         self.u, self.w = u / nu, w / np.linalg.norm(w)
         self.radius, self.frequency, self.phase = float(radius), float(frequency), float(phase)
         self._om = 2.0 * math.pi * self.frequency
+        _check_derivatives("Circle", lambda: np.abs(self.center) + self.radius * self._om**2)
 
     def __call__(self, t: float):
         a = self._om * _time(t) + self.phase
@@ -206,6 +219,7 @@ class Quintic(Reference):
         if not duration > 0:
             raise InvalidParameterError(f"duration must be > 0 [s], got {duration!r}")
         self.duration, self.t0 = duration, real_number("t0", t0, "the start time, [s]")
+        _check_derivatives("Quintic", lambda: np.abs(self.goal - self.start) * 60.0 / duration**2 + np.abs(self.start))
 
     def __call__(self, t: float):
         t = _time(t)

@@ -370,6 +370,11 @@ def _check_mode(mode: str, dt: float, control_rate: Optional[float], integrator:
         raise InvalidParameterError("mode='zoh' needs control_rate > 0 [Hz], got None")
     control_rate = positive_number("control_rate", control_rate, "the zero-order-hold rate, [Hz]")
     ratio = 1.0 / (control_rate * dt)
+    if not ratio <= 1e9:
+        raise InvalidParameterError(
+            f"the control period 1/control_rate = {1.0 / control_rate:.6g} s is more than 1e9 steps dt = {dt:.6g} s; "
+            f"expected a period that is a small integer multiple of dt"
+        )
     n = int(round(ratio))
     if n < 1 or abs(ratio - n) > 1e-6 * n:
         raise InvalidParameterError(
@@ -493,6 +498,10 @@ def simulate(
             q0 = np.array(robot.q0)
     q = robot.check_configuration("q0", q0).copy()
     v = check_vector("v0", np.zeros(nv) if v0 is None else v0, nv).copy()
+    if not duration / dt <= 1e12:
+        raise InvalidParameterError(
+            f"duration / dt = {duration / dt:.3g} steps; expected a shorter duration or a larger dt"
+        )
     steps = int(round(duration / dt))
     if steps < 1:
         raise InvalidParameterError(f"duration {duration} s is shorter than one step dt = {dt} s")

@@ -96,6 +96,15 @@ def test_simulate_writes_plot_and_summary(tmp_path, capsys):
         # with Φ = I, ±20 % link inertia gives ‖M̂⁻¹ΔM‖ ≈ 0.7 on the UR5: no guarantee (spec §6)
         (["simulate", "--phi", "identity"], "the sampled model error (estimated) makes ‖Φ⁻¹M̂⁻¹ΔMΦ‖ reach"),
         (["frobnicate"], "invalid choice: 'frobnicate'"),
+        # the reliability review's findings
+        (["simulate", "--seed", "-1"], "argument --seed: seed must be ≥ 0, got -1"),
+        (["tune", "--rate", "1000", "--omega", "0"], "argument --omega: omega must be > 0, got 0"),
+        (["compare", "--duration", "nan"], "argument --duration: duration must be > 0, got nan"),
+        (["demo", "--dt", "-1"], "argument --dt: dt must be > 0, got -1"),
+        (["simulate", "--amplitude", "nan"], "argument --amplitude: amplitude must be finite, got nan"),
+        (["simulate", "--monitor-every", "-2"], "argument --monitor-every: monitor-every must be ≥ 0, got -2"),
+        (["simulate", "--robot", "bravo7_gripper"], "move no mass"),
+        (["simulate", "--out", "/proc/pinrobust-cannot-write"], "cannot be written"),
     ],
 )
 def test_bad_cli_arguments_are_one_line_errors(capsys, argv, message):
@@ -128,3 +137,36 @@ def test_every_command_has_help_with_units(capsys, command):
     assert "usage: pinrobust" in out
     if command in ("simulate", "tune", "demo"):
         assert "[s]" in out or "[Hz]" in out
+
+
+def test_out_pointing_at_a_file_is_refused_before_the_run(tmp_path, capsys):
+    target = tmp_path / "a_file"
+    target.write_text("keep me")
+    assert cli.main(["simulate", "--duration", "5", "--out", str(target), "--json"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "", "nothing ran: the location is checked first"
+    assert captured.err.strip() == (f"pinrobust: error: --out {str(target)!r} is a file; expected a folder "
+                                    f"(it is created if missing)")
+    assert target.read_text() == "keep me"
+
+
+def test_zero_mass_urdf_is_a_one_line_error(tmp_path, capsys):
+    text = (ROOT / "urdf" / "planar_2link.urdf").read_text().replace('<mass value="1.0"/>', '<mass value="0"/>')
+    path = tmp_path / "massless.urdf"
+    path.write_text(text)
+    assert cli.main(["simulate", "--robot", str(path), "--duration", "0.01"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and err.startswith("pinrobust: error: robot 'massless': joints ['joint1', 'joint2'] move no mass")
+
+
+def test_json_is_strict_for_computed_torque_and_monitor_off(tmp_path, capsys):
+    import json
+
+    for extra in (["--controller", "computed-torque"], ["--monitor-every", "0"]):
+        out = tmp_path / extra[-1]
+        assert cli.main(["simulate", "--duration", "0.05", "--dt", "1e-3", "--json", "--out", str(out), *extra]) == 0
+        printed = capsys.readouterr().out
+        for text in (printed, (out / "summary.json").read_text()):
+            summary = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} literal in strict JSON"))
+        assert summary["verdict"] == ("n/a" if "computed-torque" in extra else "unchecked")
+        assert not list(out.glob(".*")), "no temporary file left behind"

@@ -208,3 +208,25 @@ def test_unreachable_dask_scheduler_fails_fast(ur5):
     spec = CampaignSpec(uset, uset.bounds(), 0.5)
     with pytest.raises(pr.InvalidParameterError, match=r"could not reach the Dask scheduler at 'tcp://127.0.0.1:9' within 1 s"):
         run_campaign(spec, n=1, scheduler="tcp://127.0.0.1:9", scheduler_timeout=1.0)
+
+
+class _WrongShape(pr.Reference):
+    size = 6
+
+    def __call__(self, t):
+        return np.zeros(2), np.zeros(6), np.zeros(6)
+
+
+def test_a_wrong_shape_reference_is_named_as_the_reference(ur5):
+    with pytest.raises(pr.ShapeError, match=r"reference\(0.0\) yd has shape \(2,\), expected \(6,\)"):
+        pr.simulate(ur5, pr.ComputedTorque(ur5), _WrongShape(), duration=0.01)
+    with pytest.raises(pr.InvalidParameterError, match=r"reference must be a pinrobust Reference"):
+        pr.simulate(ur5, pr.ComputedTorque(ur5), lambda t: (Z6, Z6, Z6), duration=0.01)
+
+
+def test_references_whose_derivatives_overflow_are_refused():
+    with pytest.raises(pr.InvalidParameterError, match=r"Sinusoid: these parameters make the reference or its "
+                                                       r"derivatives overflow"):
+        pr.Sinusoid(Z6, 0.0, 1e160)
+    with pytest.raises(pr.InvalidParameterError, match=r"Quintic: these parameters make the reference"):
+        pr.Quintic(Z6, Z6 + 1, duration=1e-300)

@@ -104,7 +104,7 @@ def _controllers(arms):
     ]
 
 
-@settings(max_examples=40 * SCALE, **SETTINGS)
+@settings(max_examples=60 * SCALE, **SETTINGS)
 @given(data=st.data())
 def test_every_controller_torque_is_finite_or_a_package_error(arms, data):
     for law in _controllers(arms):
@@ -117,7 +117,7 @@ def test_every_controller_torque_is_finite_or_a_package_error(arms, data):
         _pinrobust_or_finite(lambda: law.torque(q, v, yd, yd_dot, yd_ddot, t), (robot.nv,))
 
 
-@settings(max_examples=60 * SCALE, **SETTINGS)
+@settings(max_examples=100 * SCALE, **SETTINGS)
 @given(sigma=params(6), omega=params(6), theta=params(6), phi=st.sampled_from(["cholesky", "identity", "actuator", "x"]),
        r0=REAL, psi=st.one_of(REAL, JUNK), q_weights=st.one_of(st.none(), params(6)))
 def test_robust_tracking_constructor(arms, sigma, omega, theta, phi, r0, psi, q_weights):
@@ -132,7 +132,7 @@ def test_robust_tracking_constructor(arms, sigma, omega, theta, phi, r0, psi, q_
     _pinrobust_or_finite(build, (6,))
 
 
-@settings(max_examples=40 * SCALE, **SETTINGS)
+@settings(max_examples=60 * SCALE, **SETTINGS)
 @given(sigma=params(6), omega=params(6), gain=params(6), boundary=params(6),
        kind=st.sampled_from(["ct", "sliding", "high", "pd"]))
 def test_baseline_constructors(arms, sigma, omega, gain, boundary, kind):
@@ -156,7 +156,7 @@ RANGE = st.one_of(st.tuples(REAL, REAL), st.tuples(st.floats(0.5, 1.0), st.float
                   st.tuples(REAL, REAL, REAL))
 
 
-@settings(max_examples=60 * SCALE, **SETTINGS)
+@settings(max_examples=80 * SCALE, **SETTINGS)
 @given(mass=RANGE, inertia=RANGE, com=st.one_of(REAL, JUNK), viscous=RANGE, seed=st.one_of(st.integers(-5, 2**64), REAL, JUNK))
 def test_uncertainty_set_sample_and_perturb(arms, mass, inertia, com, viscous, seed):
     ur5 = arms["ur5"]
@@ -170,7 +170,7 @@ def test_uncertainty_set_sample_and_perturb(arms, mass, inertia, com, viscous, s
     _pinrobust_or_finite(lambda: pr.perturb_inertia(ur5, mass, seed=seed).inertia_scales, (6,))
 
 
-@settings(max_examples=60 * SCALE, **SETTINGS)
+@settings(max_examples=100 * SCALE, **SETTINGS)
 @given(kind=st.sampled_from(["sinusoid", "setpoint", "quintic", "circle"]), a=vectors(6), b=params(6),
        c=st.one_of(REAL, JUNK), t=st.one_of(st.floats(-10, 10), REAL, JUNK))
 def test_references(kind, a, b, c, t):
@@ -190,7 +190,7 @@ def test_references(kind, a, b, c, t):
         assert out.ndim == 2 and out.shape[0] == 3 and np.all(np.isfinite(out)), out
 
 
-@settings(max_examples=60 * SCALE, **SETTINGS)
+@settings(max_examples=80 * SCALE, **SETTINGS)
 @given(sigma=params(2), omega=params(2), theta=params(2), gamma=st.one_of(REAL, JUNK), v0=st.one_of(REAL, JUNK),
        t=st.one_of(st.floats(0, 100), REAL))
 def test_guarantee(sigma, omega, theta, gamma, v0, t):
@@ -203,7 +203,7 @@ def test_guarantee(sigma, omega, theta, gamma, v0, t):
         assert np.all(np.isfinite(out)) and np.all(out >= 0), out
 
 
-@settings(max_examples=40 * SCALE, **SETTINGS)
+@settings(max_examples=60 * SCALE, **SETTINGS)
 @given(frame=st.sampled_from(["tool", "link2", "nope", ""]), axes=st.one_of(
     st.tuples(st.integers(-1, 3), st.integers(-1, 3)), st.just(("x", "z")), st.just((0.5, 2)), JUNK),
     q=vectors(2), v=vectors(2), yd=vectors(2))
@@ -219,7 +219,7 @@ def test_frame_position_error(arms, frame, axes, q, v, yd):
 
 
 # -- simulate: output, strict JSON and the verdict rule ---------------------------------------------------
-@settings(max_examples=50 * SCALE, **SETTINGS)
+@settings(max_examples=80 * SCALE, **SETTINGS)
 @given(
     dt=st.one_of(st.sampled_from([1e-3, 5e-4, 2e-3]), REAL, JUNK),
     duration=st.one_of(st.sampled_from([0.005, 0.02]), REAL),
@@ -310,7 +310,7 @@ def argv(draw):
     return args
 
 
-@settings(max_examples=50 * SCALE, **SETTINGS)
+@settings(max_examples=80 * SCALE, **SETTINGS)
 @given(args=argv())
 def test_cli_exits_0_with_strict_json_or_2_with_one_error_line(tmp_path_factory, args):
     folder = tmp_path_factory.mktemp("cli")

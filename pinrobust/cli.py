@@ -207,30 +207,27 @@ class _Progress:
             self.bar.close()
 
 
-def _positive(kind: str):
+def _number(kind: str, ok, expected: str):
+    """An argparse type: a float for which ``ok(value)`` holds, else a one-line error saying ``expected``."""
+
     def parse(text: str) -> float:
         try:
             value = float(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
-        if not (np.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{kind} must be > 0, got {text}")
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"{kind} must be {expected}, got {text}")
         return value
 
     return parse
+
+
+def _positive(kind: str):
+    return _number(kind, lambda x: bool(np.isfinite(x) and x > 0), "> 0")
 
 
 def _finite(kind: str):
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{kind} must be a number, got {text!r}") from None
-        if not np.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{kind} must be finite, got {text}")
-        return value
-
-    return parse
+    return _number(kind, lambda x: bool(np.isfinite(x)), "finite")
 
 
 def _count(kind: str, minimum: int):

@@ -382,21 +382,11 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
         return BAD_SIZE + 3
     if yd_ddot.size != n:
         return BAD_SIZE + 4
-    bad = _bad_entry(q)
-    if bad:
-        return (NON_FINITE if bad == 1 else TOO_LARGE) + 0
-    bad = _bad_entry(v)
-    if bad:
-        return (NON_FINITE if bad == 1 else TOO_LARGE) + 1
-    bad = _bad_entry(yd)
-    if bad:
-        return (NON_FINITE if bad == 1 else TOO_LARGE) + 2
-    bad = _bad_entry(yd_dot)
-    if bad:
-        return (NON_FINITE if bad == 1 else TOO_LARGE) + 3
-    bad = _bad_entry(yd_ddot)
-    if bad:
-        return (NON_FINITE if bad == 1 else TOO_LARGE) + 4
+    args = (q, v, yd, yd_dot, yd_ddot)
+    for idx in range(5):
+        bad = _bad_entry(args[idx])
+        if bad:
+            return (NON_FINITE if bad == 1 else TOO_LARGE) + idx
     sigma = work[R_SIGMA]
     h_e = work[R_HE]
     h_ed = work[R_HED]

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
+import tempfile
 import time
 import warnings
+from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
@@ -140,7 +143,6 @@ def run_comparison(out_dir: str = "bench/results", quick: bool = False, duration
                    log=lambda m: print(m, flush=True)) -> list:
     """Run the controller comparison and write comparison.md / .json / .png into ``out_dir``."""
     import json
-    from pathlib import Path
 
     from .studies import comparison_markdown, comparison_plot, controller_comparison
 
@@ -255,16 +257,12 @@ def _theta(text: str):
     return values[0] if len(values) == 1 else values
 
 
-def prepare_out(path: str) -> "Path":
+def prepare_out(path: str) -> Path:
     """Create the output folder and check it is writable, before any work is done.
 
     Raises:
         InvalidParameterError: the path is a file, or the folder cannot be created or written.
     """
-    import os
-    import tempfile
-    from pathlib import Path
-
     out = Path(path)
     if out.exists() and not out.is_dir():
         raise InvalidParameterError(f"--out {path!r} is a file; expected a folder (it is created if missing)")
@@ -274,17 +272,11 @@ def prepare_out(path: str) -> "Path":
             pass
     except OSError as err:
         raise InvalidParameterError(f"--out {path!r} cannot be written ({err.strerror or err}); expected a writable folder") from err
-    if not os.access(out, os.W_OK):  # pragma: no cover - caught by the write check above
-        raise InvalidParameterError(f"--out {path!r} is not writable")
     return out
 
 
 def write_atomic(path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder: a reader never sees half a file."""
-    import os
-    import tempfile
-    from pathlib import Path
-
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
     try:
@@ -349,7 +341,6 @@ def _check_extras(plot: bool = False, viz: bool = False) -> None:
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
     import json
-    from pathlib import Path
 
     if args.mode == "zoh" and args.rate is None:
         raise InvalidParameterError("--mode zoh needs --rate [Hz]")

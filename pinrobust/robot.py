@@ -228,6 +228,11 @@ def _check_fixed_base(model: pin.Model, name: str) -> None:
 INERTIA_RTOL = 1e-6
 
 
+def _listing(problems: dict) -> str:
+    """``name (what is wrong); ...`` for an error message."""
+    return "; ".join(f"{name} ({what})" for name, what in problems.items())
+
+
 def check_inertias(model: pin.Model, name: str, q: Optional[np.ndarray] = None) -> None:
     """Refuse a model whose inertial parameters are not physical, naming the bodies.
 
@@ -243,29 +248,29 @@ def check_inertias(model: pin.Model, name: str, q: Optional[np.ndarray] = None) 
     Raises:
         InertiaError: with :attr:`~pinrobust.exceptions.InertiaError.bodies` the offending bodies.
     """
-    bad_mass, bad_rot = [], []
+    bad_mass, bad_rot = {}, {}  # body name -> what is wrong with it
     for j in range(1, model.njoints):
         inertia = model.inertias[j]
         mass, lever, rot = float(inertia.mass), np.asarray(inertia.lever), np.asarray(inertia.inertia)
         body = model.names[j]
         if not (math.isfinite(mass) and mass >= 0 and np.all(np.isfinite(lever))):
-            bad_mass.append(f"{body} (mass {mass!r} kg, centre of mass {lever.tolist()})")
+            bad_mass[body] = f"mass {mass!r} kg, centre of mass {lever.tolist()}"
             continue
         if not np.all(np.isfinite(rot)):
-            bad_rot.append(f"{body} (inertia {rot.tolist()})")
+            bad_rot[body] = f"inertia {rot.tolist()}"
             continue
         w = np.linalg.eigvalsh(0.5 * (rot + rot.T))
         tol = INERTIA_RTOL * max(abs(w[-1]), 1e-12)
         asym = np.max(np.abs(rot - rot.T)) > tol
         if asym or w[0] < -tol or w[0] + w[1] < w[2] - tol:
-            bad_rot.append(f"{body} (principal moments {np.array2string(w, precision=4)} kg·m²)")
+            bad_rot[body] = f"principal moments {np.array2string(w, precision=4)} kg·m²"
     if bad_mass:
-        raise InertiaError(name, [b.split(" ")[0] for b in bad_mass],
+        raise InertiaError(name, list(bad_mass),
                            f"robot {name!r}: bodies with a negative or non-finite mass or centre of mass: "
-                           f"{'; '.join(bad_mass)}; expected a finite mass ≥ 0 [kg] (check the URDF's <mass>)")
+                           f"{_listing(bad_mass)}; expected a finite mass ≥ 0 [kg] (check the URDF's <mass>)")
     if bad_rot:
-        raise InertiaError(name, [b.split(" ")[0] for b in bad_rot],
-                           f"robot {name!r}: bodies whose rotational inertia is not physical: {'; '.join(bad_rot)}; "
+        raise InertiaError(name, list(bad_rot),
+                           f"robot {name!r}: bodies whose rotational inertia is not physical: {_listing(bad_rot)}; "
                            f"expected a symmetric positive semi-definite matrix whose principal moments satisfy "
                            f"the triangle inequality I_a + I_b ≥ I_c (check the URDF's <inertia>)")
     # joints that carry no mass at all (their body and every body below it massless)
@@ -335,7 +340,7 @@ def _check_urdf_inertials(path: Path) -> None:
         root = ET.parse(path).getroot()
     except ET.ParseError as err:
         raise URDFError(f"could not parse URDF {str(path)!r}: {err} (expected a well-formed URDF robot description)") from err
-    bad = []
+    bad = {}  # link name -> the offending element
     for link in root.iter("link"):
         for inertial in link.findall("inertial"):
             fields = [("mass", "value", inertial.find("mass"))]
@@ -349,12 +354,13 @@ def _check_urdf_inertials(path: Path) -> None:
                 except ValueError:
                     value = math.nan
                 if not math.isfinite(value) or (tag == "mass" and value < 0):
-                    bad.append(f"{link.get('name')} (<{tag} {attr}=\"{text}\">)")
+                    where = f"<{tag} {attr}=\"{text}\">"
+                    bad[link.get("name")] = f"{bad[link.get('name')]}, {where}" if link.get("name") in bad else where
     if bad:
         name = path.stem
-        raise InertiaError(name, [b.split(" ")[0] for b in bad],
+        raise InertiaError(name, list(bad),
                            f"robot {name!r}: links with a non-numeric, non-finite or negative inertial value: "
-                           f"{'; '.join(bad)}; expected finite numbers, a mass ≥ 0 [kg] and inertias [kg·m²]")
+                           f"{_listing(bad)}; expected finite numbers, a mass ≥ 0 [kg] and inertias [kg·m²]")
 
 
 def _load_urdf(path: Path, package_dirs: Sequence[str]) -> Robot:

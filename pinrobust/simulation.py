@@ -32,7 +32,6 @@ from .error_functions import JointSpaceError
 from .exceptions import (
     InvalidParameterError,
     PinrobustError,
-    ShapeError,
     StiffnessWarning,
     broadcast_parameter,
     check_vector,
@@ -498,19 +497,16 @@ def simulate(
             q0 = np.array(robot.q0)
     q = robot.check_configuration("q0", q0).copy()
     v = check_vector("v0", np.zeros(nv) if v0 is None else v0, nv).copy()
-    if not duration / dt <= 1e12:
+    n_steps = duration / dt  # a float: checked against the record size before it becomes an int
+    record_bytes = n_steps * (nq + 4 * nv + 2 * m + 6) * 8
+    if not record_bytes <= MAX_RECORD_BYTES:
         raise InvalidParameterError(
-            f"duration / dt = {duration / dt:.3g} steps; expected a shorter duration or a larger dt"
-        )
-    steps = int(round(duration / dt))
-    if steps < 1:
-        raise InvalidParameterError(f"duration {duration} s is shorter than one step dt = {dt} s")
-    record_bytes = steps * (nq + 4 * nv + 2 * m + 6) * 8
-    if record_bytes > MAX_RECORD_BYTES:
-        raise InvalidParameterError(
-            f"duration / dt = {steps:.3g} steps would record {record_bytes / 1024**3:.3g} GiB (limit "
+            f"duration / dt = {n_steps:.3g} steps would record {record_bytes / 1024**3:.3g} GiB (limit "
             f"{MAX_RECORD_BYTES / 1024**3:.3g} GiB); expected a shorter duration or a larger dt"
         )
+    steps = int(round(n_steps))
+    if steps < 1:
+        raise InvalidParameterError(f"duration {duration} s is shorter than one step dt = {dt} s")
     disturbance = _CheckedDisturbance(disturbances, nv) if disturbances else None
     if disturbance is not None:
         disturbance(0.0, q, v)  # a wrong shape or type is reported here, before the run
@@ -575,7 +571,7 @@ def simulate(
         vo += vv
 
     def tau_of(tt: float, qq: np.ndarray, vv: np.ndarray, uu: np.ndarray) -> np.ndarray:
-        return uu - np.asarray(disturbance(tt, qq, vv), dtype=float)  # M q̈ + N + D = u
+        return uu - disturbance(tt, qq, vv)  # M q̈ + N + D = u (D checked by _CheckedDisturbance)
     stopped = None
     stop_error = None
     k_done = 0

@@ -130,7 +130,7 @@ def test_zoh_converges_and_is_worse_at_low_rate(ur5):
         (dict(dt=np.float32(-1e-3)), r"dt must be > 0 \(the integration step, \[s\]\), got -0.001"),
         (dict(dt="1e-3"), r"dt must be a number \(the integration step, \[s\]\), got str '1e-3'"),
         (dict(duration=1e6), r"steps would record .* GiB \(limit 2 GiB\); expected a shorter duration"),
-        (dict(duration=1e12), r"duration / dt = 5e\+15 steps; expected a shorter duration or a larger dt"),
+        (dict(duration=1e12), r"duration / dt = 5e\+15 steps would record .* GiB \(limit 2 GiB\); expected a shorter"),
         (dict(monitor_every=-1), r"monitor_every must be ≥ 0 \(assumption-monitor period in steps, 0 = off\)"),
         (dict(gain_every=1.5), r"gain_every must be an integer \(stiffness-check period"),
         (dict(torque_limit=[1.0, 2.0]), r"torque_limit has shape \(2,\), expected \(\) or \(6,\)"),

@@ -119,9 +119,9 @@ def run_demo(
         f"\nvs guaranteed θ_i√(γ/4β_H) {np.array2string(tune.component_ultimate, precision=2)}."
         f"\nrobust law: {ctres.ultimate_error / robust.ultimate_error:.0f}× smaller ultimate error than computed "
         f"torque on the same plant.\n"
-        f"Theorem 2.1: 'held' = |e(t)| ≤ (2.24) at every step of a resolved continuous run whose declared "
-        f"bounds the monitor confirmed;\n'sampled' = zero-order hold, outside the continuous theorem "
-        f"(spec §8), shown for what hardware would do.",
+        f"Theorem 2.1: 'held' = |e(t)| ≤ (2.24) at every step of a continuous run that reached its end, "
+        f"resolved the law and whose declared\nbounds the monitor confirmed (all evaluated, not assumed); "
+        f"'sampled' = zero-order hold, outside the continuous theorem (spec §8),\nshown for what hardware would do.",
         file=out,
     )
     print(f"({elapsed:.1f} s of simulation)", file=out)
@@ -279,9 +279,12 @@ def write_atomic(path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder: a reader never sees half a file."""
     path = Path(path)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    umask = os.umask(0)
+    os.umask(umask)
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; the file gets the mode a plain write would give
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -170,3 +171,7 @@ def test_json_is_strict_for_computed_torque_and_monitor_off(tmp_path, capsys):
             summary = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} literal in strict JSON"))
         assert summary["verdict"] == ("n/a" if "computed-torque" in extra else "unchecked")
         assert not list(out.glob(".*")), "no temporary file left behind"
+        mode = (out / "summary.json").stat().st_mode & 0o777
+        umask = os.umask(0)
+        os.umask(umask)
+        assert mode == 0o666 & ~umask, oct(mode)  # the mode a plain write gives, not mkstemp's 0600

@@ -161,6 +161,10 @@ class Uncertainty:
         """Declared ``ψ̄_N(q, q̇, t)`` (before the ``1/(1 − r0)`` of (3.8))."""
         if callable(self.psi_n):
             raw = self.psi_n(q, v, t)
+            if raw.__class__ is float:  # the library's own bounds: skip the type checks (per-step path)
+                if not (raw >= 0.0 and math.isfinite(raw)):
+                    raise InvalidParameterError(f"psi_n(q, v, t) returned {raw!r}; a bound must be finite and ≥ 0")
+                return raw
             if isinstance(raw, np.ndarray) and raw.shape == ():
                 raw = raw[()]
             if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, float, np.floating, np.integer)):
@@ -308,7 +312,7 @@ class ScalingPsiBound:
         return out
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, error_model="numpy")
 def _box_max(Y, M, params, cols, vertices, mid, half, scratch, exact):
     """``max_s |L⁻¹ Σ_k s_k N_k|`` over the vertices (exact) or ``|Σ m_k w_k| + Σ r_k |w_k|`` (bound).
 
@@ -323,14 +327,15 @@ def _box_max(Y, M, params, cols, vertices, mid, half, scratch, exact):
         s = M[j, j]
         for k in range(j):
             s -= L[j, k] * L[j, k]
-        if not (s > 0.0):
-            return -1.0  # M̂ not positive definite: the caller raises MassMatrixError
-        L[j, j] = math.sqrt(s)
+        L[j, j] = math.sqrt(s)  # NaN or 0 when M̂ is not positive definite (numpy error model: no raise)
         for i in range(j + 1, n):
             s = M[i, j]
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / L[j, j]
+    for j in range(n):  # checked after the factorisation: a branch inside it costs ~0.5 µs (UR5)
+        if not (L[j, j] > 0.0):
+            return -1.0  # M̂ not positive definite: the caller raises MassMatrixError
     for c in range(K):
         base = 10 * cols[c]
         for i in range(n):  # N_k(i), then forward substitution

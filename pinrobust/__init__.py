@@ -14,6 +14,7 @@ guarantee of Theorem 2.1 in :mod:`pinrobust.guarantee`. Visualisation helpers
 are not imported here (meshcat and matplotlib are optional extras).
 """
 
+from . import exceptions, phi
 from .controllers import (
     SAFE_GAIN_STEP,
     ComputedTorque,
@@ -44,15 +45,20 @@ from .exceptions import (
     URDFError,
 )
 from .guarantee import Guarantee
-from .monitor import AssumptionMonitor
-from .plant import Payload, add_payload, perturb_inertia, write_urdf
-from .uncertainty_set import JointFriction, TruePlant, UncertaintySet, urdf_friction
 from .realtime import LoopStats, RealTimeLoop
 from .references import Circle, Quintic, Reference, Setpoint, Sinusoid
-from .robot import Robot, available_robots, load_robot
+from .robot import Payload, Robot, add_payload, available_robots, load_robot, write_urdf
 from .simulation import SimulationResult, simulate
 from .tuning import ThetaTuning, tune_theta
-from .uncertainty import Uncertainty
+from .uncertainty import (
+    AssumptionMonitor,
+    JointFriction,
+    TruePlant,
+    Uncertainty,
+    UncertaintySet,
+    perturb_inertia,
+    urdf_friction,
+)
 
 __version__ = "0.1.0"
 

@@ -18,11 +18,11 @@ from typing import Optional, Sequence
 import numpy as np
 
 from .controllers import RobustTracking
-from .exceptions import InvalidParameterError, StiffnessWarning, count, positive_number, seed_value
+from .exceptions import InvalidParameterError, StiffnessWarning
+from ._validation import count, positive_number, seed_value
 from .references import Sinusoid
 from .simulation import simulate
-from .uncertainty import Uncertainty
-from .uncertainty_set import UncertaintySet
+from .uncertainty import Uncertainty, UncertaintySet
 
 __all__ = ["CampaignSpec", "CampaignResult", "run_campaign", "plant_seeds"]
 

@@ -21,13 +21,11 @@ import numpy as np
 
 from .controllers import SAFE_GAIN_STEP, ComputedTorque, RobustTracking
 from .exceptions import InvalidParameterError, PinrobustError, PinrobustWarning
-from .plant import add_payload, perturb_inertia
 from .references import Sinusoid
-from .robot import available_robots, load_robot
+from .robot import add_payload, available_robots, load_robot
 from .simulation import SimulationResult, simulate
 from .tuning import tune_theta
-from .uncertainty import Uncertainty
-from .uncertainty_set import UncertaintySet
+from .uncertainty import Uncertainty, declared_bounds, perturb_inertia
 
 __all__ = ["main", "run_demo"]
 
@@ -290,18 +288,6 @@ def write_atomic(path, text: str) -> None:
         if os.path.exists(tmp):
             os.unlink(tmp)
         raise
-
-
-def declared_bounds(robot, declared: tuple, phi: str, payload: bool = False) -> Uncertainty:
-    """The bounds the CLI declares for per-body inertia factors in ``declared``, for the controller's Φ.
-
-    Φ = Cholesky: proven (:meth:`Uncertainty.from_scaling`); Φ = I: estimated from sampled
-    plants (:meth:`UncertaintySet.bounds`), since no proof exists there (spec §6).
-    """
-    if phi == "cholesky":
-        return Uncertainty.from_scaling(robot, declared, payload_scale=declared if payload else None)
-    uset = UncertaintySet(robot, mass=declared, inertia=declared, payload=declared if payload else (1.0, 1.0))
-    return uset.bounds(phi=phi)
 
 
 def build_simulation(args: argparse.Namespace) -> dict:

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import difflib
 import math
-import numbers
-from typing import Iterable, Optional, Sequence
+from typing import Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -162,6 +161,58 @@ class MassMatrixError(PinrobustError, ArithmeticError):
         )
 
 
+class BodyNotFoundError(RobotLoadError, KeyError):
+    """A body name is not in the model (bodies are named after the joint that carries them)."""
+
+    def __init__(self, body: str, names: Iterable[str]):
+        self.body = body
+        self.names = tuple(names)
+        close = difflib.get_close_matches(body, self.names, n=5, cutoff=0.4)
+        hint = f"; close names: {close}" if close else f"; bodies: {list(self.names)}"
+        super().__init__(f"body {body!r} is not in the model{hint}")
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+class UncertaintyTooLargeError(InvalidParameterError):
+    """The declared or derived ``r0`` is not below 0.5: Theorem 2.1 does not apply.
+
+    Attributes:
+        r0: The value found.
+        parts: What contributes to it (e.g. ``{"link mass/inertia range": 0.6}``), or empty
+            for a value the user declared.
+    """
+
+    def __init__(self, r0: float, parts: Optional[Mapping[str, float]] = None):
+        self.r0 = float(r0)
+        self.parts = dict(parts or {})
+        need = "Theorem 2.1 needs r0 < 0.5 (γ = (1 − 2 r0)/(1 − r0) must be positive)"
+        if self.parts:
+            worst = max(self.parts, key=self.parts.get)
+            detail = ", ".join(f"{k} ±{v:.0%}" for k, v in self.parts.items())
+            text = (f"r0 = {self.r0:.3g} is outside [0, 0.5): the {worst} makes ‖Φ⁻¹M̂⁻¹ΔMΦ‖ reach {self.r0:.3g} "
+                    f"({detail}); {need} — narrow that part or put the nominal model at its middle")
+        else:
+            text = (f"r0 = {self.r0:.3g} is outside [0, 0.5): {need}; a model error this large is not covered — "
+                    f"improve the model or choose Φ (e.g. phi='cholesky') to shrink r0")
+        super().__init__(text)
+
+
+class BoundsMismatchError(InvalidParameterError):
+    """Declared bounds derived for one Φ or robot are given to a controller with another.
+
+    Attributes:
+        derived_for: What the bounds were derived for (a robot name or a Φ).
+        used_with: What the controller has.
+    """
+
+    def __init__(self, derived_for, used_with, message: str):
+        self.derived_for = derived_for
+        self.used_with = used_with
+        super().__init__(message)
+
+
 class PinrobustWarning(UserWarning):
     """Base class of pinrobust's warnings."""
 
@@ -172,114 +223,3 @@ class StiffnessWarning(PinrobustWarning):
     The loop then cannot resolve the boundary layer ``|W| <= 1``: the law chatters
     and the Theorem 2.1 bound no longer describes what is computed.
     """
-
-
-def _float_array(name: str, value) -> np.ndarray:
-    """``np.asarray(value, dtype=float)``, with a package error for what cannot be read as numbers."""
-    if isinstance(value, (str, bytes)) or value is None:
-        raise InvalidParameterError(f"{name} must be numbers, got {type(value).__name__} {value!r}")
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as err:
-        raise InvalidParameterError(f"{name} must be numbers (a scalar or an array of floats), got {value!r}") from err
-
-
-def check_vector(name: str, value, size: int) -> np.ndarray:
-    """Return ``value`` as a float vector of length ``size``, or raise.
-
-    Raises:
-        InvalidParameterError: not numbers (a string, None, ragged nesting).
-        ShapeError: wrong shape.
-        NonFiniteError: NaN or infinite entries.
-    """
-    arr = _float_array(name, value)
-    if arr.shape != (size,):
-        raise ShapeError(name, (size,), arr.shape)
-    if not np.all(np.isfinite(arr)):
-        raise NonFiniteError(name, arr)
-    return arr
-
-
-def real_number(name: str, value, meaning: str) -> float:
-    """``value`` as a finite float (numbers and numpy scalars, not bools or strings), or raise.
-
-    Raises:
-        InvalidParameterError: not a real number, or NaN / infinite; the message says ``meaning``.
-    """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Real, np.floating, np.integer)):
-        raise InvalidParameterError(f"{name} must be a number ({meaning}), got {type(value).__name__} {value!r}")
-    out = float(value)
-    if not math.isfinite(out):
-        raise InvalidParameterError(f"{name} must be a finite number ({meaning}), got {out!r}")
-    return out
-
-
-def positive_number(name: str, value, meaning: str, upper: Optional[float] = None) -> float:
-    """:func:`real_number`, then ``0 < value`` (and ``≤ upper`` when given).
-
-    Raises:
-        InvalidParameterError: the value is not a number, not finite, ≤ 0 or above ``upper``.
-    """
-    out = real_number(name, value, meaning)
-    if not out > 0:
-        raise InvalidParameterError(f"{name} must be > 0 ({meaning}), got {out!r}")
-    if upper is not None and out > upper:
-        raise InvalidParameterError(f"{name} must be ≤ {upper:g} ({meaning}), got {out!r}")
-    return out
-
-
-def count(name: str, value, meaning: str, minimum: int = 1) -> int:
-    """``value`` as an int ≥ ``minimum`` (ints and numpy integers only), or raise.
-
-    Raises:
-        InvalidParameterError: not an integer, or below ``minimum``.
-    """
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (numbers.Integral, np.integer)):
-        raise InvalidParameterError(f"{name} must be an integer ({meaning}), got {type(value).__name__} {value!r}")
-    if value < minimum:
-        raise InvalidParameterError(f"{name} must be ≥ {minimum} ({meaning}), got {value}")
-    return int(value)
-
-
-def seed_value(name: str, value) -> int:
-    """A random seed: an integer in ``[0, 2**63)`` (numpy's generators refuse negative seeds).
-
-    Raises:
-        InvalidParameterError: not an integer, or negative / too large.
-    """
-    seed = count(name, value, "a random seed: an integer ≥ 0", minimum=0)
-    if seed >= 2**63:
-        raise InvalidParameterError(f"{name} must be < 2**63, got {seed}")
-    return seed
-
-
-def broadcast_parameter(name: str, value, size: int) -> np.ndarray:
-    """Broadcast a scalar or length-``size`` parameter to a read-only vector.
-
-    Raises:
-        ShapeError: neither a scalar nor a vector of length ``size``.
-        InvalidParameterError: NaN or infinite entries.
-    """
-    arr = _float_array(name, value)
-    if arr.ndim == 0:
-        arr = np.full(size, float(arr))
-    elif arr.shape != (size,):
-        raise ShapeError(name, f"() or ({size},)", arr.shape)
-    else:
-        arr = arr.copy()
-    if not np.all(np.isfinite(arr)):
-        raise InvalidParameterError(f"{name} must be finite, got {arr.tolist()}")
-    arr.setflags(write=False)
-    return arr
-
-
-def positive_parameter(name: str, value, size: int, meaning: str) -> np.ndarray:
-    """:func:`broadcast_parameter`, then every entry must be > 0.
-
-    Raises:
-        InvalidParameterError: an entry ≤ 0, with ``meaning`` (what the parameter is, and its units).
-    """
-    arr = broadcast_parameter(name, value, size)
-    if np.any(arr <= 0):
-        raise InvalidParameterError(f"{name} must be > 0 ({meaning}), got {arr.tolist()}")
-    return arr

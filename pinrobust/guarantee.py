@@ -29,7 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .exceptions import InvalidParameterError, _float_array
+from .exceptions import InvalidParameterError
+from ._validation import float_array
 
 __all__ = [
     "beta_h",
@@ -179,7 +180,7 @@ class Guarantee:
     def __post_init__(self) -> None:
         sizes = set()
         for name in ("sigma", "omega", "theta"):
-            arr = np.atleast_1d(_float_array(name, getattr(self, name)))
+            arr = np.atleast_1d(float_array(name, getattr(self, name)))
             if arr.ndim != 1 or arr.size == 0 or not np.all(np.isfinite(arr)):
                 raise InvalidParameterError(f"{name} must be a finite scalar or vector (one per component), got {arr.tolist()}")
             sizes.add(arr.size)

@@ -13,7 +13,8 @@ import math
 import numba as nb
 import numpy as np
 
-from .exceptions import InvalidParameterError, ShapeError, _float_array, broadcast_parameter, check_vector, real_number
+from .exceptions import InvalidParameterError, ShapeError
+from ._validation import float_array, broadcast_parameter, check_vector, real_number
 
 __all__ = ["Reference", "Sinusoid", "Setpoint", "Circle", "Quintic"]
 
@@ -85,7 +86,7 @@ class Sinusoid(Reference):
     """
 
     def __init__(self, center, amplitude=0.5, frequency=0.3, phase=0.0):
-        center = _float_array("center", center)
+        center = float_array("center", center)
         if center.ndim != 1 or center.size == 0:
             raise ShapeError("center", "(m,) with m ≥ 1", center.shape)
         self.size = center.size
@@ -126,7 +127,7 @@ class Setpoint(Reference):
     """A constant reference: ``yd = value``, ``ẏd = ÿd = 0``."""
 
     def __init__(self, value):
-        value = _float_array("value", value)
+        value = float_array("value", value)
         if value.ndim != 1 or value.size == 0:
             raise ShapeError("value", "(m,) with m ≥ 1", value.shape)
         self.size = value.size
@@ -157,7 +158,7 @@ class Circle(Reference):
     """
 
     def __init__(self, center, radius: float, frequency: float = 0.2, u=None, w=None, phase: float = 0.0):
-        center = _float_array("center", center)
+        center = float_array("center", center)
         if center.ndim != 1 or center.size < 2:
             raise ShapeError("center", "(m,) with m ≥ 2", center.shape)
         self.size = center.size
@@ -209,7 +210,7 @@ class Quintic(Reference):
     """
 
     def __init__(self, start, goal, duration: float, t0: float = 0.0):
-        start = _float_array("start", start)
+        start = float_array("start", start)
         if start.ndim != 1 or start.size == 0:
             raise ShapeError("start", "(m,) with m ≥ 1", start.shape)
         self.size = start.size

@@ -27,23 +27,15 @@ import pinocchio as pin
 
 from . import _integrate as _I
 from .controllers import SAFE_GAIN_STEP, RobustTracking, TrackingController
-from .controllers import _kernel as _K
+from . import _kernel as _K
 from .error_functions import JointSpaceError
-from .exceptions import (
-    InvalidParameterError,
-    PinrobustError,
-    StiffnessWarning,
-    broadcast_parameter,
-    check_vector,
-    count,
-    positive_number,
-)
+from .exceptions import InvalidParameterError, PinrobustError, StiffnessWarning
+from ._validation import broadcast_parameter, check_vector, count, positive_number
 from .guarantee import Guarantee, modal_norm
-from .monitor import RTOL as MONITOR_RTOL
-from .monitor import AssumptionMonitor
+from .uncertainty.monitor import RTOL as MONITOR_RTOL
+from .uncertainty import AssumptionMonitor, TruePlant
 from .references import Reference
 from .robot import Robot
-from .uncertainty_set import TruePlant
 
 __all__ = ["simulate", "SimulationResult", "BOUND_RTOL", "theorem_verdict", "VERDICTS"]
 
@@ -467,10 +459,13 @@ def simulate(
     disturbances = () if disturbance is None else (disturbance,)
     if disturbance is not None and not callable(disturbance):
         raise InvalidParameterError(f"disturbance must be a callable D(t, q, v) -> torque [N·m], got {disturbance!r}")
+    if isinstance(plant, Robot):  # the model itself as the plant
+        plant = TruePlant.exact(plant)
     if isinstance(plant, TruePlant):  # inertias + its own friction/disturbance, to which `disturbance` adds
-        disturbances = (plant.disturbance,) + disturbances
+        if plant.disturbed:
+            disturbances = (plant.disturbance,) + disturbances
         plant = plant.robot
-    elif not isinstance(plant, Robot):
+    else:
         raise InvalidParameterError(
             f"plant must be a pinrobust Robot (e.g. perturb_inertia(...)) or a TruePlant "
             f"(UncertaintySet.sample(...)), got {type(plant).__name__}"
@@ -523,8 +518,7 @@ def simulate(
     mon_rec = np.full((T, 3), np.nan)
     mon = None
     if monitor_every and robust:
-        mon = AssumptionMonitor(robot, plant, controller.phi, controller.uncertainty, disturbance,
-                                q_weights=controller.q_weights)
+        mon = AssumptionMonitor(robot, plant, controller.phi, controller.uncertainty, disturbance)
     euclid = plant.euclidean
     joint = isinstance(controller.error, JointSpaceError) and euclid
     error = controller.error

@@ -7,16 +7,14 @@ from dataclasses import asdict, dataclass
 from typing import Callable, Optional, Sequence
 
 import numpy as np
-import pinocchio as pin
 
 from .controllers import RobustTracking
 from .exceptions import StiffnessWarning
-from .plant import perturb_inertia
 from .references import Sinusoid
 from .robot import Robot
 from .simulation import simulate
 from .tuning import tune_theta
-from .uncertainty import Uncertainty
+from .uncertainty import Uncertainty, perturb_inertia
 
 __all__ = [
     "SampledRow",
@@ -161,16 +159,12 @@ def fair_gains(robot: Robot, reference, unc: Uncertainty, theta: np.ndarray, sig
     All use the poles ``σ ± jω``; the simulation clips every controller's torque to the
     same effort limits.
     """
-    from .tuning import _sample_states, psi_at
+    from .tuning import states_along
 
-    sig = np.full(robot.nv, sigma)
-    om = np.full(robot.nv, omega)
-    model, data = robot.model, robot.create_data()
     psi_max, minv = 0.0, np.zeros(robot.nv)
-    for t, q, v, D, U in _sample_states(robot, reference, sig, om, duration, 100, None, None):
-        M = pin.crba(model, data, q)
-        minv = np.maximum(minv, np.diag(np.linalg.inv(M)))
-        psi_max = max(psi_max, psi_at(unc, M, U, q, v, t))
+    for st in states_along(robot, reference, unc, sigma, omega, "cholesky", duration, 100):
+        minv = np.maximum(minv, np.diag(np.linalg.inv(st.M)))
+        psi_max = max(psi_max, st.psi)
     psi_bar = psi_margin * psi_max
     G = (psi_bar / unc.gamma) ** 2 * minv / (theta**2 * omega**2)
     k = psi_bar / unc.gamma * np.sqrt(minv)
@@ -205,7 +199,7 @@ def controller_comparison(
         One row per cell (``bound_held`` only for the Ha–Gilbert law in continuous mode).
     """
     from .controllers import ComputedTorque, HighGain, PDGravity, SlidingMode
-    from .plant import add_payload
+    from .robot import add_payload
     from .robot import load_robot
 
     rows = []

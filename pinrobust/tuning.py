@@ -19,16 +19,18 @@ from typing import Optional
 import numpy as np
 import pinocchio as pin
 
-from .controllers.robust_tracking import SAFE_GAIN_STEP
+from .controllers.robust_tracking import SAFE_GAIN_STEP, RobustTracking, boundary_layer_gain
+from .phi import as_phi
 from .error_functions import ErrorFunction, JointSpaceError
 from .controllers.base import pole_parameters
-from .exceptions import InvalidParameterError, MassMatrixError, count, positive_number, real_number
+from .exceptions import InvalidParameterError, MassMatrixError
+from ._validation import count, positive_number, real_number
 from .guarantee import beta_h
 from .references import Reference
 from .robot import Robot
 from .uncertainty import Uncertainty
 
-__all__ = ["tune_theta", "ThetaTuning"]
+__all__ = ["tune_theta", "ThetaTuning", "states_along", "LoopState"]
 
 
 @dataclass(frozen=True)
@@ -59,7 +61,7 @@ def tune_theta(
     uncertainty: Uncertainty,
     sigma=-4.0,
     omega=4.0,
-    phi: str = "cholesky",
+    phi="cholesky",
     duration: float = 3.0,
     samples: int = 200,
     c: float = SAFE_GAIN_STEP,
@@ -108,7 +110,8 @@ def tune_theta(
         raise InvalidParameterError(f"uncertainty must be a pinrobust.Uncertainty, got {type(uncertainty).__name__}")
     if not isinstance(reference, Reference):
         raise InvalidParameterError(f"reference must be a pinrobust Reference, got {type(reference).__name__}")
-    if phi not in ("identity", "cholesky"):
+    phi = as_phi(phi)
+    if phi.name not in ("identity", "cholesky"):
         raise InvalidParameterError(f"phi must be 'identity' or 'cholesky', got {phi!r}")
     uncertainty.check_applies(robot, phi)
     m = robot.nv
@@ -116,27 +119,15 @@ def tune_theta(
         raise InvalidParameterError(f"the reference has size {reference.size}, the robot {m} joints")
     sigma, omega = pole_parameters(sigma, omega, m)
     h = 1.0 / control_rate
-    model, data = robot.model, robot.create_data()
     gamma = uncertainty.gamma
-    states = _sample_states(robot, reference, sigma, omega, duration, samples, error, q0)
-    S_list, psis = [], []
-    for t, q, v, D, U in states:
-        M = pin.crba(model, data, q)
-        lam_min = float(np.linalg.eigvalsh(M)[0])
-        if not lam_min > 0:
-            raise MassMatrixError(q, lam_min, "tune_theta")
-        PP = np.linalg.inv(M) if phi == "cholesky" else np.eye(m)
-        psi = psi_at(uncertainty, M, U, q, v, t, phi)
-        S_list.append(D @ PP @ D.T)
-        psis.append(psi * psi_margin)
-    diag_max = np.max([np.diag(S) for S in S_list], axis=0)
+    states = states_along(robot, reference, uncertainty, sigma, omega, phi, duration, samples, error, q0)
+    S_list = [(st.D, phi.gram(st.M)) for st in states]
+    psis = [st.psi * psi_margin for st in states]
+    diag_max = np.max([np.diag(D @ G @ D.T) for D, G in S_list], axis=0)
     shape = np.sqrt(diag_max) / omega if shaped else np.ones(m)
     shape = shape / np.max(shape)
-    d = 1.0 / (shape * omega)  # sqrt of diag(1/(θ_i² ω_i²)) for θ = shape
-    lam = 0.0
-    for S, psi in zip(S_list, psis):
-        sym = d[:, None] * S * d[None, :]
-        lam = max(lam, (psi / gamma) ** 2 * float(np.linalg.eigvalsh(0.5 * (sym + sym.T))[-1]))
+    l_scale = 1.0 / (shape * omega) ** 2  # 1/(θ_i² ω_i²) for θ = shape
+    lam = max(boundary_layer_gain(psi, gamma, D, G, l_scale) for (D, G), psi in zip(S_list, psis))
     # λ_max(G(s·shape)) = lam / s²  →  s = √(lam h / c)
     s = math.sqrt(lam * h / c) if lam > 0 else 1e-3
     theta = s * shape
@@ -151,23 +142,54 @@ def tune_theta(
     )
 
 
-def psi_at(uncertainty: Uncertainty, M: np.ndarray, U: np.ndarray, q, v, t: float, phi: str = "cholesky") -> float:
-    """``ψ = ψ_M(q)|U| + ψ_N`` (3.24) with (3.8), for Φ = I or Cholesky (``‖Φ⁻¹‖ = √λ_max(M̂)``)."""
-    norm_phi_inv = math.sqrt(np.linalg.eigvalsh(M)[-1]) if phi == "cholesky" else 1.0
-    return uncertainty.psi_m_factor * norm_phi_inv * np.linalg.norm(U) + uncertainty.psi_n_bar(q, v, t) / (
-        1.0 - uncertainty.r0
-    )
+@dataclass(frozen=True)
+class LoopState:
+    """A state the loop visits when it tracks well, with what the gain depends on there.
+
+    Attributes:
+        t: Time [s]. q, v: State. M: ``M̂(q)``. D: ``D1E0``. psi: ``ψ`` (3.24) as the law computes it.
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    M: np.ndarray
+    D: np.ndarray
+    psi: float
+
+
+def states_along(robot: Robot, reference: Reference, uncertainty: Uncertainty, sigma, omega, phi, duration: float,
+                 samples: int, error: Optional[ErrorFunction] = None, q0=None) -> list[LoopState]:
+    """``samples`` states along ``reference`` over ``duration`` [s], with ``M̂``, ``D1E0`` and the law's ``ψ``.
+
+    ψ (3.24) comes from a probe of the law itself at each state (θ does not enter ψ), so it
+    is the value the compiled step computes, not a second implementation of it.
+
+    Raises:
+        MassMatrixError: ``M̂`` is not positive definite at a sampled state.
+    """
+    model, data = robot.model, robot.create_data()
+    probe = RobustTracking(robot, sigma, omega, 1.0, uncertainty, phi=phi, error=error)
+    out = []
+    for t, q, v, D, ref in _sample_states(robot, reference, sigma, omega, duration, samples, error, q0):
+        M = pin.crba(model, data, q).copy()
+        lam_min = float(np.linalg.eigvalsh(M)[0])
+        if not lam_min > 0:
+            raise MassMatrixError(q, lam_min, "tune_theta")
+        probe.torque(q, v, *ref, float(t))
+        out.append(LoopState(float(t), q, v, M, D, probe.last.psi))
+    return out
 
 
 def _sample_states(robot, reference, sigma, omega, duration, samples, error, q0):
-    """``(t, q, q̇, D1E0, U)`` at the sample times."""
+    """``(t, q, q̇, D1E0, (yd, ẏd, ÿd))`` at the sample times."""
     times = np.linspace(0.0, duration, samples)
     m = robot.nv
     if error is None or isinstance(error, JointSpaceError):
         out = []
         for t in times:
             yd, yd_dot, yd_ddot = reference(t)
-            out.append((t, robot.q_from_coordinates(yd), yd_dot, -np.eye(m), yd_ddot))
+            out.append((t, robot.q_from_coordinates(yd), yd_dot, -np.eye(m), (yd, yd_dot, yd_ddot)))
         return out
     from .controllers import ComputedTorque
     from .simulation import simulate
@@ -184,8 +206,5 @@ def _sample_states(robot, reference, sigma, omega, duration, samples, error, q0)
         t, q, v = res.t[k], res.q[k], res.v[k]
         yd, yd_dot, yd_ddot = reference(t)
         error.evaluate(q, v, yd, yd_dot, yd_ddot)
-        D = error.jacobian.copy()
-        HT = -(sigma**2 + omega**2) * error.e + 2 * sigma * error.e_dot
-        U = np.linalg.solve(D, HT - error.g)
-        out.append((t, q, v, D, U))
+        out.append((t, q, v, error.jacobian.copy(), (yd, yd_dot, yd_ddot)))
     return out

@@ -119,8 +119,8 @@ def test_identity_phi_gets_bounds_estimated_for_identity(capsys):
     args = cli.build_parser().parse_args(["simulate", "--phi", "identity", "--scale", "0.95", "1.05"])
     built = cli.build_simulation(args)
     unc = built["uncertainty"]
-    assert unc.phi == "identity" and not unc.proven and "ESTIMATED" in unc.description
-    assert built["law"].phi == "identity"
+    assert unc.phi.name == "identity" and not unc.proven and "ESTIMATED" in unc.description
+    assert built["law"].phi.name == "identity"
     assert cli.main(["tune", "--phi", "identity", "--scale", "0.95", "1.05", "--rate", "1000"]) == 0
     assert "phi = identity" in capsys.readouterr().out
 

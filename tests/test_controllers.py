@@ -114,7 +114,7 @@ def test_torque_output_is_owned_by_the_caller(ur5, rng):
         (dict(theta=0.0), "theta must be > 0"),
         (dict(theta=[0.1, 0.1]), r"theta has shape \(2,\), expected \(\) or \(6,\)"),
         (dict(sigma=np.nan), "sigma must be finite"),
-        (dict(phi="qr"), "phi must be one of"),
+        (dict(phi="qr"), r"phi must be a pinrobust.phi.Phi or one of \('identity', 'cholesky', 'actuator'\), got 'qr'"),
         (dict(phi_norm="frobenius"), "phi_norm must be one of"),
         (dict(uncertainty=None), "uncertainty is required"),
         (dict(uncertainty=0.3), "uncertainty must be a pinrobust.Uncertainty"),

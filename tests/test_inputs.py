@@ -4,6 +4,7 @@ was expected (type *and* message checked), and finite inputs never give a non-fi
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import pinrobust as pr
@@ -50,7 +51,7 @@ def test_unphysical_inertias_are_refused_at_load(tmp_path, name, old, new, count
 def test_negative_mass_in_a_model_is_refused(ur5):
     """Models built in Python (not from a URDF) get the same check, on the Pinocchio inertias."""
     model = ur5.model.copy()
-    model.inertias[2] = pr.plant.pin.Inertia(-1.0, np.zeros(3), np.eye(3) * 1e-3)
+    model.inertias[2] = pin.Inertia(-1.0, np.zeros(3), np.eye(3) * 1e-3)
     with pytest.raises(pr.InertiaError, match=r"bodies with a negative or non-finite mass .*shoulder_lift_joint \(mass -1.0 kg"):
         pr.robot.check_inertias(model, "edited")
 
@@ -71,7 +72,7 @@ def test_mass_matrix_error_carries_q(ur5):
     """A model made singular after loading (a user's own edit) fails with q, in the law and the ψ̄_N bound."""
     broken = ur5.copy()
     for j in range(1, broken.model.njoints):
-        broken.model.inertias[j] = pr.plant.pin.Inertia.Zero()
+        broken.model.inertias[j] = pin.Inertia.Zero()
     unc = pr.Uncertainty.from_scaling(broken, (0.9, 1.1))
     law = pr.RobustTracking(broken, -4, 4, 0.5, unc)
     q = np.array(ur5.q0)

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pinrobust.controllers import _kernel as K
+from pinrobust import _kernel as K
 
 
 def lam(A, warm=0.0):

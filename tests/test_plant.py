@@ -53,11 +53,11 @@ def test_per_body_factors_and_mapping(ur5):
 @pytest.mark.parametrize(
     "scale, error, message",
     [
-        ((1.2, 0.8), pr.InvalidParameterError, r"must satisfy 0 < lo ≤ hi"),
-        ((0.0, 1.2), pr.InvalidParameterError, r"must satisfy 0 < lo ≤ hi"),
+        ((1.2, 0.8), pr.InvalidParameterError, r"scale = \(1.2, 0.8\): expected \(lo, hi\) with 0 < lo ≤ hi"),
+        ((0.0, 1.2), pr.InvalidParameterError, r"scale = \(0.0, 1.2\): expected \(lo, hi\) with 0 < lo ≤ hi"),
         ([1.0, 1.0], pr.ShapeError, r"scale has shape \(2,\)"),
         (-1.0, pr.InvalidParameterError, r"must be finite and > 0"),
-        ({"no_such_body": 1.1}, pr.JointNotFoundError, r"joint 'no_such_body' is not in the model"),
+        ({"no_such_body": 1.1}, pr.exceptions.BodyNotFoundError, r"body 'no_such_body' is not in the model"),
     ],
 )
 def test_bad_scales(ur5, scale, error, message):

@@ -7,7 +7,7 @@ import pinocchio as pin
 import pytest
 
 import pinrobust as pr
-from pinrobust.monitor import AssumptionMonitor
+from pinrobust.uncertainty import AssumptionMonitor
 
 
 @pytest.mark.parametrize(
@@ -15,7 +15,7 @@ from pinrobust.monitor import AssumptionMonitor
     [
         (0.5, 1.0, r"r0 = 0.5 is outside \[0, 0.5\): Theorem 2.1 needs"),
         (0.7, 1.0, r"r0 = 0.7 is outside \[0, 0.5\)"),
-        (-0.1, 1.0, r"r0 = -0.1 is outside \[0, 0.5\)"),
+        (-0.1, 1.0, r"r0 must be ≥ 0 \(a bound on a norm\), got -0.1"),
         (float("nan"), 1.0, r"r0 must be a finite number"),
         (0.2, -1.0, r"psi_n must be a finite bound ≥ 0 or a callable"),
         (0.2, "big", r"psi_n must be a finite bound ≥ 0 or a callable"),
@@ -42,7 +42,7 @@ def test_callable_psi_returning_garbage_is_caught():
 def test_bounds_derived_for_one_phi_are_refused_by_another(ur5):
     # r0 and ψ̄_N are norms in Φ's coordinates: proven for Φ = Cholesky, they say nothing about Φ = I
     proven = pr.Uncertainty.from_scaling(ur5, (0.8, 1.2))
-    assert proven.phi == "cholesky"
+    assert proven.phi == pr.phi.Cholesky() and proven.phi.name == "cholesky"
     pr.RobustTracking(ur5, uncertainty=proven, phi="cholesky")  # accepted
     for phi, extra in (("identity", {}), ("actuator", {"q_weights": 10.0})):
         with pytest.raises(pr.InvalidParameterError, match=rf"derived for Φ = cholesky .* controller uses phi='{phi}'"):
@@ -70,7 +70,7 @@ def test_actuator_bounds_are_tied_to_their_weights(ur5):
     mismatch = r"derived for Φ = M̂⁻¹Q with Q = diag\[10.0, .*q_weights are \[20.0"
     with pytest.raises(pr.InvalidParameterError, match=mismatch):
         pr.RobustTracking(ur5, uncertainty=unc, phi="actuator", q_weights=20.0)
-    with pytest.raises(pr.InvalidParameterError, match=r"phi must be one of .* or None \(any Φ\), got 'whitened'"):
+    with pytest.raises(pr.InvalidParameterError, match=r"phi must be a pinrobust.phi.Phi or one of .*, got 'whitened'"):
         pr.Uncertainty(0.2, 1.0, phi="whitened")
 
 
@@ -95,7 +95,7 @@ def test_from_scaling_r0_and_refusals(ur5):
         pr.Uncertainty.from_scaling(ur5, (0.4, 1.2))
     with pytest.raises(pr.InvalidParameterError, match=r"proves r0 for phi='cholesky' only"):
         pr.Uncertainty.from_scaling(ur5, (0.9, 1.1), phi="identity")
-    with pytest.raises(pr.InvalidParameterError, match=r"expected \(lo, hi\) with 0 < lo ≤ 1 ≤ hi"):
+    with pytest.raises(pr.InvalidParameterError, match=r"scale range \(1.1, 1.3\) must contain 1: the nominal model has to lie inside the set"):
         pr.Uncertainty.from_scaling(ur5, (1.1, 1.3))
 
 

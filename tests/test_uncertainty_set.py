@@ -8,7 +8,7 @@ import pytest
 
 import pinrobust as pr
 from pinrobust.campaign import CampaignSpec, plant_seeds, run_campaign
-from pinrobust.monitor import AssumptionMonitor
+from pinrobust.uncertainty import AssumptionMonitor
 
 SIGMA, OMEGA = -4.0, 4.0
 
@@ -108,10 +108,10 @@ def test_estimated_bounds_are_labelled(ur5):
 
 def test_bounds_say_which_phi_they_are_for(ur5):
     uset = pr.UncertaintySet(ur5, mass=(0.9, 1.1), inertia=(0.9, 1.1))
-    assert uset.bounds().phi == "cholesky" and uset.bounds(phi="identity", samples=10).phi == "identity"
+    assert uset.bounds().phi.name == "cholesky" and uset.bounds(phi="identity", samples=10).phi.name == "identity"
     with pytest.raises(pr.InvalidParameterError, match=r"phi='actuator' .* needs q_weights: the diagonal of Q"):
         uset.bounds(phi="actuator")
-    with pytest.raises(pr.InvalidParameterError, match=r"phi must be one of \('identity', 'cholesky', 'actuator'\)"):
+    with pytest.raises(pr.InvalidParameterError, match=r"phi must be a pinrobust.phi.Phi or one of \('identity', 'cholesky', 'actuator'\)"):
         uset.bounds(phi="chol")
     with pytest.raises(pr.InvalidParameterError, match=r"derived for Φ = cholesky"):
         pr.RobustTracking(ur5, uncertainty=uset.bounds(), phi="identity")
@@ -210,7 +210,7 @@ def test_urdf_friction_is_simulated_only_when_asked_and_must_be_declared(robots)
     friction = pr.urdf_friction(robot)
     assert np.all(friction.viscous == 1.0) and np.all(friction.coulomb == 1.0)
     v = np.linspace(-1, 1, robot.nv)
-    np.testing.assert_allclose(friction(0.0, robot.q0, v), v + np.tanh(v / pr.uncertainty_set.COULOMB_SMOOTHING))
+    np.testing.assert_allclose(friction(0.0, robot.q0, v), v + np.tanh(v / pr.uncertainty.COULOMB_SMOOTHING))
     ref = pr.Sinusoid(np.array(robot.q0), 0.3, 0.3)
     q0 = np.array(robot.q0) + 0.05
     kw = dict(q0=q0, duration=1.0, dt=2e-4, monitor_every=10, record_terms=False, warn=False)

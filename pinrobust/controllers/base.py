@@ -15,19 +15,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..error_functions import ErrorFunction, JointSpaceError
-from ..exceptions import (
-    InvalidParameterError,
-    MassMatrixError,
-    NonFiniteError,
-    PinrobustError,
-    ShapeError,
-    SingularErrorJacobianError,
-    broadcast_parameter,
-    positive_parameter,
-    real_number,
-)
+from ..exceptions import InvalidParameterError, MassMatrixError, NonFiniteError, PinrobustError, ShapeError, SingularErrorJacobianError
+from .._validation import broadcast_parameter, positive_parameter, real_number
 from ..robot import Robot
-from . import _kernel as K
+from .. import _kernel as K
 
 __all__ = ["Controller", "TrackingController", "StepTerms"]
 

@@ -13,7 +13,7 @@ from typing import Optional
 import numpy as np
 
 from ..error_functions import ErrorFunction
-from ..exceptions import positive_parameter
+from .._validation import positive_parameter
 from ..robot import Robot
 from .base import DEFAULT_COND_LIMIT, TrackingController
 

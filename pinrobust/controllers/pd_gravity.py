@@ -14,7 +14,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..error_functions import JointSpaceError
-from ..exceptions import InvalidParameterError, broadcast_parameter
+from ..exceptions import InvalidParameterError
+from .._validation import broadcast_parameter
 from ..robot import Robot
 from .base import TrackingController
 

@@ -29,6 +29,8 @@ Pinocchio call (tests compare it with the general form of Section 2):
   base) and folds K2 into the RNEA acceleration: ``u = rnea(q, q̇, U − (γ⁻¹ψ)² M̂⁻¹x / max(1, |W|))``.
 * ``Φ = M̂⁻¹ Q`` (Remark 3.4, ``phi="actuator"``): ``K2 = −γ⁻¹ψ Q η(W)``.
 
+Each Φ is an object of :mod:`pinrobust.phi` (it knows its norms and its kernel path).
+
 This class validates the parameters and holds the law's constants; the
 arithmetic of one step, line by line with the same equation numbers, is
 ``_law`` in :mod:`pinrobust.controllers._kernel` (one compiled call), and the
@@ -45,13 +47,15 @@ import numpy as np
 import pinocchio as pin
 
 from ..error_functions import ErrorFunction
-from ..exceptions import InvalidParameterError, StiffnessWarning, positive_parameter
+from .._validation import positive_parameter
+from ..exceptions import InvalidParameterError, StiffnessWarning
+from ..phi import Phi, as_phi
 from ..robot import Robot
-from ..uncertainty import PHIS, Uncertainty, actuator_weights
-from . import _kernel as K
+from ..uncertainty import Uncertainty
+from .. import _kernel as K
 from .base import DEFAULT_COND_LIMIT, TrackingController
 
-__all__ = ["RobustTracking", "SAFE_GAIN_STEP"]
+__all__ = ["RobustTracking", "SAFE_GAIN_STEP", "boundary_layer_gain"]
 
 logger = logging.getLogger(__name__)
 
@@ -62,10 +66,28 @@ logger = logging.getLogger(__name__)
 #: ``M̂`` between samples.
 SAFE_GAIN_STEP = 0.5
 
-_PHI_NORMS = ("exact", "gershgorin")
-
 #: Admissible ``θ_i`` (units of e): the gain ∝ 1/θ² must stay finite in float64.
 THETA_RANGE = (1e-9, 1e9)
+
+
+def boundary_layer_gain(psi: float, gamma: float, D: np.ndarray, gram: np.ndarray, l_scale: np.ndarray) -> float:
+    """``λ_max(G)`` [1/s] of the law inside the boundary layer (spec §8): the one gain formula.
+
+    ``G = (ψ/γ)² D1E0 Φ Φᵀ D1E0ᵀ diag(1/(θ_i² ω_i²))``; ``s = ė − σe`` decays at this
+    rate inside ``|W| ≤ 1``. ``G`` is similar to the symmetric ``d S d`` with
+    ``S = D1E0 ΦΦᵀ D1E0ᵀ`` and ``d = √l_scale``, whose largest eigenvalue is taken.
+
+    Args:
+        psi: ``ψ`` (3.24).
+        gamma: ``γ`` (3.8).
+        D: ``D1E0`` (m × n).
+        gram: ``Φ Φᵀ`` (n × n).
+        l_scale: ``1/(θ_i² ω_i²)`` per component.
+    """
+    S = D @ gram @ D.T
+    d = np.sqrt(l_scale)
+    sym = d[:, None] * S * d[None, :]
+    return float((psi / gamma) ** 2 * np.linalg.eigvalsh(0.5 * (sym + sym.T))[-1])
 
 
 class RobustTracking(TrackingController):
@@ -80,15 +102,16 @@ class RobustTracking(TrackingController):
             ``δ_H = max θ_i (γ/(4β_H))^½`` and the boundary-layer gain ∝ 1/θ².
         uncertainty: Declared bounds ``r0``, ``ψ̄_N`` (spec §5); bounds derived for
             another Φ or robot (``uncertainty.phi``, ``.joints``) are refused.
-        phi: ``"identity"`` (Φ = I), ``"cholesky"`` (Φ = L⁻ᵀ, M̂ = L Lᵀ, spec §6) or
-            ``"actuator"`` (Φ = M̂⁻¹Q, Remark 3.4: ``|K2_i| ≤ γ⁻¹ψ Q_i``).
+        phi: A :class:`~pinrobust.phi.Phi`, or its name: ``"identity"`` (Φ = I),
+            ``"cholesky"`` (Φ = L⁻ᵀ, M̂ = L Lᵀ, spec §6) or ``"actuator"`` (Φ = M̂⁻¹Q,
+            Remark 3.4: ``|K2_i| ≤ γ⁻¹ψ Q_i``).
         error: Tracking-error function (default joint space).
-        phi_norm: How ``‖Φ(q)⁻¹‖`` in ``ψ_M`` is evaluated for Φ = Cholesky:
+        phi_norm: With ``phi="cholesky"``, how ``‖Φ(q)⁻¹‖`` in ``ψ_M`` is evaluated:
             ``"exact"`` (``√λ_max(M̂)``, the default, reproducible) or
             ``"gershgorin"`` (``√(max_i Σ_j |M̂_ij|)``, a cheaper upper bound that
             gives a larger, still valid ψ).
         cond_limit: Largest ``κ₂(D1E0)`` a step accepts (general error functions).
-        q_weights: Diagonal of ``Q`` [N·m] for ``phi="actuator"``. Choose
+        q_weights: Diagonal of ``Q`` [N·m] with ``phi="actuator"`` (see :class:`~pinrobust.phi.Actuator`). Choose
             ``Q_i = τ_i / (γ⁻¹ ψ_max)`` with ``τ_i`` the torque joint ``i`` can spare
             beyond ``K1`` (its effort limit minus the largest computed torque along
             the motion) and ``ψ_max`` the largest ψ expected: then ``|K2_i| ≤ τ_i``.
@@ -106,24 +129,22 @@ class RobustTracking(TrackingController):
         omega=4.0,
         theta=0.05,
         uncertainty: Optional[Uncertainty] = None,
-        phi: str = "cholesky",
+        phi="cholesky",
         error: Optional[ErrorFunction] = None,
-        phi_norm: str = "exact",
+        phi_norm: Optional[str] = None,
         cond_limit: float = DEFAULT_COND_LIMIT,
         q_weights=None,
     ):
-        if phi not in PHIS:
-            raise InvalidParameterError(f"phi must be one of {PHIS}, got {phi!r}")
-        if phi_norm not in _PHI_NORMS:
-            raise InvalidParameterError(f"phi_norm must be one of {_PHI_NORMS}, got {phi_norm!r}")
-        self._law = {"identity": K.LAW_IDENTITY, "cholesky": K.LAW_CHOLESKY, "actuator": K.LAW_ACTUATOR}[phi]
+        if phi_norm is not None and not (isinstance(phi, str) and phi == "cholesky"):
+            raise InvalidParameterError(
+                f"phi_norm is only used with phi='cholesky' (or pass pinrobust.phi.Cholesky(norm=...)), "
+                f"got phi={phi!r}"
+            )
         super().__init__(robot, sigma, omega, error, cond_limit)
-        self.q_weights = None
-        if phi == "actuator":
-            self.q_weights = actuator_weights(q_weights, self.nv)
-            self._work[K.R_QACT] = self.q_weights
-        elif q_weights is not None:
-            raise InvalidParameterError("q_weights is only used with phi='actuator'")
+        self.phi: Phi = as_phi(phi, q_weights, norm=phi_norm).sized(self.nv)
+        self._law = self._sc[K.S_LAW] = self.phi.law
+        if self.phi.name == "actuator":
+            self._work[K.R_QACT] = self.phi.q_weights
         self.theta = positive_parameter("theta", theta, self.m, "scaling of the modal basis P_H, Remark 2.11")
         if np.any(self.theta < THETA_RANGE[0]) or np.any(self.theta > THETA_RANGE[1]):
             raise InvalidParameterError(
@@ -139,10 +160,8 @@ class RobustTracking(TrackingController):
             raise InvalidParameterError(
                 f"uncertainty must be a pinrobust.Uncertainty, got {type(uncertainty).__name__}"
             )
-        uncertainty.check_applies(robot, phi, self.q_weights)
+        uncertainty.check_applies(robot, self.phi)
         self.uncertainty = uncertainty
-        self.phi = phi
-        self.phi_norm = phi_norm
         self.gamma = uncertainty.gamma
         self._inv_gamma = 1.0 / self.gamma
         inv_1mr0 = 1.0 / (1.0 - uncertainty.r0)
@@ -152,7 +171,7 @@ class RobustTracking(TrackingController):
         sc = self._sc
         sc[K.S_PSI_M] = uncertainty.psi_m_factor  # ψ_M = r0‖Φ⁻¹‖/(1 − r0)   (3.8)
         sc[K.S_INV_GAMMA] = self._inv_gamma  # γ = (1 − 2r0)/(1 − r0)    (3.8)
-        sc[K.S_PHI_NORM] = 0.0 if phi_norm == "exact" else 1.0
+        sc[K.S_PHI_NORM] = 1.0 if getattr(self.phi, "norm", "exact") == "gershgorin" else 0.0
         if uncertainty.state_dependent:
             # ψ_N = ψ̄_N(q, q̇, t)/(1 − r0), evaluated every step          (3.8)
             self._psi_callable = lambda q, v, t: uncertainty.psi_n_bar(q, v, t) * inv_1mr0
@@ -160,45 +179,36 @@ class RobustTracking(TrackingController):
             sc[K.S_PSI_N] = uncertainty.psi_n_bar(None, None, 0.0) * inv_1mr0
         self._select_mode()
 
-    # -- diagnostics ----------------------------------------------------------------
-    def _phi_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Φ(q) as a dense matrix (I, or L⁻ᵀ with the dense lower Cholesky factor)."""
-        if self.phi == "identity":
-            return np.eye(self.nv)
-        M = pin.crba(self._model, self._data_diag, q)
-        if self.phi == "actuator":
-            return np.linalg.solve(M, np.diag(self.q_weights))
-        Lc = np.linalg.cholesky(M)
-        return np.linalg.inv(Lc).T
+    @property
+    def q_weights(self) -> Optional[np.ndarray]:
+        """Diagonal of ``Q`` [N·m] with Φ = M̂⁻¹Q (Remark 3.4), else None."""
+        return getattr(self.phi, "q_weights", None)
 
+    @property
+    def phi_norm(self) -> str:
+        """How ``‖Φ⁻¹‖`` is evaluated with Φ = Cholesky (``"exact"`` or ``"gershgorin"``)."""
+        return getattr(self.phi, "norm", "exact")
+
+    # -- diagnostics ----------------------------------------------------------------
     def _w_vector(self) -> np.ndarray:
         last = self._last
         x = self._work[K.R_X]  # D1E0ᵀ L of the last step
-        return self._inv_gamma * last.psi * (self._phi_matrix(last.q).T @ x)
+        M = pin.crba(self._model, self._data_diag, last.q)
+        return self._inv_gamma * last.psi * (self.phi.matrix(M).T @ x)
 
     def boundary_layer_gain(self, q: Optional[np.ndarray] = None, psi: Optional[float] = None) -> float:
         """``λ_max(G)`` [1/s] of the linear law inside the boundary layer (spec §8).
 
-        ``G = (ψ/γ)² D1E0 Φ Φᵀ D1E0ᵀ diag(1/(θ_i² ω_i²))``; ``s = ė − σe`` decays
-        at this rate inside ``|W| ≤ 1``. Evaluated at ``q`` and ``ψ`` (default: the
-        last step's). A loop of step or period ``h`` resolves it when
-        ``gain · h ≤`` :data:`SAFE_GAIN_STEP`.
+        :func:`boundary_layer_gain` at ``q`` and ``ψ`` (default: the last step's). A
+        loop of step or period ``h`` resolves it when ``gain · h ≤`` :data:`SAFE_GAIN_STEP`.
         """
         last = self._last
         q = last.q if q is None else q
         psi = last.psi if psi is None else psi
         D = -np.eye(self.nv) if self.error.minus_identity else self._D
-        if self.phi == "identity":
-            PP = np.eye(self.nv)
-        elif self.phi == "actuator":
-            Phi = self._phi_matrix(q)
-            PP = Phi @ Phi.T
-        else:
-            PP = np.linalg.inv(pin.crba(self._model, self._data_diag, q))
-        S = D @ PP @ D.T
-        d = np.sqrt(self._l_scale)
-        sym = d[:, None] * S * d[None, :]
-        return float((psi * self._inv_gamma) ** 2 * np.linalg.eigvalsh(0.5 * (sym + sym.T))[-1])
+        gram = self.phi.gram(pin.crba(self._model, self._data_diag, q)) if self.phi.needs_mass_matrix \
+            else np.eye(self.nv)
+        return boundary_layer_gain(psi, self.gamma, D, gram, self._l_scale)
 
     def check_period(self, h: float, q: Optional[np.ndarray] = None, psi: Optional[float] = None) -> float:
         """Return ``gain · h`` and warn with :class:`StiffnessWarning` when it exceeds the safe limit.
@@ -219,6 +229,6 @@ class RobustTracking(TrackingController):
 
     def __repr__(self) -> str:
         return (
-            f"RobustTracking({self.robot.name!r}, phi={self.phi!r}, r0={self.uncertainty.r0}, "
+            f"RobustTracking({self.robot.name!r}, phi={self.phi.name!r}, r0={self.uncertainty.r0}, "
             f"sigma={self.sigma.tolist()}, omega={self.omega.tolist()}, theta={self.theta.tolist()})"
         )

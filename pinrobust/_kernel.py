@@ -16,7 +16,7 @@ import math
 import numba as nb
 import numpy as np
 
-from ..error_functions._kinematics import frame_error_flat
+from .error_functions._kinematics import frame_error_flat
 
 # -- workspace rows -------------------------------------------------------------
 R_SIGMA = 0  # σ_i

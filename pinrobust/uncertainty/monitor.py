@@ -17,9 +17,11 @@ from typing import Callable, Optional
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import MassMatrixError
-from .robot import Robot
-from .uncertainty import Uncertainty
+from ..exceptions import MassMatrixError
+from ..phi import as_phi
+from ..robot import Robot
+from .bounds import Uncertainty
+from .true_plant import TruePlant
 
 __all__ = ["AssumptionMonitor", "AssumptionSample"]
 
@@ -49,30 +51,35 @@ class AssumptionMonitor:
 
     Args:
         nominal: The controller's model.
-        plant: The true robot (same kinematics).
-        phi: ``"identity"``, ``"cholesky"`` or ``"actuator"``, as in the controller.
+        plant: The true plant (same kinematics): a :class:`~pinrobust.uncertainty.TruePlant`
+            (its friction and disturbance count in ``ΔN``) or a bare :class:`~pinrobust.Robot`.
+        phi: The controller's Φ (a :class:`~pinrobust.phi.Phi` or its name).
         uncertainty: The declared bounds (refused when derived for another Φ or robot).
-        q_weights: Diagonal of ``Q`` [N·m] for ``phi="actuator"``.
-        disturbance: Optional ``D(t, q, v)`` [N·m] acting on the plant
-            (``M q̈ + N + D = u``).
+        disturbance: An extra ``D(t, q, v)`` [N·m] acting on the plant
+            (``M q̈ + N + D = u``), added to the plant's own.
+        q_weights: Diagonal of ``Q`` [N·m] with ``phi="actuator"``.
     """
 
     def __init__(
         self,
         nominal: Robot,
-        plant: Robot,
-        phi: str,
+        plant,
+        phi,
         uncertainty: Uncertainty,
         disturbance: Optional[Callable[[float, np.ndarray, np.ndarray], np.ndarray]] = None,
         q_weights: Optional[np.ndarray] = None,
     ):
-        uncertainty.check_applies(nominal, phi, q_weights)
+        self.phi = as_phi(phi, q_weights).sized(nominal.nv)
+        uncertainty.check_applies(nominal, self.phi)
+        parts = [] if disturbance is None else [disturbance]
+        if isinstance(plant, TruePlant):
+            if plant.disturbed:
+                parts.insert(0, plant.disturbance)
+            plant = plant.robot
         self._nom, self._nom_data = nominal.model, nominal.create_data()
         self._true, self._true_data = plant.model, plant.create_data()
-        self.phi = phi
         self.uncertainty = uncertainty
-        self.disturbance = disturbance
-        self.q_weights = None if q_weights is None else np.asarray(q_weights, dtype=float)
+        self._parts = tuple(parts)
 
     def sample(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> AssumptionSample:
         """Actual and declared bounds at state ``(q, v)`` and time ``t`` [s].
@@ -80,32 +87,14 @@ class AssumptionMonitor:
         Raises:
             MassMatrixError: ``M̂(q)`` is not positive definite (no Φ exists there).
         """
-        try:
-            return self._sample(q, v, t)
-        except np.linalg.LinAlgError as err:
-            Mh = pin.crba(self._nom, self._nom_data, q)
-            raise MassMatrixError(q, float(np.linalg.eigvalsh(Mh)[0]), "the assumption monitor") from err
-
-    def _sample(self, q: np.ndarray, v: np.ndarray, t: float) -> AssumptionSample:
         Mh = pin.crba(self._nom, self._nom_data, q).copy()
         Nh = pin.nonLinearEffects(self._nom, self._nom_data, q, v).copy()
-        M = pin.crba(self._true, self._true_data, q)
-        N = pin.nonLinearEffects(self._true, self._true_data, q, v)
-        dM = M - Mh
-        dN = N - Nh
-        if self.disturbance is not None:
-            dN = dN + np.asarray(self.disturbance(t, q, v), dtype=float)
-        if self.phi == "actuator":  # Φ = M̂⁻¹Q: Φ⁻¹M̂⁻¹ΔMΦ = Q⁻¹ΔM M̂⁻¹Q, Φ⁻¹M̂⁻¹ΔN = Q⁻¹ΔN
-            Qd = self.q_weights
-            r = float(np.linalg.norm((dM @ np.linalg.solve(Mh, np.diag(Qd))) / Qd[:, None], 2))
-            psi = float(np.linalg.norm(dN / Qd))
-        elif self.phi == "cholesky":
-            L = np.linalg.cholesky(Mh)
-            X = np.linalg.solve(L, dM)
-            S = np.linalg.solve(L, X.T)  # L⁻¹ ΔM L⁻ᵀ (ΔM symmetric)
-            r = float(np.max(np.abs(np.linalg.eigvalsh(0.5 * (S + S.T)))))
-            psi = float(np.linalg.norm(np.linalg.solve(L, dN)))
-        else:
-            r = float(np.linalg.norm(np.linalg.solve(Mh, dM), 2))
-            psi = float(np.linalg.norm(np.linalg.solve(Mh, dN)))
+        dM = pin.crba(self._true, self._true_data, q) - Mh
+        dN = pin.nonLinearEffects(self._true, self._true_data, q, v) - Nh
+        for d in self._parts:
+            dN = dN + np.asarray(d(t, q, v), dtype=float)
+        try:
+            r, psi = self.phi.whiten(Mh, dM, dN)
+        except np.linalg.LinAlgError as err:
+            raise MassMatrixError(q, float(np.linalg.eigvalsh(Mh)[0]), "the assumption monitor") from err
         return AssumptionSample(r, self.uncertainty.r0, psi, self.uncertainty.psi_n_bar(q, v, t))

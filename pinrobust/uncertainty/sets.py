@@ -11,10 +11,10 @@ An :class:`UncertaintySet` says how wrong the nominal model may be:
   model has none),
 * a bound ``|D_ext(t)| ≤ d`` [N·m] on an external disturbance torque.
 
-:meth:`UncertaintySet.sample` draws true plants (seeded); :meth:`UncertaintySet.bounds`
-gives the declared ``r0`` and ``ψ̄_N(q, q̇)`` (spec §5), **proven** when the body
-part is a pure scaling (mass and inertia ranges equal, no offset; spec §6) and
-**estimated** (sampled, with a margin, and labelled so) otherwise.
+:meth:`UncertaintySet.sample` draws true plants (seeded; the package's only
+sampler); :meth:`UncertaintySet.bounds` gives the declared ``r0`` and
+``ψ̄_N(q, q̇)`` (spec §5), **proven** when the body part is a pure scaling (no
+offset; spec §6) and **estimated** (sampled, with a margin, and labelled so) otherwise.
 """
 
 from __future__ import annotations
@@ -23,143 +23,20 @@ import math
 from dataclasses import dataclass
 from typing import Optional
 
-import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .controllers._kernel import lambda_max
-from .exceptions import InvalidParameterError, _float_array, count, real_number, seed_value
-from .plant import inertia_components
-from .robot import Robot
-from .uncertainty import PHIS, ScalingPsiBound, Uncertainty, actuator_weights
+from .._validation import count, real_number, scale_range, seed_value
+from ..exceptions import InvalidParameterError
+from ..guarantee import delta_h
+from ..phi import Phi, as_phi
+from ..robot import Robot
+from .bounds import Uncertainty, check_r0
+from .monitor import AssumptionMonitor
+from .psi_bounds import ScalingPsiBound, SetPsiBound
+from .true_plant import TruePlant, scaled_model
 
-__all__ = ["UncertaintySet", "TruePlant", "JointFriction", "urdf_friction", "COULOMB_SMOOTHING"]
-
-#: Coulomb friction is ``f_c tanh(q̇ / COULOMB_SMOOTHING)`` [rad/s]: bounded by ``f_c``
-#: like ``f_c sign(q̇)``, and smooth enough for a fixed-step RK4.
-COULOMB_SMOOTHING = 1e-3
-
-
-@dataclass(frozen=True, eq=False)
-class JointFriction:
-    """Joint friction as a disturbance ``D(t, q, q̇) = F_v q̇ + F_c tanh(q̇ / COULOMB_SMOOTHING)`` [N·m].
-
-    Args:
-        viscous: Per-joint viscous coefficients ``F_v`` [N·m·s/rad].
-        coulomb: Per-joint Coulomb levels ``F_c`` [N·m].
-
-    ``|D_i| ≤ F_v,i |q̇_i| + F_c,i``. Picklable, so campaigns can send it to workers.
-    """
-
-    viscous: np.ndarray
-    coulomb: np.ndarray
-
-    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return friction_torque(self.viscous, self.coulomb, v)
-
-
-def friction_torque(viscous: np.ndarray, coulomb: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """``F_v q̇ + F_c tanh(q̇ / COULOMB_SMOOTHING)`` [N·m]: the one friction model of the package."""
-    return viscous * v + coulomb * np.tanh(v / COULOMB_SMOOTHING)
-
-
-def urdf_friction(robot: Robot) -> JointFriction:
-    """The joint ``damping`` and ``friction`` a URDF declares, as a disturbance for :func:`pinrobust.simulate`.
-
-    Pinocchio's rigid-body algorithms (CRBA, RNEA, ABA) ignore these URDF fields, so
-    the models and the simulator do too unless this is passed as ``disturbance=``.
-    A controller then needs them in its declared ``ψ̄_N`` (e.g.
-    ``UncertaintySet(viscous=(0, max damping), coulomb=(0, max friction))``), or the
-    assumption monitor reports them as undeclared.
-    """
-    model = robot.model
-    return JointFriction(np.array(model.damping, dtype=float), np.array(model.friction, dtype=float))
-
-
-def _range(name: str, value, allow_zero: bool = False) -> tuple[float, float]:
-    arr = _float_array(name, value)
-    if arr.shape != (2,):
-        raise InvalidParameterError(f"{name} = {value!r}: expected a range (lo, hi) of two numbers")
-    lo, hi = (float(x) for x in arr)
-    ok = (0.0 <= lo if allow_zero else 0.0 < lo) and lo <= hi and math.isfinite(hi)
-    if not ok:
-        raise InvalidParameterError(f"{name} = {value!r}: expected (lo, hi) with {'0 ≤' if allow_zero else '0 <'} lo ≤ hi")
-    return lo, hi
-
-
-class SetPsiBound:
-    """``ψ̄_N(q, q̇) = ψ_inertial(q, q̇) + ‖L⁻¹‖ (|F_v,max ⊙ |q̇| + F_c,max| + d)`` (Φ = Cholesky).
-
-    A picklable callable (campaigns send it to worker processes).
-    """
-
-    def __init__(self, robot: Robot, mass, payload, viscous_max: float, coulomb_max: float, disturbance: float,
-                 inertia=None):
-        self.inertial = ScalingPsiBound(robot, mass, payload, inertia_scale=inertia)
-        self.model = robot.model
-        self.fv, self.fc, self.d = float(viscous_max), float(coulomb_max), float(disturbance)
-        n = robot.nv
-        self._scratch = np.zeros((2 * n + 4, n))
-
-    def __getstate__(self):
-        return {k: v for k, v in self.__dict__.items() if k != "_data"}
-
-    def __call__(self, q, v, t: float = 0.0) -> float:
-        if not (self.fv or self.fc or self.d):
-            return self.inertial(q, v, t)
-        if not hasattr(self, "_data"):
-            self._data = self.model.createData()
-        M = pin.crba(self.model, self._data, q)  # one CRBA for both terms
-        inertial = self.inertial.at_mass_matrix(q, v, M)  # raises MassMatrixError when M̂ is not PD
-        return inertial + _friction_term(M, v, self.fv, self.fc, self.d, self._scratch)
-
-
-@nb.njit(cache=True)
-def _friction_term(M, v, fv, fc, d, scratch):
-    """``‖L⁻¹‖ (|F_v ⊙ |q̇| + F_c| + d)`` with ``‖L⁻¹‖ = 1/√λ_min(M̂)`` (``M̂ = L Lᵀ``), compiled.
-
-    ``λ_min(M̂) = −λ_max(−M̂)`` by the kernel's tridiagonal Newton iteration (to rounding).
-    """
-    n = M.shape[0]
-    A = scratch[:n]
-    for i in range(n):
-        for j in range(n):
-            A[i, j] = -M[i, j]
-    lam_min = -lambda_max(A, scratch[n : 2 * n], scratch[2 * n], scratch[2 * n + 1], scratch[2 * n + 2],
-                          scratch[2 * n + 3], n, 0.0)
-    s = 0.0
-    for i in range(n):
-        f = fv * abs(v[i]) + fc
-        s += f * f
-    if not (lam_min > 0.0):
-        return math.inf  # (not reached: the inertial term has refused a non-PD M̂ first)
-    return (math.sqrt(s) + d) / math.sqrt(lam_min)
-
-
-@dataclass
-class TruePlant:
-    """A sampled true robot: inertias (a :class:`Robot`), friction and a disturbance.
-
-    ``disturbance(t, q, v)`` is the ``D(t)`` of spec §1 (``M q̈ + N + D = u``):
-    friction plus the external torque. Pass it to :func:`pinrobust.simulate` (or
-    pass the plant itself: ``simulate(plant, ...)`` uses both).
-    """
-
-    robot: Robot
-    viscous: np.ndarray
-    coulomb: np.ndarray
-    disturbance_amplitude: np.ndarray
-    disturbance_frequency: float
-    seed: int
-
-    def disturbance(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """``D = F_v q̇ + F_c tanh(q̇/v_s) + D_ext(t)`` [N·m], ``|D_ext(t)| ≤ d``."""
-        ext = self.disturbance_amplitude * math.sin(2 * math.pi * self.disturbance_frequency * t)
-        return friction_torque(self.viscous, self.coulomb, v) + ext
-
-    @property
-    def name(self) -> str:
-        return self.robot.name
+__all__ = ["UncertaintySet", "declared_bounds"]
 
 
 @dataclass
@@ -190,11 +67,11 @@ class UncertaintySet:
     disturbance: float = 0.0
 
     def __post_init__(self) -> None:
-        self.mass = _range("mass", self.mass)
-        self.inertia = _range("inertia", self.inertia)
-        self.payload = _range("payload", self.payload, allow_zero=True)
-        self.viscous = _range("viscous", self.viscous, allow_zero=True)
-        self.coulomb = _range("coulomb", self.coulomb, allow_zero=True)
+        self.mass = scale_range("mass", self.mass)
+        self.inertia = scale_range("inertia", self.inertia)
+        self.payload = scale_range("payload", self.payload, allow_zero=True)
+        self.viscous = scale_range("viscous", self.viscous, allow_zero=True, contains_one=False)
+        self.coulomb = scale_range("coulomb", self.coulomb, allow_zero=True, contains_one=False)
         self.com_offset = real_number("com_offset", self.com_offset, "largest centre-of-mass offset, [m]")
         self.payload_offset = real_number("payload_offset", self.payload_offset, "largest payload offset, [m]")
         self.disturbance = real_number("disturbance", self.disturbance, "bound on |D_ext(t)|, [N·m]")
@@ -204,11 +81,6 @@ class UncertaintySet:
             raise InvalidParameterError(f"payload_offset must be ≥ 0 [m], got {self.payload_offset!r}")
         if not (math.isfinite(self.disturbance) and self.disturbance >= 0):
             raise InvalidParameterError(f"disturbance must be ≥ 0 [N·m], got {self.disturbance!r}")
-        for label, (lo, hi) in (("mass", self.mass), ("inertia", self.inertia), ("payload", self.payload)):
-            if not lo <= 1.0 <= hi:
-                raise InvalidParameterError(
-                    f"{label} range {(lo, hi)} must contain 1: the nominal model has to lie inside the set"
-                )
 
     @property
     def scaling_only(self) -> bool:
@@ -216,32 +88,20 @@ class UncertaintySet:
         return self.com_offset == 0.0 and self.payload_offset == 0.0
 
     # -- sampling ---------------------------------------------------------------------
-    def sample(self, seed: int) -> TruePlant:
-        """A true plant drawn from the set (reproducible from ``seed``, an integer ≥ 0)."""
+    def sample(self, seed: int, name: Optional[str] = None) -> TruePlant:
+        """A true plant drawn from the set (reproducible from ``seed``, an integer ≥ 0; ``name`` default
+        ``<robot>-sample<seed>``)."""
         seed = seed_value("seed", seed)
         rng = np.random.default_rng(seed)
         robot = self.robot
         model = robot.model
         nb = model.njoints - 1
-        parts = inertia_components(robot)
-        plant = robot.copy(name=f"{robot.name}-sample{seed}")
-        total = {j: np.zeros(10) for j in range(1, model.njoints)}
         ms = rng.uniform(*self.mass, size=nb)
         Is = ms.copy() if self.mass == self.inertia else rng.uniform(*self.inertia, size=nb)
         ps = rng.uniform(*self.payload, size=len(robot.payloads))
         offsets = rng.uniform(-self.com_offset, self.com_offset, size=(nb, 3))
         poffsets = rng.uniform(-self.payload_offset, self.payload_offset, size=(len(robot.payloads), 3))
-        for i, (j, pi, _) in enumerate(parts):
-            inertia = pin.Inertia.FromDynamicParameters(pi)
-            if i < nb:
-                new = pin.Inertia(ms[i] * inertia.mass, inertia.lever + offsets[i], Is[i] * inertia.inertia)
-            else:
-                new = pin.Inertia(ps[i - nb] * inertia.mass, inertia.lever + poffsets[i - nb], ps[i - nb] * inertia.inertia)
-            total[j] += new.toDynamicParameters()
-        for j, pi in total.items():
-            plant.model.inertias[j] = pin.Inertia.FromDynamicParameters(pi)
-        plant.inertia_scales = ms
-        plant.payload_scales = ps
+        plant = scaled_model(robot, ms, Is, ps, offsets, poffsets, name=name or f"{robot.name}-sample{seed}")
         nv = robot.nv
         direction = rng.normal(size=nv)
         direction /= max(np.linalg.norm(direction), 1e-300)
@@ -252,10 +112,12 @@ class UncertaintySet:
             disturbance_amplitude=self.disturbance * rng.uniform(0.0, 1.0) * direction,
             disturbance_frequency=float(rng.uniform(0.2, 2.0)),
             seed=int(seed),
+            inertia_scales=ms,
+            payload_scales=ps,
         )
 
     # -- bounds -------------------------------------------------------------------------
-    def bounds(self, phi: str = "cholesky", samples: int = 200, seed: int = 0, margin: float = 1.2,
+    def bounds(self, phi="cholesky", samples: int = 200, seed: int = 0, margin: float = 1.2,
                max_speed: float = 2.0, configurations: Optional[np.ndarray] = None,
                q_weights: Optional[np.ndarray] = None) -> Uncertainty:
         """Declared ``r0`` and ``ψ̄_N(q, q̇)`` for this set (spec §5).
@@ -282,8 +144,7 @@ class UncertaintySet:
                 an unknown ``phi``; ``phi="actuator"`` without ``q_weights`` (Q's diagonal [N·m]).
         """
         robot = self.robot
-        if phi not in PHIS:
-            raise InvalidParameterError(f"phi must be one of {PHIS}, got {phi!r}")
+        phi = as_phi(phi, q_weights).sized(robot.nv)
         samples = count("samples", samples, "sampled plants or configurations for an estimate", minimum=1)
         seed = seed_value("seed", seed)
         margin = real_number("margin", margin, "safety factor on an estimated bound, ≥ 1")
@@ -293,32 +154,33 @@ class UncertaintySet:
         max_speed = real_number("max_speed", max_speed, "largest sampled joint speed, [rad/s]")
         if max_speed < 0:
             raise InvalidParameterError(f"max_speed must be ≥ 0 [rad/s], got {max_speed}")
-        if phi == "actuator":
-            q_weights = actuator_weights(q_weights, robot.nv)
         a = max(1 - self.mass[0], 1 - self.inertia[0])
         b = max(self.mass[1] - 1, self.inertia[1] - 1)
         al, be = 1 - self.payload[0], self.payload[1] - 1
         if not robot.payloads:
             al = be = 0.0
-        if self.scaling_only and phi == "cholesky":
-            psi_n = SetPsiBound(robot, self.mass, self.payload, self.viscous[1], self.coulomb[1], self.disturbance,
-                                inertia=self.inertia)
+        if self.scaling_only and phi.name == "cholesky":
+            if self.viscous[1] or self.coulomb[1] or self.disturbance:
+                psi_n = SetPsiBound(robot, self.mass, self.payload, self.viscous[1], self.coulomb[1],
+                                    self.disturbance, inertia=self.inertia)
+            else:  # inertias only: the box maximum alone (no extra CRBA per step)
+                psi_n = ScalingPsiBound(robot, self.mass, self.payload, inertia_scale=self.inertia)
             r_links, r_global = max(a, b), max(a, b, al, be)
-            self._check_r0(r_links, {"link mass/inertia range": r_links, "payload range": 0.0})
+            check_r0(r_links, {"link mass/inertia range": r_links, "payload range": 0.0})
             if r_global < 0.5:
-                return Uncertainty.derived(robot, r_global, psi_n, "cholesky", proven=True,
+                return Uncertainty.derived(robot, r_global, psi_n, phi, proven=True,
                                            description=f"proven bounds of {self!r}")
             rho = self._payload_share(samples, seed, configurations)
             per_state = max(b + max(be - b, 0.0) * rho, a + max(al - a, 0.0) * rho)
             r0 = max(r_links, min(r_global, margin * per_state))
-            self._check_r0(r0, {"payload range": r0, "link mass/inertia range": r_links})
+            check_r0(r0, {"payload range": r0, "link mass/inertia range": r_links})
             return Uncertainty.derived(
-                robot, r0, psi_n, "cholesky", proven=False,
+                robot, r0, psi_n, phi, proven=False,
                 description=(f"r0 ESTIMATED: sup over sampled configurations of the per-state bound "
                              f"(payload share of M̂ up to {rho:.3g}), margin {margin}; ψ̄_N proven per state; "
                              f"{self!r}"),
             )
-        return self._estimated(phi, samples, seed, margin, max_speed, q_weights)
+        return self._estimated(phi, samples, seed, margin, max_speed)
 
     def _payload_share(self, samples: int, seed: int, configurations) -> float:
         """``sup_q λ_max(L⁻¹ P(q) L⁻ᵀ)``, P the payloads' mass matrix, over the configurations."""
@@ -343,19 +205,7 @@ class UncertaintySet:
             rho = max(rho, float(np.linalg.eigvalsh(0.5 * (S + S.T))[-1]))
         return rho
 
-    def _check_r0(self, r0: float, parts: dict) -> None:
-        if r0 >= 0.5:
-            worst = max(parts, key=parts.get)
-            detail = ", ".join(f"{k} ±{v:.0%}" for k, v in parts.items())
-            raise InvalidParameterError(
-                f"r0 = {r0:.3g} is outside [0, 0.5): the {worst} makes ‖Φ⁻¹M̂⁻¹ΔMΦ‖ reach {r0:.3g} ({detail}); "
-                f"Theorem 2.1 needs r0 < 0.5 — narrow that part or put the nominal model at its middle"
-            )
-
-    def _estimated(self, phi: str, samples: int, seed: int, margin: float, max_speed: float,
-                   q_weights=None) -> Uncertainty:
-        from .monitor import AssumptionMonitor
-
+    def _estimated(self, phi: Phi, samples: int, seed: int, margin: float, max_speed: float) -> Uncertainty:
         rng = np.random.default_rng(seed)
         robot = self.robot
         worst_r = 0.0
@@ -363,25 +213,21 @@ class UncertaintySet:
         probe = Uncertainty(0.0, 0.0)
         for k in range(samples):
             plant = self.sample(int(rng.integers(2**31)))
-            mon = AssumptionMonitor(robot, plant.robot, phi, probe, plant.disturbance, q_weights=q_weights)
+            mon = AssumptionMonitor(robot, plant, phi, probe)
             q = pin.randomConfiguration(robot.model)
             v = rng.uniform(-max_speed, max_speed, robot.nv)
             s = mon.sample(q, v, float(rng.uniform(0, 10)))
             worst_r, worst_psi = max(worst_r, s.r), max(worst_psi, s.psi)
-        r0 = worst_r * margin
-        self._check_r0(r0, {"sampled model error (estimated)": r0})
+        r0 = check_r0(worst_r * margin, {"sampled model error (estimated)": worst_r * margin})
         return Uncertainty.derived(
             robot, r0, worst_psi * margin, phi, proven=False,
             description=(f"ESTIMATED from {samples} sampled plants × states (|q̇| ≤ {max_speed} rad/s), "
                          f"margin {margin}: max r = {worst_r:.3g}, max ψ = {worst_psi:.3g}"),
-            q_weights=q_weights,
         )
 
-    def report(self, reference, sigma=-4.0, omega=4.0, theta=0.1, phi: str = "cholesky",
+    def report(self, reference, sigma=-4.0, omega=4.0, theta=0.1, phi="cholesky",
                duration: float = 3.0, samples: int = 100) -> str:
         """Bounds, γ and the guaranteed ultimate error along a joint-space reference — or why none."""
-        from .guarantee import delta_h
-
         try:
             unc = self.bounds(phi)
         except InvalidParameterError as err:
@@ -405,3 +251,17 @@ class UncertaintySet:
                 f"com_offset={self.com_offset}, payload={self.payload}, payload_offset={self.payload_offset}, "
                 f"viscous={self.viscous}, "
                 f"coulomb={self.coulomb}, disturbance={self.disturbance})")
+
+
+def declared_bounds(robot: Robot, declared: tuple[float, float], phi="cholesky", payload: bool = False) -> Uncertainty:
+    """Bounds for plants whose body (and, with ``payload``, payload) inertias are scaled within ``declared``.
+
+    Φ = Cholesky: proven (:meth:`Uncertainty.from_scaling`); any other Φ: estimated from
+    sampled plants (:meth:`UncertaintySet.bounds`), since no proof exists there (spec §6).
+    What the command line declares for ``--scale LO HI``.
+    """
+    phi = as_phi(phi)
+    if phi.name == "cholesky":
+        return Uncertainty.from_scaling(robot, declared, phi, payload_scale=declared if payload else None)
+    uset = UncertaintySet(robot, mass=declared, inertia=declared, payload=declared if payload else (1.0, 1.0))
+    return uset.bounds(phi=phi)

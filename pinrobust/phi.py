@@ -1,0 +1,258 @@
+"""The choice of Φ(q), the change of coordinates the uncertainty is measured in (spec §6, Remark 3.4).
+
+Theorem 2.1 holds for any invertible ``Φ(q)``; the declared bounds
+
+.. math::
+
+    \\|\\Phi^{-1}\\hat M^{-1}\\Delta M\\,\\Phi\\| \\le r_0, \\qquad
+    |\\Phi^{-1}\\hat M^{-1}\\Delta N| \\le \\bar\\psi_N
+
+are norms *in Φ's coordinates*, so each Φ knows how to measure them
+(:meth:`Phi.whiten`), the norm ``‖Φ⁻¹‖`` that enters ``ψ_M`` (3.8), the product
+``ΦΦᵀ`` that sets the boundary-layer gain (spec §8), and which path of the compiled
+step implements it (:attr:`Phi.law`):
+
+* :class:`Identity` — ``Φ = I``. Simple, but ``r0`` then depends on the
+  conditioning of ``M̂`` and is rarely provable.
+* :class:`Cholesky` — ``Φ = L⁻ᵀ`` with ``M̂ = L Lᵀ``. Mass-matrix whitening: a
+  scaling of the inertias by ``[1 − a, 1 + b]`` gives ``r0 = max(a, b)`` exactly.
+* :class:`Actuator` — ``Φ = M̂⁻¹Q`` (Remark 3.4): ``|K2_i| ≤ γ⁻¹ψ Q_i``, the
+  robust torque shaped per joint.
+
+Strings (``"identity"``, ``"cholesky"``, ``"actuator"``) are accepted wherever a
+Φ is, through :func:`as_phi`.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+from typing import ClassVar, Optional, Union
+
+import numpy as np
+
+from . import _kernel as K
+from ._validation import float_array, positive_parameter
+from .exceptions import InvalidParameterError, ShapeError
+
+__all__ = ["Phi", "Identity", "Cholesky", "Actuator", "as_phi", "PHI_NAMES"]
+
+#: The names :func:`as_phi` accepts.
+PHI_NAMES = ("identity", "cholesky", "actuator")
+
+#: Admissible diagonal entries of ``Q`` [N·m]: the law divides by ``Q²``.
+Q_RANGE = (1e-9, 1e12)
+
+
+class Phi(abc.ABC):
+    """One choice of ``Φ(q)``: what it is, its norms, and how the step computes with it.
+
+    Attributes:
+        name: Short name (``"identity"``, ``"cholesky"``, ``"actuator"``).
+        law: Code of the compiled step's path for this Φ (``_kernel.LAW_*``).
+        needs_mass_matrix: The step needs ``M̂(q)`` (one CRBA per step).
+    """
+
+    name: ClassVar[str]
+    law: ClassVar[float]
+    needs_mass_matrix: ClassVar[bool]
+
+    @abc.abstractmethod
+    def matrix(self, M: np.ndarray) -> np.ndarray:
+        """``Φ(q)`` as a dense matrix, given ``M̂(q)``."""
+
+    def gram(self, M: np.ndarray) -> np.ndarray:
+        """``Φ Φᵀ`` (it sets the boundary-layer gain, spec §8)."""
+        P = self.matrix(M)
+        return P @ P.T
+
+    @abc.abstractmethod
+    def inv_norm(self, M: np.ndarray) -> float:
+        """``‖Φ(q)⁻¹‖`` (spectral norm), as the compiled step evaluates it: ``ψ_M = r0‖Φ⁻¹‖/(1 − r0)``."""
+
+    @abc.abstractmethod
+    def whiten(self, M: np.ndarray, dM: np.ndarray, dN: np.ndarray) -> tuple[float, float]:
+        """``(‖Φ⁻¹M̂⁻¹ΔM Φ‖, |Φ⁻¹M̂⁻¹ΔN|)``: the actual model error in Φ's coordinates (3.6)–(3.7).
+
+        Raises:
+            numpy.linalg.LinAlgError: ``M̂`` is not positive definite.
+        """
+
+    def sized(self, nv: int) -> "Phi":
+        """This Φ for a robot with ``nv`` joints (parameters broadcast, or a ShapeError)."""
+        return self
+
+    def _key(self) -> tuple:
+        return (self.name,)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Phi) and self._key() == other._key()
+
+    def __hash__(self) -> int:
+        return hash(self._key())
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}()"
+
+
+class Identity(Phi):
+    """``Φ = I``: bounds on ``‖M̂⁻¹ΔM‖`` and ``|M̂⁻¹ΔN|`` [rad/s²] directly."""
+
+    name = "identity"
+    law = K.LAW_IDENTITY
+    needs_mass_matrix = False
+
+    def matrix(self, M: np.ndarray) -> np.ndarray:
+        return np.eye(M.shape[0])
+
+    def gram(self, M: np.ndarray) -> np.ndarray:
+        return np.eye(M.shape[0])
+
+    def inv_norm(self, M: np.ndarray) -> float:
+        return 1.0
+
+    def whiten(self, M, dM, dN):
+        return float(np.linalg.norm(np.linalg.solve(M, dM), 2)), float(np.linalg.norm(np.linalg.solve(M, dN)))
+
+
+class Cholesky(Phi):
+    """``Φ = L⁻ᵀ`` with ``M̂ = L Lᵀ`` (spec §6): ``ΦΦᵀ = M̂⁻¹``, ``‖Φ⁻¹‖ = √λ_max(M̂)``.
+
+    The law is invariant under ``Φ → Φ R`` (R orthogonal), so any factor of ``M̂⁻¹``
+    gives the same torque; the step needs ``M̂⁻¹x`` and ``‖Φ⁻¹‖``, not Φ itself.
+
+    Args:
+        norm: How the step evaluates ``‖Φ⁻¹‖``: ``"exact"`` (``√λ_max(M̂)``, the
+            default, reproducible) or ``"gershgorin"`` (``√(max_i Σ_j |M̂_ij|)``, a
+            cheaper upper bound that gives a larger, still valid ψ).
+    """
+
+    name = "cholesky"
+    law = K.LAW_CHOLESKY
+    needs_mass_matrix = True
+    NORMS: ClassVar[tuple] = ("exact", "gershgorin")
+
+    def __init__(self, norm: str = "exact"):
+        if norm not in self.NORMS:
+            raise InvalidParameterError(f"phi_norm must be one of {self.NORMS}, got {norm!r}")
+        self.norm = norm
+
+    def matrix(self, M: np.ndarray) -> np.ndarray:
+        return np.linalg.inv(np.linalg.cholesky(M)).T
+
+    def gram(self, M: np.ndarray) -> np.ndarray:
+        return np.linalg.inv(M)
+
+    def inv_norm(self, M: np.ndarray) -> float:
+        if self.norm == "exact":
+            return math.sqrt(float(np.linalg.eigvalsh(M)[-1]))
+        return math.sqrt(float(np.max(np.sum(np.abs(M), axis=1))))
+
+    def whiten(self, M, dM, dN):
+        L = np.linalg.cholesky(M)
+        S = np.linalg.solve(L, np.linalg.solve(L, dM).T)  # L⁻¹ ΔM L⁻ᵀ (ΔM symmetric)
+        r = float(np.max(np.abs(np.linalg.eigvalsh(0.5 * (S + S.T)))))
+        return r, float(np.linalg.norm(np.linalg.solve(L, dN)))
+
+    def _key(self) -> tuple:
+        return (self.name,)  # the norm changes how ψ is evaluated, not the coordinates of the bounds
+
+    def __repr__(self) -> str:
+        return "Cholesky()" if self.norm == "exact" else f"Cholesky(norm={self.norm!r})"
+
+
+class Actuator(Phi):
+    """``Φ = M̂⁻¹Q`` (Remark 3.4): ``K2 = −γ⁻¹ψ Q η(W)``, so ``|K2_i| ≤ γ⁻¹ψ Q_i``.
+
+    Args:
+        q_weights: Diagonal of ``Q`` [N·m], a scalar or one per joint, in
+            ``[1e-9, 1e12]``. Choose ``Q_i = τ_i / (γ⁻¹ ψ_max)`` with ``τ_i`` the torque
+            joint ``i`` can spare beyond ``K1``: then ``|K2_i| ≤ τ_i``.
+    """
+
+    name = "actuator"
+    law = K.LAW_ACTUATOR
+    needs_mass_matrix = True
+
+    def __init__(self, q_weights):
+        if q_weights is None:
+            raise InvalidParameterError(
+                "phi='actuator' (Φ = M̂⁻¹Q, Remark 3.4) needs q_weights: the diagonal of Q [N·m], one per joint"
+            )
+        arr = float_array("q_weights", q_weights)
+        size = 1 if arr.ndim == 0 else arr.shape[0]
+        weights = positive_parameter("q_weights", q_weights, size, "diagonal of Q, [N·m]")
+        if np.any(weights < Q_RANGE[0]) or np.any(weights > Q_RANGE[1]):
+            raise InvalidParameterError(
+                f"q_weights must be in [1e-9, 1e12] [N·m] (the law divides by Q²), "
+                f"got {weights.tolist()}"
+            )
+        self._scalar = arr.ndim == 0
+        self.q_weights = weights
+
+    def sized(self, nv: int) -> "Actuator":
+        """This Φ with ``Q`` broadcast to ``nv`` joints (a scalar weight applies to every joint)."""
+        if self._scalar:
+            return self if nv == 1 else Actuator(np.full(nv, float(self.q_weights[0])))
+        if self.q_weights.shape != (nv,):
+            raise ShapeError("q_weights", f"() or ({nv},)", self.q_weights.shape)
+        return self
+
+    def matrix(self, M: np.ndarray) -> np.ndarray:
+        return np.linalg.solve(M, np.diag(self._q(M)))
+
+    def inv_norm(self, M: np.ndarray) -> float:
+        Q = self._q(M)
+        return float(np.linalg.norm(M / Q[:, None], 2))  # ‖Q⁻¹M̂‖
+
+    def whiten(self, M, dM, dN):
+        Q = self._q(M)  # Φ⁻¹M̂⁻¹ΔMΦ = Q⁻¹ΔM M̂⁻¹Q, Φ⁻¹M̂⁻¹ΔN = Q⁻¹ΔN
+        r = float(np.linalg.norm((dM @ np.linalg.solve(M, np.diag(Q))) / Q[:, None], 2))
+        return r, float(np.linalg.norm(dN / Q))
+
+    def _q(self, M: np.ndarray) -> np.ndarray:
+        return np.broadcast_to(self.q_weights, (M.shape[0],)) if self._scalar else self.q_weights
+
+    def _key(self) -> tuple:
+        return (self.name, tuple(float(x) for x in self.q_weights))
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Actuator):
+            return False
+        n = max(len(self.q_weights), len(other.q_weights))
+        a = np.broadcast_to(self.q_weights, (n,)) if self._scalar else self.q_weights
+        b = np.broadcast_to(other.q_weights, (n,)) if other._scalar else other.q_weights
+        return a.shape == b.shape and bool(np.allclose(a, b, rtol=1e-12, atol=0.0))
+
+    def __hash__(self) -> int:
+        return hash(self.name)
+
+    def __repr__(self) -> str:
+        return f"Actuator(q_weights={self.q_weights.tolist()})"
+
+
+def as_phi(phi: Union[str, Phi], q_weights=None, norm: Optional[str] = None) -> Phi:
+    """The :class:`Phi` a user means: a Phi object as is, or a name from :data:`PHI_NAMES`.
+
+    Args:
+        phi: A :class:`Phi`, or ``"identity"``, ``"cholesky"``, ``"actuator"``.
+        q_weights: Diagonal of ``Q`` [N·m] with ``"actuator"`` (refused with any other Φ).
+        norm: ``‖Φ⁻¹‖`` evaluation with ``"cholesky"`` (see :class:`Cholesky`).
+
+    Raises:
+        InvalidParameterError: an unknown name, ``"actuator"`` without ``q_weights``, or
+            ``q_weights`` with another Φ.
+    """
+    if isinstance(phi, Phi):
+        if q_weights is not None:
+            raise InvalidParameterError(f"q_weights is only used with phi='actuator' (given with a {phi!r} object)")
+        return phi
+    if phi not in PHI_NAMES:
+        raise InvalidParameterError(f"phi must be a pinrobust.phi.Phi or one of {PHI_NAMES}, got {phi!r}")
+    if phi != "actuator" and q_weights is not None:
+        raise InvalidParameterError("q_weights is only used with phi='actuator'")
+    if phi == "identity":
+        return Identity()
+    if phi == "cholesky":
+        return Cholesky("exact" if norm is None else norm)
+    return Actuator(q_weights)

@@ -1,0 +1,54 @@
+"""Writing a model back as a URDF file (e.g. a sampled true plant, to load it elsewhere)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..exceptions import InvalidParameterError
+from .model import Robot
+
+__all__ = ["write_urdf"]
+
+
+def write_urdf(robot: Robot, path) -> Path:
+    """Write ``robot`` (e.g. a true plant) as a URDF file with its current inertial parameters.
+
+    The robot's own URDF is read with yourdfpy and each moving joint's child link
+    gets the body inertia of the model (which includes the links fixed to it and
+    any payload); the links fixed to it get no inertial, so that reloading the file
+    with :func:`pinrobust.load_robot` gives the same inertial parameters.
+
+    Raises:
+        InvalidParameterError: the robot has no URDF, or has locked joints (their
+            subtree is merged in the model but still moves in the file).
+    """
+    import yourdfpy
+
+    if robot.urdf_path is None:
+        raise InvalidParameterError(f"robot {robot.name!r} was not built from a URDF; nothing to write back")
+    if robot.locked_joints:
+        raise InvalidParameterError(
+            f"robot {robot.name!r} has locked joints {list(robot.locked_joints)}; write_urdf needs the full model"
+        )
+    urdf = yourdfpy.URDF.load(str(robot.urdf_path), build_scene_graph=False, load_meshes=False,
+                              load_collision_meshes=False)
+    model = robot.model
+    moving = {}
+    for j in range(1, model.njoints):
+        moving[model.names[j]] = model.inertias[j]
+    children = {jn.name: jn.child for jn in urdf.robot.joints}
+    kept = set()
+    for jname, inertia in moving.items():
+        link = urdf.link_map[children[jname]]
+        origin = np.eye(4)
+        origin[:3, 3] = inertia.lever
+        link.inertial = yourdfpy.Inertial(origin=origin, mass=float(inertia.mass), inertia=np.array(inertia.inertia))
+        kept.add(link.name)
+    for link in urdf.robot.links:  # everything else is carried by a moving body in the model
+        if link.name not in kept:
+            link.inertial = None
+    path = Path(path)
+    urdf.write_xml_file(str(path))
+    return path

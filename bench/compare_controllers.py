@@ -8,7 +8,7 @@ high gain and Ha–Gilbert on the same robot, model error, control rate and torq
 
 import argparse
 
-from pinrobust.cli import run_comparison
+from pinrobust.studies import run_comparison
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

@@ -7,7 +7,7 @@
 
 import argparse
 
-from pinrobust.benchmarks import run_benchmarks
+from pinrobust.studies import run_benchmarks
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])

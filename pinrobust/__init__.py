@@ -4,52 +4,31 @@ Typical use::
 
     import pinrobust as pr
     robot = pr.load_robot("ur5")
-    plant = pr.perturb_inertia(robot, scale=(0.8, 1.2), seed=0)
-    law = pr.RobustTracking(robot, sigma=-4.0, omega=4.0, theta=0.05,
-                            uncertainty=pr.Uncertainty.from_scaling(robot, (0.8, 1.2)))
-    res = pr.simulate(plant, law, pr.Sinusoid(robot.q0, 0.3, 0.3))
+    plant = pr.perturb_inertia(robot, scale=(0.8, 1.2), seed=0)       # the "true" robot
+    unc = pr.Uncertainty.from_scaling(robot, (0.8, 1.2))              # what the law is told
+    ref = pr.Sinusoid(robot.q0, 0.3, 0.3)
+    theta = pr.tune_theta(robot, 1 / 2e-4, ref, unc).theta            # θ the step resolves
+    law = pr.RobustTracking(robot, sigma=-4.0, omega=4.0, theta=theta, uncertainty=unc)
+    res = pr.simulate(plant, law, ref)                                 # res.verdict == "held"
 
-The control law lives in :mod:`pinrobust.controllers.robust_tracking`; the
-guarantee of Theorem 2.1 in :mod:`pinrobust.guarantee`. Visualisation helpers
-are not imported here (meshcat and matplotlib are optional extras).
+Where things live: the control law in :mod:`pinrobust.controllers.robust_tracking`
+(its arithmetic, in spec order, in :mod:`pinrobust._kernel`); the choices of Φ in
+:mod:`pinrobust.phi`; declared bounds, uncertainty sets and true plants in
+:mod:`pinrobust.uncertainty`; the guarantee of Theorem 2.1 in :mod:`pinrobust.guarantee`;
+the simulator in :mod:`pinrobust.simulation`; errors in :mod:`pinrobust.exceptions`.
+Visualisation helpers are not imported here (meshcat and matplotlib are optional extras).
 """
 
 from . import exceptions, phi
-from .controllers import (
-    SAFE_GAIN_STEP,
-    ComputedTorque,
-    Controller,
-    HighGain,
-    PDGravity,
-    RobustTracking,
-    SlidingMode,
-    StepTerms,
-)
-from .error_functions import ErrorFunction, FDReport, FramePosition, JointSpaceError, check_error_function
-from .exceptions import (
-    FloatingBaseError,
-    FrameNotFoundError,
-    InertiaError,
-    InvalidParameterError,
-    JointNotFoundError,
-    MassMatrixError,
-    NonFiniteError,
-    PinrobustError,
-    PinrobustWarning,
-    RobotLoadError,
-    ShapeError,
-    SingularErrorJacobianError,
-    StiffnessWarning,
-    UnknownRobotError,
-    UnsupportedJointError,
-    URDFError,
-)
+from .controllers import ComputedTorque, Controller, HighGain, PDGravity, RobustTracking, SlidingMode
+from .error_functions import ErrorFunction, FramePosition, JointSpaceError, check_error_function
+from .exceptions import PinrobustError
 from .guarantee import Guarantee
-from .realtime import LoopStats, RealTimeLoop
+from .realtime import RealTimeLoop
 from .references import Circle, Quintic, Reference, Setpoint, Sinusoid
-from .robot import Payload, Robot, add_payload, available_robots, load_robot, write_urdf
+from .robot import Robot, add_payload, available_robots, load_robot, write_urdf
 from .simulation import SimulationResult, simulate
-from .tuning import ThetaTuning, tune_theta
+from .tuning import tune_theta
 from .uncertainty import (
     AssumptionMonitor,
     JointFriction,
@@ -63,58 +42,45 @@ from .uncertainty import (
 __version__ = "0.1.0"
 
 __all__ = [
+    # robots
     "load_robot",
     "available_robots",
     "Robot",
-    "perturb_inertia",
     "add_payload",
-    "Payload",
     "write_urdf",
+    # what the controller does not know, and what it is told
+    "perturb_inertia",
     "UncertaintySet",
+    "TruePlant",
     "JointFriction",
     "urdf_friction",
-    "TruePlant",
     "Uncertainty",
+    "AssumptionMonitor",
+    "phi",
+    # references and tracking errors
     "Reference",
     "Sinusoid",
     "Setpoint",
+    "Circle",
+    "Quintic",
     "ErrorFunction",
     "JointSpaceError",
     "FramePosition",
     "check_error_function",
-    "FDReport",
-    "Circle",
-    "Quintic",
+    # controllers
     "Controller",
-    "ComputedTorque",
     "RobustTracking",
+    "ComputedTorque",
     "SlidingMode",
     "HighGain",
     "PDGravity",
-    "StepTerms",
-    "SAFE_GAIN_STEP",
+    "tune_theta",
+    # the guarantee and its check
     "Guarantee",
-    "AssumptionMonitor",
     "simulate",
     "SimulationResult",
-    "tune_theta",
-    "ThetaTuning",
     "RealTimeLoop",
-    "LoopStats",
+    # errors (every one, with its data, in pinrobust.exceptions)
     "PinrobustError",
-    "InvalidParameterError",
-    "ShapeError",
-    "NonFiniteError",
-    "RobotLoadError",
-    "UnknownRobotError",
-    "URDFError",
-    "FloatingBaseError",
-    "UnsupportedJointError",
-    "JointNotFoundError",
-    "SingularErrorJacobianError",
-    "MassMatrixError",
-    "InertiaError",
-    "FrameNotFoundError",
-    "PinrobustWarning",
-    "StiffnessWarning",
+    "exceptions",
 ]

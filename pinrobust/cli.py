@@ -8,41 +8,28 @@ against the guaranteed bound.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
-import os
 import sys
-import tempfile
 import time
 import warnings
-from pathlib import Path
-from typing import Optional, Sequence
+from typing import Optional, Sequence, TextIO
 
 import numpy as np
 
-from .controllers import SAFE_GAIN_STEP, ComputedTorque, RobustTracking
+from .controllers import SAFE_GAIN_STEP
 from .exceptions import InvalidParameterError, PinrobustError, PinrobustWarning
 from .references import Sinusoid
-from .robot import add_payload, available_robots, load_robot
+from .robot import available_robots, load_robot
 from .simulation import SimulationResult, simulate
+from .studies import Demo, build_single_run, run_benchmarks, run_comparison
+from .studies.output import prepare_out, write_atomic
 from .tuning import tune_theta
-from .uncertainty import Uncertainty, declared_bounds, perturb_inertia
+from .uncertainty import declared_bounds
 
 __all__ = ["main", "run_demo"]
 
 logger = logging.getLogger(__name__)
-
-
-def _fmt(x: float, spec: str = ".3g") -> str:
-    return "—" if x is None or not np.isfinite(x) else format(x, spec)
-
-
-def _row(label: str, res: SimulationResult) -> str:
-    robust = res.guarantee is not None
-    return (
-        f"{label:<34} {_fmt(res.ultimate_error):>12} {_fmt(res.ultimate_bound):>12} "
-        f"{_fmt(res.max_ratio):>10} {('yes' if res.assumptions_held else 'NO') if robust else '—':>11} "
-        f"{res.verdict:>13}"
-    )
 
 
 def run_demo(
@@ -52,9 +39,11 @@ def run_demo(
     duration: float = 3.0,
     dt: float = 2e-4,
     zoh_rate: Optional[float] = 1000.0,
-    out=sys.stdout,
+    out: Optional[TextIO] = None,
 ) -> dict[str, SimulationResult]:
     """Simulate a perturbed robot under the robust law and computed torque; print a table.
+
+    The runs and their text are :class:`pinrobust.studies.Demo`'s; this prints them.
 
     Args:
         robot_name: Robot to load.
@@ -64,70 +53,21 @@ def run_demo(
         duration: Simulated time [s].
         dt: RK4 step [s] of the continuous-mode run.
         zoh_rate: Control rate [Hz] of an extra zero-order-hold run (None: skip).
-        out: Stream the table is written to.
+        out: Stream the table is written to (default: ``sys.stdout`` at the time of the call).
 
     Returns:
         The results by label.
     """
-    robot = load_robot(robot_name)
-    plant = perturb_inertia(robot, scale=scale, seed=seed)
-    unc = Uncertainty.from_scaling(robot, scale, phi="cholesky")
-    ref = Sinusoid(center=np.array(robot.q0), amplitude=0.3, frequency=0.3)
-    x0 = robot.coordinates_from_q(robot.q0) + 0.05
-    q0 = robot.q_from_coordinates(x0)
-    sigma, omega = -4.0, 4.0
-    print(
-        f"pinrobust demo — {robot.name} ({robot.nv} joints); true plant: body inertias × "
-        f"{np.array2string(plant.inertia_scales, precision=2)}\n"
-        f"declared set: factors in [{scale[0]}, {scale[1]}] → proven r0 = {unc.r0:.2f}, ψ̄_N(q, q̇) "
-        f"from the regressor, Φ = Cholesky; poles σ ± jω = {sigma} ± {omega}j\n"
-        f"reference: sinusoid 0.3 rad at 0.3 Hz about q0, start 0.05 rad off, {duration} s",
-        file=out,
-    )
-    runs: dict[str, SimulationResult] = {}
-    t_start = time.perf_counter()
-    tune = tune_theta(robot, 1.0 / dt, ref, unc, sigma, omega, duration=duration)
-    law = RobustTracking(robot, sigma, omega, tune.theta, unc, phi="cholesky")
-    runs[f"robust, continuous (RK4 {dt * 1e3:g} ms)"] = simulate(
-        plant, law, ref, q0=q0, duration=duration, dt=dt, monitor_every=5
-    )
-    if zoh_rate:
-        tz = tune_theta(robot, zoh_rate, ref, unc, sigma, omega, duration=duration)
-        law_z = RobustTracking(robot, sigma, omega, tz.theta, unc, phi="cholesky")
-        runs[f"robust, ZOH {zoh_rate / 1e3:g} kHz"] = simulate(
-            plant, law_z, ref, q0=q0, duration=duration, dt=dt, mode="zoh", control_rate=zoh_rate, monitor_every=5
-        )
-    ct = ComputedTorque(robot, sigma, omega)
-    runs["computed torque, continuous"] = simulate(plant, ct, ref, q0=q0, duration=duration, dt=dt)
-    elapsed = time.perf_counter() - t_start
-    print(
-        f"\n{'controller':<34} {'ultimate|e|':>12} {'guaranteed':>12} {'max|e|/bd':>10} "
-        f"{'assumptions':>11} {'Theorem 2.1':>13}",
-        file=out,
-    )
-    print("-" * 96, file=out)
-    for label, res in runs.items():
-        print(_row(label, res), file=out)
-    robust = next(iter(runs.values()))
-    ctres = runs["computed torque, continuous"]
-    print(
-        f"\nultimate |e| = max over the last third of the run [rad]; guaranteed = δ_H of (2.24).\n"
-        f"θ tuned for the rate (spec §8): {np.array2string(tune.theta, precision=3)}; per joint, "
-        f"achieved max |e_i| in the tail {np.array2string(np.max(np.abs(robust.e[robust._tail]), axis=0), precision=1)}"
-        f"\nvs guaranteed θ_i√(γ/4β_H) {np.array2string(tune.component_ultimate, precision=2)}."
-        f"\nrobust law: {ctres.ultimate_error / robust.ultimate_error:.0f}× smaller ultimate error than computed "
-        f"torque on the same plant.\n"
-        f"Theorem 2.1: 'held' = |e(t)| ≤ (2.24) at every step of a continuous run that reached its end, "
-        f"resolved the law and whose declared\nbounds the monitor confirmed (all evaluated, not assumed); "
-        f"'sampled' = zero-order hold, outside the continuous theorem (spec §8),\nshown for what hardware would do.",
-        file=out,
-    )
-    print(f"({elapsed:.1f} s of simulation)", file=out)
-    return runs
+    out = sys.stdout if out is None else out
+    demo = Demo.build(robot_name, scale, seed)
+    print(demo.header(duration), file=out)
+    done = demo.run(duration, dt, zoh_rate)
+    print(done.table(), file=out)
+    return done.runs
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    run_demo(args.robot, (args.lo, args.hi), args.seed, args.duration, args.dt)
+    run_demo(args.robot, tuple(args.scale), args.seed, args.duration, args.dt)
     return 0
 
 
@@ -137,44 +77,12 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_comparison(out_dir: str = "bench/results", quick: bool = False, duration: float = 3.0,
-                   log=lambda m: print(m, flush=True)) -> list:
-    """Run the controller comparison and write comparison.md / .json / .png into ``out_dir``."""
-    import json
-
-    from .studies import comparison_markdown, comparison_plot, controller_comparison
-
-    kw = dict(robots=("ur5",), levels=("exact", "±30 %"), rates=(None, 1000.0)) if quick else {}
-    out = prepare_out(str(out_dir))
-    rows = controller_comparison(duration=duration, log=log, **kw)
-    header = (
-        f"Controller comparison{' (quick grid)' if quick else ''}: {duration} s, sinusoid 0.3 rad at 0.3 Hz, "
-        f"start 0.05 rad off, poles −4 ± 4j for all, torques clipped to the URDF effort limits, "
-        f"statistics after t = 1 s. Command: `pinrobust compare{' --quick' if quick else ''}`.\n\n"
-    )
-    write_atomic(out / "comparison.md", header + comparison_markdown(rows))
-    write_atomic(out / "comparison.json", json.dumps([_strict(r.as_dict()) for r in rows], indent=2, allow_nan=False))
-    try:
-        comparison_plot(rows, out / "comparison.png")
-    except ImportError:
-        log("matplotlib is not installed: no plot (pip install pinrobust[plot])")
-    log(f"wrote {out / 'comparison.md'}")
-    return rows
-
-
-def _strict(row: dict) -> dict:
-    """A row for strict JSON: non-finite floats become ``None``."""
-    return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in row.items()}
-
-
 def _cmd_compare(args: argparse.Namespace) -> int:
     run_comparison(args.out, quick=args.quick, duration=args.duration)
     return 0
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    from .benchmarks import run_benchmarks
-
     prepare_out(args.out)
     run_benchmarks(args.out, quick=args.quick, log=lambda m: print(m, flush=True))
     return 0
@@ -255,66 +163,15 @@ def _theta(text: str):
     return values[0] if len(values) == 1 else values
 
 
-def prepare_out(path: str) -> Path:
-    """Create the output folder and check it is writable, before any work is done.
-
-    Raises:
-        InvalidParameterError: the path is a file, or the folder cannot be created or written.
-    """
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise InvalidParameterError(f"--out {path!r} is a file; expected a folder (it is created if missing)")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=out, prefix=".pinrobust-write-check-"):
-            pass
-    except OSError as err:
-        raise InvalidParameterError(f"--out {path!r} cannot be written ({err.strerror or err}); expected a writable folder") from err
-    return out
-
-
-def write_atomic(path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder: a reader never sees half a file."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    umask = os.umask(0)
-    os.umask(umask)
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; the file gets the mode a plain write would give
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def build_simulation(args: argparse.Namespace) -> dict:
     """The objects ``pinrobust simulate`` runs, from its arguments (shared with tests)."""
-    robot = load_robot(args.robot, locked_joints=args.lock or ())
-    if args.payload:
-        robot = add_payload(robot, args.payload_frame, args.payload)
-    lo, hi = args.scale
-    plant = robot if args.exact else perturb_inertia(robot, scale=(lo, hi), seed=args.seed,
-                                                     payload_scale=(lo, hi) if args.payload else None)
-    declared = tuple(args.declared) if args.declared else (lo, hi)
-    unc = declared_bounds(robot, declared, args.phi, payload=bool(args.payload))
-    ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=args.amplitude, frequency=args.frequency)
-    q0 = robot.q_from_coordinates(robot.coordinates_from_q(robot.q0) + args.offset)
-    rate = args.rate if args.mode == "zoh" else 1.0 / args.dt
-    if args.controller == "computed-torque":
-        law = ComputedTorque(robot, args.sigma, args.omega)
-        theta = None
-    else:
-        theta = args.theta
-        if theta == "auto":
-            theta = tune_theta(robot, rate, ref, unc, args.sigma, args.omega, phi=args.phi, duration=args.duration).theta
-        law = RobustTracking(robot, args.sigma, args.omega, theta, unc, phi=args.phi)
-    kw = dict(q0=q0, duration=args.duration, dt=args.dt, mode=args.mode, monitor_every=args.monitor_every)
-    if args.mode == "zoh":
-        kw["control_rate"] = args.rate
-    return dict(robot=robot, plant=plant, uncertainty=unc, reference=ref, law=law, theta=theta, simulate_kwargs=kw)
+    return build_single_run(
+        args.robot, lock=args.lock or (), payload=args.payload, payload_frame=args.payload_frame,
+        scale=args.scale, declared=args.declared, exact=args.exact, seed=args.seed, amplitude=args.amplitude,
+        frequency=args.frequency, offset=args.offset, controller=args.controller, sigma=args.sigma,
+        omega=args.omega, theta=args.theta, phi=args.phi, mode=args.mode, rate=args.rate, dt=args.dt,
+        duration=args.duration, monitor_every=args.monitor_every,
+    )
 
 
 def _check_extras(plot: bool = False, viz: bool = False) -> None:
@@ -329,8 +186,6 @@ def _check_extras(plot: bool = False, viz: bool = False) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    import json
-
     if args.mode == "zoh" and args.rate is None:
         raise InvalidParameterError("--mode zoh needs --rate [Hz]")
     if (args.plot or args.html) and not args.out:
@@ -347,11 +202,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         print(text)
     else:
-        print(f"{built['robot'].name}: {summary['controller']}")
-        print(f"plant: {res.plant}, {summary['mode']}, dt = {res.dt:g} s, control period {res.control_period:g} s")
-        for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
-                    "max_gain_step", "verdict", "stopped"):
-            print(f"  {key:<18} {summary[key]}")
+        _print_summary(built["robot"].name, res, summary)
     if args.plot:
         from .plots import plot_summary
 
@@ -363,18 +214,29 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         export_html(res, built["plant"], out / "playback.html", reference=built["reference"])
         print(f"wrote {out / 'playback.html'}")
     if args.meshcat:
-        from .viz import play, viewer
-
-        vis = viewer()
-        print(f"meshcat viewer: {vis.url()}")
-        interactive = sys.stdin.isatty()
-        if interactive:
-            input("open it in a browser, then press Enter to play ")
-        play(res, built["plant"].robot if hasattr(built["plant"], "robot") else built["plant"],
-             reference=built["reference"], speed=args.speed, vis=vis)
-        if interactive:
-            input("press Enter to close the viewer ")
+        _play_meshcat(res, built, args.speed)
     return 0
+
+
+def _print_summary(robot_name: str, res: SimulationResult, summary: dict) -> None:
+    print(f"{robot_name}: {summary['controller']}")
+    print(f"plant: {res.plant}, {summary['mode']}, dt = {res.dt:g} s, control period {res.control_period:g} s")
+    for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
+                "max_gain_step", "verdict", "stopped"):
+        print(f"  {key:<18} {summary[key]}")
+
+
+def _play_meshcat(res: SimulationResult, built: dict, speed: float) -> None:
+    from .viz import play, viewer
+
+    vis = viewer()
+    print(f"meshcat viewer: {vis.url()}")
+    interactive = sys.stdin.isatty()
+    if interactive:
+        input("open it in a browser, then press Enter to play ")
+    play(res, built["plant"], reference=built["reference"], speed=speed, vis=vis)
+    if interactive:
+        input("press Enter to close the viewer ")
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
@@ -398,21 +260,35 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
+    _add_demo(sub)
+    sub.add_parser("robots", help="list loadable robot names").set_defaults(func=_cmd_robots)
+    _add_simulate(sub)
+    _add_tune(sub)
+    _add_studies(sub)
+    return parser
+
+
+def _add_scale(p: argparse.ArgumentParser, default: tuple[float, float], help: str) -> None:
+    """``--scale LO HI``: the one spelling of an inertia-factor range, for every command."""
+    p.add_argument("--scale", nargs=2, type=_positive("scale"), default=default, metavar=("LO", "HI"), help=help)
+
+
+def _add_demo(sub) -> None:
     demo = sub.add_parser("demo", help="perturbed UR5: achieved error vs guaranteed bound, robust vs computed torque")
     demo.add_argument("--robot", default="ur5", help="robot name or URDF path (default ur5)")
-    demo.add_argument("--lo", type=_positive("lo"), default=0.8, help="lowest inertia factor of the true plant (default 0.8)")
-    demo.add_argument("--hi", type=_positive("hi"), default=1.4, help="highest inertia factor (default 1.4)")
+    _add_scale(demo, (0.8, 1.4), "range of the per-body inertia factors of the true plant, also declared to the law "
+                                 "(default 0.8 1.4)")
     demo.add_argument("--seed", type=_count("seed", 0), default=0, help="seed of the true plant (default 0)")
     demo.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time [s] (default 3)")
     demo.add_argument("--dt", type=_positive("dt"), default=2e-4, help="RK4 step [s] (default 2e-4)")
     demo.set_defaults(func=_cmd_demo)
-    robots = sub.add_parser("robots", help="list loadable robot names")
-    robots.set_defaults(func=_cmd_robots)
+
+
+def _add_simulate(sub) -> None:
     sim = sub.add_parser("simulate", help="simulate a perturbed robot under the robust law (or computed torque)")
     sim.add_argument("--robot", default="ur5", help="robot name or URDF path (default ur5)")
     sim.add_argument("--lock", nargs="*", metavar="JOINT", help="joints to lock at the reference posture")
-    sim.add_argument("--scale", nargs=2, type=_positive("scale"), default=(0.8, 1.2), metavar=("LO", "HI"),
-                     help="range of the true plant's per-body inertia factors (default 0.8 1.2)")
+    _add_scale(sim, (0.8, 1.2), "range of the true plant's per-body inertia factors (default 0.8 1.2)")
     sim.add_argument("--declared", nargs=2, type=_positive("declared"), metavar=("LO", "HI"),
                      help="declared uncertainty range (default: --scale)")
     sim.add_argument("--exact", action="store_true", help="simulate the nominal model itself (no model error)")
@@ -443,12 +319,14 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument("--speed", type=_positive("speed"), default=1.0, help="meshcat playback speed (1 = real time)")
     sim.add_argument("--json", action="store_true", help="print the summary as JSON")
     sim.set_defaults(func=_cmd_simulate)
+
+
+def _add_tune(sub) -> None:
     tune = sub.add_parser("tune", help="suggest θ for a control rate (spec §8) and the bound it guarantees")
     tune.add_argument("--robot", default="ur5", help="robot name or URDF path (default ur5)")
     tune.add_argument("--lock", nargs="*", metavar="JOINT", help="joints to lock")
     tune.add_argument("--rate", type=_positive("rate"), required=True, help="control rate [Hz]")
-    tune.add_argument("--scale", nargs=2, type=_positive("scale"), default=(0.8, 1.2), metavar=("LO", "HI"),
-                      help="declared per-body inertia factor range (default 0.8 1.2)")
+    _add_scale(tune, (0.8, 1.2), "declared per-body inertia factor range (default 0.8 1.2)")
     tune.add_argument("--sigma", type=_finite("sigma"), default=-4.0, help="σ < 0 [1/s]")
     tune.add_argument("--omega", type=_positive("omega"), default=4.0, help="ω > 0 [rad/s]")
     tune.add_argument("--phi", choices=("identity", "cholesky"), default="cholesky")
@@ -456,6 +334,9 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--frequency", type=_finite("frequency"), default=0.3, help="reference sinusoid frequency [Hz]")
     tune.add_argument("--duration", type=_positive("duration"), default=3.0, help="time span sampled [s]")
     tune.set_defaults(func=_cmd_tune)
+
+
+def _add_studies(sub) -> None:
     bench = sub.add_parser("bench", help="control-step and simulation benchmarks (ratios to bare Pinocchio calls)")
     bench.add_argument("--quick", action="store_true", help="smoke run: fewer rounds, noisier numbers")
     bench.add_argument("--out", default="bench/results", help="results folder (default bench/results)")
@@ -465,7 +346,6 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time per run [s] (default 3)")
     compare.add_argument("--out", default="bench/results", help="results folder (default bench/results)")
     compare.set_defaults(func=_cmd_compare)
-    return parser
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

@@ -56,6 +56,10 @@ class Phi(abc.ABC):
     name: ClassVar[str]
     law: ClassVar[float]
     needs_mass_matrix: ClassVar[bool]
+    #: How the step evaluates ``‖Φ⁻¹‖``: ``"exact"``, or ``"gershgorin"`` (an upper bound, Cholesky only).
+    norm: str = "exact"
+    #: Diagonal of ``Q`` [N·m] (Φ = M̂⁻¹Q only).
+    q_weights: Optional[np.ndarray] = None
 
     @abc.abstractmethod
     def matrix(self, M: np.ndarray) -> np.ndarray:

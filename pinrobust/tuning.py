@@ -2,7 +2,7 @@
 
 Inside the boundary layer the law is linear with gain
 ``G = (ψ/γ)² D1E0 Φ Φᵀ D1E0ᵀ diag(1/(θ_i² ω_i²))``; a loop of period ``h``
-resolves it only if ``λ_max(G) h ≲ c`` (:data:`~pinrobust.SAFE_GAIN_STEP`).
+resolves it only if ``λ_max(G) h ≲ c`` (:data:`~pinrobust.controllers.SAFE_GAIN_STEP`).
 Because ``G ∝ 1/θ²`` for θ scaled as a whole, the smallest θ a rate supports
 follows in closed form once its shape is fixed. The shape
 ``θ_i ∝ √max(M̂⁻¹)_ii / ω_i`` (worst case along the motion) keeps heavy joints

@@ -26,6 +26,7 @@ import pinocchio as pin
 from .exceptions import PinrobustError
 from .robot import Robot
 from .simulation import SimulationResult
+from .uncertainty import TruePlant
 
 __all__ = ["Scene", "viewer", "play", "export_html", "show_configuration"]
 
@@ -203,8 +204,14 @@ def _desired_q(robot: Robot, res: SimulationResult, reference, k: int) -> Option
     return robot.q_from_coordinates(reference(res.t[k])[0])
 
 
+def _drawn(robot) -> Robot:
+    """The rigid-body model to draw: a :class:`Robot`, or the one a :class:`~pinrobust.TruePlant` wraps."""
+    return robot.robot if isinstance(robot, TruePlant) else robot
+
+
 def show_configuration(robot: Robot, q: Optional[np.ndarray] = None, vis=None):
-    """Draw ``robot`` at ``q`` (default its ``q0``) and return the visualizer."""
+    """Draw ``robot`` (a Robot or a TruePlant) at ``q`` (default its ``q0``) and return the visualizer."""
+    robot = _drawn(robot)
     vis = vis or viewer()
     scene = Scene(vis, robot, "robot")
     scene.show(np.asarray(robot.q0 if q is None else q, dtype=float))
@@ -217,7 +224,7 @@ def play(res: SimulationResult, robot: Robot, reference=None, speed: float = 1.0
 
     Args:
         res: The simulation result.
-        robot: The robot that was simulated (the true plant).
+        robot: The robot that was simulated (the true plant: a Robot or a TruePlant).
         reference: The reference (for the ghost and the error tube).
         speed: Playback speed (0.25 = four times slower than real time).
         fps: Frames per second of wall time.
@@ -228,6 +235,7 @@ def play(res: SimulationResult, robot: Robot, reference=None, speed: float = 1.0
     Returns:
         The viewer's URL.
     """
+    robot = _drawn(robot)
     vis = vis or viewer()
     scene = Scene(vis, robot, "robot")
     ghost_scene = Scene(vis, robot, "ghost", color=GHOST_RGBA) if ghost and reference is not None and res.joint_space else None
@@ -253,6 +261,7 @@ def export_html(res: SimulationResult, robot: Robot, path, reference=None, speed
     Returns:
         The path written.
     """
+    robot = _drawn(robot)
     meshcat = _meshcat()
     from meshcat.animation import Animation
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import pinrobust as pr
-from pinrobust.studies import comparison_markdown, comparison_plot, controller_comparison
+from pinrobust.studies import comparison_markdown, comparison_plot, controller_comparison, run_comparison
 
 SIGMA, OMEGA = -4.0, 4.0
 
@@ -89,6 +89,7 @@ def test_sliding_mode_term_matches_its_formula(robots, rng):
     np.testing.assert_allclose(u, N + M @ (U + 3.0 * np.clip(s / 0.01, -1, 1)), rtol=1e-12, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_comparison_smoke_run(tmp_path):
     rows = controller_comparison(robots=("ur5",), levels=("exact", "±30 %"), rates=(None, 1000.0), duration=1.5,
                                  transient=0.75)
@@ -104,3 +105,19 @@ def test_comparison_smoke_run(tmp_path):
     png = tmp_path / "comparison.png"
     comparison_plot(rows, png)
     assert png.stat().st_size > 10_000
+
+
+def test_run_comparison_writes_markdown_strict_json_and_plot(tmp_path):
+    import json
+
+    pytest.importorskip("matplotlib")
+    messages = []
+    rows = run_comparison(tmp_path / "out", quick=True, duration=0.3, log=messages.append)
+    assert len(rows) == 2 * 2 * 5
+    md = (tmp_path / "out" / "comparison.md").read_text()
+    assert md.startswith("Controller comparison (quick grid): 0.3 s") and "`pinrobust compare --quick`" in md
+    data = json.loads((tmp_path / "out" / "comparison.json").read_text(),
+                      parse_constant=lambda c: pytest.fail(f"{c} literal in strict JSON"))
+    assert [d["controller"] for d in data] == [r.controller for r in rows]
+    assert (tmp_path / "out" / "comparison.png").stat().st_size > 10_000
+    assert messages[-1] == f"wrote {tmp_path / 'out' / 'comparison.md'}"

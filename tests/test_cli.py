@@ -27,6 +27,15 @@ def test_demo_prints_achieved_vs_guaranteed_and_beats_computed_torque():
     assert f"{robust.ultimate_error:.3g}" in text and f"{robust.ultimate_bound:.3g}" in text
 
 
+def test_demo_takes_the_inertia_range_as_scale_lo_hi(capsys):
+    assert cli.main(["demo", "--scale", "0.9", "1.2", "--duration", "0.3", "--seed", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "declared set: factors in [0.9, 1.2]" in out and "computed torque, continuous" in out
+    for command in ("demo", "simulate", "tune"):
+        assert cli.build_parser().parse_args([command, "--scale", "0.7", "1.3"] + (["--rate", "1"] if command == "tune"
+                                                                                    else [])).scale == [0.7, 1.3]
+
+
 def test_robots_command_lists_names(capsys):
     assert cli.main(["robots"]) == 0
     out = capsys.readouterr().out
@@ -102,6 +111,9 @@ def test_simulate_writes_plot_and_summary(tmp_path, capsys):
         (["tune", "--rate", "1000", "--omega", "0"], "argument --omega: omega must be > 0, got 0"),
         (["compare", "--duration", "nan"], "argument --duration: duration must be > 0, got nan"),
         (["demo", "--dt", "-1"], "argument --dt: dt must be > 0, got -1"),
+        # one spelling of the inertia range for every command: --scale LO HI
+        (["demo", "--scale", "0", "1.2"], "argument --scale: scale must be > 0, got 0"),
+        (["demo", "--lo", "0.9", "--hi", "1.2"], "unrecognized arguments: --lo 0.9 --hi 1.2"),
         (["simulate", "--amplitude", "nan"], "argument --amplitude: amplitude must be finite, got nan"),
         (["simulate", "--monitor-every", "-2"], "argument --monitor-every: monitor-every must be ≥ 0, got -2"),
         (["simulate", "--robot", "bravo7_gripper"], "move no mass"),

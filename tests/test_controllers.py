@@ -133,7 +133,7 @@ def test_unknown_keyword_is_rejected(ur5):
 
 
 def test_controller_needs_a_robot():
-    with pytest.raises(pr.InvalidParameterError, match="robot must be a pinrobust Robot"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match="robot must be a pinrobust Robot"):
         pr.ComputedTorque("ur5")
 
 
@@ -143,21 +143,21 @@ def test_wrong_shapes_raise_shape_error(ur5, rng, which):
     state = list(random_state(ur5, rng, 1e-2))
     names = ["q", "v", "yd", "yd_dot", "yd_ddot"]
     state[which] = state[which][:5]
-    with pytest.raises(pr.ShapeError, match=rf"{names[which]} has shape \(5,\), expected \(6,\)"):
+    with pytest.raises(pr.exceptions.ShapeError, match=rf"{names[which]} has shape \(5,\), expected \(6,\)"):
         law.torque(*state)
 
 
 def test_scalar_reference_is_not_broadcast(ur5, rng):
     law = pr.ComputedTorque(ur5)
     q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
-    with pytest.raises(pr.ShapeError, match=r"yd has shape \(\), expected \(6,\)"):
+    with pytest.raises(pr.exceptions.ShapeError, match=r"yd has shape \(\), expected \(6,\)"):
         law.torque(q, v, np.float64(0.3), yd_dot, yd_ddot)
 
 
 def test_list_input_is_refused_with_dtype_message(ur5, rng):
     law = pr.ComputedTorque(ur5)
     q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
-    with pytest.raises(pr.InvalidParameterError, match="v must be a float64 numpy array of shape"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match="v must be a float64 numpy array of shape"):
         law.torque(q, list(v), yd, yd_dot, yd_ddot)
 
 
@@ -170,7 +170,7 @@ def test_non_finite_inputs_raise(ur5, rng, which, bad, phi):
     state = [x.copy() for x in random_state(ur5, rng, 1e-2)]
     names = ["q", "v", "yd", "yd_dot", "yd_ddot"]
     state[which][2] = bad
-    with pytest.raises(pr.NonFiniteError, match=rf"{names[which]} must be finite, but entries \[2\] are \[{bad}\]"):
+    with pytest.raises(pr.exceptions.NonFiniteError, match=rf"{names[which]} must be finite, but entries \[2\] are \[{bad}\]"):
         law.torque(*state)
 
 
@@ -217,9 +217,9 @@ def test_continuous_joint_robot_matches_general_form(rng, phi):
 def test_float32_input_is_refused_not_recompiled(ur5, rng):
     law = pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0))
     q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
-    with pytest.raises(pr.InvalidParameterError, match=r"q must be a float64 numpy array of shape \(6,\), got ndarray of dtype float32"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"q must be a float64 numpy array of shape \(6,\), got ndarray of dtype float32"):
         law.torque(q.astype(np.float32), v, yd, yd_dot, yd_ddot)
-    with pytest.raises(pr.InvalidParameterError, match=r"yd must be a contiguous array"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"yd must be a contiguous array"):
         law.torque(q, v, np.repeat(yd, 2)[::2], yd_dot, yd_ddot)
 
 
@@ -235,10 +235,8 @@ def test_read_only_inputs_are_accepted(ur5):
 @pytest.mark.parametrize("phi", ["identity", "cholesky"])
 def test_branched_robot_block_diagonal_mass_matrix(rng, phi):
     """Baxter (19 joints, three subtrees of the base): M̂ is factored per block; same torque."""
-    from pinrobust.controllers.base import mass_matrix_blocks
-
     baxter = pr.load_robot("baxter")
-    assert mass_matrix_blocks(baxter) == [1, 10, 19]
+    assert baxter.mass_matrix_blocks() == [1, 10, 19]
     m = baxter.nv
     law = pr.RobustTracking(baxter, -4.0, 4.0, 0.1, pr.Uncertainty(0.3, 2.0), phi=phi)
     for _ in range(30):
@@ -292,11 +290,11 @@ def test_actuator_shaped_phi_matches_general_form(robots, rng):
 
 def test_actuator_phi_needs_weights():
     ur5 = pr.load_robot("ur5")
-    with pytest.raises(pr.InvalidParameterError, match=r"phi='actuator' .* needs q_weights"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"phi='actuator' .* needs q_weights"):
         pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), phi="actuator")
-    with pytest.raises(pr.InvalidParameterError, match=r"q_weights must be > 0"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"q_weights must be > 0"):
         pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), phi="actuator", q_weights=[1, 1, 1, 1, 1, 0])
-    with pytest.raises(pr.InvalidParameterError, match=r"q_weights is only used with phi='actuator'"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"q_weights is only used with phi='actuator'"):
         pr.RobustTracking(ur5, uncertainty=pr.Uncertainty(0.1, 1.0), q_weights=1.0)
 
 
@@ -306,9 +304,60 @@ def test_state_dependent_psi_with_bad_inputs_names_the_input(ur5, rng):
     q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, 1e-2)
     bad = q.copy()
     bad[3] = np.nan
-    with pytest.raises(pr.NonFiniteError, match=r"q must be finite, but entries \[3\] are \[nan\]"):
+    with pytest.raises(pr.exceptions.NonFiniteError, match=r"q must be finite, but entries \[3\] are \[nan\]"):
         law.torque(bad, v, yd, yd_dot, yd_ddot)
-    with pytest.raises(pr.ShapeError, match=r"v has shape \(4,\), expected \(6,\)"):
+    with pytest.raises(pr.exceptions.ShapeError, match=r"v has shape \(4,\), expected \(6,\)"):
         law.torque(q, v[:4], yd, yd_dot, yd_ddot)
     u = law.torque(q, v, yd, yd_dot, yd_ddot, t=0.2)
     assert np.all(np.isfinite(u)) and law.last.psi > 0
+
+
+def _z():
+    return np.zeros(6)
+
+
+@pytest.mark.parametrize("cls", [pr.ComputedTorque, pr.SlidingMode, pr.HighGain])
+@pytest.mark.parametrize(
+    "arg, value, message",
+    [
+        (1, 1e160, r"v has an entry of magnitude 1e\+160, beyond 1e\+50.*expected a state in SI units"),
+        (0, 1e308, r"q has an entry of magnitude 1e\+308, beyond 1e\+50"),
+        (4, -1e60, r"yd_ddot has an entry of magnitude 1e\+60"),
+        (2, np.nan, r"yd must be finite, but entries \[0, 1, 2, 3, 4, 5\] are \[nan"),
+    ],
+)
+def test_huge_or_non_finite_inputs_are_refused_by_every_controller(ur5, cls, arg, value, message):
+    args = [np.array(ur5.q0), _z(), np.array(ur5.q0), _z(), _z()]
+    args[arg] = np.full(6, value)
+    with pytest.raises(pr.PinrobustError, match=message):
+        cls(ur5).torque(*args)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(sigma=-1e200), r"sigma must be ≥ -1e\+06 \[1/s\] \(poles that fast are beyond any actuator\)"),
+        (dict(omega=1e200), r"omega must be in \[1e-06, 1e\+06\] \[rad/s\]"),
+        (dict(omega=1e-300), r"omega must be in \[1e-06, 1e\+06\] \[rad/s\]"),
+        (dict(sigma="fast"), r"sigma must be numbers, got str 'fast'"),
+        (dict(theta=1e-300), r"theta must be in \[1e-09, 1e\+09\] \(units of e; the boundary-layer gain"),
+        (dict(phi="actuator", q_weights=1e-200), r"q_weights must be in \[1e-9, 1e12\] \[N·m\] \(the law divides by Q²\)"),
+    ],
+)
+def test_out_of_range_design_parameters(ur5, kwargs, message):
+    unc = pr.Uncertainty(0.1, 1.0)
+    kw = dict(sigma=-4.0, omega=4.0, theta=0.5, phi="identity") | kwargs
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=message):
+        pr.RobustTracking(ur5, kw.pop("sigma"), kw.pop("omega"), kw.pop("theta"), unc, **kw)
+
+
+def test_time_and_psi_callable_outputs_are_checked(ur5):
+    ct = pr.ComputedTorque(ur5)
+    q = np.array(ur5.q0)
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"t must be a number \(the time of the step, \[s\]\), got str 'x'"):
+        ct.torque(q, _z(), q.copy(), _z(), _z(), t="x")
+    for bad, shown in ((lambda q, v, t: np.ones(3), "ndarray"), (lambda q, v, t: None, "NoneType"),
+                       (lambda q, v, t: "1.0", "str")):
+        law = pr.RobustTracking(ur5, -4, 4, 0.5, pr.Uncertainty(0.1, bad), phi="identity")
+        with pytest.raises(pr.exceptions.InvalidParameterError, match=rf"psi_n_bar\(q, v, t\) returned {shown} .*expected one float"):
+            law.torque(q, _z(), q.copy(), _z(), _z())

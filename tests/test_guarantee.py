@@ -87,16 +87,16 @@ def test_time_to_ball_2_36_lands_on_the_bound():
     assert tau > 0
     assert g.error_bound(tau, v0, SIGMA, THETA, GAMMA) == pytest.approx(b, rel=1e-12)
     assert g.time_to_ball(1e3, v0, SIGMA, THETA, GAMMA) == 0.0  # already inside
-    with pytest.raises(pr.InvalidParameterError, match=r"radius b = .* must exceed δ_E \+ δ_H"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"radius b = .* must exceed δ_E \+ δ_H"):
         g.time_to_ball(0.5 * dh, v0, SIGMA, THETA, GAMMA)
 
 
 def test_invalid_inputs():
-    with pytest.raises(pr.InvalidParameterError, match="sigma must be < 0"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match="sigma must be < 0"):
         g.beta_h([0.0, -1.0])
-    with pytest.raises(pr.InvalidParameterError, match="theta must be > 0"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match="theta must be > 0"):
         g.norm_cph([0.1, 0.0])
-    with pytest.raises(pr.InvalidParameterError, match=r"gamma must be in \(0, 1\]"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"gamma must be in \(0, 1\]"):
         g.delta_h(SIGMA, THETA, 0.0)
 
 

@@ -1,58 +1,42 @@
-"""The fused kernel's own numerics: λ_max(M̂) against LAPACK."""
+"""pinrobust._kernel: the compiled step against the plain-numpy reference implementation of the same formulas.
+
+Both evaluate the specialised law of ``robust_tracking.py`` in double precision;
+they differ only in the order of operations (one RNEA at a modified acceleration
+vs ``N̂ + M̂U + K2``; a block Cholesky solve in the kernel vs an explicit ``L⁻ᵀ``).
+Each difference is a few ulps of the terms summed, so the torques agree to
+~1e-14 of the largest term; 1e-12 relative leaves two orders of margin and still
+catches any change of formula (those move the torque at order 1).
+"""
 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
-from pinrobust import _kernel as K
+import pinrobust as pr
+from conftest import assert_close, random_state
+from reference_step import reference_step
+
+RTOL = 1e-12
 
 
-def lam(A, warm=0.0):
-    n = A.shape[0]
-    s = [np.zeros(n) for _ in range(4)]
-    return K.lambda_max(np.ascontiguousarray(A), np.zeros((n, n)), *s, n, warm)
-
-
+@pytest.mark.parametrize("phi", ["identity", "cholesky", "actuator"])
 @pytest.mark.parametrize("name", ["ur5", "panda", "talos_arm", "planar_2link"])
-def test_lambda_max_of_mass_matrices(robots, name):
-    # rounding: Householder + Newton on a well-scaled n ≤ 7 matrix: a few ε relative
+def test_fast_step_equals_reference_implementation(robots, rng, name, phi):
     robot = robots[name]
-    data = robot.create_data()
-    prev = 0.0
-    for _ in range(300):
-        M = pin.crba(robot.model, data, pin.randomConfiguration(robot.model))
-        exact = np.linalg.eigvalsh(M)[-1]
-        got = lam(M)
-        assert abs(got - exact) <= 1e-13 * exact
-        assert abs(lam(M, warm=prev) - exact) <= 1e-13 * exact  # warm start from another state
-        prev = got
-
-
-def test_lambda_max_hard_spectra(rng):
-    for n in (1, 2, 3, 7, 19, 30):
-        for spectrum in ("random", "cluster", "wide"):
-            Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
-            if spectrum == "random":
-                ev = rng.uniform(0.1, 5, n)
-            elif spectrum == "cluster":  # largest eigenvalue (nearly) repeated
-                ev = np.concatenate([[3.0, 3.0 - 1e-12], rng.uniform(0.1, 1, n)])[:n]
-            else:
-                ev = 10.0 ** rng.uniform(-5, 3, n)
-            A = (Q * ev) @ Q.T
-            A = 0.5 * (A + A.T)
-            exact = np.linalg.eigvalsh(A)[-1]
-            assert abs(lam(A) - exact) <= 1e-12 * exact, (n, spectrum)
-
-
-def test_closed_form_extremes_of_small_symmetric_matrices(rng):
-    for n in (1, 2, 3):
-        for _ in range(300):
-            Q, _ = np.linalg.qr(rng.normal(size=(n, n)))
-            ev = 10.0 ** rng.uniform(-4, 2, n)
-            A = np.ascontiguousarray(0.5 * ((Q * ev) @ Q.T + ((Q * ev) @ Q.T).T))
-            lo, hi = K.sym_extremes_small(A, n)
-            exact = np.linalg.eigvalsh(A)
-            assert abs(hi - exact[-1]) <= 1e-12 * exact[-1]
-            assert abs(lo - exact[0]) <= 1e-9 * exact[-1]  # absolute in the scale of A: κ up to 1e6 here
+    n = robot.nv
+    sigma, omega, theta = -rng.uniform(2, 6, n), rng.uniform(2, 6, n), rng.uniform(0.02, 0.5, n)
+    r0, psi_n = 0.3, 2.5
+    Q = rng.uniform(1.0, 20.0, n) if phi == "actuator" else None
+    law = pr.RobustTracking(robot, sigma, omega, theta, pr.Uncertainty(r0, psi_n), phi=phi, q_weights=Q)
+    worst, saturated = 0.0, 0
+    for k in range(100):
+        q, v, yd, yd_dot, yd_ddot = random_state(robot, rng, 10 ** rng.uniform(-6, -1))
+        u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
+        u_ref = reference_step(robot.model, q, v, yd, yd_dot, yd_ddot, sigma, omega, theta, r0, psi_n, phi, Q)
+        scale = np.linalg.norm(u_ref)
+        assert_close(u, u_ref, rtol=0, atol=RTOL * scale, what=f"u ({name}, {phi}, state {k})")
+        worst = max(worst, np.linalg.norm(u - u_ref) / scale)
+        saturated += law.last.saturated
+    assert 0 < saturated < 100, "both branches of η(W) must be exercised"
+    print(f"{name} {phi}: worst relative difference {worst:.2e}")

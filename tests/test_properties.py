@@ -6,7 +6,7 @@ type, never a hang. The CLI either exits 0 (and ``--json`` prints strict JSON, n
 exits 2 with one ``pinrobust: error:`` line and no traceback. And no verdict says ``held``
 unless every check behind it was evaluated and passed.
 
-Profiles (``tests/conftest.py``): ``ci`` (the default, inside the CI budget) and ``long``
+Profiles (``LONG``/``SETTINGS`` below): ``ci`` (the default, inside the CI budget) and ``long``
 (``PINROBUST_FUZZ=long python -m pytest tests/test_properties.py``, about 15× more cases).
 """
 
@@ -60,7 +60,7 @@ def _pinrobust_or_finite(call, shape=None):
     """Run ``call``; a PinrobustError is fine, any other exception fails the property."""
     try:
         with warnings.catch_warnings():
-            warnings.simplefilter("ignore", pr.PinrobustWarning)
+            warnings.simplefilter("ignore", pr.exceptions.PinrobustWarning)
             out = call()
     except pr.PinrobustError:
         return None
@@ -273,7 +273,7 @@ OPTIONS = {
                  "--theta", "--mode", "--rate", "--dt", "--monitor-every", "--payload", "--robot", "--lock",
                  "--controller", "--phi", "--out"],
     "tune": ["--rate", "--scale", "--sigma", "--omega", "--phi", "--amplitude", "--frequency", "--robot"],
-    "demo": ["--lo", "--hi", "--seed", "--dt", "--robot"],
+    "demo": ["--scale", "--seed", "--dt", "--robot"],
     "compare": ["--duration"],
 }
 SPECIAL = {

@@ -91,11 +91,11 @@ def test_controller_in_the_loop(ur5):
 def test_bad_arguments(kwargs, message):
     args = dict(rate_hz=100.0, callback=lambda k, t: None)
     args.update(kwargs)
-    with pytest.raises(pr.InvalidParameterError, match=message):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=message):
         RealTimeLoop(**args)
 
 
 def test_run_needs_cycles_or_duration():
     loop = RealTimeLoop(100.0, lambda k, t: None)
-    with pytest.raises(pr.InvalidParameterError, match="exactly one of cycles or duration"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match="exactly one of cycles or duration"):
         loop.run()

@@ -1,8 +1,11 @@
-"""Robot loading: names, shipped and user URDFs, locked joints, refusals with messages."""
+"""pinrobust.robot (model, loading): names, shipped and user URDFs, locked joints, configurations,
+refusals with messages.
+
+The model checks at load are in test_checks.py, payloads in test_payload.py, URDF export in
+test_urdf_writer.py.
+"""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -10,8 +13,6 @@ import pytest
 
 import pinrobust as pr
 from conftest import PANDA_FINGERS
-
-DATA = Path(__file__).parent / "data"
 
 
 def test_example_robot_data_by_name(robots):
@@ -69,34 +70,19 @@ def test_continuous_joints_are_supported():
 
 
 def test_unknown_name_suggests_close_names():
-    with pytest.raises(pr.UnknownRobotError, match=r"unknown robot 'ur55'.*Did you mean 'ur5'"):
+    with pytest.raises(pr.exceptions.UnknownRobotError, match=r"unknown robot 'ur55'.*Did you mean 'ur5'"):
         pr.load_robot("ur55")
     with pytest.raises(KeyError):  # also a KeyError
         pr.load_robot("not_a_robot_at_all")
 
 
 def test_missing_urdf_file():
-    with pytest.raises(pr.URDFError, match=r"URDF file '/nonexistent/arm.urdf' does not exist"):
+    with pytest.raises(pr.exceptions.URDFError, match=r"URDF file '/nonexistent/arm.urdf' does not exist"):
         pr.load_robot("/nonexistent/arm.urdf")
 
 
-def test_malformed_urdf_says_so():
-    with pytest.raises(pr.URDFError, match=r"could not parse URDF .*malformed.urdf.*expected a well-formed URDF"):
-        pr.load_robot(DATA / "malformed.urdf")
-
-
-def test_floating_base_is_refused():
-    with pytest.raises(pr.FloatingBaseError, match=r"robot 'hector' has a floating base .*fixed-base, fully actuated"):
-        pr.load_robot("hector")
-
-
-def test_floating_joint_in_urdf_is_refused():
-    with pytest.raises(pr.RobotLoadError, match=r"floating.*(floating base|1-DoF joints only)"):
-        pr.load_robot(DATA / "floating.urdf")
-
-
 def test_locking_an_unknown_joint():
-    with pytest.raises(pr.JointNotFoundError, match=r"joint 'panda_finger_joint3' is not in the model.*close names"):
+    with pytest.raises(pr.exceptions.JointNotFoundError, match=r"joint 'panda_finger_joint3' is not in the model.*close names"):
         pr.load_robot("panda", locked_joints=["panda_finger_joint3"])
 
 
@@ -104,3 +90,17 @@ def test_available_robots_lists_shipped_and_erd():
     names = pr.available_robots()
     assert names["planar_2link"] == "pinrobust urdf/"
     assert names["ur5"] == "example-robot-data"
+
+
+def test_a_directory_is_not_called_missing(tmp_path):
+    with pytest.raises(pr.exceptions.URDFError, match=r"is a directory; expected the path of a .urdf file"):
+        pr.load_robot(str(tmp_path) + "/")
+
+
+def test_continuous_joints_need_unit_cos_sin_pairs():
+    dp = pr.load_robot("double_pendulum_continuous")
+    msg = r"continuous joint 'joint1' has \(cos θ, sin θ\) = \[3.0, 0.0\] of norm 3; expected a unit vector"
+    with pytest.raises(pr.exceptions.InvalidParameterError, match="q: " + msg):
+        pr.ComputedTorque(dp).torque(np.array([3.0, 0, 1, 0]), np.zeros(2), np.zeros(2), np.zeros(2), np.zeros(2))
+    with pytest.raises(pr.exceptions.InvalidParameterError, match="q0: " + msg):
+        pr.simulate(dp, pr.ComputedTorque(dp), pr.Setpoint(np.zeros(2)), q0=np.array([3.0, 0, 1, 0]), duration=0.01)

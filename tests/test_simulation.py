@@ -44,6 +44,7 @@ def test_exact_model_robust_law_obeys_2_25(robots, name):
     assert np.max(res.error_norm / res.exact_bound) > 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["ur5", "panda", "talos_arm"])
 def test_perturbed_plants_stay_within_2_24(robots, name):
     """Five random plants per arm, ±20/+40 % inertia, proven bounds, continuous mode, 3 s."""
@@ -84,7 +85,7 @@ def test_unresolved_step_is_reported_not_trusted(ur5):
     unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
     law = pr.RobustTracking(ur5, SIGMA, OMEGA, 0.05, unc)  # θ = 0.05: gain ~1e6 /s
     plant = pr.perturb_inertia(ur5, scale=(0.8, 1.4), seed=0)
-    with pytest.warns(pr.StiffnessWarning, match=r"did not resolve the law: max gain × h = .* > 0.5"):
+    with pytest.warns(pr.exceptions.StiffnessWarning, match=r"did not resolve the law: max gain × h = .* > 0.5"):
         res = pr.simulate(plant, law, ref, q0=start(ur5), duration=0.1, dt=DT, monitor_every=0)
     assert not res.resolved and res.verdict == "unresolved"
     assert res.max_gain_step > 10
@@ -169,3 +170,64 @@ def test_continuous_joints_are_simulated_on_the_manifold():
     for j in pairs:
         np.testing.assert_allclose(np.linalg.norm(res.q[:, j.idx_q : j.idx_q + 2], axis=1), 1.0, atol=1e-12)
     assert res.error_norm[-1] < 1e-2 * res.error_norm[0]
+
+
+def test_package_layout_and_re_exports():
+    """``pinrobust.simulation`` is a package; its names are re-exported where they always were."""
+    import pinrobust.simulation as sim
+    from pinrobust.simulation import BOUND_RTOL, VERDICTS, SimulationResult, simulate, theorem_verdict
+    from pinrobust.simulation import result, run, verdict
+
+    assert simulate is run.simulate is pr.simulate
+    assert SimulationResult is result.SimulationResult is pr.SimulationResult
+    assert BOUND_RTOL is result.BOUND_RTOL and BOUND_RTOL == 1e-6
+    assert theorem_verdict is verdict.theorem_verdict and VERDICTS is verdict.VERDICTS
+    assert set(sim.__all__) == {"simulate", "SimulationResult", "BOUND_RTOL", "theorem_verdict", "VERDICTS"}
+
+
+def test_recorded_terms_are_the_controllers_last_step(ur5):
+    """Row k holds the torque at (q[k], q̇[k], reference(t[k])) and that step's K1, |W| and ψ (controller.last)."""
+    ref = reference_for(ur5)
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.25))
+    law = pr.RobustTracking(ur5, SIGMA, OMEGA, 0.5, unc)
+    plant = pr.UncertaintySet(ur5, mass=(0.9, 1.1), viscous=(0, 0.5), coulomb=(0, 0.2), disturbance=0.5).sample(1)
+    res = pr.simulate(plant, law, ref, q0=start(ur5), duration=0.05, dt=DT, monitor_every=0, warn=False)
+    rows = np.zeros((3, 6))
+    for k in (0, 7, res.steps - 1):
+        ref.sample_into(res.t[k], rows)
+        u = law.torque(res.q[k], res.v[k], rows[0], rows[1], rows[2], res.t[k])
+        np.testing.assert_array_equal(res.u[k], u)
+        np.testing.assert_array_equal(res.k1[k], law.last.k1)
+        np.testing.assert_array_equal(res.k2[k], u - law.last.k1)
+        assert res.w_norm[k] == law.last.w_norm and res.psi[k] == law.last.psi
+        np.testing.assert_array_equal(res.e[k], rows[0] - res.q[k])
+
+
+def test_torque_limit_clips_and_terms_can_be_skipped(ur5):
+    ref = reference_for(ur5, amplitude=0.8, frequency=1.0)
+    ct = pr.ComputedTorque(ur5, SIGMA, OMEGA)
+    res = pr.simulate(ur5, ct, ref, q0=start(ur5, 0.5), duration=0.05, dt=DT, torque_limit=5.0, record_terms=False)
+    assert np.max(np.abs(res.u)) == 5.0  # saturated, and never beyond the limit
+    assert np.all(np.isnan(res.k1)) and np.all(np.isnan(res.k2))
+
+
+@pytest.mark.parametrize(
+    "kwargs, rtol",
+    [(dict(integrator="semi-implicit-euler"), 1e-2),  # O(dt), dt = 0.1 ms
+     (dict(mode="zoh", control_rate=1000.0), 5e-2)],  # O(h), a 1 ms hold
+)
+def test_manifold_integrators_stay_on_the_manifold(kwargs, rtol):
+    """Continuous joints with semi-implicit Euler and with zero-order hold (RK4): the (cos, sin) pairs stay unit
+    vectors and the run agrees with continuous RK4 to the order of the step / hold."""
+    kinova = pr.load_robot("kinova")
+    x0 = kinova.coordinates_from_q(kinova.q0) + np.array([3.1, 0, 0, 3.1, 0, 0])
+    ref = pr.Sinusoid(center=x0, amplitude=0.4, frequency=0.5)
+    ct = pr.ComputedTorque(kinova, SIGMA, OMEGA)
+    q0 = kinova.q_from_coordinates(x0 + 0.05)
+    base = pr.simulate(kinova, ct, ref, q0=q0, duration=0.3, dt=1e-4)
+    res = pr.simulate(kinova, ct, ref, q0=q0, duration=0.3, dt=1e-4, **kwargs)
+    assert res.stopped is None and res.steps == base.steps
+    for j in (j for j in kinova.model.joints[1:] if j.nq == 2):
+        np.testing.assert_allclose(np.linalg.norm(res.q[:, j.idx_q : j.idx_q + 2], axis=1), 1.0, atol=1e-12)
+    diff = np.max(np.abs(res.e - base.e))
+    assert 0 < diff < rtol * np.max(np.abs(base.e)), diff

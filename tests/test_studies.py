@@ -1,9 +1,11 @@
-"""Sampled-data control (spec §8): tune_theta keeps the loop resolved and inside (2.24) at every rate."""
+"""Sampled-data control (spec §8): tune_theta keeps the loop resolved and inside (2.24) at every rate;
+the studies package's layout."""
 
 from __future__ import annotations
 
+import json
 
-from pinrobust.studies import sampled_data_study
+from pinrobust.studies import SampledRow, sampled_data_markdown, sampled_data_study
 
 
 def test_tuned_theta_stays_within_the_bound_at_every_rate(ur5):
@@ -22,3 +24,29 @@ def test_tuned_theta_stays_within_the_bound_at_every_rate(ur5):
 def test_default_theta_at_1khz_is_flagged_unresolved(ur5):
     (row,) = sampled_data_study(ur5, scale=(0.7, 1.3), rates=(1000.0,), duration=0.3, dt=1e-4, rules=("default",))
     assert row.gain_step > 0.5 * 100  # θ = 0.05 at 1 kHz: two orders of magnitude past the safe limit
+
+
+def test_sampled_data_markdown_has_one_line_per_row():
+    rows = [SampledRow(1000.0, "tune_theta", 0.1, 0.5, 0.2, 1e-3, 2e-2, 0.05, True, 0.3),
+            SampledRow(2000.0, "default θ = 0.05", 0.05, 0.05, 900.0, 3e-2, 1e-2, 3.0, False, 4.0)]
+    md = sampled_data_markdown(rows, duration=1.5)
+    lines = md.splitlines()
+    assert "ZOH, 1.5 s" in lines[0] and len(lines) == 4 + len(rows)
+    assert lines[-2] == "| 1 kHz | tune_theta | 0.1 … 0.5 | 0.2 | 0.001 | 0.02 | 0.05 | yes |"
+    assert lines[-1].endswith("| NO |")
+    assert json.loads(json.dumps([r.as_dict() for r in rows]))[0]["rate_hz"] == 1000.0
+
+
+def test_every_study_is_importable_from_the_package():
+    import importlib
+
+    import pinrobust.studies as studies
+
+    for name in studies.__all__:
+        assert getattr(studies, name) is not None, name
+    for module in ("sampled_data", "comparison", "benchmarks", "benchmark_report", "campaign", "demo", "single_run",
+                   "output"):
+        mod = importlib.import_module(f"pinrobust.studies.{module}")
+        assert f":mod:`.{module}`" in studies.__doc__, module
+        for name in mod.__all__:
+            assert hasattr(mod, name), (module, name)

@@ -58,7 +58,7 @@ def test_gain_every_zero_is_unchecked_not_held(ur5):
     off = pr.simulate(plant, law, ref, duration=0.3, dt=1e-3, gain_every=0, monitor_every=10)
     assert not off.gain_evaluated and off.resolved is False
     assert off.verdict == "unchecked"
-    with pytest.warns(pr.StiffnessWarning, match="did not resolve the law"):
+    with pytest.warns(pr.exceptions.StiffnessWarning, match="did not resolve the law"):
         on = pr.simulate(plant, law, ref, duration=0.3, dt=1e-3, gain_every=1, monitor_every=10)
     assert on.max_gain_step > 1e3 and on.verdict == "unresolved"
 
@@ -92,9 +92,9 @@ def test_a_disturbance_adds_to_a_true_plants_friction(ur5):
 def test_disturbance_output_is_checked(ur5):
     ct = pr.ComputedTorque(ur5)
     ref = pr.Sinusoid(center=np.array(ur5.q0), amplitude=0.3, frequency=0.3)
-    with pytest.raises(pr.ShapeError, match=r"disturbance\(t, q, v\) output \[N·m\] has shape \(3,\), expected \(6,\)"):
+    with pytest.raises(pr.exceptions.ShapeError, match=r"disturbance\(t, q, v\) output \[N·m\] has shape \(3,\), expected \(6,\)"):
         pr.simulate(ur5, ct, ref, duration=0.01, disturbance=lambda t, q, v: np.zeros(3))
-    with pytest.raises(pr.InvalidParameterError, match=r"disturbance must be a callable D\(t, q, v\)"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"disturbance must be a callable D\(t, q, v\)"):
         pr.simulate(ur5, ct, ref, duration=0.01, disturbance=np.zeros(6))
 
 
@@ -118,7 +118,7 @@ def test_a_stopped_run_is_never_held(ur5):
     law = pr.RobustTracking(ur5, -4, 4, tune.theta, unc)
     res = pr.simulate(plant, law, _TurnsNaN(ref, 0.05), duration=0.2, dt=2e-4, monitor_every=5)
     assert res.stopped and "NonFiniteError" in res.stopped
-    assert isinstance(res.stop_error, pr.NonFiniteError)
+    assert isinstance(res.stop_error, pr.exceptions.NonFiniteError)
     assert 0 < res.steps < 1000 and res.bound_held  # what it computed is kept: within the bound so far...
     assert res.verdict == "stopped"  # ...but the run did not reach its end
 
@@ -131,7 +131,7 @@ def test_a_run_stopped_at_step_zero_reports_cleanly(robots):
     unc = pr.Uncertainty(0.1, 0.5)
     law = pr.RobustTracking(arm, -4, 4, 0.5, unc, phi="identity", error=err)
     res = pr.simulate(arm, law, pr.Setpoint(err.position(straight)), q0=straight, duration=0.05, dt=1e-3)
-    assert isinstance(res.stop_error, pr.SingularErrorJacobianError)
+    assert isinstance(res.stop_error, pr.exceptions.SingularErrorJacobianError)
     assert res.steps == 0 and res.verdict == "stopped"
     assert not res.bound_held and np.isnan(res.max_ratio) and np.isnan(res.ultimate_error)
     summary = res.summary()

@@ -57,6 +57,7 @@ def ur5_run():
     return robot, ref, res
 
 
+@pytest.mark.slow
 @needs_browser
 def test_live_viewer_and_static_html_show_the_robot(ur5_run, empty_scene, tmp_path):
     robot, ref, res = ur5_run
@@ -75,6 +76,7 @@ def test_live_viewer_and_static_html_show_the_robot(ur5_run, empty_scene, tmp_pa
     assert iou > 0.5, iou
 
 
+@pytest.mark.slow
 @needs_browser
 def test_robot_without_meshes_still_shows(empty_scene, tmp_path, robots):
     arm = robots["planar_2link"]  # primitives only (boxes and cylinders)

@@ -3,7 +3,7 @@
 Every controller maps a measured state ``(q, q̇)`` and a reference sample
 ``(yd, ẏd, ÿd)`` to joint torques ``u`` [N·m] (or [N] for prismatic joints).
 Everything the step needs is allocated once, at construction; a step is
-``[pin.crba] + one fused kernel call + pin.rnea`` (see :mod:`._kernel`).
+``[pin.crba] + one fused kernel call + pin.rnea`` (see :mod:`pinrobust._kernel`).
 """
 
 from __future__ import annotations
@@ -19,8 +19,9 @@ from ..exceptions import InvalidParameterError, MassMatrixError, NonFiniteError,
 from .._validation import broadcast_parameter, positive_parameter, real_number
 from ..robot import Robot
 from .. import _kernel as K
+from .step_terms import StepTerms
 
-__all__ = ["Controller", "TrackingController", "StepTerms"]
+__all__ = ["Controller", "TrackingController", "StepTerms", "pole_parameters"]
 
 _ARG_NAMES = ("q", "v", "yd", "yd_dot", "yd_ddot")
 
@@ -56,6 +57,10 @@ def pole_parameters(sigma, omega, m: int) -> tuple[np.ndarray, np.ndarray]:
     return sigma, omega
 
 
+#: The step's paths (:meth:`TrackingController._select_path`). Small ints, compared as literals in
+#: :meth:`TrackingController.torque`: strings, or these names, measured 40–60 ns slower per step.
+PLAIN, WITH_M, FRAME, PY_ERROR, CHECKED = range(5)
+
 #: Default largest condition number of D1E0 a step accepts. Near a singularity
 #: the torque grows like κ₂(D1E0); 1e3 stops well before it is unbounded.
 DEFAULT_COND_LIMIT = 1e3
@@ -66,94 +71,6 @@ _crba = pin.crba
 _step_plain = K.step_plain
 _step_with_m = K.step_with_m
 _step_frame = K.step_frame
-
-
-def mass_matrix_blocks(robot: Robot) -> list[int]:
-    """End indices (in velocity order) of the diagonal blocks of ``M(q)``.
-
-    Joints in different subtrees of the fixed base never couple, so ``M`` is
-    block diagonal with one block per subtree (e.g. Baxter: head, right arm, left
-    arm). Pinocchio numbers joints depth first, so each subtree is a contiguous
-    range; if it were not, one block is returned.
-    """
-    model = robot.model
-    ends: list[int] = []
-    covered = 0
-    for j in range(1, model.njoints):
-        if model.parents[j] == 0 and covered > 0:
-            ends.append(covered)
-        joint = model.joints[j]
-        if joint.idx_v != covered:
-            return [robot.nv]
-        covered += joint.nv
-    ends.append(covered)
-    return ends
-
-
-class StepTerms:
-    """The terms of the last control step (views: read or copy them before the next call).
-
-    Attributes:
-        t: Time of the step [s].
-        q, v: State the step was computed at.
-        e, e_dot: Tracking error and its rate.
-        U: Nominal closed-loop acceleration of (3.26), ``D1E0⁻¹(HT − g)``.
-        u: Torque returned [N·m].
-    """
-
-    def __init__(self, owner: "TrackingController"):
-        self._owner = owner
-        work = owner._work
-        self.q = work[K.R_Q] if owner.robot.euclidean else np.zeros(owner.robot.nq)
-        self.v = work[K.R_V]
-        self.e = work[K.R_E]
-        self.e_dot = work[K.R_ED]
-        self.U = work[K.R_U]
-        self._k1 = np.zeros(owner.nv)
-        self._k1_of = None  # the torque array the cached K1 belongs to
-
-    @property
-    def t(self) -> float:
-        """Time of the step [s]."""
-        return self._owner._t
-
-    @property
-    def u(self) -> np.ndarray:
-        """Torque returned by the step [N·m]."""
-        return self._owner._u
-
-    @property
-    def psi(self) -> float:
-        """``ψ = ψ_M |U| + ψ_N`` (3.24); 0 for controllers without K2."""
-        return float(self._owner._sc[K.S_PSI])
-
-    @property
-    def w_norm(self) -> float:
-        """``|W|`` (3.28); 0 for controllers without K2."""
-        return float(self._owner._sc[K.S_WNORM])
-
-    @property
-    def saturated(self) -> bool:
-        """``|W| > 1``: outside the boundary layer, K2 at its full magnitude."""
-        return self.w_norm > 1.0
-
-    @property
-    def k1(self) -> np.ndarray:
-        """``K1 = N̂ + M̂ U`` (3.26) [N·m] (one RNEA, computed on first access)."""
-        if self._k1_of is not self._owner._u:
-            self._k1[:] = self._owner._k1_of_last()
-            self._k1_of = self._owner._u
-        return self._k1
-
-    @property
-    def k2(self) -> np.ndarray:
-        """``K2 = u − K1`` (3.27) [N·m]."""
-        return self.u - self.k1
-
-    @property
-    def w(self) -> np.ndarray:
-        """The vector ``W`` of (3.28) (a new array; Φ as documented by the controller)."""
-        return self._owner._w_vector()
 
 
 class Controller(abc.ABC):
@@ -174,8 +91,8 @@ class Controller(abc.ABC):
 class TrackingController(Controller):
     """Shared step of computed torque (K1) and the robust law (K1 + K2).
 
-    Subclasses set :attr:`_law` (a ``LAW_*`` code of :mod:`._kernel`) and the
-    uncertainty scalars; this class owns the workspace and the one code path.
+    Subclasses set :attr:`_law` (the kernel path of their Φ, :attr:`pinrobust.phi.Phi.law`)
+    and the uncertainty scalars; this class owns the workspace and the one code path.
 
     Args:
         robot: Nominal model the controller uses (``M̂``, ``N̂``).
@@ -184,7 +101,7 @@ class TrackingController(Controller):
         omega: Imaginary parts ``ω_i > 0`` [rad/s], scalar or per component.
         error: Tracking-error function (default: joint space, ``e = yd − q``).
         cond_limit: Largest condition number ``κ₂(D1E0)`` accepted; past it a step
-            raises :class:`~pinrobust.SingularErrorJacobianError` instead of
+            raises :class:`~pinrobust.exceptions.SingularErrorJacobianError` instead of
             returning a torque from a near-singular solve (Condition C.3). Only
             error functions whose ``D1E0`` is not ``−I`` are checked.
 
@@ -194,6 +111,8 @@ class TrackingController(Controller):
     """
 
     _law = K.LAW_CT
+    #: The robust law's Φ (:mod:`pinrobust.phi`); None for controllers without K2.
+    phi = None
 
     def __init__(
         self,
@@ -217,10 +136,10 @@ class TrackingController(Controller):
         self.theta = np.ones(self.m)  # overwritten by the robust law
         self._model = robot.model
         self._data = robot.create_data()
-        self._data_diag = robot.create_data()
+        self._aux_data = robot.create_data()
         self._nq = robot.nq
         n = self.nv
-        self._buf, self._sc, self._work = K.workspace(n, mass_matrix_blocks(robot))
+        self._buf, self._sc, self._work = K.workspace(n, robot.mass_matrix_blocks())
         w = self._work
         w[K.R_SIGMA] = self.sigma
         w[K.R_HE] = -(self.sigma**2 + self.omega**2)  # (3.19)
@@ -246,25 +165,32 @@ class TrackingController(Controller):
         #: hook for baselines: called with the acceleration passed to RNEA, may add to it in place
         self._extra_acceleration = None
         self._last = StepTerms(self)
-        self._select_mode()
+        self._select_path()
 
-    def _select_mode(self) -> None:
-        """Pick the step's entry: 0 kernel alone, 1 CRBA + kernel, 3 error function + kernel, 5 compiled
-        frame error fused with the kernel, 2 checked path (continuous joints); ``_psi_first``:
-        evaluate a state-dependent ψ̄_N before."""
+    def _select_path(self) -> None:
+        """Pick the step's path (:attr:`_path`), by what the kernel can do alone:
+
+        * :data:`PLAIN`: the kernel alone (joint space; computed torque or Φ = I);
+        * :data:`WITH_M`: CRBA, then the kernel (joint space, a Φ that needs M̂);
+        * :data:`FRAME`: compiled frame-position error fused with the kernel;
+        * :data:`PY_ERROR`: an error function evaluated in Python, then the kernel;
+        * :data:`CHECKED`: inputs checked in Python first (continuous joints).
+
+        ``_psi_first``: a state-dependent ψ̄_N is evaluated before the kernel.
+        """
         w = self._work
         self._eval_into = self.error.evaluate_into
         self._err_out = (w[K.R_E], w[K.R_ED], self._D, w[K.R_G])
-        self._law_needs_m = self._law in (K.LAW_CHOLESKY, K.LAW_ACTUATOR)
+        self._law_needs_m = self.phi is not None and self.phi.needs_mass_matrix
         self._M1 = np.zeros((1, 1))
         self._fused = getattr(self.error, "fused_buffer", None)
         if not self.robot.euclidean:
-            self._mode = 2
+            self._path = CHECKED
         elif self._sc[K.S_ERR] != K.ERR_JOINT:
-            self._mode = 5 if self._fused is not None else 3
+            self._path = FRAME if self._fused is not None else PY_ERROR
         else:
-            self._mode = 1 if self._law_needs_m else 0
-        self._psi_first = self._psi_callable is not None and self._mode != 2
+            self._path = WITH_M if self._law_needs_m else PLAIN
+        self._psi_first = self._psi_callable is not None and self._path != CHECKED
 
     # -- input checks -------------------------------------------------------------
     def _check_shapes(self, q, v, yd, yd_dot, yd_ddot) -> None:
@@ -302,10 +228,10 @@ class TrackingController(Controller):
             raise SingularErrorJacobianError(np.asarray(args[0]), float(self._sc[K.S_COND]), self.cond_limit)
         if code == K.NOT_PD:
             q = np.asarray(args[0])
-            M = pin.crba(self._model, self._data_diag, q)
+            M = pin.crba(self._model, self._aux_data, q)
             raise MassMatrixError(q, float(np.linalg.eigvalsh(M)[0]) if np.all(np.isfinite(M)) else float("nan"),
                                   f"{type(self).__name__}'s step")
-        raise NonFiniteError("acceleration (from finite inputs: check the model, the gains and psi_n)", self._acc)
+        raise NonFiniteError("acceleration (from finite inputs: check the model, the gains and psi_n_bar)", self._acc)
 
     # -- the one step ---------------------------------------------------------------
     def torque(self, q, v, yd, yd_dot, yd_ddot, t: float = 0.0) -> np.ndarray:
@@ -326,18 +252,18 @@ class TrackingController(Controller):
         """
         if t.__class__ is not float:
             t = real_number("t", t, "the time of the step, [s]")
-        mode = self._mode
+        path = self._path
         try:
             if self._psi_first:  # state-dependent ψ̄_N (it sees the inputs first; failures are re-diagnosed)
                 self._sc[K.S_PSI_N] = self._psi_callable(q, v, t)
-            if mode == 0:
+            if path == 0:  # PLAIN (literals: a global lookup per test measured ~40 ns a step)
                 code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
-            elif mode == 1:
+            elif path == 1:  # WITH_M
                 code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
-            elif mode == 5:  # compiled frame-position error fused with the law
+            elif path == 2:  # FRAME: compiled frame-position error fused with the law
                 M = _crba(self._model, self._data, q) if self._law_needs_m else self._M1
                 code = _step_frame(q, v, yd, yd_dot, yd_ddot, M, self._buf, self._fused)
-            elif mode == 3:  # error function evaluated in Python, checked by the kernel
+            elif path == 3:  # PY_ERROR: error function evaluated in Python, checked by the kernel
                 self._eval_into(q, v, yd, yd_dot, yd_ddot, *self._err_out)
                 if self._law_needs_m:
                     code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
@@ -421,7 +347,7 @@ class TrackingController(Controller):
         return self._rnea_diag(last.q, last.v, last.U)
 
     def _rnea_diag(self, q, v, a) -> np.ndarray:
-        return pin.rnea(self._model, self._data_diag, q, v, a)
+        return pin.rnea(self._model, self._aux_data, q, v, a)
 
     def _w_vector(self) -> np.ndarray:
         return np.zeros(self.m)

@@ -153,7 +153,7 @@ class RobustTracking(TrackingController):
             )
         if uncertainty is None:
             raise InvalidParameterError(
-                "uncertainty is required: pass pinrobust.Uncertainty(r0=..., psi_n=...) "
+                "uncertainty is required: pass pinrobust.Uncertainty(r0=..., psi_n_bar=...) "
                 "(or Uncertainty.exact() for no model error)"
             )
         if not isinstance(uncertainty, Uncertainty):
@@ -171,29 +171,29 @@ class RobustTracking(TrackingController):
         sc = self._sc
         sc[K.S_PSI_M] = uncertainty.psi_m_factor  # ψ_M = r0‖Φ⁻¹‖/(1 − r0)   (3.8)
         sc[K.S_INV_GAMMA] = self._inv_gamma  # γ = (1 − 2r0)/(1 − r0)    (3.8)
-        sc[K.S_PHI_NORM] = 1.0 if getattr(self.phi, "norm", "exact") == "gershgorin" else 0.0
+        sc[K.S_PHI_NORM] = 1.0 if self.phi.norm == "gershgorin" else 0.0
         if uncertainty.state_dependent:
             # ψ_N = ψ̄_N(q, q̇, t)/(1 − r0), evaluated every step          (3.8)
-            self._psi_callable = lambda q, v, t: uncertainty.psi_n_bar(q, v, t) * inv_1mr0
+            self._psi_callable = lambda q, v, t: uncertainty.psi_n_bar_at(q, v, t) * inv_1mr0
         else:
-            sc[K.S_PSI_N] = uncertainty.psi_n_bar(None, None, 0.0) * inv_1mr0
-        self._select_mode()
+            sc[K.S_PSI_N] = uncertainty.psi_n_bar_at(None, None, 0.0) * inv_1mr0
+        self._select_path()
 
     @property
     def q_weights(self) -> Optional[np.ndarray]:
         """Diagonal of ``Q`` [N·m] with Φ = M̂⁻¹Q (Remark 3.4), else None."""
-        return getattr(self.phi, "q_weights", None)
+        return self.phi.q_weights
 
     @property
     def phi_norm(self) -> str:
         """How ``‖Φ⁻¹‖`` is evaluated with Φ = Cholesky (``"exact"`` or ``"gershgorin"``)."""
-        return getattr(self.phi, "norm", "exact")
+        return self.phi.norm
 
     # -- diagnostics ----------------------------------------------------------------
     def _w_vector(self) -> np.ndarray:
         last = self._last
         x = self._work[K.R_X]  # D1E0ᵀ L of the last step
-        M = pin.crba(self._model, self._data_diag, last.q)
+        M = pin.crba(self._model, self._aux_data, last.q)
         return self._inv_gamma * last.psi * (self.phi.matrix(M).T @ x)
 
     def boundary_layer_gain(self, q: Optional[np.ndarray] = None, psi: Optional[float] = None) -> float:
@@ -206,7 +206,7 @@ class RobustTracking(TrackingController):
         q = last.q if q is None else q
         psi = last.psi if psi is None else psi
         D = -np.eye(self.nv) if self.error.minus_identity else self._D
-        gram = self.phi.gram(pin.crba(self._model, self._data_diag, q)) if self.phi.needs_mass_matrix \
+        gram = self.phi.gram(pin.crba(self._model, self._aux_data, q)) if self.phi.needs_mass_matrix \
             else np.eye(self.nv)
         return boundary_layer_gain(psi, self.gamma, D, gram, self._l_scale)
 

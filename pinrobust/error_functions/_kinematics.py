@@ -5,7 +5,7 @@ takes six calls (~2.4 µs on the benchmark machine) before the law starts; for
 the revolute and prismatic joints of a fixed-base arm the same quantities are a
 few hundred flops. This module packs the model's joint placements and axes once
 and computes them in one call. It is used only where every joint is supported,
-and it is tested against Pinocchio to rounding (``tests/test_task_space.py``).
+and it is tested against Pinocchio to rounding (``tests/test_error_functions.py``).
 
 Recursion, world frame, parents before children (Pinocchio's order):
 ``oMj = oM_parent · placement_j · exp(axis_j q_j)``; body angular velocity

@@ -123,6 +123,27 @@ class Robot:
             return np.asarray(q, dtype=float).copy()
         return pin.difference(self.model, pin.neutral(self.model), np.asarray(q, dtype=float))
 
+    def mass_matrix_blocks(self) -> list[int]:
+        """End indices (in velocity order) of the diagonal blocks of ``M(q)``.
+
+        Joints in different subtrees of the fixed base never couple, so ``M`` is
+        block diagonal with one block per subtree (e.g. Baxter: head, right arm, left
+        arm). Pinocchio numbers joints depth first, so each subtree is a contiguous
+        range; if it were not, one block is returned.
+        """
+        model = self.model
+        ends: list[int] = []
+        covered = 0
+        for j in range(1, model.njoints):
+            if model.parents[j] == 0 and covered > 0:
+                ends.append(covered)
+            joint = model.joints[j]
+            if joint.idx_v != covered:
+                return [self.nv]
+            covered += joint.nv
+        ends.append(covered)
+        return ends
+
     def copy(self, name: Optional[str] = None) -> "Robot":
         """An independent copy (deep-copied model) sharing nothing mutable with this one."""
         return Robot(

@@ -65,8 +65,8 @@ class Uncertainty:
 
     Args:
         r0: Bound on ``‖Φ⁻¹ M̂⁻¹ ΔM Φ‖`` (dimensionless), ``0 ≤ r0 < 0.5``.
-        psi_n: Bound ``ψ̄_N`` on ``|Φ⁻¹ M̂⁻¹ ΔN|``: a constant ≥ 0 or a callable
-            ``psi_n(q, v, t) -> float``.
+        psi_n_bar: The bound ``ψ̄_N`` on ``|Φ⁻¹ M̂⁻¹ ΔN|`` (before the ``1/(1 − r0)`` of (3.8),
+            which makes it the law's ``ψ_N``): a constant ≥ 0 or a callable ``psi_n_bar(q, v, t) -> float``.
         proven: True when the bounds are proven for the plant set they describe
             (e.g. :meth:`from_scaling`), False when estimated or guessed.
         description: Free text saying where the bounds come from.
@@ -81,11 +81,11 @@ class Uncertainty:
 
     Raises:
         InvalidParameterError: ``r0`` outside ``[0, 0.5)`` (:class:`UncertaintyTooLargeError`
-            for ``r0 ≥ 0.5``), ``psi_n`` negative, non-finite or of the wrong type; an unknown ``phi``.
+            for ``r0 ≥ 0.5``), ``psi_n_bar`` negative, non-finite or of the wrong type; an unknown ``phi``.
     """
 
     r0: float
-    psi_n: Union[float, PsiBound] = 0.0
+    psi_n_bar: Union[float, PsiBound] = 0.0
     proven: bool = False
     description: str = ""
     phi: Optional[Phi] = None
@@ -95,22 +95,22 @@ class Uncertainty:
 
     def __post_init__(self, q_weights) -> None:
         object.__setattr__(self, "r0", check_r0(self.r0))
-        if not callable(self.psi_n):
-            psi = self.psi_n
+        if not callable(self.psi_n_bar):
+            psi = self.psi_n_bar
             if not isinstance(psi, (int, float, np.floating)) or not math.isfinite(psi) or psi < 0:
                 raise InvalidParameterError(
-                    f"psi_n must be a finite bound ≥ 0 or a callable psi_n(q, v, t), got {psi!r}"
+                    f"psi_n_bar must be a finite bound ≥ 0 or a callable psi_n_bar(q, v, t), got {psi!r}"
                 )
-            object.__setattr__(self, "psi_n", float(psi))
+            object.__setattr__(self, "psi_n_bar", float(psi))
         if self.phi is not None or q_weights is not None:
             if self.phi is None:
                 raise InvalidParameterError("q_weights is only used with phi='actuator'")
             object.__setattr__(self, "phi", as_phi(self.phi, q_weights))
 
     @classmethod
-    def derived(cls, robot: Robot, r0: float, psi_n, phi: Phi, proven: bool, description: str) -> "Uncertainty":
+    def derived(cls, robot: Robot, r0: float, psi_n_bar, phi: Phi, proven: bool, description: str) -> "Uncertainty":
         """Bounds computed by the library for ``robot`` and ``phi`` (they remember both)."""
-        return cls(r0, psi_n, proven=proven, description=description, phi=phi, robot_name=robot.name,
+        return cls(r0, psi_n_bar, proven=proven, description=description, phi=phi, robot_name=robot.name,
                    joints=tuple(robot.joint_names))
 
     def check_applies(self, robot: Robot, phi: Union[Phi, str]) -> None:
@@ -152,29 +152,29 @@ class Uncertainty:
     @property
     def state_dependent(self) -> bool:
         """True when ``ψ̄_N`` is a callable of the state."""
-        return callable(self.psi_n)
+        return callable(self.psi_n_bar)
 
-    def psi_n_bar(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> float:
+    def psi_n_bar_at(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> float:
         """Declared ``ψ̄_N(q, q̇, t)`` (before the ``1/(1 − r0)`` of (3.8))."""
-        if callable(self.psi_n):
-            raw = self.psi_n(q, v, t)
+        if callable(self.psi_n_bar):
+            raw = self.psi_n_bar(q, v, t)
             if raw.__class__ is float:  # the library's own bounds: skip the type checks (per-step path)
                 if not (raw >= 0.0 and math.isfinite(raw)):
-                    raise InvalidParameterError(f"psi_n(q, v, t) returned {raw!r}; a bound must be finite and ≥ 0")
+                    raise InvalidParameterError(f"psi_n_bar(q, v, t) returned {raw!r}; a bound must be finite and ≥ 0")
                 return raw
             if isinstance(raw, np.ndarray) and raw.shape == ():
                 raw = raw[()]
             if isinstance(raw, (bool, np.bool_)) or not isinstance(raw, (int, float, np.floating, np.integer)):
                 raise InvalidParameterError(
-                    f"psi_n(q, v, t) returned {type(raw).__name__} {raw!r}; expected one float, a bound ≥ 0"
+                    f"psi_n_bar(q, v, t) returned {type(raw).__name__} {raw!r}; expected one float, a bound ≥ 0"
                 )
             value = float(raw)
             if not math.isfinite(value) or value < 0:
                 raise InvalidParameterError(
-                    f"psi_n(q, v, t) returned {value!r}; a bound must be finite and ≥ 0"
+                    f"psi_n_bar(q, v, t) returned {value!r}; a bound must be finite and ≥ 0"
                 )
             return value
-        return self.psi_n  # type: ignore[return-value]
+        return self.psi_n_bar  # type: ignore[return-value]
 
     @classmethod
     def exact(cls) -> "Uncertainty":

@@ -97,4 +97,4 @@ class AssumptionMonitor:
             r, psi = self.phi.whiten(Mh, dM, dN)
         except np.linalg.LinAlgError as err:
             raise MassMatrixError(q, float(np.linalg.eigvalsh(Mh)[0]), "the assumption monitor") from err
-        return AssumptionSample(r, self.uncertainty.r0, psi, self.uncertainty.psi_n_bar(q, v, t))
+        return AssumptionSample(r, self.uncertainty.r0, psi, self.uncertainty.psi_n_bar_at(q, v, t))

@@ -19,7 +19,7 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .._kernel import lambda_max
+from .._linalg import cholesky_blocks, lambda_max
 from ..exceptions import MassMatrixError
 from ..robot import Robot
 from ..robot.payload import inertia_components
@@ -70,6 +70,7 @@ class ScalingPsiBound:
         self._empty = np.zeros((1, K))
         self._scratch = np.zeros((2 * robot.nv, max(robot.nv, K)))
         self._zero = np.zeros(robot.nv)
+        self._ends = np.array([float(robot.nv)])  # one block: the dense factor
 
     def per_part_bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Matrix whose column ``k`` is ``N_k(q, q̇)`` [N·m], shape ``(nv, K)``."""
@@ -84,16 +85,17 @@ class ScalingPsiBound:
         """The bound at ``(q, q̇)`` given ``M̂(q)`` (for callers that already computed it)."""
         Y = pin.computeJointTorqueRegressor(self._model, self._data, q, v, self._zero)
         if self._vertices is None:
-            out = _box_max(Y, M, self._params, self._cols, self._empty, self._mid, self._half, self._scratch, False)
+            out = _box_max(Y, M, self._params, self._cols, self._empty, self._mid, self._half, self._scratch, self._ends, False)
         else:
-            out = _box_max(Y, M, self._params, self._cols, self._vertices, self._mid, self._half, self._scratch, True)
+            out = _box_max(Y, M, self._params, self._cols, self._vertices, self._mid, self._half, self._scratch, self._ends,
+                           True)
         if out < 0.0:  # M̂ = L Lᵀ failed
             raise MassMatrixError(q, float(np.linalg.eigvalsh(M)[0]), "the ψ̄_N bound")
         return out
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _box_max(Y, M, params, cols, vertices, mid, half, scratch, exact):
+def _box_max(Y, M, params, cols, vertices, mid, half, scratch, ends, exact):
     """``max_s |L⁻¹ Σ_k s_k N_k|`` over the vertices (exact) or ``|Σ m_k w_k| + Σ r_k |w_k|`` (bound).
 
     ``N_k = Y[:, 10 c_k : 10 c_k + 10] π_k`` (RNEA is linear in the parameters);
@@ -103,19 +105,8 @@ def _box_max(Y, M, params, cols, vertices, mid, half, scratch, exact):
     K = params.shape[0]
     L = scratch[:n, :n]
     W = scratch[n : 2 * n, :K]  # columns L⁻¹ N_k
-    for j in range(n):  # Cholesky
-        s = M[j, j]
-        for k in range(j):
-            s -= L[j, k] * L[j, k]
-        L[j, j] = math.sqrt(s)  # NaN or 0 when M̂ is not positive definite (numpy error model: no raise)
-        for i in range(j + 1, n):
-            s = M[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            L[i, j] = s / L[j, j]
-    for j in range(n):  # checked after the factorisation: a branch inside it costs ~0.5 µs (UR5)
-        if not (L[j, j] > 0.0):
-            return -1.0  # M̂ not positive definite: the caller raises MassMatrixError
+    if not cholesky_blocks(M, L, ends, 1):  # M̂ = L Lᵀ
+        return -1.0  # M̂ not positive definite: the caller raises MassMatrixError
     for c in range(K):
         base = 10 * cols[c]
         for i in range(n):  # N_k(i), then forward substitution

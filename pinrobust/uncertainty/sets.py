@@ -237,7 +237,7 @@ class UncertaintySet:
         psis = []
         for t in np.linspace(0, duration, samples):
             yd, yd_dot, _ = reference(t)
-            psis.append(unc.psi_n_bar(self.robot.q_from_coordinates(yd), yd_dot, t))
+            psis.append(unc.psi_n_bar_at(self.robot.q_from_coordinates(yd), yd_dot, t))
         dh = delta_h(np.full(m, sigma), th, unc.gamma)
         return (
             f"{'proven' if unc.proven else 'ESTIMATED'} bounds: r0 = {unc.r0:.3g}, γ = {unc.gamma:.3g}, "

@@ -1,111 +1,41 @@
-"""Studies that run many simulations: sampled-data control rates (spec §8)."""
+"""Controller comparison (the report's conclusion): PD + gravity, computed torque, sliding mode,
+high gain and Ha–Gilbert on the same robot, model error, control rate and torque budget.
+
+:func:`controller_comparison` runs the grid, :func:`fair_gains` is the tuning rule that gives the
+robust baselines the Ha–Gilbert law's budget, :func:`comparison_markdown` and
+:func:`comparison_plot` report it, and :func:`run_comparison` (``pinrobust compare``) writes
+comparison.md / .json / .png.
+"""
 
 from __future__ import annotations
 
+import json
 import warnings
 from dataclasses import asdict, dataclass
 from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from .controllers import RobustTracking
-from .exceptions import StiffnessWarning
-from .references import Sinusoid
-from .robot import Robot
-from .simulation import simulate
-from .tuning import tune_theta
-from .uncertainty import Uncertainty, perturb_inertia
+from ..controllers import ComputedTorque, HighGain, PDGravity, RobustTracking, SlidingMode
+from ..exceptions import StiffnessWarning
+from ..references import Sinusoid
+from ..robot import Robot, add_payload, load_robot
+from ..simulation import simulate
+from ..tuning import states_along, tune_theta
+from ..uncertainty import Uncertainty, perturb_inertia
+from .output import prepare_out, strict_row, write_atomic
 
 __all__ = [
-    "SampledRow",
-    "sampled_data_study",
     "ComparisonRow",
     "controller_comparison",
     "comparison_markdown",
     "comparison_plot",
     "fair_gains",
+    "run_comparison",
+    "ERROR_LEVELS",
+    "CONTROLLERS",
+    "TOOL_FRAMES",
 ]
-
-
-@dataclass
-class SampledRow:
-    """One (rate, θ choice) cell of the sampled-data study."""
-
-    rate_hz: float
-    theta_rule: str
-    theta_min: float
-    theta_max: float
-    gain_step: float
-    ultimate_error: float
-    ultimate_bound: float
-    max_ratio: float
-    within_bound: bool
-    max_component_ratio: float
-
-    def as_dict(self) -> dict:
-        return asdict(self)
-
-
-def sampled_data_study(
-    robot: Robot,
-    scale: tuple[float, float] = (0.7, 1.3),
-    rates: Sequence[float] = (1000.0, 2000.0, 5000.0, 10000.0),
-    duration: float = 3.0,
-    seed: int = 0,
-    default_theta: float = 0.05,
-    sigma: float = -4.0,
-    omega: float = 4.0,
-    dt: Optional[float] = None,
-    rules: Sequence[str] = ("default", "tuned"),
-    log: Callable[[str], None] = lambda s: None,
-) -> list[SampledRow]:
-    """ZOH at each rate: achieved ultimate error vs (2.24), with a fixed θ and with :func:`tune_theta`.
-
-    The plant's body inertias are drawn in ``scale``; the declared uncertainty
-    is the proven one for that set (Φ = Cholesky). The integration step is
-    ``dt`` (default: the smallest control period / 10, so the plant is
-    integrated accurately and only the control is sampled). ``rules`` selects
-    the θ choices: ``"default"`` (uniform ``default_theta``) and ``"tuned"``.
-    """
-    plant = perturb_inertia(robot, scale=scale, seed=seed)
-    unc = Uncertainty.from_scaling(robot, scale)
-    ref = Sinusoid(center=np.array(robot.q0), amplitude=0.3, frequency=0.3)
-    x0 = robot.coordinates_from_q(robot.q0) + 0.05
-    q0 = robot.q_from_coordinates(x0)
-    dt = dt or 0.1 / max(rates)
-    rows = []
-    for rate in rates:
-        tune = tune_theta(robot, rate, ref, unc, sigma, omega, duration=duration)
-        choices = []
-        if "default" in rules:
-            choices.append(("default θ = %g" % default_theta, np.full(robot.nv, default_theta)))
-        if "tuned" in rules:
-            choices.append(("tune_theta", tune.theta))
-        for rule, theta in choices:
-            law = RobustTracking(robot, sigma, omega, theta, unc, phi="cholesky")
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", StiffnessWarning)  # recorded in gain_step instead
-                res = simulate(plant, law, ref, q0=q0, duration=duration, dt=dt, mode="zoh",
-                               control_rate=rate, monitor_every=0, gain_every=10, record_terms=False)
-            row = SampledRow(
-                rate_hz=rate,
-                theta_rule=rule,
-                theta_min=float(np.min(theta)),
-                theta_max=float(np.max(theta)),
-                gain_step=res.max_gain_step,
-                ultimate_error=res.ultimate_error,
-                ultimate_bound=res.ultimate_bound,
-                max_ratio=res.max_ratio,
-                within_bound=res.bound_held,
-                max_component_ratio=res.max_component_ratio,
-            )
-            log(f"{rate:7.0f} Hz  {rule:<16} gain×h {row.gain_step:9.3g}  |e|_ult {row.ultimate_error:9.3g}  "
-                f"bound {row.ultimate_bound:8.3g}  within: {row.within_bound}")
-            rows.append(row)
-    return rows
-
-
-# -- controller comparison (the report's conclusion) ------------------------------------
 
 #: Tool frames where the comparison puts its payload.
 TOOL_FRAMES = {"ur5": "tool0", "panda": "panda_hand_tcp"}
@@ -159,8 +89,6 @@ def fair_gains(robot: Robot, reference, unc: Uncertainty, theta: np.ndarray, sig
     All use the poles ``σ ± jω``; the simulation clips every controller's torque to the
     same effort limits.
     """
-    from .tuning import states_along
-
     psi_max, minv = 0.0, np.zeros(robot.nv)
     for st in states_along(robot, reference, unc, sigma, omega, "cholesky", duration, 100):
         minv = np.maximum(minv, np.diag(np.linalg.inv(st.M)))
@@ -198,10 +126,6 @@ def controller_comparison(
     Returns:
         One row per cell (``bound_held`` only for the Ha–Gilbert law in continuous mode).
     """
-    from .controllers import ComputedTorque, HighGain, PDGravity, SlidingMode
-    from .robot import add_payload
-    from .robot import load_robot
-
     rows = []
     for name in robots:
         kw = {"locked_joints": ["panda_finger_joint1", "panda_finger_joint2"]} if name == "panda" else {}
@@ -296,3 +220,31 @@ def comparison_plot(rows: Sequence[ComparisonRow], path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def run_comparison(out_dir: str = "bench/results", quick: bool = False, duration: float = 3.0,
+                   log: Callable[[str], None] = lambda m: print(m, flush=True)) -> list[ComparisonRow]:
+    """Run the controller comparison and write comparison.md / .json / .png into ``out_dir``.
+
+    Args:
+        out_dir: Results folder (created; checked writable before the runs).
+        quick: Reduced grid: UR5, exact and ±30 %, continuous and 1 kHz.
+        duration: Simulated time per run [s].
+        log: Progress messages.
+    """
+    kw = dict(robots=("ur5",), levels=("exact", "±30 %"), rates=(None, 1000.0)) if quick else {}
+    out = prepare_out(str(out_dir))
+    rows = controller_comparison(duration=duration, log=log, **kw)
+    header = (
+        f"Controller comparison{' (quick grid)' if quick else ''}: {duration} s, sinusoid 0.3 rad at 0.3 Hz, "
+        f"start 0.05 rad off, poles −4 ± 4j for all, torques clipped to the URDF effort limits, "
+        f"statistics after t = 1 s. Command: `pinrobust compare{' --quick' if quick else ''}`.\n\n"
+    )
+    write_atomic(out / "comparison.md", header + comparison_markdown(rows))
+    write_atomic(out / "comparison.json", json.dumps([strict_row(r.as_dict()) for r in rows], indent=2, allow_nan=False))
+    try:
+        comparison_plot(rows, out / "comparison.png")
+    except ImportError:
+        log("matplotlib is not installed: no plot (pip install pinrobust[plot])")
+    log(f"wrote {out / 'comparison.md'}")
+    return rows

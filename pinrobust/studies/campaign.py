@@ -17,14 +17,14 @@ from typing import Optional, Sequence
 
 import numpy as np
 
-from .controllers import RobustTracking
-from .exceptions import InvalidParameterError, StiffnessWarning
-from ._validation import count, positive_number, seed_value
-from .references import Sinusoid
-from .simulation import simulate
-from .uncertainty import Uncertainty, UncertaintySet
+from ..controllers import RobustTracking
+from ..exceptions import InvalidParameterError, StiffnessWarning
+from .._validation import count, positive_number, seed_value
+from ..references import Sinusoid
+from ..simulation import simulate
+from ..uncertainty import Uncertainty, UncertaintySet
 
-__all__ = ["CampaignSpec", "CampaignResult", "run_campaign", "plant_seeds"]
+__all__ = ["CampaignSpec", "CampaignResult", "run_campaign", "run_one", "plant_seeds"]
 
 logger = logging.getLogger(__name__)
 

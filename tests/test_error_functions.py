@@ -1,4 +1,5 @@
-"""Task-space tracking: frame-position errors, resolved acceleration, singularities, references."""
+"""pinrobust.error_functions: frame-position errors (task-space tracking), their finite-difference check,
+the compiled frame kinematics, resolved acceleration and singularities."""
 
 from __future__ import annotations
 
@@ -107,6 +108,7 @@ def test_exact_model_task_space_obeys_2_25(ur5_3):
         assert res.error_norm[-1] < 1e-3 * np.max(res.error_norm)  # e(0) = 0, ė(0) ≠ 0
 
 
+@pytest.mark.slow
 def test_perturbed_task_space_obeys_2_24(ur5_3):
     fp = pr.FramePosition(ur5_3, "ee_link")
     q0 = q_start(ur5_3)
@@ -130,7 +132,7 @@ def test_driving_into_a_singularity_raises_instead_of_huge_torques(robots):
     fp = pr.FramePosition(arm, "tool", axes=(0, 2))
     law = pr.RobustTracking(arm, SIGMA, OMEGA, 0.5, pr.Uncertainty(0.1, 1.0), error=fp, cond_limit=200.0)
     q = np.array([0.3, 1e-3])  # elbow almost straight: J nearly rank 1
-    with pytest.raises(pr.SingularErrorJacobianError, match=r"D1E0 is near-singular at q = \[.*\]: condition number .* exceeds the limit 200") as info:
+    with pytest.raises(pr.exceptions.SingularErrorJacobianError, match=r"D1E0 is near-singular at q = \[.*\]: condition number .* exceeds the limit 200") as info:
         law.torque(q, np.zeros(2), fp.position(q), np.zeros(2), np.zeros(2))
     assert info.value.condition_number > 200 and np.array_equal(info.value.q, q)
 
@@ -146,7 +148,7 @@ def test_simulation_stops_cleanly_at_a_singularity(robots):
     law = pr.ComputedTorque(arm, SIGMA, OMEGA, error=fp, cond_limit=100.0)
     res = pr.simulate(arm, law, ref, q0=q0, duration=3.0, dt=1e-3)
     assert res.stopped is not None and "SingularErrorJacobianError" in res.stopped
-    assert isinstance(res.stop_error, pr.SingularErrorJacobianError)
+    assert isinstance(res.stop_error, pr.exceptions.SingularErrorJacobianError)
     assert res.stop_error.condition_number > 100
     assert 0 < len(res.t) < 3000  # the data up to the stop is kept
     assert np.all(np.isfinite(res.u)) and np.max(np.abs(res.u)) < 1e4
@@ -155,9 +157,9 @@ def test_simulation_stops_cleanly_at_a_singularity(robots):
 @pytest.mark.parametrize(
     "kwargs, error, message",
     [
-        (dict(frame="ee_lnk"), pr.FrameNotFoundError, r"frame 'ee_lnk' is not in the model; close names: \['ee_link'"),
-        (dict(frame="ee_link", axes=(0, 2)), pr.InvalidParameterError, r"has 2 components but 'ur5' has 3 joints"),
-        (dict(frame="ee_link", axes=(0, 0, 1)), pr.InvalidParameterError, r"axes must be distinct world axes"),
+        (dict(frame="ee_lnk"), pr.exceptions.FrameNotFoundError, r"frame 'ee_lnk' is not in the model; close names: \['ee_link'"),
+        (dict(frame="ee_link", axes=(0, 2)), pr.exceptions.InvalidParameterError, r"has 2 components but 'ur5' has 3 joints"),
+        (dict(frame="ee_link", axes=(0, 0, 1)), pr.exceptions.InvalidParameterError, r"axes must be distinct world axes"),
     ],
 )
 def test_bad_frame_position_arguments(ur5_3, kwargs, error, message):
@@ -166,39 +168,8 @@ def test_bad_frame_position_arguments(ur5_3, kwargs, error, message):
 
 
 def test_full_ur5_refuses_a_3d_position_error(ur5):
-    with pytest.raises(pr.InvalidParameterError, match=r"has 3 components but 'ur5' has 6 joints.*Condition C.3"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"has 3 components but 'ur5' has 6 joints.*Condition C.3"):
         pr.FramePosition(ur5, "ee_link")
-
-
-@pytest.mark.parametrize(
-    "ref",
-    [
-        pr.Circle([0.1, 0.2, 0.3], 0.05, 0.4, u=[1, 1, 0], w=[0, 0, 1], phase=0.3),
-        pr.Quintic([0.0, 1.0], [0.5, -1.0], duration=1.5, t0=0.2),
-        pr.Sinusoid([0.1, 0.2], amplitude=[0.3, 0.1], frequency=[0.5, 1.0]),
-    ],
-)
-def test_reference_derivatives_match_finite_differences(ref):
-    h = 1e-5
-    for t in (0.1, 0.5, 0.9, 1.3, 1.69):
-        y, yd, ydd = ref(t)
-        assert_close(yd, (ref(t + h)[0] - ref(t - h)[0]) / (2 * h), rtol=1e-6, atol=1e-8, what="ẏd")
-        assert_close(ydd, (ref(t + h)[1] - ref(t - h)[1]) / (2 * h), rtol=1e-6, atol=1e-6, what="ÿd")
-
-
-def test_quintic_rests_at_both_ends():
-    ref = pr.Quintic([0.0, 1.0], [0.5, -1.0], duration=1.5, t0=0.2)
-    for t, where in ((0.0, [0.0, 1.0]), (0.2, [0.0, 1.0]), (1.7, [0.5, -1.0]), (5.0, [0.5, -1.0])):
-        y, yd, ydd = ref(t)
-        np.testing.assert_allclose(y, where, atol=1e-15)
-        np.testing.assert_allclose(yd, 0, atol=1e-15)
-        np.testing.assert_allclose(ydd, 0, atol=1e-12)
-
-
-def test_circle_stays_on_its_circle():
-    ref = pr.Circle([0.1, 0.2, 0.3], 0.05, 0.4, u=[1, 1, 0], w=[0, 0, 1])
-    for t in np.linspace(0, 3, 7):
-        assert np.linalg.norm(ref(t)[0] - ref.center) == pytest.approx(0.05, rel=1e-12)
 
 
 @pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")
@@ -210,11 +181,11 @@ def test_task_space_bad_inputs_have_messages(ur5_3, phi):
     z = np.zeros(3)
     bad = q.copy()
     bad[1] = np.nan
-    with pytest.raises(pr.NonFiniteError, match=r"q must be finite, but entries \[1\] are \[nan\]"):
+    with pytest.raises(pr.exceptions.NonFiniteError, match=r"q must be finite, but entries \[1\] are \[nan\]"):
         law.torque(bad, z, fp.position(q), z, z)
-    with pytest.raises(pr.ShapeError, match=r"q has shape \(2,\), expected \(3,\)"):
+    with pytest.raises(pr.exceptions.ShapeError, match=r"q has shape \(2,\), expected \(3,\)"):
         law.torque(q[:2], z, fp.position(q), z, z)
-    with pytest.raises(pr.NonFiniteError, match=r"yd_ddot must be finite"):
+    with pytest.raises(pr.exceptions.NonFiniteError, match=r"yd_ddot must be finite"):
         law.torque(q, z, fp.position(q), z, np.array([0.0, np.inf, 0.0]))
 
 

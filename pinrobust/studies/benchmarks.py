@@ -9,13 +9,13 @@ median over rounds of a block's mean; latency percentiles come from per-call
 ``perf_counter_ns`` stamps with the garbage collector disabled (stated in the
 output).
 
-Speed is never asserted in tests; this module only measures and reports.
+Speed is never asserted in tests; this module only measures (:func:`measure_all` runs every
+benchmark); :mod:`pinrobust.studies.benchmark_report` writes the tables.
 """
 
 from __future__ import annotations
 
 import gc
-import json
 import platform
 import re
 import time
@@ -27,13 +27,13 @@ from typing import Callable, Optional
 import numpy as np
 import pinocchio as pin
 
-from .controllers import ComputedTorque, RobustTracking
-from .references import Sinusoid
-from .robot import Robot, load_robot
-from .simulation import simulate
-from .uncertainty import Uncertainty
+from ..controllers import ComputedTorque, RobustTracking
+from ..references import Sinusoid
+from ..robot import Robot, load_robot
+from ..simulation import simulate
+from ..uncertainty import Uncertainty
 
-__all__ = ["run_benchmarks", "ROBOTS"]
+__all__ = ["measure_all", "bench_step", "bench_frame_step", "bench_latency", "bench_memory", "bench_simulation", "ROBOTS"]
 
 #: The robots benchmarked: a 6-joint arm, a 7-joint arm, and a 19-joint fixed-base model.
 ROBOTS = {
@@ -205,7 +205,7 @@ def bench_step(robot: Robot, rounds: int = 15, block: int = 2000, sigma=-4.0, om
 
 def bench_frame_step(rounds: int = 15, block: int = 2000) -> dict:
     """Frame-position robust step on the 3-joint UR5 (wrist locked) vs 2.5 × reference + Jacobian call."""
-    from .error_functions import FramePosition
+    from ..error_functions import FramePosition
 
     robot = load_robot("ur5", locked_joints=["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"])
     fp = FramePosition(robot, "ee_link")
@@ -360,35 +360,21 @@ def bench_simulation(robot: Robot, duration: float = 0.5, dt: float = 1e-4) -> l
     return out
 
 
-def _md_table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
-    lines += ["| " + " | ".join(r) + " |" for r in rows]
-    return "\n".join(lines)
-
-
-def _f(x, spec=".2f") -> str:
-    return "—" if x is None else format(x, spec)
-
-
-def run_benchmarks(
-    out_dir: Path | str = "bench/results",
+def measure_all(
     robots: Optional[dict] = None,
     quick: bool = False,
     memory_steps: int = 1_000_000,
     log: Callable[[str], None] = print,
 ) -> dict:
-    """Run every benchmark, write ``results.json`` and ``results.md`` into ``out_dir``.
+    """Run every benchmark; returns the results (machine, steps, frame_step, latency, memory, simulation).
 
     Args:
-        out_dir: Results folder (created).
         robots: ``{name: load_robot kwargs}`` (default :data:`ROBOTS`).
         quick: Fewer rounds and calls (a smoke run, numbers noisier).
         memory_steps: Steps of the tracemalloc run.
         log: Progress messages.
     """
     robots = robots or ROBOTS
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     rounds, block, n_lat = (3, 300, 5000) if quick else (15, 2000, 200_000)
     results: dict = {"machine": _machine(), "quick": quick, "steps": [], "latency": [], "memory": [], "simulation": []}
     loaded = {}
@@ -407,40 +393,4 @@ def run_benchmarks(
     for name in list(loaded)[:2]:
         log(f"simulation: {name}")
         results["simulation"] += bench_simulation(loaded[name], duration=0.1 if quick else 0.5)
-
-    md = [f"Machine: {results['machine']['cpu']} ({results['machine']['cores']} cores), Python "
-          f"{results['machine']['python']}, Pinocchio {results['machine']['pinocchio']}"
-          + (" — quick run" if quick else "")]
-    for s in results["steps"]:
-        md.append(f"\n**{s['robot']}** ({s['nv']} joints) — µs per step, median of interleaved rounds; "
-                  f"ratio to crba + nonLinearEffects measured in the same rounds")
-        md.append(_md_table(["method", "µs", "ratio"],
-                            [[r["method"], _f(r["us_median"]), _f(r.get("ratio")) if r.get("ratio") is not None
-                              else r.get("note", "—")] for r in s["rows"]]))
-        if s["notes"].get("mujoco"):
-            md.append(f"\npeer: {s['notes']['mujoco']}")
-    fs = results["frame_step"]
-    md.append(f"\n**Frame-position law**, {fs['robot']}: µs per step, and ratio to the budget "
-              f"2.5 × reference + one `computeFrameJacobian` = {fs['budget_us']:.2f} µs")
-    md.append(_md_table(["method", "µs", "ratio to budget"],
-                        [[k, _f(v), _f(fs["ratio_to_budget"].get(k)) if k in fs["ratio_to_budget"] else "—"]
-                         for k, v in fs["us"].items()]))
-    md.append("\n**Latency per step** (GC disabled; µs)")
-    md.append(_md_table(["robot", "Φ", "p50", "p99", "p99.9", "max", "p99/p50", "ref p50"],
-                        [[lat["robot"], lat["phi"], _f(lat["step_us"]["p50"]), _f(lat["step_us"]["p99"]),
-                          _f(lat["step_us"]["p99.9"]), _f(lat["step_us"]["max"]), _f(lat["p99_over_p50"]),
-                          _f(lat["reference_us"]["p50"])] for lat in results["latency"]]))
-    for mres in results["memory"]:
-        md.append(f"\n**Heap** over {mres['steps']:,} steps ({mres['robot']}, Φ = {mres['phi']}, tracemalloc): "
-                  f"traced {mres['traced_current_before_B']} B before, {mres['traced_current_after_B']} B after, "
-                  f"peak {mres['traced_peak_B']} B, snapshot growth {mres['snapshot_growth_B']} B")
-    md.append("\n**Closed-loop simulation** (RK4, dt = 0.1 ms): µs per integrator step vs "
-              "4 × ABA + the controller calls it makes")
-    md.append(_md_table(["robot", "law", "mode", "µs/step", "4 ABA + ctrl", "ratio", "real-time ×"],
-                        [[r["robot"], r["law"], r["mode"], _f(r["us_per_step"]), _f(r["us_4aba_plus_controller"]),
-                          _f(r["ratio"]), _f(r["real_time_factor"])] for r in results["simulation"]]))
-    text = "\n".join(md) + "\n"
-    (out / "results.json").write_text(json.dumps(results, indent=2))
-    (out / "results.md").write_text(text)
-    log(text)
     return results

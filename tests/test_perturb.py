@@ -1,4 +1,4 @@
-"""True plants: perturbed copies that never touch the nominal model."""
+"""pinrobust.uncertainty.perturb: perturb_inertia makes perturbed copies that never touch the nominal model."""
 
 from __future__ import annotations
 
@@ -53,29 +53,16 @@ def test_per_body_factors_and_mapping(ur5):
 @pytest.mark.parametrize(
     "scale, error, message",
     [
-        ((1.2, 0.8), pr.InvalidParameterError, r"scale = \(1.2, 0.8\): expected \(lo, hi\) with 0 < lo ≤ hi"),
-        ((0.0, 1.2), pr.InvalidParameterError, r"scale = \(0.0, 1.2\): expected \(lo, hi\) with 0 < lo ≤ hi"),
-        ([1.0, 1.0], pr.ShapeError, r"scale has shape \(2,\)"),
-        (-1.0, pr.InvalidParameterError, r"must be finite and > 0"),
+        ((1.2, 0.8), pr.exceptions.InvalidParameterError, r"scale = \(1.2, 0.8\): expected \(lo, hi\) with 0 < lo ≤ hi"),
+        ((0.0, 1.2), pr.exceptions.InvalidParameterError, r"scale = \(0.0, 1.2\): expected \(lo, hi\) with 0 < lo ≤ hi"),
+        ([1.0, 1.0], pr.exceptions.ShapeError, r"scale has shape \(2,\)"),
+        (-1.0, pr.exceptions.InvalidParameterError, r"must be finite and > 0"),
         ({"no_such_body": 1.1}, pr.exceptions.BodyNotFoundError, r"body 'no_such_body' is not in the model"),
     ],
 )
 def test_bad_scales(ur5, scale, error, message):
     with pytest.raises(error, match=message):
         pr.perturb_inertia(ur5, scale=scale)
-
-
-def test_payload_is_added_and_remembered(ur5):
-    loaded = pr.add_payload(ur5, "tool0", mass=2.0, offset=(0, 0, 0.05))
-    j = loaded.payloads[0].joint_id
-    assert loaded.model.names[j] == "wrist_3_joint"
-    assert loaded.model.inertias[j].mass == pytest.approx(ur5.model.inertias[j].mass + 2.0)
-    assert ur5.payloads == () and ur5.model.inertias[j].mass < loaded.model.inertias[j].mass
-    # gravity torque grows by the payload's weight times its lever arm
-    q = pin.neutral(ur5.model)
-    g0 = pin.computeGeneralizedGravity(ur5.model, ur5.create_data(), q)
-    g1 = pin.computeGeneralizedGravity(loaded.model, loaded.create_data(), q)
-    assert np.linalg.norm(g1 - g0) > 1.0
 
 
 def test_perturbing_a_payload_keeps_the_links(ur5):
@@ -86,18 +73,3 @@ def test_perturbing_a_payload_keeps_the_links(ur5):
     for k in range(1, j):
         np.testing.assert_allclose(plant.model.inertias[k].toDynamicParameters(),
                                    loaded.model.inertias[k].toDynamicParameters(), rtol=1e-14)
-
-
-@pytest.mark.parametrize(
-    "kwargs, error, message",
-    [
-        (dict(frame="tool1", mass=1.0), pr.FrameNotFoundError, r"frame 'tool1' is not in the model"),
-        (dict(frame="tool0", mass=0.0), pr.InvalidParameterError, r"payload mass must be > 0"),
-        (dict(frame="tool0", mass=1.0, offset=(0, 0)), pr.InvalidParameterError, r"offset must be a finite 3-vector"),
-        (dict(frame="tool0", mass=1.0, inertia=-np.eye(3)), pr.InvalidParameterError, r"positive semi-definite"),
-        (dict(frame="base_link", mass=1.0), pr.InvalidParameterError, r"fixed to the base"),
-    ],
-)
-def test_bad_payloads(ur5, kwargs, error, message):
-    with pytest.raises(error, match=message):
-        pr.add_payload(ur5, **kwargs)

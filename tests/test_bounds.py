@@ -1,4 +1,4 @@
-"""Declared uncertainty: validation, (3.8) conversion, proven bounds for scaling sets."""
+"""pinrobust.uncertainty.bounds: declared uncertainty, its validation, (3.8), and proven bounds for scaling sets."""
 
 from __future__ import annotations
 
@@ -17,12 +17,12 @@ from pinrobust.uncertainty import AssumptionMonitor
         (0.7, 1.0, r"r0 = 0.7 is outside \[0, 0.5\)"),
         (-0.1, 1.0, r"r0 must be ≥ 0 \(a bound on a norm\), got -0.1"),
         (float("nan"), 1.0, r"r0 must be a finite number"),
-        (0.2, -1.0, r"psi_n must be a finite bound ≥ 0 or a callable"),
-        (0.2, "big", r"psi_n must be a finite bound ≥ 0 or a callable"),
+        (0.2, -1.0, r"psi_n_bar must be a finite bound ≥ 0 or a callable"),
+        (0.2, "big", r"psi_n_bar must be a finite bound ≥ 0 or a callable"),
     ],
 )
 def test_bad_declarations(r0, psi, message):
-    with pytest.raises(pr.InvalidParameterError, match=message):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=message):
         pr.Uncertainty(r0, psi)
 
 
@@ -30,13 +30,13 @@ def test_conversion_3_8():
     u = pr.Uncertainty(0.25, 3.0)
     assert u.gamma == pytest.approx(0.5 / 0.75)
     assert u.psi_m_factor == pytest.approx(0.25 / 0.75)
-    assert u.psi_n_bar(np.zeros(2), np.zeros(2)) == 3.0
+    assert u.psi_n_bar_at(np.zeros(2), np.zeros(2)) == 3.0
 
 
 def test_callable_psi_returning_garbage_is_caught():
     u = pr.Uncertainty(0.1, lambda q, v, t: -1.0)
-    with pytest.raises(pr.InvalidParameterError, match=r"psi_n\(q, v, t\) returned -1.0"):
-        u.psi_n_bar(np.zeros(2), np.zeros(2))
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"psi_n_bar\(q, v, t\) returned -1.0"):
+        u.psi_n_bar_at(np.zeros(2), np.zeros(2))
 
 
 def test_bounds_derived_for_one_phi_are_refused_by_another(ur5):
@@ -45,11 +45,11 @@ def test_bounds_derived_for_one_phi_are_refused_by_another(ur5):
     assert proven.phi == pr.phi.Cholesky() and proven.phi.name == "cholesky"
     pr.RobustTracking(ur5, uncertainty=proven, phi="cholesky")  # accepted
     for phi, extra in (("identity", {}), ("actuator", {"q_weights": 10.0})):
-        with pytest.raises(pr.InvalidParameterError, match=rf"derived for Φ = cholesky .* controller uses phi='{phi}'"):
+        with pytest.raises(pr.exceptions.InvalidParameterError, match=rf"derived for Φ = cholesky .* controller uses phi='{phi}'"):
             pr.RobustTracking(ur5, uncertainty=proven, phi=phi, **extra)
-    with pytest.raises(pr.InvalidParameterError, match=r"derived for Φ = cholesky .* uses phi='identity'"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"derived for Φ = cholesky .* uses phi='identity'"):
         AssumptionMonitor(ur5, ur5, "identity", proven)
-    with pytest.raises(pr.InvalidParameterError, match=r"derived for Φ = cholesky .* uses phi='identity'"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"derived for Φ = cholesky .* uses phi='identity'"):
         pr.tune_theta(ur5, 1000.0, pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3), proven, phi="identity")
     # a declaration without a Φ is the user's statement for the controller's Φ
     for phi, extra in (("identity", {}), ("cholesky", {}), ("actuator", {"q_weights": 10.0})):
@@ -59,7 +59,7 @@ def test_bounds_derived_for_one_phi_are_refused_by_another(ur5):
 def test_bounds_derived_for_one_robot_are_refused_by_another(robots):
     unc = pr.Uncertainty.from_scaling(robots["ur5"], (0.9, 1.1))
     assert unc.robot_name == "ur5" and unc.joints == tuple(robots["ur5"].joint_names)
-    with pytest.raises(pr.InvalidParameterError,
+    with pytest.raises(pr.exceptions.InvalidParameterError,
                        match=r"derived for robot 'ur5' \(6 joints: shoulder_pan_joint, .*robot is 'panda' \(7 joints"):
         pr.RobustTracking(robots["panda"], uncertainty=unc)
 
@@ -68,34 +68,20 @@ def test_actuator_bounds_are_tied_to_their_weights(ur5):
     unc = pr.Uncertainty(0.2, 1.0, phi="actuator", q_weights=[10.0] * 6)
     pr.RobustTracking(ur5, uncertainty=unc, phi="actuator", q_weights=10.0)
     mismatch = r"derived for Φ = M̂⁻¹Q with Q = diag\[10.0, .*q_weights are \[20.0"
-    with pytest.raises(pr.InvalidParameterError, match=mismatch):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=mismatch):
         pr.RobustTracking(ur5, uncertainty=unc, phi="actuator", q_weights=20.0)
-    with pytest.raises(pr.InvalidParameterError, match=r"phi must be a pinrobust.phi.Phi or one of .*, got 'whitened'"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"phi must be a pinrobust.phi.Phi or one of .*, got 'whitened'"):
         pr.Uncertainty(0.2, 1.0, phi="whitened")
-
-
-def test_regressor_identity(robots, rng):
-    # RNEA is linear in the inertial parameters: rnea(q, v, a) = Y(q, v, a) π
-    for robot in robots.values():
-        model, data = robot.model, robot.create_data()
-        pi = np.concatenate([model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)])
-        for _ in range(20):
-            q = pin.randomConfiguration(model)
-            v, a = rng.normal(size=robot.nv), rng.normal(size=robot.nv)
-            Y = pin.computeJointTorqueRegressor(model, data, q, v, a)
-            tau = pin.rnea(model, data, q, v, a)
-            # armature (rotor inertia) is not an inertial parameter of the bodies
-            np.testing.assert_allclose(Y @ pi + model.armature * a, tau, rtol=1e-10, atol=1e-10)
 
 
 def test_from_scaling_r0_and_refusals(ur5):
     u = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
     assert u.r0 == pytest.approx(0.4) and u.proven and u.state_dependent
-    with pytest.raises(pr.InvalidParameterError, match=r"r0 = 0.6 is outside"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"r0 = 0.6 is outside"):
         pr.Uncertainty.from_scaling(ur5, (0.4, 1.2))
-    with pytest.raises(pr.InvalidParameterError, match=r"proves r0 for phi='cholesky' only"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"proves r0 for phi='cholesky' only"):
         pr.Uncertainty.from_scaling(ur5, (0.9, 1.1), phi="identity")
-    with pytest.raises(pr.InvalidParameterError, match=r"scale range \(1.1, 1.3\) must contain 1: the nominal model has to lie inside the set"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"scale range \(1.1, 1.3\) must contain 1: the nominal model has to lie inside the set"):
         pr.Uncertainty.from_scaling(ur5, (1.1, 1.3))
 
 
@@ -150,18 +136,5 @@ def test_too_large_payload_range_names_the_payload():
     ur5 = pr.load_robot("ur5")
     loaded = pr.add_payload(ur5, "tool0", mass=1.0)
     # spec §5: a model with a 1 kg payload and a true one anywhere in 0–2 kg is ±100 %
-    with pytest.raises(pr.InvalidParameterError, match=r"r0 = 1 is outside \[0, 0.5\): the payload range makes"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"r0 = 1 is outside \[0, 0.5\): the payload range makes"):
         pr.Uncertainty.from_scaling(loaded, (0.8, 1.2), payload_scale=(1e-9, 2.0))
-
-
-def test_compiled_box_maximum_equals_its_numpy_definition(robots, rng):
-    """ψ̄_N = max over the vertices of |L⁻¹ Σ_k (s_k − 1) N_k|, computed both ways (ε-level agreement)."""
-    for name in ("ur5", "panda"):
-        robot = robots[name]
-        bound = pr.Uncertainty.from_scaling(robot, (0.7, 1.2)).psi_n
-        data = robot.create_data()
-        for _ in range(20):
-            q, v = pin.randomConfiguration(robot.model), rng.normal(size=robot.nv)
-            W = np.linalg.solve(np.linalg.cholesky(pin.crba(robot.model, data, q)), bound.per_part_bias(q, v))
-            expected = np.sqrt(np.max(np.sum((bound._vertices @ W.T) ** 2, axis=1)))
-            assert bound(q, v) == pytest.approx(expected, rel=1e-12)

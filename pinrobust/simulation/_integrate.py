@@ -1,8 +1,13 @@
 """Compiled pieces of the fixed-step integrators and of the per-step recording (numba).
 
-The simulator's loop is Python (it calls Pinocchio's ABA and the controller);
-these kernels fuse the vector arithmetic between those calls, which as numpy
-operations would cost more than the dynamics themselves.
+The simulator's loop (:mod:`pinrobust.simulation.run`) is Python (it calls
+Pinocchio's ABA and the controller); these kernels fuse the vector arithmetic
+between those calls, which as numpy operations would cost more than the
+dynamics themselves.
+
+Units: configurations ``q`` [rad or m], velocities ``v``, ``vs`` [rad/s or m/s],
+accelerations ``a`` [rad/s² or m/s²], step ``h`` and stage factor ``c`` [s].
+All arrays are contiguous float64; the updates are in place.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Uncertainty sets in physical terms: sampling, URDF round trip, proven/estimated bounds, campaigns."""
+"""pinrobust.uncertainty.sets: UncertaintySet sampling, its proven and estimated bounds, their labels and Φ."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ import pinocchio as pin
 import pytest
 
 import pinrobust as pr
-from pinrobust.campaign import CampaignSpec, plant_seeds, run_campaign
 from pinrobust.uncertainty import AssumptionMonitor
 
 SIGMA, OMEGA = -4.0, 4.0
@@ -15,22 +14,6 @@ SIGMA, OMEGA = -4.0, 4.0
 
 def params(robot):
     return np.concatenate([robot.model.inertias[j].toDynamicParameters() for j in range(1, robot.model.njoints)])
-
-
-@pytest.mark.parametrize("name", ["ur5", "planar_2link", "talos_arm"])
-def test_urdf_round_trip_preserves_inertial_parameters(robots, tmp_path, name):
-    robot = robots[name]
-    uset = pr.UncertaintySet(robot, mass=(0.7, 1.3), inertia=(0.6, 1.4), com_offset=0.02)
-    plant = uset.sample(11).robot
-    back = pr.load_robot(pr.write_urdf(plant, tmp_path / "true.urdf"))
-    a, b = params(plant), params(back)
-    assert not np.allclose(a, params(robot))  # it is a perturbed plant
-    np.testing.assert_allclose(b, a, rtol=1e-12, atol=1e-12 * np.max(np.abs(a)))
-
-
-def test_write_urdf_refuses_locked_joints(robots, tmp_path):
-    with pytest.raises(pr.InvalidParameterError, match=r"has locked joints .*needs the full model"):
-        pr.write_urdf(robots["panda"], tmp_path / "x.urdf")
 
 
 def test_sampling_is_seeded_and_respects_the_ranges(ur5):
@@ -68,6 +51,7 @@ def test_proven_bounds_hold_on_every_sampled_plant_and_state(ur5, rng):
     assert max(ratios) > 0.2  # and the bound is not vacuous
 
 
+@pytest.mark.slow
 def test_two_kg_payload_range_and_link_error_stay_within_2_24(ur5):
     """Model with 1 kg at the tool, true payload 0–2 kg, links ±20 % (spec §5: r0 ≈ 0.39)."""
     robot = pr.add_payload(ur5, "tool0", 1.0)
@@ -90,9 +74,9 @@ def test_two_kg_payload_range_and_link_error_stay_within_2_24(ur5):
 def test_too_large_set_names_the_culprit(ur5):
     robot = pr.add_payload(ur5, "tool0", 1.0)
     # a model with 1 kg for a true payload anywhere in 0–3 kg: the payload part is too large
-    with pytest.raises(pr.InvalidParameterError, match=r"r0 = .* is outside \[0, 0.5\): the payload range makes"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"r0 = .* is outside \[0, 0.5\): the payload range makes"):
         pr.UncertaintySet(robot, mass=(0.9, 1.1), inertia=(0.9, 1.1), payload=(0.0, 3.0)).bounds()
-    with pytest.raises(pr.InvalidParameterError, match=r"r0 = 0.6 is outside \[0, 0.5\): the link mass/inertia range makes"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"r0 = 0.6 is outside \[0, 0.5\): the link mass/inertia range makes"):
         pr.UncertaintySet(ur5, mass=(0.4, 1.6), inertia=(0.4, 1.6)).bounds()
 
 
@@ -109,11 +93,11 @@ def test_estimated_bounds_are_labelled(ur5):
 def test_bounds_say_which_phi_they_are_for(ur5):
     uset = pr.UncertaintySet(ur5, mass=(0.9, 1.1), inertia=(0.9, 1.1))
     assert uset.bounds().phi.name == "cholesky" and uset.bounds(phi="identity", samples=10).phi.name == "identity"
-    with pytest.raises(pr.InvalidParameterError, match=r"phi='actuator' .* needs q_weights: the diagonal of Q"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"phi='actuator' .* needs q_weights: the diagonal of Q"):
         uset.bounds(phi="actuator")
-    with pytest.raises(pr.InvalidParameterError, match=r"phi must be a pinrobust.phi.Phi or one of \('identity', 'cholesky', 'actuator'\)"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"phi must be a pinrobust.phi.Phi or one of \('identity', 'cholesky', 'actuator'\)"):
         uset.bounds(phi="chol")
-    with pytest.raises(pr.InvalidParameterError, match=r"derived for Φ = cholesky"):
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"derived for Φ = cholesky"):
         pr.RobustTracking(ur5, uncertainty=uset.bounds(), phi="identity")
 
 
@@ -128,39 +112,6 @@ def test_actuator_shaped_phi_keeps_k2_within_its_limit_over_a_run(ur5):
     limit = res.psi[:, None] / law.gamma * Q[None, :]
     assert np.all(np.abs(res.k2) <= limit * (1 + 1e-9) + 1e-12)
     assert np.max(np.abs(res.k2) / limit) > 0.1  # the limit is approached, not vacuous
-
-
-def test_campaign_counts_and_is_reproducible_whatever_the_workers(ur5):
-    uset = pr.UncertaintySet(ur5, mass=(0.85, 1.15), inertia=(0.85, 1.15), viscous=(0.0, 0.2))
-    unc = uset.bounds()
-    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
-    theta = pr.tune_theta(ur5, 1 / 1e-3, ref, unc, duration=0.4).theta
-    spec = CampaignSpec(uset, unc, theta, duration=0.4, dt=1e-3, monitor_every=20)
-    one = run_campaign(spec, n=100, seed=7, workers=1)
-    two = run_campaign(spec, n=100, seed=7, workers=2)
-    assert one.n == two.n == 100
-    assert [r["seed"] for r in one.runs] == plant_seeds(7, 100)
-    assert one.runs == two.runs  # identical results from 1 or 2 processes
-    assert one.assumptions_held == 100 and one.bound_held == 100  # proven bounds: all must hold
-    worst = one.worst[0]
-    replay = run_campaign(spec, n=1, seed=7, workers=1).runs[0] if worst["seed"] == plant_seeds(7, 1)[0] else None
-    from pinrobust.campaign import run_one
-
-    assert run_one(spec, worst["seed"]) == worst  # the worst case replays from its seed
-    del replay
-
-
-def test_campaign_on_a_dask_cluster(ur5):
-    distributed = pytest.importorskip("dask.distributed")
-    uset = pr.UncertaintySet(ur5, mass=(0.9, 1.1), inertia=(0.9, 1.1))
-    unc = uset.bounds()
-    theta = pr.tune_theta(ur5, 1 / 1e-3, pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3), unc, duration=0.3).theta
-    spec = CampaignSpec(uset, unc, theta, duration=0.3, dt=1e-3, monitor_every=50)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1", dashboard_address=None,
-                                  processes=True) as cluster:
-        remote = run_campaign(spec, n=12, seed=3, scheduler=cluster.scheduler_address, batch=3)
-    local = run_campaign(spec, n=12, seed=3, workers=1)
-    assert remote.runs == local.runs and "Dask scheduler tcp://127.0.0.1" in remote.workers
 
 
 def test_separate_mass_and_inertia_ranges_are_proven_and_hold(ur5, rng):
@@ -187,44 +138,3 @@ def test_payload_offset_range_is_sampled_and_estimated(ur5):
     assert not np.allclose(a.model.inertias[j].lever, robot.model.inertias[j].lever)
     unc = uset.bounds(samples=40)
     assert not unc.proven and "ESTIMATED" in unc.description
-
-
-def test_compiled_friction_term_equals_its_numpy_definition(robots, rng):
-    """The friction/disturbance part of ψ̄_N, ‖L⁻¹‖(|F_v|q̇| + F_c| + d) with ‖L⁻¹‖ = 1/√λ_min(M̂),
-    against eigvalsh (both double precision: 1e-12 relative is ~1e3 ulps of margin)."""
-    for name in ("ur5", "panda", "planar_2link"):
-        robot = robots[name]
-        uset = pr.UncertaintySet(robot, mass=(0.9, 1.1), viscous=(0.0, 0.5), coulomb=(0.0, 1.0), disturbance=2.0)
-        bound = uset.bounds().psi_n
-        data = robot.create_data()
-        for _ in range(50):
-            q, v = pin.randomConfiguration(robot.model), rng.normal(0, 2, robot.nv)
-            lam_min = np.linalg.eigvalsh(pin.crba(robot.model, data, q))[0]
-            expected = (np.linalg.norm(0.5 * np.abs(v) + 1.0) + 2.0) / np.sqrt(lam_min)
-            assert bound(q, v) - bound.inertial(q, v) == pytest.approx(expected, rel=1e-12)
-
-
-def test_urdf_friction_is_simulated_only_when_asked_and_must_be_declared(robots):
-    """talos_arm's URDF declares damping 1 N·m·s/rad and friction 1 N·m per joint; the dynamics ignore them."""
-    robot = robots["talos_arm"]
-    friction = pr.urdf_friction(robot)
-    assert np.all(friction.viscous == 1.0) and np.all(friction.coulomb == 1.0)
-    v = np.linspace(-1, 1, robot.nv)
-    np.testing.assert_allclose(friction(0.0, robot.q0, v), v + np.tanh(v / pr.uncertainty.COULOMB_SMOOTHING))
-    ref = pr.Sinusoid(np.array(robot.q0), 0.3, 0.3)
-    q0 = np.array(robot.q0) + 0.05
-    kw = dict(q0=q0, duration=1.0, dt=2e-4, monitor_every=10, record_terms=False, warn=False)
-    inertia_only = pr.Uncertainty.from_scaling(robot, (0.9, 1.1))
-    theta = pr.tune_theta(robot, 5000.0, ref, inertia_only, SIGMA, OMEGA, duration=1.0).theta
-    law = pr.RobustTracking(robot, SIGMA, OMEGA, theta, inertia_only)
-    plain = pr.simulate(robot, law, ref, **kw)
-    assert plain.assumptions_held  # exact plant, nothing undeclared
-    with_friction = pr.simulate(robot, law, ref, disturbance=friction, **kw)
-    assert not with_friction.assumptions_held  # the monitor sees the undeclared friction in ΔN
-    assert np.max(np.abs(with_friction.q - plain.q)) > 1e-4  # and it does act on the plant
-    declared = pr.UncertaintySet(robot, mass=(0.9, 1.1), inertia=(0.9, 1.1), viscous=(0.0, 1.0),
-                                 coulomb=(0.0, 1.0)).bounds()
-    law = pr.RobustTracking(robot, SIGMA, OMEGA, pr.tune_theta(robot, 5000.0, ref, declared, SIGMA, OMEGA,
-                                                                  duration=1.0).theta, declared)
-    res = pr.simulate(robot, law, ref, disturbance=friction, **kw)
-    assert res.assumptions_held and res.bound_held and res.verdict == "held", res.summary()

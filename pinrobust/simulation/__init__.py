@@ -1,0 +1,27 @@
+"""Fixed-step simulation of a true plant under a controller, with Theorem 2.1 checked.
+
+Modules:
+
+* :mod:`.run`: :func:`simulate`, the fixed-step loop (continuous or zero-order
+  hold), the guarantee along the recorded times and the stiffness warning;
+* :mod:`.arguments`: the checked arguments of a run and their checks (in the
+  order their errors are reported), :data:`MAX_RECORD_BYTES` and the
+  :data:`Disturbance` type;
+* :mod:`.stepping`: the actuator torque limit and the RK4 / semi-implicit Euler
+  step factories (Euclidean or manifold configurations);
+* :mod:`.recorder`: the record arrays of a run, one row per integrator step;
+* :mod:`.result`: :class:`SimulationResult`, the record of a run and its
+  summaries, and :data:`BOUND_RTOL`;
+* :mod:`.verdict`: :func:`theorem_verdict`, the one rule that makes a run's
+  verdict, and :data:`VERDICTS`;
+* :mod:`._integrate`: the compiled (numba) integrator and record kernels.
+"""
+
+from __future__ import annotations
+
+from .arguments import MAX_RECORD_BYTES, Disturbance  # noqa: F401  (importable from here; not in __all__)
+from .result import BOUND_RTOL, SimulationResult
+from .run import simulate
+from .verdict import VERDICTS, theorem_verdict
+
+__all__ = ["simulate", "SimulationResult", "BOUND_RTOL", "theorem_verdict", "VERDICTS"]

@@ -1,0 +1,70 @@
+"""The record of a run, one row per integrator step: :class:`_Recorder`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..error_functions import ErrorFunction
+from . import _integrate as _I
+from .stepping import _ReferenceSample
+
+__all__: list[str] = []
+
+
+class _Recorder:
+    """The record of a run, one row per integrator step; :meth:`arrays` gives the arrays of the result.
+
+    ``R`` holds ``[q | v | u | e | ė]`` per row (written by the compiled
+    :func:`~pinrobust.simulation._integrate.record`); ``k1``, ``w_norm``, ``psi``,
+    ``gain`` (``gain × h``) and ``mon`` (the monitor: ``r``, ``ψ_N``, declared ``ψ̄_N``) beside it.
+    With a joint-space error on a Euclidean configuration the error is computed
+    in the compiled record (``e = yd − q``); otherwise by ``error.evaluate``.
+    """
+
+    def __init__(self, steps: int, nq: int, nv: int, m: int, error: ErrorFunction, joint: bool):
+        self.nq, self.nv, self.m = nq, nv, m
+        self.error, self.joint = error, joint
+        # record matrix: one row per step, columns [q | v | u | e | ė]
+        self.R = np.zeros((steps, nq + 2 * nv + 2 * m))
+        self.k1 = np.full((steps, nv), np.nan)
+        self.w_norm = np.zeros(steps)
+        self.psi = np.zeros(steps)
+        self.gain = np.full(steps, np.nan)
+        self.mon = np.full((steps, 3), np.nan)
+        self.zero_e = np.zeros(m)
+
+    def record(self, k: int, q: np.ndarray, v: np.ndarray, u: np.ndarray, ref: _ReferenceSample, k1: np.ndarray,
+               w_norm: float, psi: float) -> None:
+        """Row ``k``: the state at ``t``, the torque ``u`` [N·m] held over the step, the error against
+        the reference sample ``ref`` at ``t``, ``K1`` [N·m], ``|W|`` and ``ψ``."""
+        if self.joint:
+            zero_e = self.zero_e
+            _I.record(self.R, k, q, v, u, ref.flat, zero_e, zero_e, True)
+        else:
+            error = self.error
+            error.evaluate(q, v, ref.yd, ref.yd_dot, ref.yd_ddot)
+            _I.record(self.R, k, q, v, u, ref.flat, error.e, error.e_dot, False)
+        self.k1[k] = k1
+        self.w_norm[k] = w_norm
+        self.psi[k] = psi
+
+    def arrays(self, n: int, dt: float) -> dict[str, np.ndarray]:
+        """The first ``n`` rows as the arrays of :class:`SimulationResult` (``t`` [s] from the step ``dt`` [s])."""
+        nq, nv, m = self.nq, self.nv, self.m
+        R = self.R[:n]
+        return {
+            "t": np.arange(n) * dt,
+            "q": R[:, :nq],
+            "v": R[:, nq : nq + nv],
+            "u": R[:, nq + nv : nq + 2 * nv],
+            "e": R[:, nq + 2 * nv : nq + 2 * nv + m],
+            "e_dot": R[:, nq + 2 * nv + m :],
+            "k1": self.k1[:n],
+            "k2": R[:, nq + nv : nq + 2 * nv] - self.k1[:n],
+            "w_norm": self.w_norm[:n],
+            "psi": self.psi[:n],
+            "gain_step": self.gain[:n],
+            "r_actual": self.mon[:n, 0],
+            "psi_actual": self.mon[:n, 1],
+            "psi_declared": self.mon[:n, 2],
+        }

@@ -1,0 +1,253 @@
+"""The record of one simulated run: :class:`SimulationResult`, its summaries and :data:`BOUND_RTOL`.
+
+Arrays have one row per recorded integrator step; the summaries (``max_error``,
+``bound_held``, ``verdict``...) are computed from them on demand, and
+:meth:`SimulationResult.summary` gives them as strict JSON (no NaN).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..controllers import SAFE_GAIN_STEP
+from ..error_functions import JointSpaceError
+from ..guarantee import Guarantee
+from ..uncertainty.monitor import RTOL as MONITOR_RTOL
+from .verdict import theorem_verdict
+
+__all__ = ["SimulationResult", "BOUND_RTOL"]
+
+#: Relative slack when comparing ``|e(t)|`` with a bound: RK4 at the steps the
+#: simulator accepts has a local error far below 1e-6 of the bounds checked.
+BOUND_RTOL = 1e-6
+
+
+def _json_value(x: object) -> object:
+    """A summary value as strict JSON allows it: non-finite floats become ``None``."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+@dataclass
+class SimulationResult:
+    """Time series and summaries of one simulated run.
+
+    Arrays have one row per recorded integrator step (``t[k]`` is the start of
+    the step; ``u[k]`` the torque applied over its first stage).
+
+    Attributes:
+        t: Times [s], shape ``(T,)``.
+        q, v: Plant configuration and velocity, ``(T, nq)``, ``(T, nv)``.
+        e, e_dot: Tracking error and its rate, ``(T, m)``.
+        u, k1, k2: Torque and its two terms [N·m], ``(T, nv)``.
+        w_norm: ``|W|`` (3.28), ``(T,)``; saturation above 1.
+        psi: ``ψ`` (3.24), ``(T,)``.
+        bound: (2.24) at ``t`` (``nan`` for controllers without a guarantee).
+        exact_bound: (2.25) at ``t`` (valid with no model error).
+        component_bound: Remark 3.2 per-component bounds, ``(T, m)``.
+        gain_step: ``λ_max(G) × h`` where evaluated (``nan`` elsewhere), ``(T,)``.
+        r_actual, psi_actual, psi_declared: Assumption monitor along the run.
+        stopped: Why the run stopped early (``None`` if it ran to the end); the
+            arrays hold the steps before the stop.
+        stop_error: The package exception that stopped it (e.g.
+            :class:`~pinrobust.exceptions.SingularErrorJacobianError`, with ``q`` and the
+            condition number), or ``None``.
+        mode, dt, control_period, integrator: How it was run.
+        guarantee: The :class:`~pinrobust.guarantee.Guarantee` of the run, or ``None``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    e: np.ndarray
+    e_dot: np.ndarray
+    u: np.ndarray
+    k1: np.ndarray
+    k2: np.ndarray
+    w_norm: np.ndarray
+    psi: np.ndarray
+    bound: np.ndarray
+    exact_bound: np.ndarray
+    component_bound: np.ndarray
+    gain_step: np.ndarray
+    r_actual: np.ndarray
+    psi_actual: np.ndarray
+    psi_declared: np.ndarray
+    r0: float
+    mode: str
+    dt: float
+    control_period: float
+    integrator: str
+    guarantee: Optional[Guarantee]
+    controller: str = ""
+    plant: str = ""
+    tail_fraction: float = 1.0 / 3.0
+    stopped: Optional[str] = None
+    stop_error: Optional[Exception] = None
+    error_function: Optional[object] = None
+
+    @property
+    def joint_space(self) -> bool:
+        """The tracked error was the joint-space one (``e = yd − q``)."""
+        return self.error_function is None or isinstance(self.error_function, JointSpaceError)
+
+    # -- summaries -------------------------------------------------------------
+    @property
+    def error_norm(self) -> np.ndarray:
+        """``|e(t)|`` (Euclidean norm), shape ``(T,)``."""
+        return np.linalg.norm(self.e, axis=1)
+
+    @property
+    def steps(self) -> int:
+        """Number of recorded steps (fewer than asked when the run :attr:`stopped`)."""
+        return len(self.t)
+
+    @property
+    def _tail(self) -> slice:
+        start = int(len(self.t) * (1.0 - self.tail_fraction))
+        return slice(min(start, max(len(self.t) - 1, 0)), None)
+
+    @property
+    def max_error(self) -> float:
+        """``max_t |e(t)|`` (``nan`` when nothing was recorded)."""
+        return float(np.max(self.error_norm)) if self.steps else math.nan
+
+    @property
+    def ultimate_error(self) -> float:
+        """``max |e|`` over the last :attr:`tail_fraction` of the run (``nan`` when nothing was recorded)."""
+        return float(np.max(self.error_norm[self._tail])) if self.steps else math.nan
+
+    @property
+    def ultimate_bound(self) -> float:
+        """The guaranteed ultimate error ``δ_E + δ_H`` (``nan`` without a guarantee)."""
+        return self.guarantee.ultimate if self.guarantee is not None else math.nan
+
+    @property
+    def max_ratio(self) -> float:
+        """``max_t |e(t)| / bound(t)`` (≤ 1 when the bound held; ``nan`` without a bound)."""
+        if not self.steps or not np.all(np.isfinite(self.bound)):
+            return math.nan
+        return float(np.max(self.error_norm / self.bound))
+
+    @property
+    def bound_held(self) -> bool:
+        """``|e(t)| ≤ (2.24)`` at every recorded step (within :data:`BOUND_RTOL`); False when nothing was recorded."""
+        if not self.steps or not np.all(np.isfinite(self.bound)):
+            return False
+        return bool(np.all(self.error_norm <= self.bound * (1.0 + BOUND_RTOL)))
+
+    @property
+    def max_component_ratio(self) -> float:
+        """``max_{t,i} |e_i(t)| / (θ_i |v(t)|-bound)`` (Remark 3.2; ≤ 1 when held)."""
+        if not self.steps or not np.all(np.isfinite(self.component_bound)):
+            return math.nan
+        return float(np.max(np.abs(self.e) / self.component_bound))
+
+    @property
+    def component_bound_held(self) -> bool:
+        """``|e_i(t)| ≤ θ_i |v(t)|``-bound (Remark 3.2) for every component and recorded step."""
+        ratio = self.max_component_ratio
+        return math.isfinite(ratio) and ratio <= 1.0 + BOUND_RTOL
+
+    @property
+    def exact_bound_held(self) -> bool:
+        """``|e(t)| ≤ (2.25)`` at every recorded step (meaningful with an exact model)."""
+        return self.steps > 0 and bool(np.all(self.error_norm <= self.exact_bound * (1.0 + BOUND_RTOL) + 1e-12))
+
+    @property
+    def monitored(self) -> bool:
+        """The assumption monitor evaluated at least one step."""
+        return bool(np.any(~np.isnan(self.r_actual)))
+
+    @property
+    def assumptions_held(self) -> bool:
+        """The declared ``r0`` and ``ψ̄_N`` bounded the actual model error at every monitored step.
+
+        False when the monitor never ran (``monitor_every=0``) or a monitored value is not finite.
+        """
+        mask = ~np.isnan(self.r_actual)
+        if not np.any(mask):
+            return False
+        slack = MONITOR_RTOL  # the monitor's own comparison (AssumptionSample.held)
+        ok_r = self.r_actual[mask] <= self.r0 * (1 + slack) + slack
+        ok_p = self.psi_actual[mask] <= self.psi_declared[mask] * (1 + slack) + slack
+        return bool(np.all(ok_r) and np.all(ok_p))
+
+    @property
+    def max_gain_step(self) -> float:
+        """Largest ``λ_max(G) × h`` seen (``nan`` when not evaluated; ``inf`` when it overflowed)."""
+        g = self.gain_step[~np.isnan(self.gain_step)]
+        return float(np.max(g)) if g.size else math.nan
+
+    @property
+    def gain_evaluated(self) -> bool:
+        """The stiffness check ``gain × h`` ran at least once (``gain_every > 0``, a robust law)."""
+        return bool(np.any(~np.isnan(self.gain_step)))
+
+    @property
+    def resolved(self) -> Optional[bool]:
+        """The loop resolved the boundary layer: ``gain × h`` was *evaluated* and ``≤`` :data:`SAFE_GAIN_STEP`.
+
+        False when it was never evaluated (nothing shows it was resolved); ``None`` for
+        controllers without a boundary layer (no guarantee to resolve).
+        """
+        if self.guarantee is None:
+            return None
+        g = self.max_gain_step
+        return self.gain_evaluated and g <= SAFE_GAIN_STEP
+
+    @property
+    def verdict(self) -> str:
+        """Theorem 2.1 check in one word, by :func:`theorem_verdict` (meanings in :data:`VERDICTS`)."""
+        return theorem_verdict(
+            guaranteed=self.guarantee is not None,
+            sampled=self.mode != "continuous",
+            stopped=self.stopped is not None,
+            gain_evaluated=self.gain_evaluated,
+            resolved=bool(self.resolved),
+            monitored=self.monitored,
+            assumptions_held=self.assumptions_held,
+            bound_held=self.bound_held,
+        )
+
+    def __repr__(self) -> str:
+        return (f"SimulationResult({self.controller}, plant={self.plant!r}, {self.mode}, {self.steps} steps, "
+                f"ultimate |e| = {self.ultimate_error:.3g}, bound = {self.ultimate_bound:.3g}, "
+                f"verdict={self.verdict!r}{', stopped' if self.stopped else ''})")
+
+    def summary(self) -> dict:
+        """Machine-readable summary (floats, bools, strings and ``None``: strict JSON, no NaN)."""
+        return {k: _json_value(v) for k, v in self._summary().items()}
+
+    def _summary(self) -> dict:
+        return {
+            "controller": self.controller,
+            "plant": self.plant,
+            "mode": self.mode,
+            "dt": self.dt,
+            "control_period": self.control_period,
+            "integrator": self.integrator,
+            "duration": float(self.t[-1] + self.dt) if len(self.t) else 0.0,
+            "steps": self.steps,
+            "max_error": self.max_error,
+            "ultimate_error": self.ultimate_error,
+            "ultimate_bound": self.ultimate_bound,
+            "max_ratio": self.max_ratio,
+            "bound_held": self.bound_held,
+            "max_component_ratio": self.max_component_ratio,
+            "component_bound_held": self.component_bound_held,
+            "assumptions_held": self.assumptions_held,
+            "max_r_actual": float(np.nanmax(self.r_actual)) if np.any(np.isfinite(self.r_actual)) else math.nan,
+            "r0": self.r0,
+            "max_gain_step": self.max_gain_step,
+            "gain_evaluated": self.gain_evaluated,
+            "resolved": self.resolved,
+            "monitored": self.monitored,
+            "verdict": self.verdict,
+            "stopped": self.stopped,
+        }

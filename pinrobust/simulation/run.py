@@ -1,0 +1,247 @@
+"""Fixed-step simulation of a true plant under a controller, with the guarantee checked: :func:`simulate`.
+
+The plant ``M(q) q̈ + N(q, q̇) + D = u`` is integrated with Pinocchio's ABA.
+Two modes:
+
+* ``"continuous"``: the controller is evaluated at every integrator stage, as
+  the continuous-time theory assumes; this is the mode that checks Theorem 2.1.
+* ``"zoh"``: zero-order hold, the torque is computed every control period
+  ``1/control_rate`` (an integer multiple of ``dt``) and held, as on hardware.
+
+Spec §8: the law is stiff. A step that does not resolve its boundary-layer gain
+produces errors that break the bound for numerical reasons, so the simulator
+tracks ``gain × h`` along the run and reports a run that did not resolve the
+law as *inconclusive* rather than as a held or violated bound.
+
+Here: :func:`simulate`, :func:`_run_steps` (the loop), :func:`_bounds` (the
+guarantee along the recorded times) and :func:`_warn_unresolved`. The argument
+checks are in :mod:`.arguments`, the torque limit and the integrator steps in
+:mod:`.stepping`, the record arrays in :mod:`.recorder`.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import warnings
+from typing import Callable, Optional
+
+import numpy as np
+
+from ..controllers import SAFE_GAIN_STEP, RobustTracking, TrackingController
+from ..error_functions import JointSpaceError
+from ..exceptions import PinrobustError, StiffnessWarning
+from ..guarantee import Guarantee, modal_norm
+from ..references import Reference
+from ..robot import Robot
+from ..uncertainty import AssumptionMonitor, TruePlant
+from .arguments import Disturbance, _check_arguments, _Run
+from .recorder import _Recorder
+from .result import SimulationResult
+from .stepping import Step, Torque, TorqueLimit, _euler_stepper, _limited_torque, _ReferenceSample, _rk4_stepper
+
+__all__ = ["simulate"]
+
+#: The logger of the module this one was split from (handlers configured by that name keep working).
+logger = logging.getLogger("pinrobust.simulation")
+
+
+def _run_steps(
+    run: _Run,
+    controller: TrackingController,
+    torque: Torque,
+    reference: Reference,
+    step: Step,
+    recorder: _Recorder,
+    monitor: Optional[AssumptionMonitor],
+    record_terms: bool,
+    check_gain: bool,
+    progress: Optional[Callable[[int, int], None]],
+) -> tuple[int, Optional[str], Optional[PinrobustError]]:
+    """The loop: torque, record, monitor and one integrator step per step ``dt``.
+
+    Returns the steps done, why the run stopped early (``None`` if it ran to the
+    end) and the package error that stopped it (``None`` if none did).
+    """
+    q, v, dt, steps, n_hold, h = run.q, run.v, run.dt, run.steps, run.n_hold, run.h
+    cont, gain_every, monitor_every = run.continuous, run.gain_every, run.monitor_every
+    last = controller.last  # the terms of the last control step (StepTerms)
+    record, gain_rec, mon_rec = recorder.record, recorder.gain, recorder.mon
+    # reference samples at t and t + dt (the two swap after each step)
+    ref0, ref1 = _ReferenceSample(controller.m), _ReferenceSample(controller.m)
+    reference.sample_into(0.0, ref0.rows)
+    u_held = np.zeros(run.plant.nv)
+    k1_held = np.full(run.plant.nv, np.nan)
+    w_held = psi_held = 0.0
+    stopped, stop_error = None, None
+    k_done = 0
+    progress_every = max(1, steps // 200)
+    try:
+        for k in range(steps):
+            t = k * dt
+            # -- torque at the start of the step (controller at the state at t)
+            if cont or k % n_hold == 0:
+                u_held = torque(q, v, ref0.yd, ref0.yd_dot, ref0.yd_ddot, t)
+                if record_terms:
+                    k1_held = last.k1.copy()
+                w_held, psi_held = last.w_norm, last.psi
+                if check_gain and (k // n_hold) % gain_every == 0:
+                    gain_rec[k] = controller.boundary_layer_gain() * h
+            # -- record the state at t
+            record(k, q, v, u_held, ref0, k1_held, w_held, psi_held)
+            if monitor is not None and k % monitor_every == 0:
+                smp = monitor.sample(q, v, t)
+                mon_rec[k] = (smp.r, smp.psi, smp.psi_declared)
+            # -- integrate one step
+            q, ok = step(q, v, t, u_held, ref1)
+            ref0, ref1 = ref1, ref0
+            k_done = k + 1
+            if progress is not None and (k_done % progress_every == 0 or k_done == steps):
+                progress(k_done, steps)
+            if not ok:
+                stopped = f"state diverged (non-finite) at t = {t + dt:.6g} s"
+                break
+    except PinrobustError as err:
+        stop_error = err
+        stopped = f"{type(err).__name__} at t = {k_done * dt:.6g} s: {err}"
+        logger.warning("simulation stopped: %s", stopped)
+    return k_done, stopped, stop_error
+
+
+def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: bool) -> dict:
+    """The guarantee along the recorded times ``rec["t"]`` [s], from the modal norm of the first recorded error.
+
+    Returns the :class:`SimulationResult` fields ``guarantee`` (``None`` without
+    one), ``bound`` (2.24), ``component_bound`` (Remark 3.2), ``exact_bound``
+    (2.25) and ``r0`` (``nan`` for controllers without a guarantee).
+    """
+    m = controller.m
+    guarantee = None
+    theta = controller.theta  # ones for controllers without a modal scaling
+    tt = rec["t"]
+    if len(tt):
+        v_start = modal_norm(rec["e"][0], rec["e_dot"][0], controller.sigma, controller.omega, theta)
+    else:
+        v_start = 0.0
+    if robust:
+        guarantee = Guarantee(controller.sigma, controller.omega, controller.theta, controller.gamma, float(v_start))
+        bound = guarantee.bound(tt)
+        comp = guarantee.component_bounds(tt) if len(tt) else np.zeros((0, m))
+    else:
+        bound = np.full(len(tt), np.nan)
+        comp = np.full((len(tt), m), np.nan)
+    exact = Guarantee(controller.sigma, controller.omega, theta, 1.0, float(v_start)).exact_bound(tt)
+    r0 = controller.uncertainty.r0 if robust else math.nan
+    return {"guarantee": guarantee, "bound": bound, "component_bound": comp, "exact_bound": exact, "r0": r0}
+
+
+def _warn_unresolved(result: SimulationResult, h: float) -> None:
+    """The :class:`StiffnessWarning` of a run that did not resolve the law (control period ``h`` [s])."""
+    warnings.warn(
+        f"the run did not resolve the law: max gain × h = {result.max_gain_step:.3g} > "
+        f"{SAFE_GAIN_STEP} (h = {h:.3g} s). Its error says nothing about Theorem 2.1 "
+        f"(spec §8); shorten dt / raise the control rate, or raise theta (pinrobust.tune_theta)",
+        StiffnessWarning,
+        stacklevel=3,  # the caller of simulate
+    )
+
+
+# -- the entry point -------------------------------------------------------------------------------------------------
+def simulate(
+    plant: Robot | TruePlant,
+    controller: TrackingController,
+    reference: Reference,
+    q0: Optional[np.ndarray] = None,
+    v0: Optional[np.ndarray] = None,
+    duration: float = 3.0,
+    dt: float = 2e-4,
+    mode: str = "continuous",
+    control_rate: Optional[float] = None,
+    integrator: str = "rk4",
+    disturbance: Optional[Disturbance] = None,
+    monitor_every: int = 1,
+    gain_every: int = 50,
+    record_terms: bool = True,
+    warn: bool = True,
+    torque_limit: TorqueLimit = None,
+    progress: Optional[Callable[[int, int], None]] = None,
+) -> SimulationResult:
+    """Simulate ``plant`` under ``controller`` tracking ``reference``.
+
+    Args:
+        plant: The true plant: a :class:`~pinrobust.TruePlant` (from
+            :func:`pinrobust.perturb_inertia` or :meth:`pinrobust.UncertaintySet.sample`;
+            its inertias, friction and disturbance are used), or a :class:`~pinrobust.Robot`
+            (the model itself as the plant, no friction).
+        controller: A controller built on the nominal model.
+        reference: ``t ↦ (yd, ẏd, ÿd)``.
+        q0: Initial configuration (default: the reference at ``t = 0``).
+        v0: Initial velocity [rad/s] (default zero).
+        duration: Simulated time [s].
+        dt: Integration step [s].
+        mode: ``"continuous"`` (controller at every stage) or ``"zoh"``.
+        control_rate: Control rate [Hz] for ``"zoh"``; ``1/control_rate`` must be a
+            multiple of ``dt``.
+        integrator: ``"rk4"`` or ``"semi-implicit-euler"``.
+        disturbance: ``D(t, q, v)`` [N·m] added to the plant's bias torque.
+        monitor_every: Run the assumption monitor every this many steps (0: never).
+        gain_every: Evaluate ``gain × h`` every this many steps (0: never).
+        record_terms: Record ``K1``/``K2`` separately (one extra RNEA per step for Φ = I).
+        warn: Emit a :class:`StiffnessWarning` when the run does not resolve the law.
+        torque_limit: Actuator saturation applied to every torque the plant gets:
+            ``None`` (none), ``"effort"`` (the model's URDF effort limits) or a
+            bound per joint [N·m]. The theorem does not cover a saturated loop;
+            this is for comparing controllers under one torque budget.
+        progress: Called as ``progress(steps_done, steps_total)`` about 200 times
+            over the run (e.g. to drive a progress bar).
+
+    Returns:
+        The :class:`SimulationResult`.
+
+    Raises:
+        InvalidParameterError: a ``dt``, ``duration`` or ``control_rate`` that is not a
+            finite number > 0; an unknown ``integrator`` or ``mode``; ``control_rate``
+            missing with ``"zoh"``, given with ``"continuous"``, or whose period is not an
+            integer multiple of ``dt``;
+            a ``plant``, ``controller``, ``reference`` or ``disturbance`` of the wrong
+            kind; ``monitor_every`` or ``gain_every`` not an integer ≥ 0; a plant whose
+            configuration or dof differ from the controller model's; a reference whose
+            size is not the controller error's, or whose ``reference(0.0)`` raises (a
+            package error is re-raised as it is) or is not a tuple of three vectors; a
+            ``q0``, ``v0``, ``reference(0.0)`` vector or ``disturbance(0, q0, v0)`` output
+            that is not numbers; a ``q0`` whose continuous joints' ``(cos, sin)`` pairs
+            are not of unit norm; a run shorter than one step, or whose record would
+            exceed :data:`~pinrobust.simulation.arguments.MAX_RECORD_BYTES`; a
+            ``torque_limit`` that is not ``None``, ``"effort"`` or finite bounds > 0.
+        ShapeError: a ``q0``, ``v0``, ``reference(0.0)`` vector, ``disturbance(0, q0, v0)``
+            output or ``torque_limit`` of the wrong shape.
+        NonFiniteError: one of those vectors (but ``torque_limit``) with NaN or infinite entries.
+
+        A package error raised during the run (e.g. a singular error Jacobian, a
+        non-finite disturbance) does not propagate: the run stops there, with the
+        reason in ``result.stopped`` and the error in ``result.stop_error``. An
+        exception from the caller's ``disturbance``, ``reference`` or ``progress``
+        that is not a package error propagates.
+    """
+    run = _check_arguments(plant, controller, reference, q0, v0, duration, dt, mode, control_rate, integrator,
+                           disturbance, monitor_every, gain_every)
+    robust = isinstance(controller, RobustTracking)
+    monitor = None
+    if run.monitor_every and robust:
+        monitor = AssumptionMonitor(controller.robot, run.plant, controller.phi, controller.uncertainty,
+                                    run.disturbance)
+    torque = _limited_torque(controller, run.plant, torque_limit)
+    joint = isinstance(controller.error, JointSpaceError) and run.plant.euclidean
+    recorder = _Recorder(run.steps, run.plant.nq, run.plant.nv, controller.m, controller.error, joint)
+    step = (_rk4_stepper if integrator == "rk4" else _euler_stepper)(run, torque, reference, controller.m)
+    k_done, stopped, stop_error = _run_steps(run, controller, torque, reference, step, recorder, monitor,
+                                             record_terms, bool(run.gain_every and robust), progress)
+    rec = recorder.arrays(k_done, run.dt)
+    result = SimulationResult(
+        **rec, **_bounds(controller, rec, robust), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
+        controller=repr(controller), plant=run.plant.name, stopped=stopped, stop_error=stop_error,
+        error_function=controller.error,
+    )
+    if warn and robust and result.gain_evaluated and not result.resolved:
+        _warn_unresolved(result, run.h)
+    return result

@@ -1,0 +1,63 @@
+"""The Theorem 2.1 verdict of a run: :func:`theorem_verdict`, the one rule, and :data:`VERDICTS`, its words.
+
+A run's checks (guarantee, sampling, stop, stiffness check, assumption monitor,
+bound) become one word; :attr:`SimulationResult.verdict
+<pinrobust.simulation.SimulationResult.verdict>` and every report use this rule.
+"""
+
+from __future__ import annotations
+
+__all__ = ["theorem_verdict", "VERDICTS"]
+
+#: Every word :func:`theorem_verdict` can return, with what it means.
+VERDICTS = {
+    "held": "a continuous-mode run that reached its end, resolved the law (gain × h evaluated and safe), "
+            "had its declared bounds confirmed by the monitor, and stayed within (2.24) at every step",
+    "violated": "a resolved continuous-mode run whose declared bounds the monitor confirmed, and whose "
+                "|e(t)| exceeded (2.24) (reported even when the run stopped later: the violation is real)",
+    "stopped": "the run stopped before its end (divergence, a singular D1E0, a non-finite reference...): "
+               "no claim that the bound held",
+    "unchecked": "the stiffness check (gain_every=0) or the assumption monitor (monitor_every=0) was off, "
+                 "so nothing says the run tested the theorem",
+    "unresolved": "the step did not resolve the boundary layer (gain × h > SAFE_GAIN_STEP): the error is a "
+                  "numerical artefact, not a test of the theorem (spec §8)",
+    "n/a": "no guarantee: the controller has none, or the monitor found the declared bounds false for this plant",
+    "sampled": "zero-order hold: the continuous theorem does not cover the sampled loop (spec §8)",
+}
+
+
+def theorem_verdict(
+    *,
+    guaranteed: bool,
+    sampled: bool,
+    stopped: bool,
+    gain_evaluated: bool,
+    resolved: bool,
+    monitored: bool,
+    assumptions_held: bool,
+    bound_held: bool,
+) -> str:
+    """The one rule that turns a run's checks into its Theorem 2.1 verdict (see :data:`VERDICTS`).
+
+    ``held`` needs every check evaluated, not assumed: the run reached its end, the
+    stiffness check ran and passed, the monitor ran and confirmed the declared bounds,
+    and ``|e(t)| ≤ (2.24)`` at every recorded step. A violation on a resolved,
+    confirmed run is reported as ``violated`` even if the run stopped afterwards.
+    """
+    if not guaranteed:
+        return "n/a"
+    if sampled:
+        return "sampled"
+    if gain_evaluated and resolved and monitored and assumptions_held and not bound_held:
+        return "violated"
+    if stopped:
+        return "stopped"
+    if not gain_evaluated:
+        return "unchecked"
+    if not resolved:
+        return "unresolved"
+    if not monitored:
+        return "unchecked"
+    if not assumptions_held:
+        return "n/a"
+    return "held" if bound_held else "violated"

@@ -1,0 +1,43 @@
+"""Studies: what runs many simulations (or times them) and writes the results.
+
+One module per study:
+
+* :mod:`.sampled_data` — the sampled-data study (spec §8): zero-order hold at 1/2/5/10 kHz,
+  achieved error vs (2.24) with a fixed θ and with ``tune_theta``
+  (:func:`sampled_data_study`, :class:`SampledRow`, :func:`sampled_data_markdown`,
+  :func:`run_sampled_data`; ``bench/sampled_data.py``).
+* :mod:`.comparison` — the controller comparison: PD + gravity, computed torque, sliding mode,
+  high gain and Ha–Gilbert under the same budget (:func:`controller_comparison`,
+  :class:`ComparisonRow`, :func:`fair_gains`, :func:`comparison_markdown`, :func:`comparison_plot`,
+  :func:`run_comparison`; ``pinrobust compare``, ``bench/compare_controllers.py``).
+* :mod:`.benchmarks` — the speed measurements: control step, frame-position step, latency,
+  heap, closed-loop simulation (:func:`measure_all`, ``bench_*``).
+* :mod:`.benchmark_report` — their markdown report and :func:`run_benchmarks`, which measures
+  and writes results.json / results.md (``pinrobust bench``, ``bench/step_and_simulation.py``).
+* :mod:`.campaign` — campaigns: many true plants from an uncertainty set on local processes or
+  a Dask cluster (:class:`CampaignSpec`, :class:`CampaignResult`, :func:`run_campaign`,
+  :func:`run_one`, :func:`plant_seeds`).
+* :mod:`.demo` — the demo: robust law (continuous, ZOH) vs computed torque on one perturbed
+  plant (:class:`Demo`, :class:`DemoRuns`; ``pinrobust demo``).
+* :mod:`.single_run` — the objects of one ``pinrobust simulate`` run (:func:`build_single_run`).
+* :mod:`.output` — results folders: :func:`prepare_out` (checked before any work),
+  :func:`write_atomic`, :func:`strict_row` (strict JSON).
+
+Everything listed is importable from :mod:`pinrobust.studies` itself.
+"""
+
+from . import benchmark_report, benchmarks, campaign, comparison, demo, output, sampled_data, single_run
+from .benchmark_report import *  # noqa: F403 (each module's __all__ is the package's)
+from .benchmarks import *  # noqa: F403
+from .campaign import *  # noqa: F403
+from .comparison import *  # noqa: F403
+from .demo import *  # noqa: F403
+from .output import *  # noqa: F403
+from .sampled_data import *  # noqa: F403
+from .single_run import *  # noqa: F403
+
+__all__ = [
+    name
+    for module in (sampled_data, comparison, benchmarks, benchmark_report, campaign, demo, single_run, output)
+    for name in module.__all__
+]

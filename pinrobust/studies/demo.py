@@ -1,0 +1,151 @@
+"""The demo (``pinrobust demo``): a perturbed robot following a sinusoid under the robust law
+(continuous and zero-order hold) and under computed torque, on the same plant.
+
+:meth:`Demo.build` draws the true plant and declares the proven uncertainty set; :meth:`Demo.run`
+tunes θ and simulates; :meth:`Demo.header` and :meth:`DemoRuns.table` are the text
+``pinrobust demo`` prints.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+
+from ..controllers import ComputedTorque, RobustTracking
+from ..references import Sinusoid
+from ..robot import Robot, load_robot
+from ..simulation import SimulationResult, simulate
+from ..tuning import ThetaTuning, tune_theta
+from ..uncertainty import TruePlant, Uncertainty, perturb_inertia
+
+__all__ = ["Demo", "DemoRuns", "COMPUTED_TORQUE"]
+
+#: Label of the computed-torque run in :attr:`DemoRuns.runs`.
+COMPUTED_TORQUE = "computed torque, continuous"
+
+
+def _fmt(x: float, spec: str = ".3g") -> str:
+    return "—" if x is None or not np.isfinite(x) else format(x, spec)
+
+
+def _row(label: str, res: SimulationResult) -> str:
+    robust = res.guarantee is not None
+    return (
+        f"{label:<34} {_fmt(res.ultimate_error):>12} {_fmt(res.ultimate_bound):>12} "
+        f"{_fmt(res.max_ratio):>10} {('yes' if res.assumptions_held else 'NO') if robust else '—':>11} "
+        f"{res.verdict:>13}"
+    )
+
+
+@dataclass
+class DemoRuns:
+    """What :meth:`Demo.run` simulated: results by label (the robust continuous run first)."""
+
+    runs: dict[str, SimulationResult]
+    tune: ThetaTuning
+    elapsed: float
+
+    @property
+    def robust(self) -> SimulationResult:
+        """The robust law in continuous mode."""
+        return next(iter(self.runs.values()))
+
+    @property
+    def computed_torque(self) -> SimulationResult:
+        return self.runs[COMPUTED_TORQUE]
+
+    @property
+    def tail_component_error(self) -> np.ndarray:
+        """Per joint, the robust run's max |e_i| over the last third of the run [rad]."""
+        return np.max(np.abs(self.robust.e[self.robust._tail]), axis=0)
+
+    @property
+    def improvement(self) -> float:
+        """Computed torque's ultimate error over the robust law's."""
+        return self.computed_torque.ultimate_error / self.robust.ultimate_error
+
+    def table(self) -> str:
+        """Achieved vs guaranteed error per run, θ, and how the verdict reads (what the demo prints)."""
+        lines = [
+            f"\n{'controller':<34} {'ultimate|e|':>12} {'guaranteed':>12} {'max|e|/bd':>10} "
+            f"{'assumptions':>11} {'Theorem 2.1':>13}",
+            "-" * 96,
+            *(_row(label, res) for label, res in self.runs.items()),
+            f"\nultimate |e| = max over the last third of the run [rad]; guaranteed = δ_H of (2.24).\n"
+            f"θ tuned for the rate (spec §8): {np.array2string(self.tune.theta, precision=3)}; per joint, "
+            f"achieved max |e_i| in the tail {np.array2string(self.tail_component_error, precision=1)}"
+            f"\nvs guaranteed θ_i√(γ/4β_H) {np.array2string(self.tune.component_ultimate, precision=2)}."
+            f"\nrobust law: {self.improvement:.0f}× smaller ultimate error than computed "
+            f"torque on the same plant.\n"
+            f"Theorem 2.1: 'held' = |e(t)| ≤ (2.24) at every step of a continuous run that reached its end, "
+            f"resolved the law and whose declared\nbounds the monitor confirmed (all evaluated, not assumed); "
+            f"'sampled' = zero-order hold, outside the continuous theorem (spec §8),\nshown for what hardware would do.",
+            f"({self.elapsed:.1f} s of simulation)",
+        ]
+        return "\n".join(lines)
+
+
+@dataclass
+class Demo:
+    """The demo's setup: nominal robot, true plant, declared set, reference, start and poles."""
+
+    robot: Robot
+    plant: TruePlant
+    scale: tuple[float, float]
+    uncertainty: Uncertainty
+    reference: Sinusoid
+    q0: np.ndarray
+    sigma: float = -4.0
+    omega: float = 4.0
+
+    @classmethod
+    def build(cls, robot_name: str = "ur5", scale: tuple[float, float] = (0.8, 1.4), seed: int = 0) -> "Demo":
+        """Load ``robot_name``, draw its per-body inertia factors in ``scale`` (seed ``seed``), declare ``scale``.
+
+        Args:
+            robot_name: Robot to load.
+            scale: Range of the per-body inertia factors, both of the true plant and of
+                the declared (proven) uncertainty set.
+            seed: Seed of the true plant.
+        """
+        robot = load_robot(robot_name)
+        plant = perturb_inertia(robot, scale=scale, seed=seed)
+        unc = Uncertainty.from_scaling(robot, scale, phi="cholesky")
+        ref = Sinusoid(center=np.array(robot.q0), amplitude=0.3, frequency=0.3)
+        x0 = robot.coordinates_from_q(robot.q0) + 0.05
+        return cls(robot, plant, tuple(scale), unc, ref, robot.q_from_coordinates(x0))
+
+    def header(self, duration: float) -> str:
+        """The plant, the declared set, the poles and the reference (printed before the runs)."""
+        return (
+            f"pinrobust demo — {self.robot.name} ({self.robot.nv} joints); true plant: body inertias × "
+            f"{np.array2string(self.plant.inertia_scales, precision=2)}\n"
+            f"declared set: factors in [{self.scale[0]}, {self.scale[1]}] → proven r0 = {self.uncertainty.r0:.2f}, "
+            f"ψ̄_N(q, q̇) from the regressor, Φ = Cholesky; poles σ ± jω = {self.sigma} ± {self.omega}j\n"
+            f"reference: sinusoid 0.3 rad at 0.3 Hz about q0, start 0.05 rad off, {duration} s"
+        )
+
+    def run(self, duration: float = 3.0, dt: float = 2e-4, zoh_rate: Optional[float] = 1000.0) -> DemoRuns:
+        """Robust law (θ from :func:`tune_theta`) in continuous mode and, unless ``zoh_rate`` is ``None``,
+        under zero-order hold at ``zoh_rate`` [Hz]; then computed torque. ``dt`` is the RK4 step [s]."""
+        robot, plant, unc, ref, q0 = self.robot, self.plant, self.uncertainty, self.reference, self.q0
+        sigma, omega = self.sigma, self.omega
+        runs: dict[str, SimulationResult] = {}
+        t_start = time.perf_counter()
+        tune = tune_theta(robot, 1.0 / dt, ref, unc, sigma, omega, duration=duration)
+        law = RobustTracking(robot, sigma, omega, tune.theta, unc, phi="cholesky")
+        runs[f"robust, continuous (RK4 {dt * 1e3:g} ms)"] = simulate(
+            plant, law, ref, q0=q0, duration=duration, dt=dt, monitor_every=5
+        )
+        if zoh_rate:
+            tz = tune_theta(robot, zoh_rate, ref, unc, sigma, omega, duration=duration)
+            law_z = RobustTracking(robot, sigma, omega, tz.theta, unc, phi="cholesky")
+            runs[f"robust, ZOH {zoh_rate / 1e3:g} kHz"] = simulate(
+                plant, law_z, ref, q0=q0, duration=duration, dt=dt, mode="zoh", control_rate=zoh_rate, monitor_every=5
+            )
+        ct = ComputedTorque(robot, sigma, omega)
+        runs[COMPUTED_TORQUE] = simulate(plant, ct, ref, q0=q0, duration=duration, dt=dt)
+        return DemoRuns(runs, tune, time.perf_counter() - t_start)

@@ -1,0 +1,84 @@
+"""One run of ``pinrobust simulate``: nominal robot, true plant, declared bounds, sinusoid and law.
+
+:func:`build_single_run` assembles them from plain values (the command line passes its options);
+the caller runs ``simulate(built["plant"], built["law"], built["reference"], **built["simulate_kwargs"])``.
+"""
+
+from __future__ import annotations
+
+from typing import Optional, Sequence, Union
+
+from ..controllers import ComputedTorque, RobustTracking
+from ..references import Sinusoid
+from ..robot import add_payload, load_robot
+from ..tuning import tune_theta
+from ..uncertainty import declared_bounds, perturb_inertia
+
+__all__ = ["build_single_run"]
+
+
+def build_single_run(
+    robot: str = "ur5",
+    *,
+    lock: Sequence[str] = (),
+    payload: Optional[float] = None,
+    payload_frame: str = "tool0",
+    scale: Sequence[float] = (0.8, 1.2),
+    declared: Optional[Sequence[float]] = None,
+    exact: bool = False,
+    seed: int = 0,
+    amplitude: float = 0.3,
+    frequency: float = 0.3,
+    offset: float = 0.05,
+    controller: str = "robust",
+    sigma: float = -4.0,
+    omega: float = 4.0,
+    theta: Union[str, float, Sequence[float]] = "auto",
+    phi: str = "cholesky",
+    mode: str = "continuous",
+    rate: Optional[float] = None,
+    dt: float = 2e-4,
+    duration: float = 3.0,
+    monitor_every: int = 5,
+) -> dict:
+    """The objects of one run, by name: ``robot``, ``plant``, ``uncertainty``, ``reference``, ``law``,
+    ``theta`` (``None`` for computed torque) and ``simulate_kwargs``.
+
+    Args:
+        robot: Robot name or URDF path; ``lock`` joints are locked at the reference posture.
+        payload: Nominal payload mass [kg] at ``payload_frame`` (``None``: no payload).
+        scale: Range (lo, hi) of the true plant's per-body (and payload) inertia factors.
+        declared: Declared uncertainty range (default ``scale``): proven bounds for Φ = Cholesky,
+            estimated from sampled plants otherwise (:func:`~pinrobust.uncertainty.declared_bounds`).
+        exact: Simulate the nominal model itself (no model error).
+        seed: Seed of the true plant.
+        amplitude, frequency, offset: Sinusoid about ``q0`` [rad], [Hz]; initial offset [rad].
+        controller: ``"robust"`` or ``"computed-torque"``.
+        sigma, omega: Poles σ ± jω.
+        theta: θ, or ``"auto"`` for :func:`tune_theta` at the control rate.
+        phi: Φ of the robust law.
+        mode: ``"continuous"`` or ``"zoh"`` (at ``rate`` [Hz]).
+        dt, duration, monitor_every: Integration step [s], simulated time [s], monitor period [steps].
+    """
+    nominal = load_robot(robot, locked_joints=lock or ())
+    if payload:
+        nominal = add_payload(nominal, payload_frame, payload)
+    lo, hi = scale
+    plant = nominal if exact else perturb_inertia(nominal, scale=(lo, hi), seed=seed,
+                                                  payload_scale=(lo, hi) if payload else None)
+    declared = tuple(declared) if declared else (lo, hi)
+    unc = declared_bounds(nominal, declared, phi, payload=bool(payload))
+    ref = Sinusoid(center=nominal.coordinates_from_q(nominal.q0), amplitude=amplitude, frequency=frequency)
+    q0 = nominal.q_from_coordinates(nominal.coordinates_from_q(nominal.q0) + offset)
+    control_rate = rate if mode == "zoh" else 1.0 / dt
+    if controller == "computed-torque":
+        law = ComputedTorque(nominal, sigma, omega)
+        theta = None
+    else:
+        if isinstance(theta, str) and theta == "auto":
+            theta = tune_theta(nominal, control_rate, ref, unc, sigma, omega, phi=phi, duration=duration).theta
+        law = RobustTracking(nominal, sigma, omega, theta, unc, phi=phi)
+    kw = dict(q0=q0, duration=duration, dt=dt, mode=mode, monitor_every=monitor_every)
+    if mode == "zoh":
+        kw["control_rate"] = rate
+    return dict(robot=nominal, plant=plant, uncertainty=unc, reference=ref, law=law, theta=theta, simulate_kwargs=kw)

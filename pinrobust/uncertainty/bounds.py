@@ -217,11 +217,11 @@ class Uncertainty:
                 f"scale range"
             )
         lo, hi = scale_range("scale", scale)
-        plo, phi_ = (1.0, 1.0) if payload_scale is None else scale_range("payload_scale", payload_scale)
-        r_body, r_pay = max(1.0 - lo, hi - 1.0), max(1.0 - plo, phi_ - 1.0)
+        pay_lo, pay_hi = (1.0, 1.0) if payload_scale is None else scale_range("payload_scale", payload_scale)
+        r_body, r_pay = max(1.0 - lo, hi - 1.0), max(1.0 - pay_lo, pay_hi - 1.0)
         r0 = check_r0(max(r_body, r_pay), {"link inertia range": r_body, "payload range": r_pay})
         text = f"body inertias scaled in [{lo}, {hi}]"
         if robot.payloads:
-            text += f", payloads in [{plo}, {phi_}]"
-        return cls.derived(robot, r0, ScalingPsiBound(robot, (lo, hi), (plo, phi_)), phi, proven=True,
+            text += f", payloads in [{pay_lo}, {pay_hi}]"
+        return cls.derived(robot, r0, ScalingPsiBound(robot, (lo, hi), (pay_lo, pay_hi)), phi, proven=True,
                            description=text + ", Φ = Cholesky")

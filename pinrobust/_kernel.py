@@ -31,7 +31,6 @@ from ._linalg import (
     cholesky_blocks,
     cholesky_solve_blocks,
     lambda_max,
-    lambda_max_block,
     lambda_max_blocks,
     lu_factor,
     lu_solve,
@@ -267,9 +266,9 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
         for i in range(n):
             xp += x[i] * x[i]
     elif law == LAW_CHOLESKY:  # Φ = L⁻ᵀ, M̂ = L Lᵀ: p = M̂⁻¹x, ‖Φ⁻¹‖ = ‖Lᵀ‖ = √max_b λ_max(M̂_b)
-        # (the block loop stays in this function: behind a helper it measured ~0.1 µs slower)
+        # (the block loop, λ included, is written out here: behind helpers it measured 40–100 ns slower;
+        # _linalg.lambda_max_block is the same choice of λ for the other callers)
         p, L, y = work[R_P], work[ROWS : ROWS + n], work[R_TMP]
-        T, d, off = work[ROWS + n : ROWS + 2 * n], work[R_DIAG], work[R_OFF]
         lam, xp, b0 = 0.0, 0.0, 0
         for b in range(int(sc[S_NBLOCKS])):  # M̂ is block diagonal: one block per subtree of the base
             b1 = int(work[R_BLOCK, b])
@@ -278,9 +277,21 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
             solve_block(L, x, p, y, b0, b1)
             for i in range(b0, b1):
                 xp += x[i] * p[i]
-            work[R_LAMS, b] = lambda_max_block(M, b0, b1, sc[S_PHI_NORM] != 0.0, work[R_LAMS, b], T, d, off,
-                                               work[R_TMP2], work[R_TMP3])
-            lam = max(lam, work[R_LAMS, b])
+            nb_ = b1 - b0
+            if sc[S_PHI_NORM] == 0.0 and nb_ <= 3:
+                lb = sym_extremes_small(M[b0:b1, b0:b1], nb_)[1]
+            elif sc[S_PHI_NORM] == 0.0:
+                lb = lambda_max(M[b0:b1, b0:b1], work[ROWS + n : ROWS + n + nb_, :nb_], work[R_DIAG, :nb_],
+                                work[R_OFF, :nb_], work[R_TMP2, :nb_], work[R_TMP3, :nb_], nb_, work[R_LAMS, b])
+            else:
+                lb = 0.0
+                for i in range(b0, b1):
+                    s = 0.0
+                    for j in range(b0, b1):
+                        s += abs(M[i, j])
+                    lb = max(lb, s)
+            work[R_LAMS, b] = lb
+            lam = max(lam, lb)
             b0 = b1
         sc[S_LAMMAX] = lam
         phi_inv_norm = math.sqrt(lam)

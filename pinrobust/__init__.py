@@ -20,7 +20,15 @@ Visualisation helpers are not imported here (meshcat and matplotlib are optional
 """
 
 from . import exceptions, phi
-from .controllers import ComputedTorque, Controller, HighGain, PDGravity, RobustTracking, SlidingMode
+from .controllers import (
+    ComputedTorque,
+    Controller,
+    HighGain,
+    PDGravity,
+    RobustTracking,
+    SampledRobustTracking,
+    SlidingMode,
+)
 from .error_functions import ErrorFunction, FramePosition, JointSpaceError, check_error_function
 from .exceptions import PinrobustError
 from .guarantee import Guarantee
@@ -70,6 +78,7 @@ __all__ = [
     # controllers
     "Controller",
     "RobustTracking",
+    "SampledRobustTracking",
     "ComputedTorque",
     "SlidingMode",
     "HighGain",

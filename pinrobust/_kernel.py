@@ -83,7 +83,8 @@ S_COND = 11  # κ₂(D1E0) (out, general error functions)
 S_COND_LIMIT = 12  # largest κ₂(D1E0) accepted (in)
 S_WARM_DTD = 13  # λ_max(D1E0ᵀD1E0) of the last step (warm start)
 S_WARM_NDTD = 14  # λ_max(−D1E0ᵀD1E0) of the last step (warm start)
-NSCALARS = 15
+S_PERIOD = 15  # control period h [s] of the sampled-data law (in; 0: the continuous law)
+NSCALARS = 16
 
 # -- the law's paths (one per Φ, named by the pinrobust.phi classes) ----------------
 LAW_CT = 0.0  # computed torque: K1 alone
@@ -176,26 +177,12 @@ def _general_jacobian(work, sc, n) -> int:
 
 
 @nb.njit(cache=True)
-def _actuator_terms(M, work, sc, n):
-    """Φ = M̂⁻¹Q (Remark 3.4): ``p = M̂⁻¹Q²M̂⁻¹x`` into row ``R_P``; ``(code, ‖Φ⁻¹‖, xᵀp)``.
-
-    ``xᵀp = |Q M̂⁻¹x|²`` and ``‖Φ⁻¹‖ = ‖Q⁻¹M̂‖ = √λ_max(M̂Q⁻²M̂)`` (no warm start: a cold start each step).
-    """
-    x, p, Q = work[R_X], work[R_P], work[R_QACT]
-    L, A = work[ROWS : ROWS + n], work[ROWS + 3 * n : ROWS + 4 * n]
+def _actuator_norm(M, work, sc, n) -> float:
+    """``‖Φ⁻¹‖ = ‖Q⁻¹M̂‖ = √λ_max(M̂Q⁻²M̂)`` for Φ = M̂⁻¹Q, block by block (a cold start each step)."""
+    Q, A = work[R_QACT], work[ROWS + 3 * n : ROWS + 4 * n]
     ends, nblocks = work[R_BLOCK], int(sc[S_NBLOCKS])
-    if not cholesky_blocks(M, L, ends, nblocks):
-        return NOT_PD, 0.0, 0.0
-    z = work[R_TMP3]
-    cholesky_solve_blocks(L, x, z, work[R_TMP], ends, nblocks)  # z = M̂⁻¹x
-    xp = 0.0
-    y = work[R_TMP]
-    for i in range(n):
-        xp += (Q[i] * z[i]) ** 2
-        y[i] = Q[i] * Q[i] * z[i]
-    cholesky_solve_blocks(L, y, p, work[R_TMP2], ends, nblocks)  # p = M̂⁻¹Q²M̂⁻¹x
     b0 = 0
-    for b in range(nblocks):  # A = M̂ Q⁻² M̂, block by block
+    for b in range(nblocks):  # A = M̂ Q⁻² M̂
         b1 = int(ends[b])
         for i in range(b0, b1):
             for j in range(b0, b1):
@@ -208,7 +195,85 @@ def _actuator_terms(M, work, sc, n):
                             work[R_OFF], work[R_TMP2], work[R_TMP3])
     for b in range(nblocks):
         work[R_ZERO, b] = 0.0
-    return OK, math.sqrt(lam), xp
+    return math.sqrt(lam)
+
+
+@nb.njit(cache=True)
+def _actuator_terms(M, work, sc, n):
+    """Φ = M̂⁻¹Q (Remark 3.4): ``p = M̂⁻¹Q²M̂⁻¹x`` into row ``R_P``; ``(code, ‖Φ⁻¹‖, xᵀp)``, ``xᵀp = |Q M̂⁻¹x|²``."""
+    x, p, Q = work[R_X], work[R_P], work[R_QACT]
+    L = work[ROWS : ROWS + n]
+    ends, nblocks = work[R_BLOCK], int(sc[S_NBLOCKS])
+    if not cholesky_blocks(M, L, ends, nblocks):
+        return NOT_PD, 0.0, 0.0
+    z = work[R_TMP3]
+    cholesky_solve_blocks(L, x, z, work[R_TMP], ends, nblocks)  # z = M̂⁻¹x
+    xp = 0.0
+    y = work[R_TMP]
+    for i in range(n):
+        xp += (Q[i] * z[i]) ** 2
+        y[i] = Q[i] * Q[i] * z[i]
+    cholesky_solve_blocks(L, y, p, work[R_TMP2], ends, nblocks)  # p = M̂⁻¹Q²M̂⁻¹x
+    return OK, _actuator_norm(M, work, sc, n), xp
+
+
+@nb.njit(cache=True)
+def _sampled_tail(law, M, work, sc, n, normU) -> int:
+    """The sampled-data law in its thin-layer limit (spec §9.1), after ``U``: ``acc = U + M̂⁻¹K2_k``.
+
+    With ``s = ė − σ ⊙ e`` and ``v = −D1E0⁻¹ s`` (the acceleration change that cancels ``s``
+    in one period ``h`` under the nominal model), the deadbeat correction ``K2 = M̂ v / h`` is
+    clipped to the Ha–Gilbert ball ``|Φ⁻¹M̂⁻¹K2| ≤ γ⁻¹ψ``:
+
+        acc = U + min(1, γ⁻¹ψ h / |Φ⁻¹v|) v / h,   |Φ⁻¹v| = |v| (Φ = I), √(vᵀM̂v) (Cholesky), |Q⁻¹M̂v| (M̂⁻¹Q)
+
+    ``S_WNORM`` gets ``|Φ⁻¹v| / (h γ⁻¹ψ)`` (above 1: clipped), the analogue of ``|W|``.
+    """
+    e, ed, sigma, U, acc = work[R_E], work[R_ED], work[R_SIGMA], work[R_U], work[R_ACC]
+    s, v = work[R_X], work[R_P]
+    for i in range(n):
+        s[i] = ed[i] - sigma[i] * e[i]  # s = ė − σ ⊙ e
+    if sc[S_ERR] == ERR_GIVEN:  # v = −D1E0⁻¹ s with the LU of _general_jacobian (perm in R_TMP)
+        rhs = work[R_TMP3]
+        for i in range(n):
+            rhs[i] = -s[i]
+        lu_solve(work[ROWS + 3 * n : ROWS + 4 * n], work[R_TMP], rhs, v, work[R_TMP2], n)
+    else:  # D1E0 = −I
+        for i in range(n):
+            v[i] = s[i]
+    norm_v = 0.0
+    if law == LAW_IDENTITY:
+        for i in range(n):
+            norm_v += v[i] * v[i]
+        phi_inv_norm = 1.0
+    elif law == LAW_CHOLESKY:  # |Lᵀv|² = vᵀM̂v; ‖Φ⁻¹‖ = √max_b λ_max(M̂_b)
+        for i in range(n):
+            t = 0.0
+            for j in range(n):
+                t += M[i, j] * v[j]
+            norm_v += v[i] * t
+        lam = lambda_max_blocks(M, work[R_BLOCK], int(sc[S_NBLOCKS]), sc[S_PHI_NORM] != 0.0, work[R_LAMS],
+                                work[ROWS + n : ROWS + 2 * n], work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3])
+        sc[S_LAMMAX] = lam
+        phi_inv_norm = math.sqrt(lam)
+    else:  # Φ = M̂⁻¹Q: Φ⁻¹v = Q⁻¹M̂v
+        Q = work[R_QACT]
+        for i in range(n):
+            t = 0.0
+            for j in range(n):
+                t += M[i, j] * v[j]
+            norm_v += (t / Q[i]) ** 2
+        phi_inv_norm = _actuator_norm(M, work, sc, n)
+    psi = sc[S_PSI_M] * phi_inv_norm * normU + sc[S_PSI_N]  # ψ = ψ_M|U| + ψ_N   (3.24), (3.8)
+    c = sc[S_INV_GAMMA] * psi  # radius γ⁻¹ψ of the Ha–Gilbert ball   (3.27)
+    h = sc[S_PERIOD]
+    ratio = math.sqrt(max(norm_v, 0.0)) / h  # |Φ⁻¹M̂⁻¹K2| of the unclipped deadbeat correction
+    scale = 1.0 if ratio <= c else c / ratio
+    for i in range(n):
+        acc[i] = U[i] + scale * v[i] / h  # u = rnea(q, q̇, U + M̂⁻¹K2_k)
+    sc[S_PSI] = psi
+    sc[S_WNORM] = ratio / c if c > 0.0 else (math.inf if ratio > 0.0 else 0.0)
+    return OK if _all_finite(acc) else BAD_RESULT
 
 
 @nb.njit(cache=True, inline="always")
@@ -260,6 +325,8 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
         sc[S_PSI] = 0.0
         sc[S_WNORM] = 0.0
         return OK if _all_finite(acc) else BAD_RESULT
+    if sc[S_PERIOD] > 0.0:  # the sampled-data law (spec §9.1): its own robust term
+        return _sampled_tail(law, M, work, sc, n, math.sqrt(normU2))
     # -- p = ΦΦᵀx, xᵀp and ‖Φ⁻¹‖ for the law's Φ (spec §6, Remark 3.4)
     if law == LAW_IDENTITY:  # Φ = I: p = x, ‖Φ⁻¹‖ = 1
         p, phi_inv_norm, xp = x, 1.0, 0.0

@@ -63,3 +63,33 @@ def general_form(model, q, v, e, e_dot, D1E0, g, sigma, omega, theta, r0, psi_n_
     eta = W if nW <= 1 else W / nW  # (2.18)
     K2 = -psi / gamma * np.linalg.solve(beta, S @ eta)  # (2.19)
     return K1 + K2, K1, K2, W, psi
+
+
+def sampled_thin_layer(model, q, v, e, e_dot, D1E0, g, sigma, omega, r0, psi_n_bar, phi, h, Q=None):
+    """Return ``(u, K1, K2, psi)`` of the sampled-data law's thin-layer limit (spec §9.1), explicitly.
+
+    ``K2 = M̂ Φ ξ`` with ``ξ`` the Euclidean projection of ``Φ⁻¹(−D1E0⁻¹ s)/h`` on the ball of
+    radius ``γ⁻¹ψ``, ``s = ė − σ ⊙ e``; ``K1`` and ``ψ`` as (2.14), (3.24), built from matrices.
+    """
+    data = model.createData()
+    M = pin.crba(model, data, q).copy()
+    M = np.triu(M) + np.triu(M, 1).T
+    N = pin.nonLinearEffects(model, data, q, v).copy()
+    sigma, omega = np.asarray(sigma, float), np.asarray(omega, float)
+    if phi == "identity":
+        Phi = np.eye(len(e))
+    elif phi == "actuator":
+        Phi = np.linalg.inv(M) @ np.diag(Q)
+    else:
+        Phi = np.linalg.inv(np.linalg.cholesky(M)).T
+    HT = -(sigma**2 + omega**2) * e + 2 * sigma * e_dot  # (3.19)
+    U = np.linalg.solve(D1E0, HT - g)
+    K1 = N + M @ U  # (3.26)
+    gamma = (1 - 2 * r0) / (1 - r0)
+    psi = r0 * np.linalg.norm(np.linalg.inv(Phi), 2) / (1 - r0) * np.linalg.norm(U) + psi_n_bar / (1 - r0)
+    s = e_dot - sigma * e
+    target = np.linalg.solve(Phi, -np.linalg.solve(D1E0, s)) / h  # Φ⁻¹M̂⁻¹ of the deadbeat K2
+    radius = psi / gamma
+    xi = target if np.linalg.norm(target) <= radius else radius * target / np.linalg.norm(target)
+    K2 = M @ Phi @ xi
+    return K1 + K2, K1, K2, psi

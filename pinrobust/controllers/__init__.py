@@ -4,7 +4,8 @@ from .base import Controller, StepTerms, TrackingController
 from .computed_torque import ComputedTorque
 from .high_gain import HighGain
 from .pd_gravity import PDGravity
-from .robust_tracking import SAFE_GAIN_STEP, RobustTracking
+from .robust_tracking import SAFE_GAIN_STEP, RobustLaw, RobustTracking
+from .sampled_tracking import SampledRobustTracking
 from .sliding_mode import SlidingMode
 
 __all__ = [
@@ -13,6 +14,8 @@ __all__ = [
     "StepTerms",
     "ComputedTorque",
     "RobustTracking",
+    "RobustLaw",
+    "SampledRobustTracking",
     "SlidingMode",
     "HighGain",
     "PDGravity",

@@ -55,7 +55,7 @@ from ..uncertainty import Uncertainty
 from .. import _kernel as K
 from .base import DEFAULT_COND_LIMIT, TrackingController
 
-__all__ = ["RobustTracking", "SAFE_GAIN_STEP", "boundary_layer_gain"]
+__all__ = ["RobustTracking", "RobustLaw", "SAFE_GAIN_STEP", "boundary_layer_gain"]
 
 logger = logging.getLogger(__name__)
 
@@ -90,7 +90,65 @@ def boundary_layer_gain(psi: float, gamma: float, D: np.ndarray, gram: np.ndarra
     return float((psi / gamma) ** 2 * np.linalg.eigvalsh(0.5 * (sym + sym.T))[-1])
 
 
-class RobustTracking(TrackingController):
+class RobustLaw(TrackingController):
+    """What the Ha–Gilbert laws share: Φ and the declared bounds turned into the law's constants (3.8).
+
+    :class:`RobustTracking` (the report's continuous law) and
+    :class:`~pinrobust.controllers.sampled_tracking.SampledRobustTracking` (the sampled-data
+    law of spec §9) derive from it. Arguments as :class:`RobustTracking`.
+    """
+
+    def __init__(self, robot: Robot, sigma, omega, phi, error, phi_norm, cond_limit: float, q_weights):
+        if phi_norm is not None and not (isinstance(phi, str) and phi == "cholesky"):
+            raise InvalidParameterError(
+                f"phi_norm is only used with phi='cholesky' (or pass pinrobust.phi.Cholesky(norm=...)), "
+                f"got phi={phi!r}"
+            )
+        super().__init__(robot, sigma, omega, error, cond_limit)
+        self.phi: Phi = as_phi(phi, q_weights, norm=phi_norm).sized(self.nv)
+        self._law = self._sc[K.S_LAW] = self.phi.law
+        if self.phi.name == "actuator":
+            self._work[K.R_QACT] = self.phi.q_weights
+
+    def _use_uncertainty(self, uncertainty: Optional[Uncertainty]) -> None:
+        """Check the declared bounds and load ``ψ_M``, ``ψ_N``, ``γ`` (3.8) into the step's scalars."""
+        if uncertainty is None:
+            raise InvalidParameterError(
+                "uncertainty is required: pass pinrobust.Uncertainty(r0=..., psi_n_bar=...) "
+                "(or Uncertainty.exact() for no model error)"
+            )
+        if not isinstance(uncertainty, Uncertainty):
+            raise InvalidParameterError(
+                f"uncertainty must be a pinrobust.Uncertainty, got {type(uncertainty).__name__}"
+            )
+        uncertainty.check_applies(self.robot, self.phi)
+        self.uncertainty = uncertainty
+        self.gamma = uncertainty.gamma
+        self._inv_gamma = 1.0 / self.gamma
+        inv_1mr0 = 1.0 / (1.0 - uncertainty.r0)
+        sc = self._sc
+        sc[K.S_PSI_M] = uncertainty.psi_m_factor  # ψ_M = r0‖Φ⁻¹‖/(1 − r0)   (3.8)
+        sc[K.S_INV_GAMMA] = self._inv_gamma  # γ = (1 − 2r0)/(1 − r0)    (3.8)
+        sc[K.S_PHI_NORM] = 1.0 if self.phi.norm == "gershgorin" else 0.0
+        if uncertainty.state_dependent:
+            # ψ_N = ψ̄_N(q, q̇, t)/(1 − r0), evaluated every step          (3.8)
+            self._psi_callable = lambda q, v, t: uncertainty.psi_n_bar_at(q, v, t) * inv_1mr0
+        else:
+            sc[K.S_PSI_N] = uncertainty.psi_n_bar_at(None, None, 0.0) * inv_1mr0
+        self._select_path()
+
+    @property
+    def q_weights(self) -> Optional[np.ndarray]:
+        """Diagonal of ``Q`` [N·m] with Φ = M̂⁻¹Q (Remark 3.4), else None."""
+        return self.phi.q_weights
+
+    @property
+    def phi_norm(self) -> str:
+        """How ``‖Φ⁻¹‖`` is evaluated with Φ = Cholesky (``"exact"`` or ``"gershgorin"``)."""
+        return self.phi.norm
+
+
+class RobustTracking(RobustLaw):
     """Ha–Gilbert robust tracking law ``u = K1 + K2`` (3.25).
 
     Args:
@@ -135,59 +193,17 @@ class RobustTracking(TrackingController):
         cond_limit: float = DEFAULT_COND_LIMIT,
         q_weights=None,
     ):
-        if phi_norm is not None and not (isinstance(phi, str) and phi == "cholesky"):
-            raise InvalidParameterError(
-                f"phi_norm is only used with phi='cholesky' (or pass pinrobust.phi.Cholesky(norm=...)), "
-                f"got phi={phi!r}"
-            )
-        super().__init__(robot, sigma, omega, error, cond_limit)
-        self.phi: Phi = as_phi(phi, q_weights, norm=phi_norm).sized(self.nv)
-        self._law = self._sc[K.S_LAW] = self.phi.law
-        if self.phi.name == "actuator":
-            self._work[K.R_QACT] = self.phi.q_weights
+        super().__init__(robot, sigma, omega, phi, error, phi_norm, cond_limit, q_weights)
         self.theta = positive_parameter("theta", theta, self.m, "scaling of the modal basis P_H, Remark 2.11")
         if np.any(self.theta < THETA_RANGE[0]) or np.any(self.theta > THETA_RANGE[1]):
             raise InvalidParameterError(
                 f"theta must be in [{THETA_RANGE[0]:g}, {THETA_RANGE[1]:g}] (units of e; the boundary-layer gain "
                 f"grows as 1/θ², and below 1e-9 it overflows), got {self.theta.tolist()}"
             )
-        if uncertainty is None:
-            raise InvalidParameterError(
-                "uncertainty is required: pass pinrobust.Uncertainty(r0=..., psi_n_bar=...) "
-                "(or Uncertainty.exact() for no model error)"
-            )
-        if not isinstance(uncertainty, Uncertainty):
-            raise InvalidParameterError(
-                f"uncertainty must be a pinrobust.Uncertainty, got {type(uncertainty).__name__}"
-            )
-        uncertainty.check_applies(robot, self.phi)
-        self.uncertainty = uncertainty
-        self.gamma = uncertainty.gamma
-        self._inv_gamma = 1.0 / self.gamma
-        inv_1mr0 = 1.0 / (1.0 - uncertainty.r0)
         # L_i = (ė_i − σ_i e_i) / (θ_i² ω_i²)
         self._l_scale = 1.0 / (self.theta**2 * self.omega**2)
         self._work[K.R_LSCALE] = self._l_scale
-        sc = self._sc
-        sc[K.S_PSI_M] = uncertainty.psi_m_factor  # ψ_M = r0‖Φ⁻¹‖/(1 − r0)   (3.8)
-        sc[K.S_INV_GAMMA] = self._inv_gamma  # γ = (1 − 2r0)/(1 − r0)    (3.8)
-        sc[K.S_PHI_NORM] = 1.0 if self.phi.norm == "gershgorin" else 0.0
-        if uncertainty.state_dependent:
-            # ψ_N = ψ̄_N(q, q̇, t)/(1 − r0), evaluated every step          (3.8)
-            self._psi_callable = lambda q, v, t: uncertainty.psi_n_bar_at(q, v, t) * inv_1mr0
-        else:
-            sc[K.S_PSI_N] = uncertainty.psi_n_bar_at(None, None, 0.0) * inv_1mr0
-        self._select_path()
-
-    @property
-    def q_weights(self) -> Optional[np.ndarray]:
-        """Diagonal of ``Q`` [N·m] with Φ = M̂⁻¹Q (Remark 3.4), else None."""
-        return self.phi.q_weights
-
-    @property
-    def phi_norm(self) -> str:
-        """How ``‖Φ⁻¹‖`` is evaluated with Φ = Cholesky (``"exact"`` or ``"gershgorin"``)."""
-        return self.phi.norm
+        self._use_uncertainty(uncertainty)
 
     # -- diagnostics ----------------------------------------------------------------
     def _w_vector(self) -> np.ndarray:

@@ -17,7 +17,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from .._validation import check_vector, count, positive_number
-from ..controllers import TrackingController
+from ..controllers import SampledRobustTracking, TrackingController
 from ..exceptions import InvalidParameterError, PinrobustError
 from ..references import Reference
 from ..robot import Robot
@@ -231,4 +231,10 @@ def _check_arguments(
         checked(0.0, q, v)  # a wrong shape or type is reported here, before the run
     continuous = mode == "continuous"
     h = dt if continuous else n_hold * dt
+    if isinstance(controller, SampledRobustTracking) and (continuous or abs(h - controller.period) > 1e-9 * h):
+        raise InvalidParameterError(
+            f"{type(controller).__name__} is designed for a zero-order-hold loop of period {controller.period:g} s; "
+            f"expected mode='zoh', control_rate={controller.control_rate:g}, got mode={mode!r}"
+            f"{'' if continuous else f', control period {h:g} s'}"
+        )
     return _Run(robot, checked, q, v, steps, n_hold, dt, h, continuous, monitor_every, gain_every)

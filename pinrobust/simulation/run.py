@@ -28,7 +28,7 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ..controllers import SAFE_GAIN_STEP, RobustTracking, TrackingController
+from ..controllers import SAFE_GAIN_STEP, RobustLaw, RobustTracking, TrackingController
 from ..error_functions import JointSpaceError
 from ..exceptions import PinrobustError, StiffnessWarning
 from ..guarantee import Guarantee, modal_norm
@@ -131,7 +131,7 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
         bound = np.full(len(tt), np.nan)
         comp = np.full((len(tt), m), np.nan)
     exact = Guarantee(controller.sigma, controller.omega, theta, 1.0, float(v_start)).exact_bound(tt)
-    r0 = controller.uncertainty.r0 if robust else math.nan
+    r0 = controller.uncertainty.r0 if isinstance(controller, RobustLaw) else math.nan
     return {"guarantee": guarantee, "bound": bound, "component_bound": comp, "exact_bound": exact, "r0": r0}
 
 
@@ -225,9 +225,9 @@ def simulate(
     """
     run = _check_arguments(plant, controller, reference, q0, v0, duration, dt, mode, control_rate, integrator,
                            disturbance, monitor_every, gain_every)
-    robust = isinstance(controller, RobustTracking)
+    robust = isinstance(controller, RobustTracking)  # the continuous law: Theorem 2.1 and its stiffness check
     monitor = None
-    if run.monitor_every and robust:
+    if run.monitor_every and isinstance(controller, RobustLaw):  # any law told declared bounds
         monitor = AssumptionMonitor(controller.robot, run.plant, controller.phi, controller.uncertainty,
                                     run.disturbance)
     torque = _limited_torque(controller, run.plant, torque_limit)

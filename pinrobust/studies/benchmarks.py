@@ -27,7 +27,7 @@ from typing import Callable, Optional
 import numpy as np
 import pinocchio as pin
 
-from ..controllers import ComputedTorque, RobustTracking
+from ..controllers import ComputedTorque, RobustTracking, SampledRobustTracking
 from ..references import Sinusoid
 from ..robot import Robot, load_robot
 from ..simulation import simulate
@@ -176,6 +176,8 @@ def bench_step(robot: Robot, rounds: int = 15, block: int = 2000, sigma=-4.0, om
         "pinrobust RobustTracking Φ = Cholesky": RobustTracking(robot, sigma, omega, 0.1, unc, phi="cholesky").torque,
         "pinrobust RobustTracking Φ = Cholesky, ψ̄_N(q, q̇) from the regressor": RobustTracking(
             robot, sigma, omega, 0.1, Uncertainty.from_scaling(robot, (0.8, 1.2)), phi="cholesky").torque,
+        "pinrobust SampledRobustTracking Φ = Cholesky, 1 kHz thin layer (spec §9.1)": SampledRobustTracking(
+            robot, 1e-3, sigma, omega, unc, phi="cholesky").torque,
     }
     notes = {}
     mj, note = _mujoco_computed_torque(robot, sigma, omega)

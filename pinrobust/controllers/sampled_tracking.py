@@ -1,0 +1,97 @@
+"""The sampled-data Ha–Gilbert law (spec §9.1): a robust term for a loop that holds ``u`` for a period.
+
+The report's law (3.25)–(3.29) is a continuous-time law: held for a period ``h``
+its boundary layer is stable only if ``λ_max(G) h ≲ 1``, so θ must grow with ``h``
+and the guarantee with it (spec §8). The sampled-data law keeps ``K1`` and replaces
+``K2`` by the *implicit* robust term: η is evaluated at the end of the period
+instead of its start, which is stable at any rate. In its thin-layer limit
+(θ → 0) it is the deadbeat correction of ``s = ė − σ ⊙ e`` under the nominal model,
+clipped to the Ha–Gilbert ball:
+
+.. code-block:: text
+
+    v    = −D1E0⁻¹ s                           (the q̈ change that cancels s in one period)
+    K2_k = M̂ v / h · min(1, γ⁻¹ψ h / |Φ⁻¹v|)   so that |Φ⁻¹M̂⁻¹K2_k| ≤ γ⁻¹ψ   (3.27)
+    u_k  = K1 + K2_k = N̂ + M̂ (U + min(…) v / h)                              (3.25)
+
+with ``ψ = ψ_M|U| + ψ_N`` (3.24) and ``γ`` from (3.8), exactly as in the continuous law.
+Joint space (``D1E0 = −I``, Φ = Cholesky) this is ``L⁻¹K2_k = proj_{|·| ≤ γ⁻¹ψ}(Lᵀ s_k / h)``.
+The arithmetic is ``_sampled_tail`` in :mod:`pinrobust._kernel`; the step is one CRBA
+(for Φ ≠ I), the kernel and one RNEA, like the continuous law's.
+
+**No theorem covers it yet**: the discrete-time certificate of spec §9.2 is not
+written, so :func:`pinrobust.simulate` reports no bound for it (verdict ``n/a``). The
+finite-θ implicit mode (``(I + hĜ)⁻¹`` and its scalar root) is not implemented.
+"""
+
+from __future__ import annotations
+
+from typing import Optional
+
+from .. import _kernel as K
+from .._validation import positive_number
+from ..error_functions import ErrorFunction
+from ..robot import Robot
+from ..uncertainty import Uncertainty
+from .base import DEFAULT_COND_LIMIT
+from .robust_tracking import RobustLaw
+
+__all__ = ["SampledRobustTracking"]
+
+
+class SampledRobustTracking(RobustLaw):
+    """The sampled-data Ha–Gilbert law for a loop of period ``h``, thin-layer limit (spec §9.1).
+
+    Args:
+        robot: Nominal model (``M̂``, ``N̂``).
+        period: Control period ``h`` [s]: the torque is computed every ``h`` and held.
+        sigma: ``σ_i < 0`` [1/s]: real parts of the error poles (``s = ė − σ ⊙ e``).
+        omega: ``ω_i > 0`` [rad/s]: imaginary parts (they shape ``U``, as in the continuous law).
+        uncertainty: Declared bounds ``r0``, ``ψ̄_N`` (spec §5); the radius of the robust
+            term is ``γ⁻¹ψ`` as in (3.27).
+        phi: A :class:`~pinrobust.phi.Phi` or its name (``"cholesky"`` default, ``"identity"``,
+            ``"actuator"``): the ball ``|Φ⁻¹M̂⁻¹K2| ≤ γ⁻¹ψ`` is measured in Φ's coordinates.
+        theta: ``None``: the thin-layer limit (the only mode so far).
+        error: Tracking-error function (default joint space).
+        phi_norm, cond_limit, q_weights: As :class:`~pinrobust.RobustTracking`.
+
+    Raises:
+        InvalidParameterError: a period that is not a positive number, or any argument the
+            continuous law refuses.
+        NotImplementedError: a finite ``theta`` (the finite-θ implicit mode of spec §9.1).
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        period: float,
+        sigma=-4.0,
+        omega=4.0,
+        uncertainty: Optional[Uncertainty] = None,
+        phi="cholesky",
+        theta=None,
+        error: Optional[ErrorFunction] = None,
+        phi_norm: Optional[str] = None,
+        cond_limit: float = DEFAULT_COND_LIMIT,
+        q_weights=None,
+    ):
+        self.period = positive_number("period", period, "the control period h, [s]", upper=1.0)
+        if theta is not None:
+            raise NotImplementedError(
+                "SampledRobustTracking(theta=...): the finite-θ implicit mode of spec §9.1 is not implemented "
+                "yet (issue 10); theta=None is the thin-layer limit"
+            )
+        super().__init__(robot, sigma, omega, phi, error, phi_norm, cond_limit, q_weights)
+        self._sc[K.S_PERIOD] = self.period
+        self._use_uncertainty(uncertainty)
+
+    @property
+    def control_rate(self) -> float:
+        """``1 / period`` [Hz]."""
+        return 1.0 / self.period
+
+    def __repr__(self) -> str:
+        return (
+            f"SampledRobustTracking({self.robot.name!r}, period={self.period:g}, phi={self.phi.name!r}, "
+            f"r0={self.uncertainty.r0}, sigma={self.sigma.tolist()}, omega={self.omega.tolist()})"
+        )

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import pinrobust as pr
 from pinrobust.studies import SampledRow, sampled_data_markdown, sampled_data_study
 
 
@@ -50,3 +51,14 @@ def test_every_study_is_importable_from_the_package():
         assert f":mod:`.{module}`" in studies.__doc__, module
         for name in mod.__all__:
             assert hasattr(mod, name), (module, name)
+
+
+def test_joint_targeted_study_rows_and_table():
+    """A short run of spec §9.2's measurement: one row per joint, finite ratios below 1, a table of them."""
+    from pinrobust.studies.adversarial import adversarial_markdown, joint_targeted_study
+
+    rows = joint_targeted_study(poles=(4.0,), duration=0.3)
+    assert [r.joint for r in rows] == pr.load_robot("ur5").joint_names
+    assert all(0 < r.ratio < 1 and not r.stopped for r in rows)  # the rough scale is not crossed here
+    table = adversarial_markdown(rows)
+    assert "**not a proven bound**" in table and table.count("| ur5 |") == 6

@@ -14,6 +14,8 @@ One module per study:
   heap, closed-loop simulation (:func:`measure_all`, ``bench_*``).
 * :mod:`.benchmark_report` — their markdown report and :func:`run_benchmarks`, which measures
   and writes results.json / results.md (``pinrobust bench``, ``bench/step_and_simulation.py``).
+* :mod:`.adversarial` — the sampled law against joint-targeted adversaries of the declared size
+  (spec §9.2; :func:`joint_targeted_study`; ``bench/sampled_adversarial.py``).
 * :mod:`.campaign` — campaigns: many true plants from an uncertainty set on local processes or
   a Dask cluster (:class:`CampaignSpec`, :class:`CampaignResult`, :func:`run_campaign`,
   :func:`run_one`, :func:`plant_seeds`).
@@ -26,7 +28,8 @@ One module per study:
 Everything listed is importable from :mod:`pinrobust.studies` itself.
 """
 
-from . import benchmark_report, benchmarks, campaign, comparison, demo, output, sampled_data, single_run
+from . import adversarial, benchmark_report, benchmarks, campaign, comparison, demo, output, sampled_data, single_run
+from .adversarial import *  # noqa: F403
 from .benchmark_report import *  # noqa: F403 (each module's __all__ is the package's)
 from .benchmarks import *  # noqa: F403
 from .campaign import *  # noqa: F403
@@ -38,6 +41,7 @@ from .single_run import *  # noqa: F403
 
 __all__ = [
     name
-    for module in (sampled_data, comparison, benchmarks, benchmark_report, campaign, demo, single_run, output)
+    for module in (sampled_data, adversarial, comparison, benchmarks, benchmark_report, campaign, demo, single_run,
+                   output)
     for name in module.__all__
 ]

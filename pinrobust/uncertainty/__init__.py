@@ -8,6 +8,7 @@
 * :mod:`.true_plant` — :class:`TruePlant` (the one plant type), joint friction.
 * :mod:`.perturb` — :func:`perturb_inertia`, one plant with scaled inertias.
 * :mod:`.monitor` — :class:`AssumptionMonitor`: are the declared bounds true for a plant?
+* :mod:`.adversaries` — disturbances of the full declared size in the worst direction (test instruments).
 """
 
 from .bounds import PsiBound, Uncertainty, check_r0

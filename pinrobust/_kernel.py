@@ -81,8 +81,6 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
         sc[S_PSI] = 0.0
         sc[S_WNORM] = 0.0
         return OK if _all_finite(acc) else BAD_RESULT
-    if sc[S_PERIOD] > 0.0:  # the sampled-data law (spec §9.1): its own robust term
-        return _sampled_tail(law, M, work, sc, n, math.sqrt(normU2))
     # -- p = ΦΦᵀx, xᵀp and ‖Φ⁻¹‖ for the law's Φ (spec §6, Remark 3.4)
     if law == LAW_IDENTITY:  # Φ = I: p = x, ‖Φ⁻¹‖ = 1
         p, phi_inv_norm, xp = x, 1.0, 0.0
@@ -123,6 +121,8 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
         if code != OK:
             return code
         p = work[R_P]
+    if sc[S_PERIOD] > 0.0:  # the sampled-data law (spec §9.1): the same ‖Φ⁻¹‖ and ψ, its own robust term
+        return _sampled_tail(law, M, work, sc, n, math.sqrt(normU2), phi_inv_norm)
     psi = sc[S_PSI_M] * phi_inv_norm * math.sqrt(normU2) + sc[S_PSI_N]  # ψ = ψ_M|U| + ψ_N   (3.24), (3.8)
     c = sc[S_INV_GAMMA] * psi  # γ⁻¹ψ
     w_norm = c * math.sqrt(max(xp, 0.0))  # |W| = γ⁻¹ψ |Φᵀx|   (3.28)

@@ -25,7 +25,6 @@ from ._layout import (
     R_G,
     R_HE,
     R_HED,
-    R_LAMS,
     R_LSCALE,
     R_OFF,
     R_P,
@@ -41,10 +40,8 @@ from ._layout import (
     S_COND_LIMIT,
     S_ERR,
     S_INV_GAMMA,
-    S_LAMMAX,
     S_NBLOCKS,
     S_PERIOD,
-    S_PHI_NORM,
     S_PSI,
     S_PSI_M,
     S_PSI_N,
@@ -162,8 +159,8 @@ def _actuator_terms(M, work, sc, n):
 
 
 @nb.njit(cache=True)
-def _sampled_tail(law, M, work, sc, n, normU) -> int:
-    """The sampled-data law in its thin-layer limit (spec §9.1), after ``U``: ``acc = U + M̂⁻¹K2_k``.
+def _sampled_tail(law, M, work, sc, n, normU, phi_inv_norm) -> int:
+    """The sampled-data law in its thin-layer limit (spec §9.1), after ``U`` and ``‖Φ⁻¹‖``: ``acc = U + M̂⁻¹K2_k``.
 
     With ``s = ė − σ ⊙ e`` and ``v = −D1E0⁻¹ s`` (the acceleration change that cancels ``s``
     in one period ``h`` under the nominal model), the deadbeat correction ``K2 = M̂ v / h`` is
@@ -177,37 +174,26 @@ def _sampled_tail(law, M, work, sc, n, normU) -> int:
     s, v = work[R_X], work[R_P]
     for i in range(n):
         s[i] = ed[i] - sigma[i] * e[i]  # s = ė − σ ⊙ e
-    if sc[S_ERR] == ERR_GIVEN:  # v = −D1E0⁻¹ s with the LU of _general_jacobian (perm in R_TMP)
-        rhs = work[R_TMP3]
+    if sc[S_ERR] == ERR_GIVEN:  # v = −D1E0⁻¹ s (D1E0 refactored: the Φ branch used the LU rows as scratch)
+        LU, perm, rhs = work[ROWS + 3 * n : ROWS + 4 * n], work[R_TMP], work[R_TMP3]
+        lu_factor(work[ROWS + 2 * n : ROWS + 3 * n], LU, perm, n)
         for i in range(n):
             rhs[i] = -s[i]
-        lu_solve(work[ROWS + 3 * n : ROWS + 4 * n], work[R_TMP], rhs, v, work[R_TMP2], n)
+        lu_solve(LU, perm, rhs, v, work[R_TMP2], n)
     else:  # D1E0 = −I
         for i in range(n):
             v[i] = s[i]
-    norm_v = 0.0
+    norm_v = 0.0  # |Φ⁻¹v|²
     if law == LAW_IDENTITY:
         for i in range(n):
             norm_v += v[i] * v[i]
-        phi_inv_norm = 1.0
-    elif law == LAW_CHOLESKY:  # |Lᵀv|² = vᵀM̂v; ‖Φ⁻¹‖ = √max_b λ_max(M̂_b)
-        for i in range(n):
-            t = 0.0
-            for j in range(n):
-                t += M[i, j] * v[j]
-            norm_v += v[i] * t
-        lam = lambda_max_blocks(M, work[R_BLOCK], int(sc[S_NBLOCKS]), sc[S_PHI_NORM] != 0.0, work[R_LAMS],
-                                work[ROWS + n : ROWS + 2 * n], work[R_DIAG], work[R_OFF], work[R_TMP2], work[R_TMP3])
-        sc[S_LAMMAX] = lam
-        phi_inv_norm = math.sqrt(lam)
-    else:  # Φ = M̂⁻¹Q: Φ⁻¹v = Q⁻¹M̂v
+    else:  # Cholesky: |Lᵀv|² = vᵀM̂v; M̂⁻¹Q: |Q⁻¹M̂v|²
         Q = work[R_QACT]
         for i in range(n):
             t = 0.0
             for j in range(n):
                 t += M[i, j] * v[j]
-            norm_v += (t / Q[i]) ** 2
-        phi_inv_norm = _actuator_norm(M, work, sc, n)
+            norm_v += v[i] * t if law == LAW_CHOLESKY else (t / Q[i]) ** 2
     psi = sc[S_PSI_M] * phi_inv_norm * normU + sc[S_PSI_N]  # ψ = ψ_M|U| + ψ_N   (3.24), (3.8)
     c = sc[S_INV_GAMMA] * psi  # radius γ⁻¹ψ of the Ha–Gilbert ball   (3.27)
     h = sc[S_PERIOD]

@@ -37,11 +37,14 @@ def test_joint_space_torque_matches_the_explicit_form(ur5, rng, phi, scale_e, cl
         assert clipped == [clipped_expected] * len(clipped)
 
 
-def test_frame_position_torque_matches_the_explicit_form(rng):
-    """General D1E0 (a task-space point): v = −D1E0⁻¹s, the same ball."""
+@pytest.mark.parametrize("phi", ["identity", "cholesky", "actuator"])
+def test_frame_position_torque_matches_the_explicit_form(rng, phi):
+    """General D1E0 (a task-space point): v = −D1E0⁻¹s, the same ball, every Φ (the Φ branch uses the
+    LU rows as scratch before the sampled term solves with D1E0: a regression test for that)."""
     ur5_3 = pr.load_robot("ur5", locked_joints=["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"])
     err = pr.FramePosition(ur5_3, "tool0")
-    law = pr.SampledRobustTracking(ur5_3, H, -4.0, 4.0, pr.Uncertainty(0.2, 1.0), error=err)
+    Q = np.array([20.0, 15.0, 8.0]) if phi == "actuator" else None
+    law = pr.SampledRobustTracking(ur5_3, H, -4.0, 4.0, pr.Uncertainty(0.2, 1.0), phi=phi, error=err, q_weights=Q)
     data = ur5_3.create_data()
     compared = 0
     for _ in range(20):
@@ -57,7 +60,7 @@ def test_frame_position_torque_matches_the_explicit_form(rng):
             continue
         err.evaluate(q, v, yd, yd_dot, yd_ddot)
         u_ref, *_ = sampled_thin_layer(ur5_3.model, q, v, err.e, err.e_dot, err.jacobian, err.g, [-4.0] * 3,
-                                       [4.0] * 3, 0.2, 1.0, "cholesky", H)
+                                       [4.0] * 3, 0.2, 1.0, phi, H, Q)
         # rounding: D1E0 may be ill-conditioned (κ ≤ 1e3, the step's limit): 1e-8 relative
         np.testing.assert_allclose(u, u_ref, rtol=1e-8, atol=1e-8 * np.abs(u_ref).max())
         compared += 1

@@ -26,7 +26,7 @@ import numba as nb
 
 from ._kernel_terms import _actuator_terms, _all_finite, _bad_entry, _general_jacobian, _sampled_tail
 from ._layout import *  # noqa: F403,F401 (the layout, used here and re-exported: callers write K.R_E, K.S_PSI...)
-from ._linalg import cholesky_block, lambda_max, solve_block, sym_extremes_small
+from ._linalg import cholesky_block, gershgorin_block, lambda_max, solve_block, sym_extremes_small
 from .error_functions._kinematics import frame_error_flat
 
 __all__ = ["workspace", "step_plain", "step_with_m", "step_frame"]
@@ -105,12 +105,7 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
                 lb = lambda_max(M[b0:b1, b0:b1], work[ROWS + n : ROWS + n + nb_, :nb_], work[R_DIAG, :nb_],
                                 work[R_OFF, :nb_], work[R_TMP2, :nb_], work[R_TMP3, :nb_], nb_, work[R_LAMS, b])
             else:
-                lb = 0.0
-                for i in range(b0, b1):
-                    s = 0.0
-                    for j in range(b0, b1):
-                        s += abs(M[i, j])
-                    lb = max(lb, s)
+                lb = gershgorin_block(M, b0, b1)
             work[R_LAMS, b] = lb
             lam = max(lam, lb)
             b0 = b1

@@ -21,7 +21,7 @@ import math
 import numba as nb
 
 __all__ = ["cholesky_block", "solve_block", "cholesky_blocks", "cholesky_solve_blocks", "lambda_max",
-           "sym_extremes_small", "lambda_max_block", "lambda_max_blocks", "lu_factor", "lu_solve"]
+           "sym_extremes_small", "gershgorin_block", "lambda_max_block", "lambda_max_blocks", "lu_factor", "lu_solve"]
 
 _EPS = 2.220446049250313e-16
 
@@ -208,6 +208,18 @@ def sym_extremes_small(A, n):
 
 
 @nb.njit(cache=True, inline="always")
+def gershgorin_block(A, b0, b1) -> float:
+    """``max_i Σ_j |A_ij|`` over the diagonal block ``A[b0:b1, b0:b1]``: an upper bound on its ``λ_max``."""
+    lb = 0.0
+    for i in range(b0, b1):
+        s = 0.0
+        for j in range(b0, b1):
+            s += abs(A[i, j])
+        lb = max(lb, s)
+    return lb
+
+
+@nb.njit(cache=True, inline="always")
 def lambda_max_block(A, b0, b1, gershgorin, warm, T, d, off, v, p) -> float:
     """``λ_max`` of the symmetric diagonal block ``A[b0:b1, b0:b1]`` (read only).
 
@@ -217,12 +229,7 @@ def lambda_max_block(A, b0, b1, gershgorin, warm, T, d, off, v, p) -> float:
     """
     nb_ = b1 - b0
     if gershgorin:
-        lb = 0.0
-        for i in range(b0, b1):
-            s = 0.0
-            for j in range(b0, b1):
-                s += abs(A[i, j])
-            lb = max(lb, s)
+        lb = gershgorin_block(A, b0, b1)
     elif nb_ <= 3:
         lb = sym_extremes_small(A[b0:b1, b0:b1], nb_)[1]
     else:

@@ -308,7 +308,9 @@ def _add_simulate(sub) -> None:
     sim.add_argument("--mode", choices=("continuous", "zoh"), default="continuous",
                      help="controller at every RK4 stage, or zero-order hold at --rate")
     sim.add_argument("--rate", type=_positive("rate"), help="control rate [Hz] for --mode zoh")
-    sim.add_argument("--dt", type=_positive("dt"), default=2e-4, help="integration step [s] (default 2e-4)")
+    sim.add_argument("--dt", type=_positive("dt"), default=None,
+                     help="integration step [s] (default 2e-4; with --mode zoh the largest step ≤ 2e-4 that "
+                          "divides the control period)")
     sim.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time [s] (default 3)")
     sim.add_argument("--monitor-every", type=_count("monitor-every", 0), default=5,
                      help="assumption monitor period [steps] (0: off, and the verdict is 'unchecked')")

@@ -84,6 +84,21 @@ def test_simulate_json_matches_the_python_api(capsys):
         assert summary[key] == api[key], key
 
 
+def test_zoh_without_dt_picks_a_step_that_divides_the_period(capsys):
+    """The README's zoh command at 2 kHz: the default 2e-4 s does not divide 5e-4 s, so 5e-4/3 is used;
+    an explicit --dt that does not divide it is still refused (test_bad_cli_arguments...)."""
+    import json
+
+    from pinrobust.studies import default_step
+
+    assert cli.main(["simulate", "--robot", "ur5", "--scale", "0.8", "1.3", "--mode", "zoh", "--rate", "2000",
+                     "--duration", "0.05", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["control_period"] == pytest.approx(5e-4) and summary["dt"] == pytest.approx(5e-4 / 3)
+    assert default_step("zoh", 1000.0) == pytest.approx(2e-4) and default_step("zoh", 3000.0) == pytest.approx(1 / 6000)
+    assert default_step("continuous", None) == 2e-4
+
+
 def test_simulate_writes_plot_and_summary(tmp_path, capsys):
     pytest.importorskip("matplotlib")
     assert cli.main(_simulate_args() + ["--out", str(tmp_path), "--plot"]) == 0

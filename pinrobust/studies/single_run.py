@@ -6,6 +6,8 @@ the caller runs ``simulate(built["plant"], built["law"], built["reference"], **b
 
 from __future__ import annotations
 
+import math
+
 from typing import Optional, Sequence, Union
 
 from ..controllers import ComputedTorque, RobustTracking
@@ -14,7 +16,20 @@ from ..robot import add_payload, load_robot
 from ..tuning import tune_theta
 from ..uncertainty import declared_bounds, perturb_inertia
 
-__all__ = ["build_single_run"]
+__all__ = ["build_single_run", "default_step", "DEFAULT_DT"]
+
+
+#: Default integration step [s]: RK4 at 0.2 ms resolves the law's boundary layer at the default θ.
+DEFAULT_DT = 2e-4
+
+
+def default_step(mode: str, rate: Optional[float]) -> float:
+    """:data:`DEFAULT_DT`, or with ``mode="zoh"`` the largest step ≤ it that divides ``1/rate`` [s]
+    (e.g. 2 kHz: 5e-4 / 3 = 1.67e-4 s), so that every control period is a whole number of steps."""
+    if mode != "zoh" or not rate:
+        return DEFAULT_DT
+    period = 1.0 / rate
+    return period / math.ceil(period / DEFAULT_DT - 1e-9)
 
 
 def build_single_run(
@@ -37,7 +52,7 @@ def build_single_run(
     phi: str = "cholesky",
     mode: str = "continuous",
     rate: Optional[float] = None,
-    dt: float = 2e-4,
+    dt: Optional[float] = None,
     duration: float = 3.0,
     monitor_every: int = 5,
 ) -> dict:
@@ -58,7 +73,8 @@ def build_single_run(
         theta: θ, or ``"auto"`` for :func:`tune_theta` at the control rate.
         phi: Φ of the robust law.
         mode: ``"continuous"`` or ``"zoh"`` (at ``rate`` [Hz]).
-        dt, duration, monitor_every: Integration step [s], simulated time [s], monitor period [steps].
+        dt, duration, monitor_every: Integration step [s] (default :data:`DEFAULT_DT`, or in zoh mode the
+            largest step ≤ it that divides the control period), simulated time [s], monitor period [steps].
     """
     nominal = load_robot(robot, locked_joints=lock or ())
     if payload:
@@ -70,6 +86,7 @@ def build_single_run(
     unc = declared_bounds(nominal, declared, phi, payload=bool(payload))
     ref = Sinusoid(center=nominal.coordinates_from_q(nominal.q0), amplitude=amplitude, frequency=frequency)
     q0 = nominal.q_from_coordinates(nominal.coordinates_from_q(nominal.q0) + offset)
+    dt = default_step(mode, rate) if dt is None else dt
     control_rate = rate if mode == "zoh" else 1.0 / dt
     if controller == "computed-torque":
         law = ComputedTorque(nominal, sigma, omega)

@@ -1,0 +1,462 @@
+"""Period-by-period evaluation of the labelled steps of docs/sampled-data-certificate-draft.md.
+
+Given one zero-order-hold run of :class:`pinrobust.SampledRobustTracking` (joint space, Φ = Cholesky,
+uniform σ < 0, ω > 0, thin layer), :func:`evaluate` recomputes, at every integrator sub-step of every
+control period, the quantities the draft's lemmas talk about (frozen frame ``L_k``, ``B(t)``, ``R(t)``,
+the forcing ``r`` and its four parts, ``x̃``, ``ξ``, ...) and records, for every labelled identity the
+residual and for every labelled inequality the worst ratio ``lhs / rhs`` (≤ 1 means it held).
+
+What this checks is the *proof's steps along the run*, not the certificate: every constant that the
+draft defines as a sup (or inf) over the tube 𝒯 (A5: ℓ, ℓ', m_i, ℓ_M, ℓ_Nq, ℓ_Nv, ψ̂_N, ψ̌, the
+Lipschitz constant of ψ_N, Ē, Ē_d, A, J) is replaced by its maximum (minimum) *along this run*, and
+every "sup over a period" by the max over the recorded sub-steps. That is the draft's gap G5; a
+rigorous certificate needs interval bounds instead.
+
+The true model error uses the plant's own inertias and disturbance (``TruePlant.disturbance``) plus the
+caller's extra disturbance ``D(t, q, q̇)``, which must be a pure function of its arguments (the
+adversaries of :mod:`pinrobust.uncertainty.adversaries`, except ``AgainstK2``, which reads the
+controller's last step).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+import pinrobust as pr
+
+#: Default relative slack of an inequality check ``lhs ≤ rhs (1 + slack) + atol``. The run is RK4 at
+#: dt = 1e-4 s, whose local error is ~1e-12 of the state; the draft's near-equalities (I4, I13, I12♯,
+#: I1 on a vertex plant, I11's saturated branch) come within ~3e-7 of equality (§8 and the review), so
+#: 1e-6 is the smallest slack that rounding-plus-integration error cannot eat, and still far below any
+#: real violation (a broken law moves the ratios by O(1), see test_broken_law_is_detected).
+SLACK = 1e-6
+#: Absolute slack [units of the compared quantity], for bounds whose right side can be 0 (x_k = 0 at a
+#: start on the reference): ~1e3 × double rounding of quantities of size ≤ 10.
+ATOL = 1e-12
+
+
+@dataclass
+class Worst:
+    """Worst case of one labelled item over all periods."""
+
+    kind: str  # "ineq" or "ident"
+    ratio: float = 0.0  # inequalities: max lhs/rhs; identities: max residual/tolerance
+    lhs: float = 0.0
+    rhs: float = 0.0
+    period: int = -1
+    count: int = 0
+
+
+@dataclass
+class Report:
+    items: dict = field(default_factory=dict)
+    constants: dict = field(default_factory=dict)
+    periods: int = 0
+    saturated: int = 0
+
+    def ineq(self, label: str, lhs: float, rhs: float, k: int = -1, slack: float = SLACK, atol: float = ATOL):
+        """Record ``lhs ≤ rhs``; the stored ratio is normalised so that ≤ 1 means it held with the slack."""
+        lhs, rhs = float(lhs), float(rhs)
+        w = self.items.setdefault(label, Worst("ineq"))
+        w.count += 1
+        bound = rhs * (1 + slack) + atol
+        r = lhs / bound if bound > 0 else (0.0 if lhs <= 0 else math.inf)
+        raw = lhs / rhs if rhs > 0 else (0.0 if lhs <= atol else math.inf)
+        if r > w.ratio or w.period < 0:
+            w.ratio, w.lhs, w.rhs, w.period = r, lhs, rhs, k
+            w.raw = raw
+
+    def ident(self, label: str, residual: float, tol: float, k: int = -1):
+        """Record an identity residual against its tolerance (ratio ≤ 1 means it held)."""
+        w = self.items.setdefault(label, Worst("ident"))
+        w.count += 1
+        r = float(residual) / float(tol)
+        if r > w.ratio or w.period < 0:
+            w.ratio, w.lhs, w.rhs, w.period = r, float(residual), float(tol), k
+
+    def failures(self):
+        return {k: v for k, v in self.items.items() if not v.ratio <= 1.0}
+
+    def table(self) -> str:
+        rows = []
+        for k, v in self.items.items():
+            raw = getattr(v, "raw", v.ratio)
+            rows.append(f"{k:44s} {v.kind:5s} worst {raw:.9f} (lhs {v.lhs:.4g}, rhs/tol {v.rhs:.4g}, k={v.period}, n={v.count})")
+        return "\n".join(rows)
+
+
+def _sym(M):
+    return np.triu(M) + np.triu(M, 1).T
+
+
+def _spec(M):
+    return float(np.linalg.norm(M, 2))
+
+
+def _simpson_weights(n: int, dt: float) -> np.ndarray:
+    """Composite Simpson weights on n+1 equally spaced points (n even)."""
+    w = np.ones(n + 1)
+    w[1:-1:2], w[2:-1:2] = 4.0, 2.0
+    return w * dt / 3.0
+
+
+def _trap_weights(n: int, dt: float) -> np.ndarray:
+    w = np.ones(n + 1) * dt
+    w[0] = w[-1] = dt / 2
+    return w
+
+
+def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res, sigma: float, omega: float,
+             h: float, disturbance=None) -> Report:
+    """Evaluate E1–E3, I1–I21 (and §0's law, C1–C6) along ``res``; see the module docstring."""
+    rep = Report()
+    sig, om = float(sigma), float(omega)
+    r0, gam = unc.r0, unc.gamma
+    k0 = r0 / (1 - r0)
+    z = abs(sig) * h
+    beta = (1 - math.exp(-z)) / z
+    ez = math.exp(-z)
+    q2 = (h * beta * om) ** 2
+    phi = lambda tau: (1 - math.exp(-abs(sig) * tau)) / abs(sig)  # noqa: E731
+    dt = res.dt
+    P = int(round(h / dt))
+    assert abs(P * dt - h) < 1e-12 and P % 2 == 0, "the checks integrate one period with Simpson's rule"
+    t, q, v, e, ed, u = res.t, res.q, res.v, res.e, res.e_dot, res.u
+    T, n = len(t), robot.nv
+    K = (T - 1) // P  # periods whose end state t_{k+1} is recorded
+    rep.periods = K
+    tplant = plant if isinstance(plant, pr.TruePlant) else pr.TruePlant.exact(plant)
+    mn, dn = robot.model, robot.model.createData()
+    mt, dtr = tplant.model, tplant.model.createData()
+    a0 = np.zeros(n)
+
+    def D(j):
+        d = tplant.disturbance(t[j], q[j], v[j])
+        if disturbance is not None:
+            d = d + disturbance(t[j], q[j], v[j])
+        return d
+
+    # ---- per sub-step quantities (independent of the period) ----
+    Mh = np.array([_sym(pin.crba(mn, dn, q[j])) for j in range(T)])
+    Mt = np.array([_sym(pin.crba(mt, dtr, q[j])) for j in range(T)])
+    Nh = np.array([pin.nonLinearEffects(mn, dn, q[j], v[j]).copy() for j in range(T)])
+    Dj = np.array([D(j) for j in range(T)])
+    dN = np.array([pin.nonLinearEffects(mt, dtr, q[j], v[j]) for j in range(T)]) + Dj - Nh  # ΔN = N + D − N̂
+    psiN = np.array([unc.psi_n_bar_at(q[j], v[j], t[j]) for j in range(T)]) / (1 - r0)
+    refs = [ref(t[j]) for j in range(T)]
+    ydd = np.array([r_[2] for r_ in refs])
+    arg = ref._w[None, :] * t[:, None] + ref.phase[None, :]
+    yddd = -ref.amplitude * ref._w ** 3 * np.cos(arg)
+    U = ydd + (sig ** 2 + om ** 2) * e - 2 * sig * ed  # kernel's R_U (joint space)
+    s = ed - sig * e
+    Lc = np.linalg.cholesky(Mh)
+    evh = np.linalg.eigvalsh(Mh)
+    nLt, nLit = np.sqrt(evh[:, -1]), 1 / np.sqrt(evh[:, 0])
+    Minv_d = np.array([np.diag(np.linalg.inv(M)) for M in Mh])
+    # ∂N̂/∂q, ∂N̂/∂q̇ (RNEA derivatives at q̈ = 0) and ‖∂M̂/∂q · q̇/|q̇|‖ (central differences, ε = 1e-6)
+    lNq = lNv = lM = 0.0
+    for j in range(T):
+        dq_, dv_, _ = pin.computeRNEADerivatives(mn, dn, q[j], v[j], a0)
+        lNq, lNv = max(lNq, _spec(dq_)), max(lNv, _spec(dv_))
+        nv_ = np.linalg.norm(v[j])
+        if nv_ > 0:
+            w = v[j] / nv_
+            dM = (_sym(pin.crba(mn, dn, q[j] + 1e-6 * w)) - _sym(pin.crba(mn, dn, q[j] - 1e-6 * w))) / 2e-6
+            lM = max(lM, _spec(dM))
+
+    # ---- true accelerations under the held torque of each period (left limit at t_{k+1}) ----
+    qdd = np.zeros((K, P + 1, n))
+    for k in range(K):
+        j0 = P * k
+        for i in range(P + 1):
+            j = j0 + i
+            qdd[k, i] = pin.aba(mt, dtr, q[j], v[j], u[j0] - Dj[j])
+    Udot = np.zeros((K, P + 1, n))
+    for k in range(K):
+        js = slice(P * k, P * k + P + 1)
+        Udot[k] = yddd[js] + (sig ** 2 + om ** 2) * ed[js] - 2 * sig * (ydd[js] - qdd[k])
+
+    # ---- run-maximum stand-ins for the tube constants of A5 (G5: NOT sups over 𝒯) ----
+    ell, ellp = nLt.max(), nLit.max()
+    m_i = Minv_d.max(0)
+    Vbar = np.linalg.norm(v, axis=1).max()
+    Abar = np.linalg.norm(ydd, axis=1).max()
+    Jbar = np.linalg.norm(yddd, axis=1).max()
+    Ebar = np.linalg.norm(e, axis=1).max()
+    Edbar = np.linalg.norm(ed, axis=1).max()
+    psiNhat = psiN.max()
+    Lpsi = (np.abs(np.diff(psiN)) / dt).max()  # stands in for ℓ_ψq V̄ + ℓ_ψv Q̄ + ℓ_ψt
+    Uhat = Abar + (sig ** 2 + om ** 2) * Ebar + 2 * abs(sig) * Edbar
+    rho_bar = ellp ** 2 * lM * h * Vbar  # (C1)
+    mu_lo, mu_hi = (1 - r0) * (1 - rho_bar), (1 + r0) * (1 + rho_bar)
+    pm, pp = 1 / mu_hi, 1 / mu_lo
+    kap_hat = pp - 1
+    lam_u = max(abs(ez - beta * pm), abs(ez - beta * pp))
+    g = math.sqrt(1 + rho_bar)
+    mbar = pm / gam - 1
+    chat = (k0 * ell * Uhat + psiNhat) / gam
+    c2den = 1 - ellp ** 2 * lNv * h / (1 - r0)
+    Qbar = (ellp * (ell * Uhat + chat) / mu_lo + ellp * psiNhat + ellp ** 2 * lNq * h * Vbar / (1 - r0)) / c2den
+    Uhatp = Jbar + (sig ** 2 + om ** 2) * Edbar + 2 * abs(sig) * (Abar + Qbar)
+    nu = h * (ell * Uhatp + ellp * (lNq * Vbar + lNv * Qbar) / ((1 - r0) * math.sqrt(1 - rho_bar)))
+    psihat_p = kap_hat * ell * Uhat + psiNhat / math.sqrt(1 - rho_bar) + nu
+    dpsihat = ((kap_hat - k0) * ell * Uhat + psiNhat * ((1 - rho_bar) ** -0.5 - 1)
+               + h * Lpsi / math.sqrt(1 - rho_bar) + nu)
+    m_crude = max(1.0, pp - ez)
+
+    # ψ_k at the samples (for ψ̌ = min over the run)
+    psi_k = np.array([k0 * nLt[P * k] * np.linalg.norm(U[P * k]) + psiN[P * k] for k in range(K)])
+    psi_check = psi_k.min()
+
+    def H(X, Xi):
+        return max(lam_u * X + h * beta * (om ** 2 * Xi + psihat_p),
+                   ez * X + h * beta * (om ** 2 * Xi + dpsihat - mbar * psi_check))
+
+    def Ymap(X, Xi):
+        return max(X, H(X, Xi) / (1 - q2))
+
+    def Tmap(X, Xi):
+        Y = Ymap(X, Xi)
+        return g * (H(X, Xi) + q2 * Y), g * (ez * Xi + h * beta * Y)
+
+    wS, wT = _simpson_weights(P, dt), _trap_weights(P, dt)
+    theta = dt * np.arange(P + 1)
+    kern = np.exp(sig * (h - theta))  # e^{σ(h − θ)}
+    per = []
+    sdot_scale = 0.0
+    for k in range(K):
+        j0, j1 = P * k, P * k + P
+        js = range(j0, j1 + 1)
+        M0, L0 = Mh[j0], Lc[j0]
+        Li = np.linalg.inv(L0)
+        nL, nLi = nLt[j0], nLit[j0]
+        xt = s[j0:j1 + 1] @ L0  # rows: L0ᵀ s(t)
+        xi = e[j0:j1 + 1] @ L0
+        nxt, nxi = np.linalg.norm(xt, axis=1), np.linalg.norm(xi, axis=1)
+        X, xik = nxt[0], nxi[0]
+        U0 = U[j0]
+        psi0 = psi_k[k]
+        c0 = psi0 / gam
+        alpha = 1 / h if X <= c0 * h else c0 / X
+        sat = X > c0 * h
+        rep.saturated += int(sat)
+        a = alpha * s[j0]
+        # §0: the recorded torque is the law's formula (rounding of a few solves with M̂, cond ≲ 1e3)
+        ulaw = Nh[j0] + M0 @ (U0 + a)
+        rep.ident("§0 u_k = N̂ + M̂(U_k + a_k)", np.abs(ulaw - u[j0]).max(), 1e-9 * (1 + np.abs(u[j0]).max()), k)
+        # frame quantities at every sub-step
+        B = np.einsum("ab,jbc,dc->jad", Li, Mt[j0:j1 + 1], Li)
+        R = np.einsum("ab,jbc,dc->jad", Li, Mh[j0:j1 + 1], Li)
+        evB = np.linalg.eigvalsh(B)
+        evR = np.linalg.eigvalsh(R)
+        rho_j = np.abs(evR - 1).max(1)
+        rho = rho_j.max()
+        mum, mup = evB[:, 0].min(), evB[:, -1].max()
+        # I2
+        for i, j in enumerate(js):
+            tau = i * dt
+            mid = nLi ** 2 * _spec(Mh[j] - M0)
+            rep.ineq("I2a rho(t) <= |L_k^-1|^2 |M^(t)-M^_k|", rho_j[i], mid, k)
+            rep.ineq("I2b ... <= l'^2 l_M Vbar tau", mid, ellp ** 2 * lM * Vbar * tau, k)
+        rep.ineq("I2c rho_k <= rho_bar (C1)", rho, rho_bar, k)
+        # I1
+        rep.ineq("I1a (1-r0)(1-rho_k) <= mu_k^-", (1 - r0) * (1 - rho), mum, k)
+        rep.ineq("I1b mu_k^+ <= (1+r0)(1+rho_k)", mup, (1 + r0) * (1 + rho), k)
+        # I3 (with the Cholesky factor of M̂(q(t)) itself)
+        for i, j in enumerate(js):
+            rep.ineq("I3a |L_k^-1 L(t)| <= sqrt(1+rho_k)", _spec(Li @ Lc[j]), math.sqrt(1 + rho), k)
+            rep.ineq("I3b |L(t)^-1 L_k| <= 1/sqrt(1-rho_k)", _spec(np.linalg.solve(Lc[j], L0)), 1 / math.sqrt(1 - rho), k)
+        # I4
+        x1, xi1 = Lc[j1].T @ s[j1], Lc[j1].T @ e[j1]
+        rep.ineq("I4a |x_k+1| <= sqrt(1+rho_k)|xt(t_k+1)|", np.linalg.norm(x1), math.sqrt(1 + rho) * nxt[-1], k)
+        rep.ineq("I4b |L_k+1^T e_k+1| <= sqrt(1+rho_k)|xi(t_k+1)|", np.linalg.norm(xi1), math.sqrt(1 + rho) * nxi[-1], k)
+        # E1 (central differences of the recorded s against the plant's true q̈ under the recorded u_k);
+        # tolerance: the truncation error of the central difference, ≤ |Δ²ṡ|/6 ≪ |Δ²ṡ| + 1e-6 max|ṡ|
+        sdot_model = sig * s[j0:j1 + 1] - om ** 2 * e[j0:j1 + 1] + U[j0:j1 + 1] - qdd[k]
+        sdot_scale = max(sdot_scale, np.abs(sdot_model).max())
+        fd = (s[j0 + 2:j1 + 1] - s[j0:j1 - 1]) / (2 * dt)
+        d2 = np.abs(sdot_model[2:] - 2 * sdot_model[1:-1] + sdot_model[:-2])
+        resid = np.abs(fd - sdot_model[1:-1])
+        tolE1 = d2 + 1e-6 * max(1.0, sdot_scale)
+        rep.ident("E1 s' = sigma s - w^2 e - a_k + eps", (resid / tolE1).max(), 1.0, k)
+        # E2: r from the true q̈ against r_U + r_M + r_N + r_V (rounding of solves with B, cond ≲ 10)
+        rU = (U[j0:j1 + 1] - U0) @ L0
+        rM = (L0.T @ U0)[None, :] - np.linalg.solve(B, np.broadcast_to(L0.T @ U0, (P + 1, n))[..., None])[..., 0]
+        rN = np.linalg.solve(B, (dN[j0:j1 + 1] @ Li.T)[..., None])[..., 0]
+        rV = np.linalg.solve(B, ((Nh[j0:j1 + 1] - Nh[j0]) @ Li.T)[..., None])[..., 0]
+        x0 = xt[0]
+        r_def = (U[j0:j1 + 1] - qdd[k]) @ L0 + alpha * np.linalg.solve(B, np.broadcast_to(x0, (P + 1, n))[..., None])[..., 0]
+        r = rU + rM + rN + rV
+        scale = 1 + np.abs((U[j0:j1 + 1] - qdd[k]) @ L0).max() + alpha * np.linalg.norm(x0)
+        rep.ident("E2 r(true qdd) = r_U + r_M + r_N + r_V", np.abs(r_def - r).max(), 1e-9 * scale, k)
+        # E2, the x̃ equation: d/dt x̃ = σx̃ − ω²ξ − α B⁻¹ x_k + r (central differences, as E1)
+        xdot = sig * xt - om ** 2 * xi - alpha * np.linalg.solve(B, np.broadcast_to(x0, (P + 1, n))[..., None])[..., 0] + r
+        fdx = (xt[2:] - xt[:-2]) / (2 * dt)
+        d2x = np.abs(xdot[2:] - 2 * xdot[1:-1] + xdot[:-2])
+        rep.ident("E2 xt' = sigma xt - w^2 xi - alpha B^-1 x_k + r",
+                  (np.abs(fdx - xdot[1:-1]) / (d2x + 1e-6 * max(1.0, np.abs(xdot).max()))).max(), 1.0, k)
+        nr = np.linalg.norm(r, axis=1)
+        rbar = nr.max()
+        xibar = nxi.max()
+        # I5–I8 (local form: actual inter-sample differences; then the a-priori form with run constants)
+        nLinv_t = nLit[j0:j1 + 1]
+        dUn = np.linalg.norm(U[j0:j1 + 1] - U0, axis=1)
+        dNh = np.linalg.norm(Nh[j0:j1 + 1] - Nh[j0], axis=1)
+        kap = max(1 / mum - 1, 1 - 1 / mup)
+        for i in range(P + 1):
+            tau = i * dt
+            rep.ineq("I5a |r_U| <= |L_k||U(t)-U_k|", np.linalg.norm(rU[i]), nL * dUn[i], k)
+            rep.ineq("I5b |L_k||U(t)-U_k| <= l U' tau", nL * dUn[i], ell * Uhatp * tau, k)
+            rep.ineq("I6a |r_M| <= kappa_k |L_k||U_k|", np.linalg.norm(rM[i]), kap * nL * np.linalg.norm(U0), k)
+            rep.ineq("I7 |r_N| <= psi_N(t)/sqrt(1-rho_k)", np.linalg.norm(rN[i]), psiN[j0 + i] / math.sqrt(1 - rho), k)
+            v8 = nLinv_t[i] * dNh[i] / ((1 - r0) * math.sqrt(1 - rho))
+            rep.ineq("I8a |r_V| <= |L(t)^-1||N^(t)-N^_k|/((1-r0)sqrt(1-rho_k))", np.linalg.norm(rV[i]), v8, k)
+            rep.ineq("I8b ... <= l'(l_Nq V + l_Nv Q) tau/((1-r0)sqrt(1-rho_bar))", v8,
+                     ellp * (lNq * Vbar + lNv * Qbar) * tau / ((1 - r0) * math.sqrt(1 - rho_bar)), k)
+            rep.ineq("I9b |qdd| <= Qbar", np.linalg.norm(qdd[k, i]), Qbar, k)
+            rep.ineq("I9b |U'| <= U'hat", np.linalg.norm(Udot[k, i]), Uhatp, k)
+        rep.ineq("I6b kappa_k <= kappa_hat", kap, kap_hat, k)
+        nu_k = nL * dUn.max() + nLinv_t.max() * dNh.max() / ((1 - r0) * math.sqrt(1 - rho))
+        psi_plus = kap * nL * np.linalg.norm(U0) + psiN[j0:j1 + 1].max() / math.sqrt(1 - rho) + nu_k
+        rep.ineq("I9a rbar_k <= psi+_k", rbar, psi_plus, k)
+        # the same with the a-priori κ̂(ρ_k) = 1/((1−r0)(1−ρ_k)) − 1 in place of the measured κ_k: what a
+        # certificate can use (G7); its max over the run is the ψ̂⁺ of the comparison below (as in §8)
+        kap_hat_k = 1 / ((1 - r0) * (1 - rho)) - 1
+        psi_plus_hat = psi_plus + (kap_hat_k - kap) * nL * np.linalg.norm(U0)
+        rep.ineq("I9c psi+_k <= psi^+hat", psi_plus, psihat_p, k)
+        rep.ineq("I9d psi+_k - psi_k <= dpsi_hat", psi_plus - psi0, dpsihat, k)
+        # E3 at τ = h: Simpson over the sub-steps; tolerance 2|Simpson − trapezoid| + rounding
+        Binv = np.linalg.inv(B)
+        Pk_S = np.einsum("j,jab->ab", wS * kern, Binv) / (h * beta)
+        Pk_T = np.einsum("j,jab->ab", wT * kern, Binv) / (h * beta)
+        forc = -om ** 2 * xi + r
+        fS = (wS * kern) @ forc
+        fT = (wT * kern) @ forc
+        pred = (ez * np.eye(n) - alpha * h * beta * Pk_S) @ x0 + fS
+        predT = (ez * np.eye(n) - alpha * h * beta * Pk_T) @ x0 + fT
+        rep.ident("E3 xt(t_k+1) = (e^-z - alpha h beta P_k) x_k + f_k",
+                  np.linalg.norm(pred - xt[-1]), 2 * np.linalg.norm(pred - predT) + 1e-10 * (1 + X), k)
+        evP = np.linalg.eigvalsh(_sym(Pk_S))
+        rep.ineq("E3' spec P_k(h) within [1/mu+, 1/mu-]", max(evP[-1] * mum, (1 / mup) / evP[0]), 1.0, k, slack=1e-6)
+        # I10
+        rep.ineq("I10 |f_k(h)| <= h beta (w^2 xibar + rbar)", np.linalg.norm(fS), h * beta * (om ** 2 * xibar + rbar), k)
+        # I11♯ / I11
+        pkm, pkp = 1 / mup, 1 / mum
+        Ysup = nxt.max()
+        Y = min(X, c0 * h)
+        Gam = max(abs(ez * X - beta * Y * pkm), abs(ez * X - beta * Y * pkp))
+        F = h * beta * (om ** 2 * xibar + rbar)
+        rep.ineq("I11# |xt(t_k+1)| <= Gamma_k + h beta F", nxt[-1], Gam + F, k)
+        per.append(dict(X=X, xik=xik, x1=np.linalg.norm(x1), xi1=np.linalg.norm(xi1), Ysup=Ysup, Gam=Gam, c0=c0,
+                        sat=sat, rho=rho, psi=psi0, psi_plus_hat=psi_plus_hat, F=F, xt1=nxt[-1]))
+        # I12♯ (τ > 0 only: at τ = 0 it is trivially an equality, review finding 9), I12, I13
+        for i in range(1, P + 1):
+            tau = i * dt
+            rep.ineq("I12# |xt(t)| <= max(|x_k|, Gamma_k + h beta F)", nxt[i], max(X, Gam + F), k)
+            rep.ineq("I12 |xt(t)| <= m|x_k| + tau(w^2 xibar + rbar)", nxt[i], m_crude * X + tau * (om ** 2 * xibar + rbar), k)
+            rep.ineq("I13a |xi(t)| <= e^-|s|tau|xi_k| + phi(tau) sup|xt|", nxi[i],
+                     math.exp(-abs(sig) * tau) * xik + phi(tau) * nxt[:i + 1].max(), k)
+        rep.ineq("I13b xibar <= |xi_k| + h beta sup|xt|", xibar, xik + h * beta * Ysup, k)
+        rep.ineq("I14# sup|xt| <= max(|x_k|, (Gamma + h beta(w^2|xi_k| + rbar))/(1-q2))", Ysup,
+                 max(X, (Gam + h * beta * (om ** 2 * xik + rbar)) / (1 - q2)), k)
+        rep.ineq("I14 xibar <= (|xi_k| + h m|x_k| + h^2 rbar)/(1-h^2 w^2)", xibar,
+                 (xik + h * m_crude * X + h * h * rbar) / (1 - h * h * om ** 2), k)
+        # I15, I16 (per joint; I16 with |s_i| by its sup over [t_k, t], the form Theorem 1 uses)
+        sq0 = np.sqrt(Minv_d[j0])
+        for i in range(P + 1):
+            sj = s[j0 + i]
+            rep.ineq("I15a |s_i| <= sqrt((M^_k^-1)_ii)|xt|", (np.abs(sj) / sq0).max(), nxt[i], k)
+            rep.ineq("I15b sqrt((M^_k^-1)_ii) <= sqrt(m_i)", (sq0 / np.sqrt(m_i)).max(), 1.0, k)
+            if i:
+                tau = i * dt
+                sup_s = np.abs(s[j0:j0 + i + 1]).max(0)
+                rhs16 = math.exp(-abs(sig) * tau) * np.abs(e[j0]) + phi(tau) * sup_s
+                lhs16 = np.abs(e[j0 + i])
+                ii = int(np.argmax(lhs16 - rhs16))
+                rep.ineq("I16 |e_i(t)| <= e^-|s|tau|e_i(t_k)| + phi(tau) sup|s_i|", lhs16[ii], rhs16[ii], k)
+    # ---- the comparison constants, as §8 computes them: ρ̄ = max ρ_k, ψ̂⁺ = max ψ⁺_k (with κ̂(ρ_k) and
+    # the local inter-sample variation in place of ν), Δψ̂ = max(ψ⁺_k − ψ_k), ψ̌ = min ψ_k. The a-priori
+    # formulas of §2 with run-maximum constants (above) are valid but far looser (Q̄ ~ 10³ gives ν ~ ψ)
+    # and fail C4–C6 on the demo; they are reported in Report.constants, not asserted.
+    A_ = {key: np.array([p_[key] for p_ in per]) for key in per[0]}
+    c_apriori = dict(rho_bar=rho_bar, lam_u=lam_u, g=g, mbar=mbar, kap_hat=kap_hat, Qbar=Qbar, Uhatp=Uhatp, nu=nu,
+                     psihat_p=psihat_p, dpsihat=dpsihat)
+    rho_bar = A_["rho"].max()
+    mu_lo, mu_hi = (1 - r0) * (1 - rho_bar), (1 + r0) * (1 + rho_bar)
+    pm, pp = 1 / mu_hi, 1 / mu_lo
+    lam_u = max(abs(ez - beta * pm), abs(ez - beta * pp))
+    g = math.sqrt(1 + rho_bar)
+    mbar = pm / gam - 1
+    psihat_p = A_["psi_plus_hat"].max()
+    dpsihat = (A_["psi_plus_hat"] - A_["psi"]).max()
+    # I11 (Lemma 5's closed forms with the global p^±, λ_u)
+    for k, p_ in enumerate(per):
+        X, Gam, c0 = p_["X"], p_["Gam"], p_["c0"]
+        if not p_["sat"]:
+            rep.ineq("I11 unsat: Gamma_k <= lam_u X", Gam, lam_u * X, k)
+        else:
+            rep.ineq("I11 sat: Gamma_k <= max(lam_u X, e^-z X - beta p^- c_k h)", Gam,
+                     max(lam_u * X, ez * X - beta * pm * c0 * h), k)
+        # Lemma 7 / I17 in local form: from (|x_k|, |L_kᵀe_k|) to the next sample
+        Tx, Txi = Tmap(X, p_["xik"])
+        rep.ineq("I17a |x_k+1| <= T_1(|x_k|, |xi_k|)", p_["x1"], Tx, k)
+        rep.ineq("I17b |L_k+1^T e_k+1| <= T_2(|x_k|, |xi_k|)", p_["xi1"], Txi, k)
+        rep.ineq("I17c sup|xt| <= Y(|x_k|, |xi_k|)", p_["Ysup"], Ymap(X, p_["xik"]), k)
+    Xs, Xis = A_["X"], A_["xik"]
+
+    # ---- I18/I19: the comparison trajectory from the initial state dominates the run ----
+    X, Xi = Xs[0], Xis[0]
+    b = np.abs(e[0]).copy()
+    for k in range(K):
+        rep.ineq("I18 |x_k| <= X_k (comparison)", Xs[k], X, k)
+        rep.ineq("I18 |L_k^T e_k| <= Xi_k (comparison)", Xis[k], Xi, k)
+        Y = Ymap(X, Xi)
+        S = np.sqrt(m_i) * Y
+        bn = ez * b + h * beta * S
+        bmax = np.maximum(b, bn)
+        ep = np.abs(e[P * k:P * k + P + 1])
+        ii = np.unravel_index(np.argmax(ep / bmax), ep.shape)
+        rep.ineq("I18 |e_i(t)| <= b_i(t)", ep[ii], bmax[ii[1]], k)
+        rep.ineq("I19 |e(t)| <= B_e(t)", np.linalg.norm(ep, axis=1).max(), np.linalg.norm(bmax), k)
+        rep.ineq("I19 |e'(t)| <= B_edot(t)", np.linalg.norm(ed[P * k:P * k + P + 1], axis=1).max(),
+                 np.linalg.norm(S + abs(sig) * bmax), k)
+        X, Xi = Tmap(X, Xi)
+        b = bn
+
+    # ---- I20/I21 and the conditions C1–C6 ----
+    den = 1 - g * lam_u - g * q2 * (1 + g / (1 - g * ez))
+    Xinf = g * h * beta * psihat_p / den
+    Xiinf = g * h * beta * Xinf / (1 - g * ez)
+    TX, TXi = Tmap(Xinf, Xiinf)
+    rep.ident("I20 T(X_inf, Xi_inf) = (X_inf, Xi_inf)", max(abs(TX - Xinf) / Xinf, abs(TXi - Xiinf) / Xiinf), 1e-12)
+    for label, lhs, rhs in (
+        ("C1 rho_bar < 1 (a-priori l'^2 l_M h Vbar)", c_apriori["rho_bar"], 1.0),
+        ("C2 l'^2 l_Nv h/(1-r0) < 1", ellp ** 2 * lNv * h / (1 - r0), 1.0),
+        ("C3 m_bar >= 0", -mbar, 0.0),
+        ("C4 g e^-z < 1", g * ez, 1.0),
+        ("C5 den > 0", -den, 0.0),
+        ("C6 (e^-z - lam_u) X_inf <= h beta (psi+ + m_bar psi_check - dpsi)", (ez - lam_u) * Xinf,
+         h * beta * (psihat_p + mbar * psi_check - dpsihat)),
+        ("C6(1%) at X_inf(eps=0.01) (review finding 1)", (ez - lam_u) * 1.01 * Xinf,
+         h * beta * (1.01 * psihat_p + mbar * psi_check - dpsihat)),
+    ):
+        if rhs == 0.0:  # strict sign conditions: record lhs ≤ 0 as ratio 0, violations as inf
+            rep.ineq(label, max(lhs, 0.0), 0.0, slack=0.0, atol=0.0)
+        else:
+            rep.ineq(label, lhs, rhs, slack=0.0, atol=0.0)
+    if Xs[0] <= Xinf and Xis[0] <= Xiinf:  # (I21) needs a start inside B∞
+        binf = np.sqrt(m_i) * Xinf / abs(sig)
+        env = np.exp(sig * t)[:, None] * np.abs(e[0]) + (1 - np.exp(sig * t))[:, None] * binf
+        with np.errstate(divide="ignore", invalid="ignore"):  # env = 0 only where e = 0 (t = 0, on-reference start)
+            ratio = np.where(env[:P * K + 1] > 0, np.abs(e[:P * K + 1]) / env[:P * K + 1], 0.0)
+        j, i = np.unravel_index(np.argmax(ratio), ratio.shape)
+        rep.ineq("I21 |e_i(t)| <= e^st|e_i(0)| + (1-e^st) b_i,inf", abs(e[j, i]), env[j, i], j // P)
+    rep.constants = dict(apriori=c_apriori, ell=ell, ellp=ellp, lM=lM, Vbar=Vbar, lNq=lNq, lNv=lNv,
+                         rho_bar=rho_bar, lam_u=lam_u, g=g, mbar=mbar, Uhat=Uhat,
+                         psihat_p=psihat_p, dpsihat=dpsihat, psi_check=psi_check,
+                         den=den, Xinf=Xinf, Xiinf=Xiinf)
+    return rep

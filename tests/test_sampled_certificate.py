@@ -1,0 +1,129 @@
+"""The draft discrete-time certificate (docs/sampled-data-certificate-draft.md), step by step along runs.
+
+Every labelled identity (E1–E3, plus §0's law) and inequality (I1–I21, plus the conditions C1–C6) is
+evaluated at every control period — and, where it is a statement about ``t ∈ [t_k, t_k + h]``, at every
+integrator sub-step — of short zero-order-hold runs of :class:`pinrobust.SampledRobustTracking`
+(UR5, 1 kHz, RK4 at dt = 1e-4 s, σ = −4, ω = 4), see :mod:`certificate_checks`.
+
+This checks the proof's steps along each run, not the certificate: tube constants (sups/infs over 𝒯,
+A5) are replaced by their maxima/minima along the run, and sups over a period by maxima over the
+recorded sub-steps (the draft's gap G5). Slacks: identities carry their own tolerance (stated in
+certificate_checks next to each); inequalities hold to ``lhs ≤ rhs (1 + 1e-6) + 1e-12``
+(certificate_checks.SLACK: the near-equalities I4, I13, I16, I12♯/I14♯/I17c at τ = 0 come within ~1e-7;
+RK4's error at this dt is ~1e-12).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pinrobust as pr
+from certificate_checks import evaluate
+from pinrobust.uncertainty.adversaries import AlongError, JointTargeted
+
+H, DT, SIGMA, OMEGA = 1e-3, 1e-4, -4.0, 4.0
+SCALE = (0.8, 1.4)
+
+#: Every label a case must produce (I11's saturated branch and I21 only where they apply).
+ALWAYS = [
+    "§0 u_k", "E1 ", "E2 r(", "E2 xt'", "E3 ", "E3' ", "I1a", "I1b", "I2a", "I2b", "I2c", "I3a", "I3b", "I4a",
+    "I4b", "I5a", "I5b", "I6a", "I6b", "I7 ", "I8a", "I8b", "I9a", "I9b |qdd|", "I9b |U'|", "I9c", "I9d",
+    "I10", "I11#", "I11 unsat", "I12#", "I12 ", "I13a", "I13b", "I14#", "I14 ", "I15a", "I15b", "I16",
+    "I17a", "I17b", "I17c", "I18 |x_k|", "I18 |L_k", "I18 |e_i", "I19 |e(t)|", "I19 |e'", "I20", "C1", "C2",
+    "C3", "C4", "C5", "C6 ", "C6(1%)",
+]
+
+
+@pytest.fixture(scope="module")
+def setting(ur5):
+    unc = pr.Uncertainty.from_scaling(ur5, SCALE)
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
+    return ur5, unc, ref
+
+
+def _run(setting, plant, start, duration, disturbance=None, law_unc=None):
+    robot, unc, ref = setting
+    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, law_unc or unc)
+    # "ref": q(0) = yd(0), q̇(0) = ẏd(0) (x_0 = 0); "rest": q̇(0) = 0 (ė(0) ≠ 0: saturated first steps, as §8)
+    v0 = ref(0.0)[1] if start == "ref" else None
+    res = pr.simulate(plant, law, ref, v0=v0, dt=DT, mode="zoh", control_rate=1 / H, duration=duration,
+                      disturbance=disturbance, gain_every=0)
+    assert res.stopped is None
+    return res
+
+
+CASES = {
+    # the UR5 demo plant (random body factors in the declared box), from the reference and from rest
+    "demo-ref": lambda s: (pr.perturb_inertia(s[0], SCALE, seed=0), "ref", 0.5, None),
+    "demo-rest": lambda s: (pr.perturb_inertia(s[0], SCALE, seed=0), "rest", 0.3, None),
+    # vertex plants: every body ×1.4 (M = 1.4 M̂: I1's μ⁺ bound is attained up to ρ) and ×0.8
+    "vertex1.4-ref": lambda s: (pr.perturb_inertia(s[0], scale=1.4), "ref", 0.3, None),
+    "vertex0.8-rest": lambda s: (pr.perturb_inertia(s[0], scale=0.8), "rest", 0.3, None),
+    # adversaries of the full declared size |L⁻¹D| = ψ̄_N on the exact plant (total error within A2)
+    "joint5-ref": lambda s: (s[0], "ref", 0.5, JointTargeted(s[0], s[2], s[1].psi_n_bar_at, joint=5, sigma=SIGMA)),
+    "alongerror-rest": lambda s: (s[0], "rest", 0.3, AlongError(s[0], s[2], s[1].psi_n_bar_at, sigma=SIGMA)),
+}
+
+_reports: dict = {}
+
+
+def _report(setting, name):
+    if name not in _reports:
+        plant, start, duration, dist = CASES[name](setting)
+        res = _run(setting, plant, start, duration, dist)
+        assert res.assumptions_held, f"{name}: the declared bounds must hold for the certificate to apply"
+        robot, unc, ref = setting
+        _reports[name] = (evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist), start)
+    return _reports[name]
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_every_labelled_step_holds_along_the_run(setting, name):
+    rep, start = _report(setting, name)
+    print(f"\n[{name}] {rep.periods} periods, {rep.saturated} saturated\n{rep.table()}")
+    labels = list(rep.items)
+    for prefix in ALWAYS:
+        assert any(lab.startswith(prefix) for lab in labels), f"{name}: {prefix!r} was not evaluated"
+    if start == "rest":  # the saturated branch of I11 was exercised
+        assert rep.saturated > 0 and any(lab.startswith("I11 sat") for lab in labels)
+    else:  # x_0 = 0 ∈ B∞: the ultimate bound (I21) applies from t = 0
+        assert any(lab.startswith("I21") for lab in labels)
+    failed = rep.failures()
+    assert not failed, f"{name}: violated:\n" + "\n".join(
+        f"  {k}: ratio {v.ratio:.6g} (lhs {v.lhs:.6g}, rhs {v.rhs:.6g}, period {v.period})" for k, v in failed.items())
+
+
+def test_vertex_plant_attains_the_inertia_bound(setting):
+    """On M = 1.4 M̂ the I1 bound μ⁺ ≤ (1 + r0)(1 + ρ_k) is an equality up to ρ_k ~ 1e-4: the check is sharp."""
+    rep, _ = _report(setting, "vertex1.4-ref")
+    assert rep.items["I1b mu_k^+ <= (1+r0)(1+rho_k)"].raw > 1 - 1e-3
+
+
+def test_broken_law_is_detected(setting):
+    """The checks can fail: a law whose robust radius is too small (it was told r0 ≈ 0.05, ψ̄_N of the
+    box (0.95, 1.05), while the checker uses the declared (0.8, 1.4) law) deadbeats less in the saturated
+    steps than Lemma 5 says the declared law does, so I11♯ fails (and the recorded torque no longer
+    matches §0's formula, and E2, whose r is defined with the declared law's a_k, fails too); E1, which
+    involves only the plant and the recorded torque, still holds."""
+    robot, unc, ref = setting
+    plant = pr.perturb_inertia(robot, SCALE, seed=0)
+    res = _run(setting, plant, "rest", 0.05, law_unc=pr.Uncertainty.from_scaling(robot, (0.95, 1.05)))
+    rep = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H)
+    failed = rep.failures()
+    assert "I11# |xt(t_k+1)| <= Gamma_k + h beta F" in failed
+    assert failed["I11# |xt(t_k+1)| <= Gamma_k + h beta F"].raw > 1.01
+    assert "§0 u_k = N̂ + M̂(U_k + a_k)" in failed
+    assert "E1 s' = sigma s - w^2 e - a_k + eps" not in failed
+
+
+def test_tampered_torque_record_is_detected(setting):
+    """E1 ties the recorded state to the plant under the recorded torque: a torque record off by 1 % on
+    one joint (as if the law had applied something else) breaks it."""
+    robot, unc, ref = setting
+    plant = pr.perturb_inertia(robot, SCALE, seed=0)
+    res = _run(setting, plant, "ref", 0.05)
+    res.u = res.u.copy()
+    res.u[:, 1] *= 1.01
+    rep = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H)
+    assert "E1 s' = sigma s - w^2 e - a_k + eps" in rep.failures()

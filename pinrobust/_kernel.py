@@ -88,7 +88,7 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
             xp += x[i] * x[i]
     elif law == LAW_CHOLESKY:  # Φ = L⁻ᵀ, M̂ = L Lᵀ: p = M̂⁻¹x, ‖Φ⁻¹‖ = ‖Lᵀ‖ = √max_b λ_max(M̂_b)
         # (the block loop, λ included, is written out here: behind helpers it measured 40–100 ns slower;
-        # _linalg.lambda_max_block is the same choice of λ for the other callers)
+        # _linalg.lambda_max_block is the same choice of λ, for the actuator Φ)
         p, L, y = work[R_P], work[ROWS : ROWS + n], work[R_TMP]
         lam, xp, b0 = 0.0, 0.0, 0
         for b in range(int(sc[S_NBLOCKS])):  # M̂ is block diagonal: one block per subtree of the base

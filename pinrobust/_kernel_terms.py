@@ -35,7 +35,6 @@ from ._layout import (
     R_TMP3,
     R_U,
     R_X,
-    R_ZERO,
     S_COND,
     S_COND_LIMIT,
     S_ERR,
@@ -49,7 +48,7 @@ from ._layout import (
     S_WARM_NDTD,
     S_WNORM,
 )
-from ._linalg import cholesky_blocks, cholesky_solve_blocks, lambda_max, lambda_max_blocks, lu_factor, lu_solve
+from ._linalg import cholesky_blocks, cholesky_solve_blocks, lambda_max, lambda_max_block, lu_factor, lu_solve
 from ._linalg import sym_extremes_small
 
 
@@ -132,10 +131,12 @@ def _actuator_norm(M, work, sc, n) -> float:
                     s += M[i, k] * M[k, j] / (Q[k] * Q[k])
                 A[i, j] = s
         b0 = b1
-    lam = lambda_max_blocks(A, ends, nblocks, False, work[R_ZERO], work[ROWS + n : ROWS + 2 * n], work[R_DIAG],
-                            work[R_OFF], work[R_TMP2], work[R_TMP3])
-    for b in range(nblocks):
-        work[R_ZERO, b] = 0.0
+    lam, b0 = 0.0, 0
+    for b in range(nblocks):  # cold start (warm = 0) each step
+        b1 = int(ends[b])
+        lam = max(lam, lambda_max_block(A, b0, b1, False, 0.0, work[ROWS + n : ROWS + 2 * n], work[R_DIAG],
+                                        work[R_OFF], work[R_TMP2], work[R_TMP3]))
+        b0 = b1
     return math.sqrt(lam)
 
 

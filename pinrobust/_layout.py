@@ -32,8 +32,7 @@ R_OFF = 17  # tridiagonal off-diagonal (scratch)
 R_BLOCK = 18  # end index of each diagonal block of M̂ (in; see S_NBLOCKS)
 R_LAMS = 19  # λ_max of each block (out, and warm start of the next step)
 R_QACT = 20  # diagonal Q of Φ = M̂⁻¹Q (in, LAW_ACTUATOR)
-R_ZERO = 21  # zeros (cold start of λ_max where no warm start is kept)
-ROWS = 22
+ROWS = 21
 MATRIX_BLOCKS = 4  # n×n matrices after the rows: L, tridiagonalisation scratch, D1E0 (in), LU / M̂Q⁻²M̂ scratch
 
 # -- scalars --------------------------------------------------------------------

@@ -17,7 +17,7 @@ import numpy as np
 from .exceptions import InvalidParameterError, NonFiniteError, ShapeError
 
 __all__ = ["float_array", "check_vector", "real_number", "positive_number", "count", "seed_value",
-           "broadcast_parameter", "positive_parameter", "scale_range"]
+           "broadcast_parameter", "positive_parameter", "scale_range", "nonnegative_number"]
 
 
 def float_array(name: str, value) -> np.ndarray:
@@ -57,6 +57,18 @@ def real_number(name: str, value, meaning: str) -> float:
     out = float(value)
     if not math.isfinite(out):
         raise InvalidParameterError(f"{name} must be a finite number ({meaning}), got {out!r}")
+    return out
+
+
+def nonnegative_number(name: str, value, meaning: str) -> float:
+    """:func:`real_number`, then ``value ≥ 0``.
+
+    Raises:
+        InvalidParameterError: the value is not a number, not finite, or negative.
+    """
+    out = real_number(name, value, meaning)
+    if not out >= 0:
+        raise InvalidParameterError(f"{name} must be ≥ 0 ({meaning}), got {out!r}")
     return out
 
 

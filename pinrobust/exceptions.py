@@ -84,12 +84,12 @@ class UnsupportedJointError(RobotLoadError):
 class JointNotFoundError(RobotLoadError, KeyError):
     """A joint name (e.g. in ``locked_joints``) is not in the model."""
 
-    def __init__(self, joint: str, names: Iterable[str]):
+    def __init__(self, joint: str, names: Iterable[str], kind: str = "joint", plural: str = "joints"):
         self.joint = joint
-        names = list(names)
-        close = difflib.get_close_matches(joint, names, n=5, cutoff=0.4)
+        self.names = tuple(names)
+        close = difflib.get_close_matches(joint, self.names, n=5, cutoff=0.4)
         hint = f"; close names: {close}" if close else ""
-        super().__init__(f"joint {joint!r} is not in the model (joints: {names}){hint}")
+        super().__init__(f"{kind} {joint!r} is not in the model ({plural}: {list(self.names)}){hint}")
 
     def __str__(self) -> str:
         return str(self.args[0])
@@ -161,18 +161,12 @@ class MassMatrixError(PinrobustError, ArithmeticError):
         )
 
 
-class BodyNotFoundError(RobotLoadError, KeyError):
+class BodyNotFoundError(JointNotFoundError):
     """A body name is not in the model (bodies are named after the joint that carries them)."""
 
     def __init__(self, body: str, names: Iterable[str]):
+        super().__init__(body, names, kind="body", plural="bodies")
         self.body = body
-        self.names = tuple(names)
-        close = difflib.get_close_matches(body, self.names, n=5, cutoff=0.4)
-        hint = f"; close names: {close}" if close else f"; bodies: {list(self.names)}"
-        super().__init__(f"body {body!r} is not in the model{hint}")
-
-    def __str__(self) -> str:
-        return str(self.args[0])
 
 
 class UncertaintyTooLargeError(InvalidParameterError):

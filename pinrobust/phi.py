@@ -245,8 +245,12 @@ def as_phi(phi: Union[str, Phi], q_weights=None, norm: Optional[str] = None) -> 
 
     Raises:
         InvalidParameterError: an unknown name, ``"actuator"`` without ``q_weights``, or
-            ``q_weights`` with another Φ.
+            ``q_weights`` or ``norm`` with another Φ.
     """
+    if norm is not None and not (isinstance(phi, str) and phi == "cholesky"):
+        raise InvalidParameterError(
+            f"phi_norm is only used with phi='cholesky' (or pass pinrobust.phi.Cholesky(norm=...)), got phi={phi!r}"
+        )
     if isinstance(phi, Phi):
         if q_weights is not None:
             raise InvalidParameterError(f"q_weights is only used with phi='actuator' (given with a {phi!r} object)")

@@ -75,8 +75,9 @@ def test_a_joint_targeted_adversary_hurts_its_joint(ur5):
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(size=-1.0), r"size must be a bound ≥ 0 or a callable size\(q, v, t\), got -1.0"),
-    (dict(size="big"), r"size must be a bound ≥ 0 or a callable"),
+    (dict(size=-1.0), r"size must be ≥ 0 \(the whitened size \|L⁻¹D\| of the disturbance, or a callable size\(q, v, t\)\), got -1.0"),
+    (dict(size="big"), r"size must be a number \(the whitened size .*got str 'big'"),
+    (dict(size=float("inf")), r"size must be a finite number"),
     (dict(joint=6), r"joint must be < 6 \(the robot's joints\), got 6"),
     (dict(joint=-1), r"joint must be ≥ 0"),
 ])

@@ -33,7 +33,7 @@ Each Φ is an object of :mod:`pinrobust.phi` (it knows its norms and its kernel 
 
 This class validates the parameters and holds the law's constants; the
 arithmetic of one step, line by line with the same equation numbers, is
-``_law`` in :mod:`pinrobust.controllers._kernel` (one compiled call), and the
+``_law`` in :mod:`pinrobust._kernel` (one compiled call), and the
 explicit general form it is tested against is ``tests/oracle.py``.
 """
 
@@ -99,11 +99,6 @@ class RobustLaw(TrackingController):
     """
 
     def __init__(self, robot: Robot, sigma, omega, phi, error, phi_norm, cond_limit: float, q_weights):
-        if phi_norm is not None and not (isinstance(phi, str) and phi == "cholesky"):
-            raise InvalidParameterError(
-                f"phi_norm is only used with phi='cholesky' (or pass pinrobust.phi.Cholesky(norm=...)), "
-                f"got phi={phi!r}"
-            )
         super().__init__(robot, sigma, omega, error, cond_limit)
         self.phi: Phi = as_phi(phi, q_weights, norm=phi_norm).sized(self.nv)
         self._law = self._sc[K.S_LAW] = self.phi.law
@@ -209,8 +204,11 @@ class RobustTracking(RobustLaw):
     def _w_vector(self) -> np.ndarray:
         last = self._last
         x = self._work[K.R_X]  # D1E0ᵀ L of the last step
-        M = pin.crba(self._model, self._aux_data, last.q)
-        return self._inv_gamma * last.psi * (self.phi.matrix(M).T @ x)
+        return self._inv_gamma * last.psi * (self.phi.matrix(self._mass_matrix(last.q)).T @ x)
+
+    def _mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """``M̂(q)`` for the diagnostics (a second Data), or a placeholder of the right size when Φ needs none."""
+        return pin.crba(self._model, self._aux_data, q) if self.phi.needs_mass_matrix else np.eye(self.nv)
 
     def boundary_layer_gain(self, q: Optional[np.ndarray] = None, psi: Optional[float] = None) -> float:
         """``λ_max(G)`` [1/s] of the linear law inside the boundary layer (spec §8).
@@ -222,9 +220,7 @@ class RobustTracking(RobustLaw):
         q = last.q if q is None else q
         psi = last.psi if psi is None else psi
         D = -np.eye(self.nv) if self.error.minus_identity else self._D
-        gram = self.phi.gram(pin.crba(self._model, self._aux_data, q)) if self.phi.needs_mass_matrix \
-            else np.eye(self.nv)
-        return boundary_layer_gain(psi, self.gamma, D, gram, self._l_scale)
+        return boundary_layer_gain(psi, self.gamma, D, self.phi.gram(self._mass_matrix(q)), self._l_scale)
 
     def check_period(self, h: float, q: Optional[np.ndarray] = None, psi: Optional[float] = None) -> float:
         """Return ``gain · h`` and warn with :class:`StiffnessWarning` when it exceeds the safe limit.

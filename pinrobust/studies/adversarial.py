@@ -9,19 +9,19 @@ sampled law is not written yet. The ratio says how much room such a bound would 
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass
 
 import numpy as np
 import pinocchio as pin
 
 from ..controllers import SampledRobustTracking
-from ..references import Sinusoid
-from ..robot import load_robot
 from ..simulation import simulate
-from ..uncertainty import Uncertainty, perturb_inertia
 from ..uncertainty.adversaries import JointTargeted
+from .demo import Demo
+from .output import prepare_out, strict_row, write_atomic
 
-__all__ = ["AdversarialRow", "joint_targeted_study", "adversarial_markdown"]
+__all__ = ["AdversarialRow", "joint_targeted_study", "adversarial_markdown", "run_joint_targeted"]
 
 
 @dataclass(frozen=True)
@@ -45,10 +45,8 @@ def joint_targeted_study(robot_name: str = "ur5", scale: tuple[float, float] = (
                          dt: float = 1e-4) -> list[AdversarialRow]:
     """Rows per pole and joint: the demo's plant and proven bounds, the sampled law at ``rate`` [Hz],
     a sinusoid started on the reference, the adversary of size ``ψ̄_N(q, q̇)`` on each joint in turn."""
-    robot = load_robot(robot_name)
-    plant = perturb_inertia(robot, scale=scale, seed=seed)
-    unc = Uncertainty.from_scaling(robot, scale)
-    ref = Sinusoid(center=np.array(robot.q0), amplitude=0.3, frequency=0.3)
+    demo = Demo.build(robot_name, scale, seed)  # the demo's robot, plant, proven bounds and sinusoid
+    robot, plant, unc, ref = demo.robot, demo.plant, demo.uncertainty, demo.reference
     yd0, yd_dot0, _ = ref(0.0)
     h = 1.0 / rate
     data = robot.create_data()
@@ -75,3 +73,15 @@ def adversarial_markdown(rows: list[AdversarialRow], rate: float = 1000.0) -> st
         out.append(f"| {r.robot} | −{r.pole:g} ± {r.pole:g}j | {r.joint} | {r.worst_error:.3g} | {r.rough_scale:.3g} | "
                    f"{r.ratio:.2f}{' (stopped)' if r.stopped else ''} |")
     return "\n".join(out) + "\n"
+
+
+def run_joint_targeted(out_dir: str = "bench/results") -> str:
+    """The study on the UR5 demo (−4 ± 4j and −20 ± 20j, 1 kHz): writes sampled_adversarial.md / .json
+    into ``out_dir`` (checked writable first); returns the markdown table."""
+    out = prepare_out(out_dir)
+    rows = joint_targeted_study()
+    text = adversarial_markdown(rows)
+    write_atomic(out / "sampled_adversarial.md", text)
+    write_atomic(out / "sampled_adversarial.json",
+                 json.dumps([strict_row(r.as_dict()) for r in rows], indent=1, allow_nan=False))
+    return text

@@ -25,7 +25,7 @@ from typing import Callable, Union
 import numpy as np
 import pinocchio as pin
 
-from .._validation import broadcast_parameter, count
+from .._validation import broadcast_parameter, count, nonnegative_number
 from ..exceptions import InvalidParameterError
 from ..references import Reference
 from ..robot import Robot
@@ -51,8 +51,9 @@ class Adversary:
             raise InvalidParameterError("adversaries need a pinrobust Robot with Euclidean joints (joint-space e)")
         if not isinstance(reference, Reference) or reference.size != nominal.nv:
             raise InvalidParameterError(f"the reference must be a pinrobust Reference of size {nominal.nv}")
-        if not callable(size) and not (isinstance(size, (int, float)) and size >= 0):
-            raise InvalidParameterError(f"size must be a bound ≥ 0 or a callable size(q, v, t), got {size!r}")
+        if not callable(size):
+            size = nonnegative_number("size", size, "the whitened size |L⁻¹D| of the disturbance, or a callable "
+                                      "size(q, v, t)")
         self.nominal, self.reference, self.size = nominal, reference, size
         self.sigma = broadcast_parameter("sigma", sigma, nominal.nv)
         self._data = nominal.create_data()

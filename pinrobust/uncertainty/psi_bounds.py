@@ -19,7 +19,7 @@ import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .._linalg import cholesky_blocks, lambda_max
+from .._linalg import cholesky_block, lambda_max
 from ..exceptions import MassMatrixError
 from ..robot import Robot
 from ..robot.payload import inertia_components
@@ -70,7 +70,6 @@ class ScalingPsiBound:
         self._empty = np.zeros((1, K))
         self._scratch = np.zeros((2 * robot.nv, max(robot.nv, K)))
         self._zero = np.zeros(robot.nv)
-        self._ends = np.array([float(robot.nv)])  # one block: the dense factor
 
     def per_part_bias(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Matrix whose column ``k`` is ``N_k(q, q̇)`` [N·m], shape ``(nv, K)``."""
@@ -85,17 +84,16 @@ class ScalingPsiBound:
         """The bound at ``(q, q̇)`` given ``M̂(q)`` (for callers that already computed it)."""
         Y = pin.computeJointTorqueRegressor(self._model, self._data, q, v, self._zero)
         if self._vertices is None:
-            out = _box_max(Y, M, self._params, self._cols, self._empty, self._mid, self._half, self._scratch, self._ends, False)
+            out = _box_max(Y, M, self._params, self._cols, self._empty, self._mid, self._half, self._scratch, False)
         else:
-            out = _box_max(Y, M, self._params, self._cols, self._vertices, self._mid, self._half, self._scratch, self._ends,
-                           True)
+            out = _box_max(Y, M, self._params, self._cols, self._vertices, self._mid, self._half, self._scratch, True)
         if out < 0.0:  # M̂ = L Lᵀ failed
             raise MassMatrixError(q, float(np.linalg.eigvalsh(M)[0]), "the ψ̄_N bound")
         return out
 
 
 @nb.njit(cache=True, error_model="numpy")
-def _box_max(Y, M, params, cols, vertices, mid, half, scratch, ends, exact):
+def _box_max(Y, M, params, cols, vertices, mid, half, scratch, exact):
     """``max_s |L⁻¹ Σ_k s_k N_k|`` over the vertices (exact) or ``|Σ m_k w_k| + Σ r_k |w_k|`` (bound).
 
     ``N_k = Y[:, 10 c_k : 10 c_k + 10] π_k`` (RNEA is linear in the parameters);
@@ -105,7 +103,7 @@ def _box_max(Y, M, params, cols, vertices, mid, half, scratch, ends, exact):
     K = params.shape[0]
     L = scratch[:n, :n]
     W = scratch[n : 2 * n, :K]  # columns L⁻¹ N_k
-    if not cholesky_blocks(M, L, ends, 1):  # M̂ = L Lᵀ
+    if not cholesky_block(M, L, 0, n):  # M̂ = L Lᵀ (one dense block)
         return -1.0  # M̂ not positive definite: the caller raises MassMatrixError
     for c in range(K):
         base = 10 * cols[c]

@@ -158,8 +158,7 @@ class Cholesky(Phi):
         r = float(np.max(np.abs(np.linalg.eigvalsh(0.5 * (S + S.T)))))
         return r, float(np.linalg.norm(np.linalg.solve(L, dN)))
 
-    def _key(self) -> tuple:
-        return (self.name,)  # the norm changes how ψ is evaluated, not the coordinates of the bounds
+    # (equal to every Cholesky: the norm changes how ψ is evaluated, not the coordinates of the bounds)
 
     def __repr__(self) -> str:
         return "Cholesky()" if self.norm == "exact" else f"Cholesky(norm={self.norm!r})"
@@ -202,34 +201,20 @@ class Actuator(Phi):
             raise ShapeError("q_weights", f"() or ({nv},)", self.q_weights.shape)
         return self
 
+    # matrix, inv_norm and whiten take a sized Φ (:meth:`sized`): one weight per joint of M̂
     def matrix(self, M: np.ndarray) -> np.ndarray:
-        return np.linalg.solve(M, np.diag(self._q(M)))
+        return np.linalg.solve(M, np.diag(self.q_weights))
 
     def inv_norm(self, M: np.ndarray) -> float:
-        Q = self._q(M)
-        return float(np.linalg.norm(M / Q[:, None], 2))  # ‖Q⁻¹M̂‖
+        return float(np.linalg.norm(M / self.q_weights[:, None], 2))  # ‖Q⁻¹M̂‖
 
     def whiten(self, M, dM, dN):
-        Q = self._q(M)  # Φ⁻¹M̂⁻¹ΔMΦ = Q⁻¹ΔM M̂⁻¹Q, Φ⁻¹M̂⁻¹ΔN = Q⁻¹ΔN
+        Q = self.q_weights  # Φ⁻¹M̂⁻¹ΔMΦ = Q⁻¹ΔM M̂⁻¹Q, Φ⁻¹M̂⁻¹ΔN = Q⁻¹ΔN
         r = float(np.linalg.norm((dM @ np.linalg.solve(M, np.diag(Q))) / Q[:, None], 2))
         return r, float(np.linalg.norm(dN / Q))
 
-    def _q(self, M: np.ndarray) -> np.ndarray:
-        return np.broadcast_to(self.q_weights, (M.shape[0],)) if self._scalar else self.q_weights
-
     def _key(self) -> tuple:
-        return (self.name, tuple(float(x) for x in self.q_weights))
-
-    def __eq__(self, other: object) -> bool:
-        if not isinstance(other, Actuator):
-            return False
-        n = max(len(self.q_weights), len(other.q_weights))
-        a = np.broadcast_to(self.q_weights, (n,)) if self._scalar else self.q_weights
-        b = np.broadcast_to(other.q_weights, (n,)) if other._scalar else other.q_weights
-        return a.shape == b.shape and bool(np.allclose(a, b, rtol=1e-12, atol=0.0))
-
-    def __hash__(self) -> int:
-        return hash(self.name)
+        return (self.name, self._scalar, tuple(float(x) for x in self.q_weights))
 
     def __repr__(self) -> str:
         return f"Actuator(q_weights={self.q_weights.tolist()})"

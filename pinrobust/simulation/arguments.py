@@ -127,17 +127,7 @@ def _check_types(controller: TrackingController, reference: Reference, disturban
 def _true_plant(plant: Robot | TruePlant, disturbance: Optional[Disturbance]) -> tuple[Robot, tuple]:
     """The plant's robot (its inertias) and the disturbances [N·m] it gets: its own (friction,
     ``D_ext``), then ``disturbance``."""
-    disturbances = () if disturbance is None else (disturbance,)
-    if isinstance(plant, Robot):  # the model itself as the plant
-        plant = TruePlant.exact(plant)
-    if isinstance(plant, TruePlant):  # inertias + its own friction/disturbance, to which `disturbance` adds
-        if plant.disturbed:
-            disturbances = (plant.disturbance,) + disturbances
-        return plant.robot, disturbances
-    raise InvalidParameterError(
-        f"plant must be a pinrobust TruePlant (perturb_inertia(...) or UncertaintySet.sample(...)) or a "
-        f"Robot (the model itself as the plant, no friction), got {type(plant).__name__}"
-    )
+    return TruePlant.parts(plant, disturbance)
 
 
 def _check_sizes(plant: Robot, controller: TrackingController, reference: Reference) -> None:

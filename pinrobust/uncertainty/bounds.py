@@ -124,7 +124,7 @@ class Uncertainty:
                 f"{', '.join(self.joints)}) but the controller's robot is {robot.name!r} ({robot.nv} joints: "
                 f"{', '.join(robot.joint_names)}); derive them for the controller's nominal robot",
             )
-        if self.phi is None or self.phi == phi:
+        if self.phi is None or self.phi.sized(robot.nv) == phi:  # (a scalar Q applies to every joint)
             return
         if self.phi.name == "actuator" and phi.name == "actuator":
             raise BoundsMismatchError(

@@ -71,15 +71,10 @@ class AssumptionMonitor:
     ):
         self.phi = as_phi(phi, q_weights).sized(nominal.nv)
         uncertainty.check_applies(nominal, self.phi)
-        parts = [] if disturbance is None else [disturbance]
-        if isinstance(plant, TruePlant):
-            if plant.disturbed:
-                parts.insert(0, plant.disturbance)
-            plant = plant.robot
+        plant, self._parts = TruePlant.parts(plant, disturbance)
         self._nom, self._nom_data = nominal.model, nominal.create_data()
         self._true, self._true_data = plant.model, plant.create_data()
         self.uncertainty = uncertainty
-        self._parts = tuple(parts)
 
     def sample(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> AssumptionSample:
         """Actual and declared bounds at state ``(q, v)`` and time ``t`` [s].

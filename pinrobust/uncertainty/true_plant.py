@@ -17,6 +17,7 @@ from typing import Optional
 import numpy as np
 import pinocchio as pin
 
+from ..exceptions import InvalidParameterError
 from ..robot import Robot
 from ..robot.payload import inertia_components
 from ..robot.urdf_writer import write_urdf
@@ -166,6 +167,24 @@ class TruePlant:
     @property
     def nv(self) -> int:
         return self.robot.nv
+
+    @staticmethod
+    def parts(plant, extra=None) -> tuple[Robot, tuple]:
+        """A plant's rigid-body model and the disturbances ``D(t, q, q̇)`` [N·m] acting on it, in order:
+        its own (friction, ``D_ext``; none for a bare :class:`~pinrobust.Robot`), then ``extra``.
+
+        Raises:
+            InvalidParameterError: ``plant`` is neither a TruePlant nor a Robot.
+        """
+        extras = () if extra is None else (extra,)
+        if isinstance(plant, Robot):  # the model itself as the plant
+            return plant, extras
+        if isinstance(plant, TruePlant):
+            return plant.robot, ((plant.disturbance,) if plant.disturbed else ()) + extras
+        raise InvalidParameterError(
+            f"plant must be a pinrobust TruePlant (perturb_inertia(...) or UncertaintySet.sample(...)) or a "
+            f"Robot (the model itself as the plant, no friction), got {type(plant).__name__}"
+        )
 
     def write_urdf(self, path) -> Path:
         """Write the plant's inertial parameters as a URDF file (:func:`pinrobust.write_urdf`)."""

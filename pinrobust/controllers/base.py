@@ -91,7 +91,7 @@ class Controller(abc.ABC):
 class TrackingController(Controller):
     """Shared step of computed torque (K1) and the robust law (K1 + K2).
 
-    Subclasses set :attr:`_law` (the kernel path of their Φ, :attr:`pinrobust.phi.Phi.law`)
+    Subclasses set the kernel path of their Φ (:attr:`pinrobust.phi.Phi.law`, in the step scalars)
     and the uncertainty scalars; this class owns the workspace and the one code path.
 
     Args:
@@ -110,7 +110,6 @@ class TrackingController(Controller):
         ShapeError: gains of the wrong length.
     """
 
-    _law = K.LAW_CT
     #: The robust law's Φ (:mod:`pinrobust.phi`); None for controllers without K2.
     phi = None
 
@@ -160,7 +159,7 @@ class TrackingController(Controller):
         self.cond_limit = float(cond_limit)
         self._sc[K.S_COND_LIMIT] = self.cond_limit
         self._D = w[K.ROWS + 2 * n : K.ROWS + 3 * n]
-        self._sc[K.S_LAW] = self._law
+        self._sc[K.S_LAW] = K.LAW_CT  # K1 alone; a robust law sets its Φ's path (RobustLaw)
         self._psi_callable = None
         #: hook for baselines: called with the acceleration passed to RNEA, may add to it in place
         self._extra_acceleration = None

@@ -101,7 +101,7 @@ class RobustLaw(TrackingController):
     def __init__(self, robot: Robot, sigma, omega, phi, error, phi_norm, cond_limit: float, q_weights):
         super().__init__(robot, sigma, omega, error, cond_limit)
         self.phi: Phi = as_phi(phi, q_weights, norm=phi_norm).sized(self.nv)
-        self._law = self._sc[K.S_LAW] = self.phi.law
+        self._sc[K.S_LAW] = self.phi.law  # the kernel path of this Φ
         if self.phi.name == "actuator":
             self._work[K.R_QACT] = self.phi.q_weights
 

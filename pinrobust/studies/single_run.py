@@ -11,7 +11,8 @@ import math
 from typing import Optional, Sequence, Union
 
 from ..controllers import ComputedTorque, RobustTracking
-from ..references import Sinusoid
+from ..error_functions import FramePosition
+from ..references import Circle, Sinusoid
 from ..robot import add_payload, load_robot
 from ..tuning import tune_theta
 from ..uncertainty import declared_bounds, perturb_inertia
@@ -45,6 +46,8 @@ def build_single_run(
     amplitude: float = 0.3,
     frequency: float = 0.3,
     offset: float = 0.05,
+    track: Optional[str] = None,
+    radius: float = 0.05,
     controller: str = "robust",
     sigma: float = -4.0,
     omega: float = 4.0,
@@ -68,6 +71,9 @@ def build_single_run(
         exact: Simulate the nominal model itself (no model error).
         seed: Seed of the true plant.
         amplitude, frequency, offset: Sinusoid about ``q0`` [rad], [Hz]; initial offset [rad].
+        track: Track the position of this frame instead of the joints (a frame-position error, which
+            needs a 3-joint arm: lock the others) along a horizontal circle of ``radius`` [m] at
+            ``frequency`` [Hz] through the frame's position at the reference posture.
         controller: ``"robust"`` or ``"computed-torque"``.
         sigma, omega: Poles σ ± jω.
         theta: θ, or ``"auto"`` for :func:`tune_theta` at the control rate.
@@ -84,17 +90,23 @@ def build_single_run(
                                                   payload_scale=(lo, hi) if payload else None)
     declared = tuple(declared) if declared else (lo, hi)
     unc = declared_bounds(nominal, declared, phi, payload=bool(payload))
-    ref = Sinusoid(center=nominal.coordinates_from_q(nominal.q0), amplitude=amplitude, frequency=frequency)
+    error = FramePosition(nominal, track) if track else None
+    if error is not None:
+        start = error.position(nominal.q0)
+        ref = Circle(center=start - [radius, 0.0, 0.0], radius=radius, frequency=frequency)
+    else:
+        ref = Sinusoid(center=nominal.coordinates_from_q(nominal.q0), amplitude=amplitude, frequency=frequency)
     q0 = nominal.q_from_coordinates(nominal.coordinates_from_q(nominal.q0) + offset)
     dt = default_step(mode, rate) if dt is None else dt
     control_rate = rate if mode == "zoh" else 1.0 / dt
     if controller == "computed-torque":
-        law = ComputedTorque(nominal, sigma, omega)
+        law = ComputedTorque(nominal, sigma, omega, error=error)
         theta = None
     else:
         if isinstance(theta, str) and theta == "auto":
-            theta = tune_theta(nominal, control_rate, ref, unc, sigma, omega, phi=phi, duration=duration).theta
-        law = RobustTracking(nominal, sigma, omega, theta, unc, phi=phi)
+            theta = tune_theta(nominal, control_rate, ref, unc, sigma, omega, phi=phi, duration=duration,
+                               error=error, q0=q0).theta
+        law = RobustTracking(nominal, sigma, omega, theta, unc, phi=phi, error=error)
     kw = dict(q0=q0, duration=duration, dt=dt, mode=mode, monitor_every=monitor_every)
     if mode == "zoh":
         kw["control_rate"] = rate

@@ -9,6 +9,9 @@ Modules:
   :data:`Disturbance` type;
 * :mod:`.stepping`: the actuator torque limit and the RK4 / semi-implicit Euler
   step factories (Euclidean or manifold configurations);
+* :mod:`.mujoco_plant`: MuJoCo as the plant engine (``plant_engine="mujoco"``):
+  :class:`~.mujoco_plant.MujocoPlant`, the true plant's URDF in MuJoCo with its
+  inertias, damping and armature, checked against Pinocchio's dynamics;
 * :mod:`.recorder`: the record arrays of a run, one row per integrator step;
 * :mod:`.result`: :class:`SimulationResult`, the record of a run and its
   summaries, and :data:`BOUND_RTOL`;

@@ -30,6 +30,9 @@ Torque = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, f
 Step = Callable[[np.ndarray, np.ndarray, float, np.ndarray, "_ReferenceSample"], "tuple[np.ndarray, bool]"]
 #: ``None``, ``"effort"`` or a bound [N·m] (one for every joint, or per joint).
 TorqueLimit = Union[None, str, float, Sequence[float], np.ndarray]
+#: Forward dynamics ``aba(model, data, q, v, tau) -> q̈`` [rad/s²], a fresh array: ``pin.aba``, or another engine's
+#: with the same signature (:meth:`pinrobust.simulation.mujoco_plant.MujocoPlant.aba`).
+Forward = Callable[[pin.Model, pin.Data, np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 
 
 class _ReferenceSample:
@@ -67,8 +70,10 @@ def _limited_torque(controller: TrackingController, plant: Robot, torque_limit: 
     return torque
 
 
-def _rk4_stepper(run: _Run, torque: Torque, reference: Reference, m: int) -> Step:
+def _rk4_stepper(run: _Run, torque: Torque, reference: Reference, m: int, aba: Forward = pin.aba) -> Step:
     """One classical RK4 step of the plant, as ``step(q, v, t, u, nxt) -> (q, ok)``.
+
+    ``aba`` is the plant's forward dynamics (Pinocchio's ABA unless another engine's is given).
 
     ``u`` [N·m] is the torque at ``(q, v, t)``; in continuous mode the controller
     is evaluated again at the three later stages, with zoh ``u`` is held. It
@@ -78,7 +83,7 @@ def _rk4_stepper(run: _Run, torque: Torque, reference: Reference, m: int) -> Ste
     update go through ``pin.integrate``) and False if the state is not finite.
     """
     plant, dt, cont, disturbance = run.plant, run.dt, run.continuous, run.disturbance
-    model, data, aba = plant.model, plant.create_data(), pin.aba
+    model, data = plant.model, plant.create_data()
     nq, nv = plant.nq, plant.nv
     euclid = plant.euclidean
     half = 0.5 * dt
@@ -121,13 +126,13 @@ def _rk4_stepper(run: _Run, torque: Torque, reference: Reference, m: int) -> Ste
     return step
 
 
-def _euler_stepper(run: _Run, torque: Torque, reference: Reference, m: int) -> Step:
+def _euler_stepper(run: _Run, torque: Torque, reference: Reference, m: int, aba: Forward = pin.aba) -> Step:
     """One semi-implicit Euler step (``v += dt·a``, then ``q ⊕= dt·v``), with the interface of :func:`_rk4_stepper`.
 
     ``torque`` and ``m`` are unused (the torque is held over the step): they keep the two factories interchangeable.
     """
     plant, dt, disturbance = run.plant, run.dt, run.disturbance
-    model, data, aba = plant.model, plant.create_data(), pin.aba
+    model, data = plant.model, plant.create_data()
     euclid = plant.euclidean
 
     def step(q: np.ndarray, v: np.ndarray, t: float, u: np.ndarray, nxt: _ReferenceSample) -> tuple[np.ndarray, bool]:

@@ -33,10 +33,14 @@ class ErrorFunction(abc.ABC):
         g: Last drift term of ``ë``, shape ``(m,)``.
         minus_identity: True when ``D1E0 ≡ −I`` (joint space), which lets the
             controller skip the linear solves.
+        units: Unit of ``e`` as plots and summaries print it (``"rad"``, ``"m"``,
+            ``"rad, m"`` for a mix); a subclass sets its own, the default says only
+            that it is unknown.
     """
 
     size: int
     minus_identity: bool = False
+    units: str = "units of e"
 
     def __init__(self, size: int, nv: int):
         self.size = int(size)
@@ -59,8 +63,9 @@ class ErrorFunction(abc.ABC):
         Args:
             q: Configuration, shape ``(nq,)``.
             v: Joint velocity, shape ``(nv,)``.
-            yd, yd_dot, yd_ddot: Reference and its first two time derivatives,
-                shape ``(m,)`` each.
+            yd: Reference, shape ``(m,)``.
+            yd_dot: Its first time derivative, shape ``(m,)``.
+            yd_ddot: Its second time derivative, shape ``(m,)``.
         """
 
     def evaluate_into(self, q, v, yd, yd_dot, yd_ddot, e, e_dot, jacobian, g) -> None:

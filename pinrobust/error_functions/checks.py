@@ -77,7 +77,8 @@ def check_error_function(
         q_center: ``q_c`` (default the robot's ``q0``).
         q_amplitude: ``A`` magnitude [rad].
         y_amplitude: ``B`` magnitude (units of yd).
-        h1, h2: Steps of the first- and second-derivative differences [s] or [rad].
+        h1: Step of the first-derivative differences [s] or [rad].
+        h2: Step of the second-derivative differences [s] or [rad].
     """
     rng = np.random.default_rng(seed)
     model = robot.model

@@ -49,6 +49,9 @@ class FramePosition(ErrorFunction):
             number of axes different from the number of joints.
     """
 
+    #: the error is a position difference [m]
+    units = "m"
+
     def __init__(self, robot: Robot, frame: str, axes: Optional[Sequence[int]] = None, compiled: bool = True):
         model = robot.model
         names = [f.name for f in model.frames]

@@ -9,6 +9,17 @@ from ..robot import Robot
 from .base import ErrorFunction
 
 
+def joint_units(model: pin.Model) -> str:
+    """Unit of a joint-space error on ``model``: ``"rad"`` (revolute, continuous and helical
+    joints), ``"m"`` (prismatic joints) or ``"rad, m"`` when the robot has both."""
+    kinds = set()
+    for joint in model.joints[1:]:
+        name = joint.shortname()
+        prismatic = name.startswith("JointModelP") and not name.startswith("JointModelPlanar")
+        kinds.add("m" if prismatic else "rad")
+    return ", ".join(u for u in ("rad", "m") if u in kinds) or "rad"
+
+
 class JointSpaceError(ErrorFunction):
     """``e = yd ⊖ q``: ``D1E0 = −I``, ``ė = ẏd − q̇``, ``g = ÿd``.
 
@@ -24,6 +35,8 @@ class JointSpaceError(ErrorFunction):
     def __init__(self, robot: Robot):
         super().__init__(robot.nv, robot.nv)
         self._model = robot.model
+        #: [rad] for revolute joints, [m] for prismatic ones (``"rad, m"`` for a mix)
+        self.units = joint_units(robot.model)
         self._euclidean = robot.euclidean
         self._neutral = pin.neutral(robot.model)
         np.copyto(self.jacobian, -np.eye(robot.nv))

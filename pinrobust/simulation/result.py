@@ -2,24 +2,30 @@
 
 Arrays have one row per recorded integrator step; the summaries (``max_error``,
 ``bound_held``, ``verdict``...) are computed from them on demand, and
-:meth:`SimulationResult.summary` gives them as strict JSON (no NaN).
+:meth:`SimulationResult.summary` gives them as a :class:`RunSummary`: a dict of
+strict JSON values (no NaN) that prints as a short table (and as an HTML table in
+a notebook). ``repr(res)`` is one line; :func:`exact_bound_applies` says when the
+exact-model bound (2.25) covers a run.
 """
 
 from __future__ import annotations
 
+import html
 import math
+import textwrap
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
-from ..controllers import SAFE_GAIN_STEP
+from ..controllers import SAFE_GAIN_STEP, ComputedTorque, RobustTracking
 from ..error_functions import JointSpaceError
 from ..guarantee import Guarantee
+from ..robot import Robot
 from ..uncertainty.monitor import RTOL as MONITOR_RTOL
-from .verdict import theorem_verdict
+from .verdict import VERDICTS, theorem_verdict
 
-__all__ = ["SimulationResult", "BOUND_RTOL"]
+__all__ = ["SimulationResult", "RunSummary", "BOUND_RTOL", "exact_bound_applies"]
 
 #: Relative slack when comparing ``|e(t)|`` with a bound: RK4 at the steps the
 #: simulator accepts has a local error far below 1e-6 of the bounds checked.
@@ -31,6 +37,100 @@ def _json_value(x: object) -> object:
     if isinstance(x, float) and not math.isfinite(x):
         return None
     return x
+
+
+def exact_bound_applies(controller: object, plant: Robot, disturbed: bool, continuous: bool) -> bool:
+    """The exact-model bound (2.25) covers the run: the plant *is* the controller's model.
+
+    True for a continuous-mode run of :class:`~pinrobust.ComputedTorque` or
+    :class:`~pinrobust.RobustTracking` on a plant with the nominal model's inertias
+    (every joint's, compared exactly) and no disturbance (no friction, no ``D(t)``).
+    On a perturbed plant computed torque has no theorem at all, and a sampled loop
+    is outside both bounds.
+
+    Args:
+        controller: The controller of the run.
+        plant: The plant's rigid-body model.
+        disturbed: A disturbance ``D(t, q, q̇)`` acted on the plant.
+        continuous: The controller ran at every integrator stage (no zero-order hold).
+    """
+    if not continuous or disturbed or not isinstance(controller, (ComputedTorque, RobustTracking)):
+        return False
+    nominal = controller.robot.model
+    if plant.model is nominal:
+        return True
+    if plant.model.njoints != nominal.njoints:
+        return False
+    return all(np.array_equal(a.toDynamicParameters(), b.toDynamicParameters())
+               for a, b in zip(plant.model.inertias, nominal.inertias))
+
+
+def _fmt(x: object, units: str = "") -> str:
+    """A summary value for the table: floats to 3 significant digits with their unit, ``None``/NaN as "—"."""
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "—"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        return f"{x:.3g}{' ' + units if units else ''}"
+    return str(x)
+
+
+class RunSummary(dict):
+    """The summary of a run: a dict of strict JSON values (``json.dumps`` takes it as it is)
+    that prints as a short table (``str``/``repr``) and shows as an HTML table in a notebook.
+
+    The table's rows are :attr:`ROWS` (a key, its label and whether it carries the error's unit);
+    every key stays available, e.g. ``summary["verdict"]``.
+    """
+
+    #: (key, label, in units of e) of the rows the table shows, in order
+    ROWS = (
+        ("max_error", "max |e|", True),
+        ("ultimate_error", "ultimate |e| (end of run)", True),
+        ("ultimate_bound", "guaranteed ultimate bound", True),
+        ("max_ratio", "max |e| / bound (2.24)", False),
+        ("assumptions_held", "declared bounds held (monitor)", False),
+        ("max_gain_step", f"max gain × h (≤ {SAFE_GAIN_STEP:g} resolves)", False),
+        ("verdict", "Theorem 2.1 verdict", False),
+    )
+
+    def _title(self) -> str:
+        name = str(self.get("controller", "")).split("(")[0] or "run"
+        text = (f"{name} on {self.get('plant', '')!r}: {self.get('mode', '')}, "
+                f"{_fmt(self.get('duration'))} s ({self.get('steps', 0)} steps)")
+        return text + (f", stopped: {self['stopped']}" if self.get("stopped") else "")
+
+    def _rows(self) -> list[tuple[str, str]]:
+        units = str(self.get("units", ""))
+        rows = [(label, _fmt(self.get(key), units if with_units else "")) for key, label, with_units in self.ROWS]
+        if not self.get("monitored", True):  # "no" would read as "the plant broke them"
+            rows = [(label, "— (not monitored)" if key == "assumptions_held" else value)
+                    for (label, value), (key, _, _) in zip(rows, self.ROWS)]
+        return rows
+
+    def table(self) -> str:
+        """The summary as a small plain-text table (a title line, one row per :attr:`ROWS` entry)."""
+        rows = self._rows()
+        width = max(len(label) for label, _ in rows)
+        lines = [self._title()] + [f"  {label:<{width}}  {value}" for label, value in rows]
+        verdict = self.get("verdict")
+        if verdict in VERDICTS:
+            lines += textwrap.wrap(f"{verdict}: {VERDICTS[verdict]}", 92, initial_indent="  ", subsequent_indent="    ")
+        return "\n".join(lines)
+
+    __str__ = table
+    __repr__ = table
+
+    def _repr_html_(self) -> str:
+        """The summary as an HTML table (what a notebook shows)."""
+        cells = "".join(f"<tr><th style='text-align:left'>{html.escape(label)}</th><td>{html.escape(value)}</td></tr>"
+                        for label, value in self._rows())
+        verdict = self.get("verdict")
+        meaning = (f"<tr><td colspan='2'><i>{html.escape(str(verdict))}</i>: {html.escape(VERDICTS[verdict])}</td></tr>"
+                   if verdict in VERDICTS else "")
+        return (f"<table><caption style='text-align:left'>{html.escape(self._title())}</caption>"
+                f"{cells}{meaning}</table>")
 
 
 @dataclass
@@ -59,6 +159,10 @@ class SimulationResult:
             condition number), or ``None``.
         mode, dt, control_period, integrator: How it was run.
         guarantee: The :class:`~pinrobust.guarantee.Guarantee` of the run, or ``None``.
+        error_function: The controller's :class:`~pinrobust.ErrorFunction` (its
+            ``units`` label the error), or ``None`` when not known.
+        exact_bound_applies: Whether (2.25) covers the run (:func:`exact_bound_applies`:
+            the plant is the controller's model); ``None`` when not known.
     """
 
     t: np.ndarray
@@ -90,11 +194,22 @@ class SimulationResult:
     stopped: Optional[str] = None
     stop_error: Optional[Exception] = None
     error_function: Optional[object] = None
+    exact_bound_applies: Optional[bool] = None
 
     @property
     def joint_space(self) -> bool:
         """The tracked error was the joint-space one (``e = yd − q``)."""
         return self.error_function is None or isinstance(self.error_function, JointSpaceError)
+
+    @property
+    def units(self) -> str:
+        """Unit of ``e``: ``"rad"``, ``"m"``, ``"rad, m"``... from the error function (``"units of e"`` if unknown)."""
+        return str(getattr(self.error_function, "units", None) or "units of e")
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered by the record [s] (``t[-1] + dt``; 0 when nothing was recorded)."""
+        return float(self.t[-1] + self.dt) if len(self.t) else 0.0
 
     # -- summaries -------------------------------------------------------------
     @property
@@ -216,13 +331,21 @@ class SimulationResult:
         )
 
     def __repr__(self) -> str:
-        return (f"SimulationResult({self.controller}, plant={self.plant!r}, {self.mode}, {self.steps} steps, "
-                f"ultimate |e| = {self.ultimate_error:.3g}, bound = {self.ultimate_bound:.3g}, "
-                f"verdict={self.verdict!r}{', stopped' if self.stopped else ''})")
+        """One line: controller, plant, mode, duration, ultimate ``|e|`` and bound with units, verdict."""
+        name = self.controller.split("(")[0] or "controller"
+        bound = f"{self.ultimate_bound:.3g} {self.units}" if math.isfinite(self.ultimate_bound) else "none"
+        return (f"<SimulationResult {name} on {self.plant!r}, {self.mode}, {self.duration:g} s ({self.steps} steps): "
+                f"ultimate |e| = {self.ultimate_error:.3g} {self.units}, bound {bound}, verdict {self.verdict!r}"
+                f"{', stopped' if self.stopped else ''}>")
 
-    def summary(self) -> dict:
-        """Machine-readable summary (floats, bools, strings and ``None``: strict JSON, no NaN)."""
-        return {k: _json_value(v) for k, v in self._summary().items()}
+    def _repr_html_(self) -> str:
+        """The :meth:`summary` table as HTML (a notebook shows ``res`` with it)."""
+        return self.summary()._repr_html_()
+
+    def summary(self) -> RunSummary:
+        """The run's summary: a dict of strict JSON values (floats, bools, strings, ``None``; no NaN)
+        that prints as a short table (:class:`RunSummary`)."""
+        return RunSummary({k: _json_value(v) for k, v in self._summary().items()})
 
     def _summary(self) -> dict:
         return {
@@ -232,7 +355,8 @@ class SimulationResult:
             "dt": self.dt,
             "control_period": self.control_period,
             "integrator": self.integrator,
-            "duration": float(self.t[-1] + self.dt) if len(self.t) else 0.0,
+            "duration": self.duration,
+            "units": self.units,
             "steps": self.steps,
             "max_error": self.max_error,
             "ultimate_error": self.ultimate_error,

@@ -1,6 +1,7 @@
 """Fixed-step simulation of a true plant under a controller, with the guarantee checked: :func:`simulate`.
 
-The plant ``M(q) q̈ + N(q, q̇) + D = u`` is integrated with Pinocchio's ABA.
+The plant ``M(q) q̈ + N(q, q̇) + D = u`` is integrated with Pinocchio's ABA
+(or MuJoCo's forward dynamics, ``plant_engine="mujoco"``: :mod:`.mujoco_plant`).
 Two modes:
 
 * ``"continuous"``: the controller is evaluated at every integrator stage, as
@@ -27,6 +28,7 @@ import warnings
 from typing import Callable, Optional
 
 import numpy as np
+import pinocchio as pin
 
 from ..controllers import SAFE_GAIN_STEP, RobustLaw, RobustTracking, TrackingController
 from ..error_functions import JointSpaceError
@@ -36,8 +38,9 @@ from ..references import Reference
 from ..robot import Robot
 from ..uncertainty import AssumptionMonitor, TruePlant
 from .arguments import Disturbance, _check_arguments, _Run
+from .mujoco_plant import MujocoPlant, check_plant_engine
 from .recorder import _Recorder
-from .result import SimulationResult
+from .result import SimulationResult, exact_bound_applies
 from .stepping import Step, Torque, TorqueLimit, _euler_stepper, _limited_torque, _ReferenceSample, _rk4_stepper
 
 __all__ = ["simulate"]
@@ -165,6 +168,7 @@ def simulate(
     warn: bool = True,
     torque_limit: TorqueLimit = None,
     progress: Optional[Callable[[int, int], None]] = None,
+    plant_engine: str = "pinocchio",
 ) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
@@ -194,13 +198,19 @@ def simulate(
             this is for comparing controllers under one torque budget.
         progress: Called as ``progress(steps_done, steps_total)`` about 200 times
             over the run (e.g. to drive a progress bar).
+        plant_engine: Whose forward dynamics integrate the plant: ``"pinocchio"`` (ABA) or
+            ``"mujoco"`` (``mj_forward`` on the plant's URDF with its inertias, viscous friction as
+            joint damping and armature, checked against Pinocchio's at load; pinrobust's own RK4 /
+            Euler steps it, so modes and verdicts mean the same). See
+            :mod:`pinrobust.simulation.mujoco_plant`; needs ``pip install -e ".[mujoco]"``.
 
     Returns:
         The :class:`SimulationResult`.
 
     Raises:
         InvalidParameterError: a ``dt``, ``duration`` or ``control_rate`` that is not a
-            finite number > 0; an unknown ``integrator`` or ``mode``; ``control_rate``
+            finite number > 0; an unknown ``integrator``, ``mode`` or ``plant_engine``
+            (``"mujoco"``: mujoco not installed, or a plant with Coulomb friction); ``control_rate``
             missing with ``"zoh"``, given with ``"continuous"``, or whose period is not an
             integer multiple of ``dt``;
             a ``plant``, ``controller``, ``reference`` or ``disturbance`` of the wrong
@@ -213,18 +223,26 @@ def simulate(
             are not of unit norm; a run shorter than one step, or whose record would
             exceed :data:`~pinrobust.simulation.arguments.MAX_RECORD_BYTES`; a
             ``torque_limit`` that is not ``None``, ``"effort"`` or finite bounds > 0.
+        RobotLoadError: ``plant_engine="mujoco"`` and MuJoCo cannot load the plant's URDF, or its
+            ``M(q)`` and bias differ from Pinocchio's (:class:`~pinrobust.simulation.mujoco_plant.MujocoPlant`).
         ShapeError: a ``q0``, ``v0``, ``reference(0.0)`` vector, ``disturbance(0, q0, v0)``
             output or ``torque_limit`` of the wrong shape.
         NonFiniteError: one of those vectors (but ``torque_limit``) with NaN or infinite entries.
 
+    Note:
         A package error raised during the run (e.g. a singular error Jacobian, a
         non-finite disturbance) does not propagate: the run stops there, with the
         reason in ``result.stopped`` and the error in ``result.stop_error``. An
         exception from the caller's ``disturbance``, ``reference`` or ``progress``
         that is not a package error propagates.
     """
+    engine = check_plant_engine(plant_engine)
     run = _check_arguments(plant, controller, reference, q0, v0, duration, dt, mode, control_rate, integrator,
                            disturbance, monitor_every, gain_every)
+    step_run, aba = run, pin.aba  # what the plant's integrator steps, and with whose forward dynamics
+    if engine == "mujoco":
+        mujoco_plant = MujocoPlant(plant)
+        step_run, aba = mujoco_plant.stepping_run(plant, run, disturbance), mujoco_plant.aba
     robust = isinstance(controller, RobustTracking)  # the continuous law: Theorem 2.1 and its stiffness check
     monitor = None
     if run.monitor_every and isinstance(controller, RobustLaw):  # any law told declared bounds
@@ -233,7 +251,7 @@ def simulate(
     torque = _limited_torque(controller, run.plant, torque_limit)
     joint = isinstance(controller.error, JointSpaceError) and run.plant.euclidean
     recorder = _Recorder(run.steps, run.plant.nq, run.plant.nv, controller.m, controller.error, joint)
-    step = (_rk4_stepper if integrator == "rk4" else _euler_stepper)(run, torque, reference, controller.m)
+    step = (_rk4_stepper if integrator == "rk4" else _euler_stepper)(step_run, torque, reference, controller.m, aba)
     k_done, stopped, stop_error = _run_steps(run, controller, torque, reference, step, recorder, monitor,
                                              record_terms, bool(run.gain_every and robust), progress)
     rec = recorder.arrays(k_done, run.dt)
@@ -241,6 +259,8 @@ def simulate(
         **rec, **_bounds(controller, rec, robust), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
         controller=repr(controller), plant=run.plant.name, stopped=stopped, stop_error=stop_error,
         error_function=controller.error,
+        exact_bound_applies=exact_bound_applies(controller, run.plant, run.disturbance is not None,
+                                                run.continuous),
     )
     if warn and robust and result.gain_evaluated and not result.resolved:
         _warn_unresolved(result, run.h)

@@ -3,13 +3,19 @@
 Typical use::
 
     import pinrobust as pr
-    robot = pr.load_robot("ur5")
-    plant = pr.perturb_inertia(robot, scale=(0.8, 1.2), seed=0)       # the "true" robot
-    unc = pr.Uncertainty.from_scaling(robot, (0.8, 1.2))              # what the law is told
-    ref = pr.Sinusoid(robot.q0, 0.3, 0.3)
-    theta = pr.tune_theta(robot, 1 / 2e-4, ref, unc).theta            # θ the step resolves
+    robot = pr.load_robot("ur5")                                  # the controller's model
+    plant = pr.perturb_inertia(robot, scale=(0.8, 1.4), seed=0)   # the "true" robot
+    unc = pr.Uncertainty.from_scaling(robot, (0.8, 1.4))          # what the law is told
+    ref = pr.Sinusoid(center=robot.q0, amplitude=0.3, frequency=0.3)
+    theta = pr.tune_theta(robot, 5000.0, ref, unc).theta          # smallest θ a 5 kHz step resolves
     law = pr.RobustTracking(robot, sigma=-4.0, omega=4.0, theta=theta, uncertainty=unc)
-    res = pr.simulate(plant, law, ref)                                 # res.verdict == "held"
+    res = pr.simulate(plant, law, ref, q0=robot.q0 + 0.05, duration=3.0, dt=2e-4)
+    print(res)              # one line: ultimate |e| [rad], the guaranteed bound, the verdict (held)
+    print(res.summary())    # a short table (a dict of JSON values; an HTML table in a notebook)
+
+Figures: :mod:`pinrobust.plots` (``plot_error(res)`` draws ``|e(t)|`` against the bound
+that covers the run; the ``plot`` extra). A notebook from robot to guarantee:
+``examples/walkthrough.ipynb``.
 
 Where things live: the control law in :mod:`pinrobust.controllers.robust_tracking`
 (its arithmetic, in spec order, in :mod:`pinrobust._kernel`); the choices of Φ in
@@ -19,6 +25,7 @@ the simulator in :mod:`pinrobust.simulation`; errors in :mod:`pinrobust.exceptio
 Visualisation helpers are not imported here (meshcat and matplotlib are optional extras).
 """
 
+from . import _compile_notice  # noqa: F401 - first: one stderr line if numba compiles the kernels
 from . import exceptions, phi
 from .controllers import (
     ComputedTorque,

@@ -10,8 +10,8 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
-import time
 import warnings
 from typing import Optional, Sequence, TextIO
 
@@ -20,10 +20,10 @@ import numpy as np
 from .controllers import SAFE_GAIN_STEP
 from .exceptions import InvalidParameterError, PinrobustError, PinrobustWarning
 from .references import Sinusoid
-from .robot import available_robots, load_robot
+from .robot import load_robot, robot_catalog
 from .simulation import SimulationResult, simulate
 from .studies import Demo, build_single_run, run_benchmarks, run_comparison
-from .studies.output import prepare_out, write_atomic
+from .studies.output import Progress, fresh_out, prepare_out, write_atomic
 from .tuning import tune_theta
 from .uncertainty import declared_bounds
 
@@ -72,19 +72,43 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 def _cmd_robots(args: argparse.Namespace) -> int:
-    for name, source in sorted(available_robots().items()):
-        print(f"{name:<28} {source}")
+    entries = robot_catalog()
+    for e in entries:
+        if e.loads:
+            print(f"{e.name:<28} {e.source}")
+        elif args.all:
+            print(f"{e.name:<28} {e.source:<20} left out, {e.kind}: {e.reason}")
+    print(_robots_total(entries, args.all))
     return 0
 
 
+def _robots_total(entries, listed_all: bool) -> str:
+    """``31 robots load as fixed-base arms; 42 left out: 40 floating base, ...`` (the last line of ``robots``)."""
+    loads = sum(e.loads for e in entries)
+    kinds: dict[str, int] = {}
+    for e in entries:
+        if not e.loads:
+            kinds[e.kind] = kinds.get(e.kind, 0) + 1
+    text = f"{loads} robots load as fixed-base arms"
+    if kinds:
+        parts = ", ".join(f"{k} {kind}" for kind, k in sorted(kinds.items(), key=lambda kv: (-kv[1], kv[0])))
+        text += f"; {sum(kinds.values())} left out: {parts}"
+        text += (" (listed above with the reason)" if listed_all
+                 else " (`pinrobust robots --all` lists them with the reason)")
+    return text
+
+
 def _cmd_compare(args: argparse.Namespace) -> int:
-    run_comparison(args.out, quick=args.quick, duration=args.duration)
+    out = prepare_out(args.out or fresh_out("compare"))  # checked before the runs
+    run_comparison(out, quick=args.quick, duration=args.duration, progress=True)
+    print(f"results in {out}")
     return 0
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
-    prepare_out(args.out)
-    run_benchmarks(args.out, quick=args.quick, log=lambda m: print(m, flush=True))
+    out = prepare_out(args.out or fresh_out("bench"))
+    run_benchmarks(out, quick=args.quick, log=lambda m: print(m, flush=True))
+    print(f"results in {out} (results.md, results.json)")
     return 0
 
 
@@ -93,26 +117,6 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message: str):  # noqa: D401 - argparse API
         self.exit(2, f"pinrobust: error: {message} (see --help)\n")
-
-
-class _Progress:
-    """A tqdm bar shown only on a terminal and only for runs longer than a second."""
-
-    def __init__(self, label: str):
-        self.label, self.bar, self.t0 = label, None, time.perf_counter()
-
-    def __call__(self, done: int, total: int) -> None:
-        if self.bar is None:
-            if not sys.stderr.isatty() or time.perf_counter() - self.t0 < 1.0:
-                return
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=total, desc=self.label, unit="step", leave=False, file=sys.stderr)
-            self.bar.update(done)
-            return
-        self.bar.update(done - self.bar.n)
-        if done >= total:
-            self.bar.close()
 
 
 def _number(kind: str, ok, expected: str):
@@ -168,17 +172,19 @@ def build_simulation(args: argparse.Namespace) -> dict:
     return build_single_run(
         args.robot, lock=args.lock or (), payload=args.payload, payload_frame=args.payload_frame,
         scale=args.scale, declared=args.declared, exact=args.exact, seed=args.seed, amplitude=args.amplitude,
-        frequency=args.frequency, offset=args.offset, controller=args.controller, sigma=args.sigma,
+        frequency=args.frequency, offset=args.offset, track=args.track, radius=args.radius,
+        controller=args.controller, sigma=args.sigma,
         omega=args.omega, theta=args.theta, phi=args.phi, mode=args.mode, rate=args.rate, dt=args.dt,
         duration=args.duration, monitor_every=args.monitor_every,
     )
 
 
-def _check_extras(plot: bool = False, viz: bool = False) -> None:
+def _check_extras(plot: bool = False, viz: bool = False, mujoco: bool = False) -> None:
     """Refuse, before any work, an option whose optional dependency is not installed."""
     import importlib.util
 
-    for wanted, module, extra in ((plot, "matplotlib", "plot"), (viz, "meshcat", "viz")):
+    for wanted, module, extra in ((plot, "matplotlib", "plot"), (viz, "meshcat", "viz"), (viz, "trimesh", "viz"),
+                                  (mujoco, "mujoco", "mujoco")):
         if wanted and importlib.util.find_spec(module) is None:
             raise InvalidParameterError(
                 f"this option needs {module}, which is not installed; in this checkout: pip install -e \".[{extra}]\""
@@ -190,13 +196,19 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         raise InvalidParameterError("--mode zoh needs --rate [Hz]")
     if (args.plot or args.html) and not args.out:
         raise InvalidParameterError("--plot and --html write files: give --out DIR")
-    _check_extras(plot=args.plot, viz=args.html or args.meshcat)
+    if args.meshcat and not sys.stdin.isatty():
+        raise InvalidParameterError(
+            "--meshcat keeps a live viewer open until you press Enter, which needs an interactive terminal "
+            "(stdin is not a TTY); write a playback file instead: --html --out DIR"
+        )
+    _check_extras(plot=args.plot, viz=args.html or args.meshcat, mujoco=args.plant_engine == "mujoco")
     out = prepare_out(args.out) if args.out else None  # checked before the run, so no result is lost
     built = build_simulation(args)
-    res = simulate(built["plant"], built["law"], built["reference"], progress=_Progress("simulate"),
-                   **built["simulate_kwargs"])
+    res = simulate(built["plant"], built["law"], built["reference"], progress=Progress("simulate"),
+                   plant_engine=args.plant_engine, **built["simulate_kwargs"])
     summary = res.summary()
     text = json.dumps(summary, indent=2, allow_nan=False)
+    note = (lambda m: print(m, file=sys.stderr)) if args.json else print  # --json: stdout is JSON only
     if out:
         write_atomic(out / "summary.json", text + "\n")
     if args.json:
@@ -207,12 +219,12 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
         from .plots import plot_summary
 
         plot_summary(res, out / "summary.png")
-        print(f"wrote {out / 'summary.png'}")
+        note(f"wrote {out / 'summary.png'}")
     if args.html:
         from .viz import export_html
 
-        export_html(res, built["plant"], out / "playback.html", reference=built["reference"])
-        print(f"wrote {out / 'playback.html'}")
+        export_html(res, built["plant"], out / "playback.html", reference=built["reference"], speed=args.speed)
+        note(f"wrote {out / 'playback.html'}")
     if args.meshcat:
         _play_meshcat(res, built, args.speed)
     return 0
@@ -227,16 +239,16 @@ def _print_summary(robot_name: str, res: SimulationResult, summary: dict) -> Non
 
 
 def _play_meshcat(res: SimulationResult, built: dict, speed: float) -> None:
-    from .viz import play, viewer
+    """Play the run in a live meshcat viewer and keep it open until Enter or Ctrl-C (stdin is a TTY)."""
+    from .viz import play
 
-    vis = viewer()
-    print(f"meshcat viewer: {vis.url()}")
-    interactive = sys.stdin.isatty()
-    if interactive:
-        input("open it in a browser, then press Enter to play ")
-    play(res, built["plant"], reference=built["reference"], speed=speed, vis=vis)
-    if interactive:
-        input("press Enter to close the viewer ")
+    shown = play(res, built["plant"], reference=built["reference"], speed=speed)
+    print(f"meshcat viewer: {shown.url}  (the Animations panel pauses, scrubs and sets the speed)")
+    try:
+        input("press Enter (or Ctrl-C) to close the viewer ")
+    except (KeyboardInterrupt, EOFError):
+        print()
+    # the meshcat server is a child process that meshcat stops when this process exits
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
@@ -261,7 +273,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log debug messages")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser)
     _add_demo(sub)
-    sub.add_parser("robots", help="list loadable robot names").set_defaults(func=_cmd_robots)
+    robots = sub.add_parser("robots", help="list the robots that load as fixed-base arms (names for --robot)")
+    robots.add_argument("--all", action="store_true",
+                        help="also list the robots left out (floating base, ...) with the reason")
+    robots.set_defaults(func=_cmd_robots)
     _add_simulate(sub)
     _add_tune(sub)
     _add_studies(sub)
@@ -298,6 +313,12 @@ def _add_simulate(sub) -> None:
     sim.add_argument("--amplitude", type=_finite("amplitude"), default=0.3, help="sinusoid amplitude [rad] (default 0.3)")
     sim.add_argument("--frequency", type=_finite("frequency"), default=0.3, help="sinusoid frequency [Hz] (default 0.3)")
     sim.add_argument("--offset", type=_finite("offset"), default=0.05, help="initial offset from the reference [rad]")
+    sim.add_argument("--track", metavar="FRAME",
+                     help="track this frame's position along a horizontal circle instead of a joint sinusoid "
+                          "(needs 3 moving joints, e.g. --robot ur5 --lock wrist_1_joint wrist_2_joint "
+                          "wrist_3_joint --track ee_link); --html/--meshcat then draw the error tube")
+    sim.add_argument("--radius", type=_positive("radius"), default=0.05,
+                     help="radius of the --track circle [m] (default 0.05; it turns at --frequency)")
     sim.add_argument("--controller", choices=("robust", "computed-torque"), default="robust")
     sim.add_argument("--sigma", type=_finite("sigma"), default=-4.0, help="σ < 0, real part of the poles [1/s] (default −4)")
     sim.add_argument("--omega", type=_positive("omega"), default=4.0, help="ω > 0, imaginary part of the poles [rad/s] (default 4)")
@@ -314,11 +335,15 @@ def _add_simulate(sub) -> None:
     sim.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time [s] (default 3)")
     sim.add_argument("--monitor-every", type=_count("monitor-every", 0), default=5,
                      help="assumption monitor period [steps] (0: off, and the verdict is 'unchecked')")
+    sim.add_argument("--plant-engine", choices=("pinocchio", "mujoco"), default="pinocchio",
+                     help="forward dynamics of the true plant: Pinocchio's ABA (default) or MuJoCo on the same URDF "
+                          "(needs mujoco: pip install -e \".[mujoco]\")")
     sim.add_argument("--out", help="output folder (summary.json, summary.png, playback.html)")
     sim.add_argument("--plot", action="store_true", help="write summary.png (needs matplotlib)")
     sim.add_argument("--html", action="store_true", help="write playback.html, a static meshcat animation")
     sim.add_argument("--meshcat", action="store_true", help="play the run in a meshcat viewer (browser)")
-    sim.add_argument("--speed", type=_positive("speed"), default=1.0, help="meshcat playback speed (1 = real time)")
+    sim.add_argument("--speed", type=_positive("speed"), default=1.0,
+                     help="playback speed of --meshcat and --html (1 = real time, 0.25 = four times slower)")
     sim.add_argument("--json", action="store_true", help="print the summary as JSON")
     sim.set_defaults(func=_cmd_simulate)
 
@@ -341,12 +366,14 @@ def _add_tune(sub) -> None:
 def _add_studies(sub) -> None:
     bench = sub.add_parser("bench", help="control-step and simulation benchmarks (ratios to bare Pinocchio calls)")
     bench.add_argument("--quick", action="store_true", help="smoke run: fewer rounds, noisier numbers")
-    bench.add_argument("--out", default="bench/results", help="results folder (default bench/results)")
+    bench.add_argument("--out", help="results folder (default: a new ./pinrobust-bench-<date>-<time>; "
+                                      "the checkout's tables: --out bench/results)")
     bench.set_defaults(func=_cmd_bench)
     compare = sub.add_parser("compare", help="PD, computed torque, sliding mode, high gain and Ha–Gilbert side by side")
     compare.add_argument("--quick", action="store_true", help="reduced grid (UR5, exact and ±30 %%, continuous and 1 kHz)")
     compare.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time per run [s] (default 3)")
-    compare.add_argument("--out", default="bench/results", help="results folder (default bench/results)")
+    compare.add_argument("--out", help="results folder (default: a new ./pinrobust-compare-<date>-<time>; "
+                                        "the checkout's tables: --out bench/results)")
     compare.set_defaults(func=_cmd_compare)
 
 
@@ -367,6 +394,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except PinrobustError as err:
         print(f"pinrobust: error: {err}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader left (`pinrobust robots | head`): stop quietly, as `cat` does
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit's flush
+        return 1
     except OSError as err:  # the environment (a file, a socket), not the input: still one line, no traceback
         print(f"pinrobust: error: {err}", file=sys.stderr)
         return 2

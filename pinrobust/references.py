@@ -153,7 +153,8 @@ class Circle(Reference):
         center: Centre, shape ``(m,)`` with m ≥ 2 [m].
         radius: Radius [m], > 0.
         frequency: Revolutions per second [Hz].
-        u, w: Two vectors spanning the plane (default the first two axes).
+        u: First of two vectors spanning the plane (default the first axis).
+        w: Second of them (default the second axis).
         phase: Angle at t = 0 [rad].
     """
 
@@ -204,7 +205,8 @@ class Quintic(Reference):
     ``t0 + T`` at ``goal``.
 
     Args:
-        start, goal: End points, shape ``(m,)``.
+        start: Start point, shape ``(m,)``.
+        goal: End point, shape ``(m,)``.
         duration: Motion time ``T`` [s], > 0.
         t0: Start time [s].
     """

@@ -84,7 +84,8 @@ def tune_theta(
         control_rate: Control rate [Hz] (or ``1/dt`` for a continuous-mode simulation).
         reference: The reference the loop will follow.
         uncertainty: Declared bounds (they set ψ and γ; refused when derived for another Φ or robot).
-        sigma, omega: Pole parameters as given to the law.
+        sigma: Real part of the poles [1/s], as given to the law.
+        omega: Imaginary part of the poles [rad/s], as given to the law.
         phi: ``"identity"`` or ``"cholesky"``.
         duration: Time span of the reference sampled [s].
         samples: Number of sample times.

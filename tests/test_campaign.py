@@ -58,3 +58,17 @@ def test_unreachable_dask_scheduler_fails_fast(ur5):
     spec = CampaignSpec(uset, uset.bounds(), 0.5)
     with pytest.raises(pr.exceptions.InvalidParameterError, match=r"could not reach the Dask scheduler at 'tcp://127.0.0.1:9' within 1 s"):
         run_campaign(spec, n=1, scheduler="tcp://127.0.0.1:9", scheduler_timeout=1.0)
+
+
+def test_campaign_reports_progress_per_batch_and_its_time(ur5):
+    uset = pr.UncertaintySet(ur5, mass=(0.9, 1.1), inertia=(0.9, 1.1))
+    spec = CampaignSpec(uset, uset.bounds(), 0.5, duration=0.02, dt=1e-3, monitor_every=10)
+    calls = []
+    result = run_campaign(spec, n=5, seed=1, workers=1, batch=2, progress=lambda done, n: calls.append((done, n)))
+    assert calls == [(2, 5), (4, 5), (5, 5)]
+    assert result.elapsed > 0 and result.summary().startswith("5 plants (1 local process, ")
+    quiet = run_campaign(spec, n=5, seed=1, workers=1, batch=2, progress=False)
+    assert quiet.runs == result.runs
+    with pytest.raises(pr.exceptions.InvalidParameterError,
+                       match=r"progress must be True \(a bar on a terminal\), False/None \(none\) or a callable"):
+        run_campaign(spec, n=1, progress="yes")

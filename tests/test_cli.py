@@ -107,6 +107,17 @@ def test_simulate_writes_plot_and_summary(tmp_path, capsys):
     assert "verdict" in capsys.readouterr().out
 
 
+def test_json_output_stays_pure_json_when_files_are_written(tmp_path, capsys):
+    """--json with --plot: stdout parses as one JSON document; the "wrote ..." lines go to stderr."""
+    import json
+
+    pytest.importorskip("matplotlib")
+    assert cli.main(_simulate_args() + ["--out", str(tmp_path), "--plot", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["verdict"] in ("held", "violated", "unresolved")
+    assert f"wrote {tmp_path / 'summary.png'}" in captured.err
+
+
 @pytest.mark.parametrize(
     "argv, message",
     [
@@ -202,3 +213,118 @@ def test_json_is_strict_for_computed_torque_and_monitor_off(tmp_path, capsys):
         umask = os.umask(0)
         os.umask(umask)
         assert mode == 0o666 & ~umask, oct(mode)  # the mode a plain write gives, not mkstemp's 0600
+
+
+def test_robots_lists_only_those_that_load_and_says_how_many_are_left_out(capsys):
+    from pinrobust.robot import robot_catalog
+
+    entries = robot_catalog()
+    loads = [e for e in entries if e.loads]
+    floating = sum(e.kind == "floating base" for e in entries)
+    assert cli.main(["robots"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert [line.split()[0] for line in lines[:-1]] == [e.name for e in loads]
+    assert "hector" not in " ".join(lines[:-1]) and "cassie" not in " ".join(lines[:-1])
+    assert lines[-1].startswith(f"{len(loads)} robots load as fixed-base arms; {len(entries) - len(loads)} left out: "
+                                f"{floating} floating base, 1 fails to build, 1 massless joints")
+    assert lines[-1].endswith("(`pinrobust robots --all` lists them with the reason)")
+    assert cli.main(["robots", "--all"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == len(entries) + 1
+    hector = next(line for line in lines if line.startswith("hector "))
+    assert "left out, floating base: example-robot-data gives it a free-flyer root joint" in hector
+    assert any(line.startswith("cassie ") and "left out, fails to build" in line for line in lines)
+
+
+def _snapshot(folder: Path) -> dict:
+    return {p.name: p.stat().st_mtime_ns for p in folder.iterdir()} if folder.is_dir() else {}
+
+
+def test_compare_writes_to_a_fresh_folder_by_default_not_bench_results(tmp_path, monkeypatch, capsys):
+    from pinrobust.studies import comparison
+
+    rows = [comparison.ComparisonRow("ur5", "exact", "1 kHz", c, 1e-3, 2e-3, 50.0, 40.0, 1e-3, None, None)
+            for c in comparison.CONTROLLERS]
+    seen = {}
+
+    def fake(**kwargs):  # the grid is the study's own test; here: where its files go
+        seen.update(kwargs)
+        for i in range(len(rows)):
+            kwargs["progress"](i + 1, len(rows))
+        return rows
+
+    monkeypatch.setattr(comparison, "controller_comparison", fake)
+    monkeypatch.chdir(tmp_path)
+    before = _snapshot(ROOT / "bench" / "results")
+    assert cli.main(["compare", "--quick"]) == 0
+    (out,) = tmp_path.glob("pinrobust-compare-*")
+    assert sorted(p.name for p in out.iterdir()) == ["comparison.json", "comparison.md", "comparison.png"]
+    printed = capsys.readouterr()
+    assert printed.out.splitlines()[-1] == f"results in {out.relative_to(tmp_path)}"
+    assert f"{len(rows)} runs in " in printed.out
+    assert printed.err == "", "no bar when stderr is not a terminal"
+    assert _snapshot(ROOT / "bench" / "results") == before
+    assert seen["robots"] == ("ur5",)
+
+
+def test_bench_writes_to_a_fresh_folder_by_default_and_to_out_when_asked(tmp_path, monkeypatch, capsys):
+    calls = []
+
+    def fake(out_dir, quick=False, log=print):
+        calls.append(Path(out_dir))
+        (Path(out_dir) / "results.md").write_text("table\n")
+
+    monkeypatch.setattr(cli, "run_benchmarks", fake)
+    monkeypatch.chdir(tmp_path)
+    before = _snapshot(ROOT / "bench" / "results")
+    assert cli.main(["bench", "--quick"]) == 0
+    assert cli.main(["bench", "--quick"]) == 0  # twice in the same second: two folders
+    first, second = calls
+    assert first != second and first.parent == second.parent == Path(".")
+    assert first.name.startswith("pinrobust-bench-") and (tmp_path / first / "results.md").is_file()
+    assert capsys.readouterr().out.splitlines()[-1] == f"results in {second} (results.md, results.json)"
+    assert cli.main(["bench", "--out", str(tmp_path / "mine")]) == 0
+    assert calls[-1] == tmp_path / "mine"
+    assert _snapshot(ROOT / "bench" / "results") == before
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_is_a_bar_on_a_terminal_and_nothing_otherwise(capsys):
+    from pinrobust.studies.output import Progress
+
+    piped = io.StringIO()
+    bar = Progress("compare", unit="run", delay=0.0, stream=piped)
+    for i in range(1, 4):
+        bar(i, 3)
+        bar.write(f"line {i}")
+    assert piped.getvalue() == "" and not bar.shown
+    assert capsys.readouterr().out == "line 1\nline 2\nline 3\n"  # the lines themselves, plainly
+
+    term = _Terminal()
+    bar = Progress("compare", unit="run", delay=0.0, leave=True, stream=term)
+    bar(1, 3)
+    assert bar.shown
+    bar(3, 3)
+    assert not bar.shown  # closed at the end, its last state left on the terminal
+    text = term.getvalue()
+    assert "compare" in text and "3/3" in text and "run" in text
+
+
+@pytest.mark.slow
+def test_first_import_says_it_compiles_and_a_cached_one_says_nothing(tmp_path):
+    """Numba's cache in an empty folder (NUMBA_CACHE_DIR): the first import compiles (~20 s) and says so on
+    stderr, in one line; the second finds the cache and prints nothing."""
+    from pinrobust._compile_notice import MESSAGE
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba-cache")}
+    env.pop("NUMBA_DISABLE_JIT", None)
+    runs = [subprocess.run([sys.executable, "-c", "import pinrobust"], cwd=tmp_path, env=env, capture_output=True,
+                           text=True, timeout=600) for _ in range(2)]
+    assert [r.returncode for r in runs] == [0, 0], runs[0].stderr + runs[1].stderr
+    assert runs[0].stderr == MESSAGE + "\n"
+    assert runs[1].stderr == ""
+    assert any((tmp_path / "numba-cache").rglob("_kernel.step_plain-*.nbi"))

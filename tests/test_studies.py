@@ -4,9 +4,14 @@ the studies package's layout."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
+
+import pytest
 
 import pinrobust as pr
 from pinrobust.studies import SampledRow, sampled_data_markdown, sampled_data_study
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_tuned_theta_stays_within_the_bound_at_every_rate(ur5):
@@ -62,3 +67,42 @@ def test_joint_targeted_study_rows_and_table():
     assert all(0 < r.ratio < 1 and not r.stopped for r in rows)  # the rough scale is not crossed here
     table = adversarial_markdown(rows)
     assert "**not a proven bound**" in table and table.count("| ur5 |") == 6
+
+
+def test_comparison_reports_progress_after_every_cell():
+    from pinrobust.studies import CONTROLLERS, controller_comparison
+
+    calls = []
+    rows = controller_comparison(robots=("ur5",), levels=("exact",), rates=(1000.0,), duration=0.2,
+                                 transient=0.1, progress=lambda done, total: calls.append((done, total)))
+    assert len(rows) == len(CONTROLLERS)
+    assert calls == [(i, len(CONTROLLERS)) for i in range(1, len(CONTROLLERS) + 1)]
+
+
+@pytest.mark.parametrize("script, study, function", [
+    ("compare_controllers.py", "compare", "run_comparison"),
+    ("step_and_simulation.py", "bench", "run_benchmarks"),
+    ("sampled_data.py", "sampled-data", "run_sampled_data"),
+    ("sampled_adversarial.py", "sampled-adversarial", "run_joint_targeted"),
+])
+def test_bench_scripts_write_to_a_fresh_folder_unless_told(script, study, function, tmp_path, monkeypatch, capsys):
+    """Each bench/*.py script, run as a script with its study replaced by a recorder: the folder it is given."""
+    import runpy
+    import sys
+
+    import pinrobust.studies as studies
+    import pinrobust.studies.adversarial as adversarial
+
+    seen = []
+    module = adversarial if function == "run_joint_targeted" else studies
+    monkeypatch.setattr(module, function, lambda out, *a, **k: seen.append(Path(out)) or "table")
+    monkeypatch.chdir(tmp_path)
+    before = sorted((ROOT / "bench" / "results").iterdir())
+    for argv in ([], ["--out", str(tmp_path / "asked")]):
+        monkeypatch.setattr(sys, "argv", [script, *argv])
+        runpy.run_path(str(ROOT / "bench" / script), run_name="__main__")
+    default, asked = seen
+    assert default.parent == Path(".") and default.name.startswith(f"pinrobust-{study}-") and default.is_dir()
+    assert asked == tmp_path / "asked"
+    assert f"results in {default}" in capsys.readouterr().out
+    assert sorted((ROOT / "bench" / "results").iterdir()) == before

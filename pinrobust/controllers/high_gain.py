@@ -25,7 +25,8 @@ class HighGain(TrackingController):
 
     Args:
         robot: Nominal model.
-        sigma, omega: Pole parameters [1/s], [rad/s].
+        sigma: Real part of the poles [1/s].
+        omega: Imaginary part of the poles [rad/s].
         gain: ``κ_i > 0`` [1/s]: the rate at which ``s`` is pulled to 0.
         error: Error function (default joint space).
         cond_limit: Largest accepted ``κ₂(D1E0)``.

@@ -32,8 +32,10 @@ class PDGravity(TrackingController):
 
     Args:
         robot: Nominal model (Ĝ from it).
-        sigma, omega: Poles used to set the default gains.
-        kp, kd: Explicit gains (override the pole rule), > 0.
+        sigma: Real part of the poles used to set the default gains [1/s].
+        omega: Imaginary part of those poles [rad/s].
+        kp: Explicit proportional gains (override the pole rule), > 0.
+        kd: Explicit derivative gains (override the pole rule), > 0.
         q_ref: Configuration where the inertias are taken (default ``robot.q0``).
     """
 

@@ -53,7 +53,9 @@ class SampledRobustTracking(RobustLaw):
             ``"actuator"``): the ball ``|Φ⁻¹M̂⁻¹K2| ≤ γ⁻¹ψ`` is measured in Φ's coordinates.
         theta: ``None``: the thin-layer limit (the only mode so far).
         error: Tracking-error function (default joint space).
-        phi_norm, cond_limit, q_weights: As :class:`~pinrobust.RobustTracking`.
+        phi_norm: As :class:`~pinrobust.RobustTracking`.
+        cond_limit: As :class:`~pinrobust.RobustTracking`.
+        q_weights: As :class:`~pinrobust.RobustTracking`.
 
     Raises:
         InvalidParameterError: a period that is not a positive number, or any argument the

@@ -31,7 +31,8 @@ class SlidingMode(TrackingController):
 
     Args:
         robot: Nominal model.
-        sigma, omega: Pole parameters [1/s], [rad/s] (σ < 0, ω > 0).
+        sigma: Real part of the poles [1/s] (σ < 0).
+        omega: Imaginary part of the poles [rad/s] (ω > 0).
         gain: ``k_i > 0``, the switching amplitude [units of ë, e.g. rad/s²].
         boundary: ``φ_i > 0``, the boundary-layer width [units of ė, e.g. rad/s].
         error: Error function (default joint space).

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 from typing import Optional
@@ -11,14 +12,41 @@ import pinocchio as pin
 
 from ..exceptions import FloatingBaseError, InertiaError, UnsupportedJointError, URDFError
 
-__all__ = ["check_inertias", "check_fixed_base", "check_urdf_inertials", "INERTIA_RTOL"]
+__all__ = ["check_model", "check_inertias", "check_fixed_base", "check_urdf_inertials", "INERTIA_RTOL"]
+
+logger = logging.getLogger(__name__)
 
 #: Joints the law handles: 1-DoF joints (revolute, prismatic, helical) and
 #: continuous (unbounded revolute, nq = 2, nv = 1) joints.
 _ONE_DOF_NV = 1
 
 
+def check_model(model: pin.Model, name: str, q: Optional[np.ndarray] = None) -> None:
+    """Every load-time check of a model, whatever it was built from (URDF, example-robot-data, a
+    ``RobotWrapper`` or a ``pinocchio.Model``): a fixed base with 1-DoF joints
+    (:func:`check_fixed_base`), at least one moving joint, physical inertias and ``M̂(q)`` positive
+    definite (:func:`check_inertias`, at ``q``, default the neutral configuration).
+
+    Joint ``damping``/``friction`` declared in the model are ignored by Pinocchio's dynamics: that is
+    logged (info), not refused.
+
+    Raises:
+        FloatingBaseError, UnsupportedJointError, InertiaError: with the offending joints or bodies named.
+    """
+    check_fixed_base(model, name)
+    if model.nv == 0:
+        raise UnsupportedJointError(f"robot {name!r} has no moving joint left; expected at least one 1-DoF joint")
+    check_inertias(model, name, q)
+    if np.any(np.asarray(model.damping) != 0) or np.any(np.asarray(model.friction) != 0):
+        logger.info(
+            "%s: the model declares joint damping %s and friction %s; Pinocchio's dynamics ignore them "
+            "(simulate them with disturbance=pinrobust.urdf_friction(robot))",
+            name, np.asarray(model.damping).tolist(), np.asarray(model.friction).tolist(),
+        )
+
+
 def check_fixed_base(model: pin.Model, name: str) -> None:
+    """Refuse a floating base (a free-flyer root, or a planar root joint) and joints of more than one DoF."""
     for jid in range(1, model.njoints):
         joint = model.joints[jid]
         kind = joint.shortname()

@@ -1,32 +1,51 @@
-"""Robot loading: example-robot-data robots by name, shipped or user URDF files."""
+"""Robot loading: example-robot-data robots by name, shipped or user URDF files, Pinocchio models."""
 
 from __future__ import annotations
 
 import contextlib
 import io
 import logging
+import os
+from importlib import resources
 from pathlib import Path
-from typing import Sequence
+from typing import Optional, Sequence
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import JointNotFoundError, UnknownRobotError, UnsupportedJointError, URDFError
+from ..exceptions import InvalidParameterError, UnknownRobotError, URDFError
 
-from .checks import check_fixed_base, check_inertias, check_urdf_inertials
+from .catalog import RobotEntry, classify_robots
+from .checks import check_urdf_inertials
 from .model import Robot
 
-__all__ = ["load_robot", "available_robots", "shipped_urdf_dir"]
+__all__ = ["load_robot", "available_robots", "robot_catalog", "shipped_urdf_dir", "RobotEntry"]
 
 logger = logging.getLogger(__name__)
 
+#: The package whose data are the shipped URDFs: the repository's top-level ``urdf/`` folder,
+#: mapped to ``pinrobust.urdf`` by ``[tool.setuptools.package-dir]`` in pyproject.toml.
+URDF_PACKAGE = "pinrobust.urdf"
+
+
+def _resource_dir() -> Optional[Path]:
+    """The folder of :data:`URDF_PACKAGE` found through ``importlib.resources``, or ``None``."""
+    try:
+        folder = resources.files(URDF_PACKAGE)
+    except ModuleNotFoundError:
+        return None
+    path = Path(str(folder))
+    return path if path.is_dir() else None
+
 
 def shipped_urdf_dir() -> Path:
-    """Folder holding the URDF files that pinrobust ships (``urdf/``)."""
-    inside = Path(__file__).resolve().parent.parent / "urdf"
-    if inside.is_dir():
-        return inside
-    return Path(__file__).resolve().parent.parent.parent / "urdf"
+    """Folder holding the URDF files that pinrobust ships.
+
+    The package data ``pinrobust.urdf`` (found through ``importlib.resources``: in a wheel,
+    ``site-packages/pinrobust/urdf``); in a source checkout whose editable install predates that
+    package, the checkout's top-level ``urdf/`` folder.
+    """
+    return _resource_dir() or Path(__file__).resolve().parents[2] / "urdf"
 
 
 def _shipped_robots() -> dict[str, Path]:
@@ -44,51 +63,26 @@ def _erd_robots() -> list[str]:
     return list(erd.ROBOTS.keys())
 
 
-def available_robots() -> dict[str, str]:
-    """Names accepted by :func:`load_robot`, mapped to where they come from.
+def available_robots(include_refused: bool = False) -> dict[str, str]:
+    """Names :func:`load_robot` loads as fixed-base robots, mapped to where they come from.
 
-    The names are the URDF files shipped in ``urdf/`` and example-robot-data's
-    robots. Floating-base robots are listed by example-robot-data but refused by
-    :func:`load_robot`.
+    The names are the URDF files shipped in ``urdf/`` (``"pinrobust urdf/"``) and
+    example-robot-data's robots (``"example-robot-data"``) that load as fixed-base arms; no robot
+    is loaded to find out (:func:`robot_catalog` says how, and why the others are left out).
+
+    Args:
+        include_refused: Also list the robots :func:`load_robot` refuses (floating base, ...).
     """
-    names = {name: "pinrobust urdf/" for name in _shipped_robots()}
-    for name in _erd_robots():
-        names.setdefault(name, "example-robot-data")
-    return names
+    return {e.name: e.source for e in robot_catalog() if include_refused or e.loads}
 
 
-def _lock(robot: Robot, locked_joints: Sequence[str]) -> Robot:
-    model = robot.model
-    ids = []
-    for jname in locked_joints:
-        if not model.existJointName(jname):
-            raise JointNotFoundError(jname, [model.names[i] for i in range(1, model.njoints)])
-        ids.append(model.getJointId(jname))
-    geoms = [g for g in (robot.visual_model, robot.collision_model) if g is not None]
-    if geoms:
-        reduced, reduced_geoms = pin.buildReducedModel(model, geoms, ids, np.asarray(robot.q0))
-        reduced_geoms = list(reduced_geoms)
-    else:
-        reduced = pin.buildReducedModel(model, ids, np.asarray(robot.q0))
-        reduced_geoms = []
-    visual = reduced_geoms.pop(0) if robot.visual_model is not None else None
-    collision = reduced_geoms.pop(0) if robot.collision_model is not None else None
-    # Keep the reference posture of the remaining joints.
-    parts = []
-    for j in range(1, reduced.njoints):
-        original = model.joints[model.getJointId(reduced.names[j])]
-        parts.append(np.asarray(robot.q0)[original.idx_q : original.idx_q + original.nq])
-    q0 = np.concatenate(parts) if parts else np.zeros(0)
-    return Robot(
-        name=robot.name,
-        model=reduced,
-        visual_model=visual,
-        collision_model=collision,
-        urdf_path=robot.urdf_path,
-        q0=q0,
-        locked_joints=tuple(locked_joints),
-        package_dirs=robot.package_dirs,
-    )
+def robot_catalog() -> list[RobotEntry]:
+    """Every robot name pinrobust knows, sorted, with whether :func:`load_robot` loads it and why not.
+
+    Costs no loading (a few milliseconds): see :mod:`pinrobust.robot.catalog` for how robots are
+    classified, and how the tests keep that right.
+    """
+    return classify_robots(tuple(_shipped_robots()))
 
 
 def _load_urdf(path: Path, package_dirs: Sequence[str]) -> Robot:
@@ -143,17 +137,36 @@ def _load_erd(name: str) -> Robot:
     )
 
 
+def _from_wrapper(wrapper: pin.RobotWrapper) -> Robot:
+    """The unchecked robot of a Pinocchio ``RobotWrapper`` (its model, geometry, ``q0`` and URDF if known)."""
+    model = wrapper.model
+    q0 = getattr(wrapper, "q0", None)
+    q0 = np.asarray(q0, dtype=float) if q0 is not None and np.shape(q0) == (model.nq,) else pin.neutral(model)
+    urdf = getattr(wrapper, "urdf", None)  # example-robot-data sets it
+    urdf_path = Path(urdf) if isinstance(urdf, (str, Path)) and Path(urdf).is_file() else None
+    return Robot(
+        name=model.name or "robot",
+        model=model,
+        visual_model=getattr(wrapper, "visual_model", None),
+        collision_model=getattr(wrapper, "collision_model", None),
+        urdf_path=urdf_path,
+        q0=q0,
+    )
+
+
 def load_robot(
-    name_or_path: str | Path,
+    name_or_path: str | os.PathLike | pin.RobotWrapper | pin.Model,
     locked_joints: Sequence[str] = (),
     package_dirs: Sequence[str] = (),
 ) -> Robot:
-    """Load a fixed-base robot by example-robot-data name, shipped name or URDF path.
+    """Load a fixed-base robot by example-robot-data name, shipped name, URDF path or Pinocchio object.
 
     Args:
-        name_or_path: ``"ur5"``, ``"panda"``, ... (example-robot-data), the stem of a
-            URDF shipped in pinrobust's ``urdf/`` folder (e.g. ``"planar_2link"``), or
-            a path to a ``.urdf`` file.
+        name_or_path: ``"ur5"``, ``"panda"``, ... (example-robot-data; ``pinrobust robots`` lists
+            those that load), the stem of a URDF shipped with pinrobust (e.g. ``"planar_2link"``),
+            a path to a ``.urdf`` file, a ``pinocchio.RobotWrapper`` (e.g. from
+            ``example_robot_data.load(name)``) or a ``pinocchio.Model``
+            (:meth:`Robot.from_pinocchio` takes the geometry and a name too).
         locked_joints: Joint names to lock at the robot's reference posture ``q0``
             (e.g. the Panda's ``panda_finger_joint1``/``2`` to get a 7-joint arm).
         package_dirs: Folders where ``package://`` mesh paths of a user URDF are
@@ -164,33 +177,36 @@ def load_robot(
 
     Raises:
         UnknownRobotError: not a path, a shipped URDF or an example-robot-data name.
+        InvalidParameterError: neither a name, a path nor a Pinocchio ``RobotWrapper`` / ``Model``.
         URDFError: the file is missing or malformed.
         FloatingBaseError: the model has a floating base.
         UnsupportedJointError: a joint with more than one degree of freedom.
+        InertiaError: non-physical inertias, or joints that move no mass.
         JointNotFoundError: a ``locked_joints`` entry is not in the model.
     """
-    text = str(name_or_path)
-    shipped = _shipped_robots()
-    if isinstance(name_or_path, Path) or text.endswith(".urdf") or "/" in text:
-        robot = _load_urdf(Path(text).expanduser(), package_dirs)
-    elif text in shipped:
-        robot = _load_urdf(shipped[text], package_dirs)
-    elif text in _erd_robots():
-        robot = _load_erd(text)
+    if isinstance(name_or_path, pin.RobotWrapper):
+        robot = _from_wrapper(name_or_path)
+    elif isinstance(name_or_path, pin.Model):
+        robot = Robot(name=name_or_path.name or "robot", model=name_or_path)
+    elif isinstance(name_or_path, (str, os.PathLike)):
+        robot = _by_name_or_path(name_or_path, package_dirs)
     else:
-        raise UnknownRobotError(text, available_robots())
-    if locked_joints:
-        robot = _lock(robot, list(locked_joints))
-    check_fixed_base(robot.model, robot.name)
-    if robot.model.nv == 0:
-        raise UnsupportedJointError(f"robot {robot.name!r} has no moving joint left")
-    check_inertias(robot.model, robot.name, robot.q0)
-    model = robot.model
-    if np.any(np.asarray(model.damping) != 0) or np.any(np.asarray(model.friction) != 0):
-        logger.info(
-            "%s: the URDF declares joint damping %s and friction %s; Pinocchio's dynamics ignore them "
-            "(simulate them with disturbance=pinrobust.urdf_friction(robot))",
-            robot.name, np.asarray(model.damping).tolist(), np.asarray(model.friction).tolist(),
-        )
+        raise InvalidParameterError(
+            f"load_robot needs a robot name, a URDF path, a pinocchio.RobotWrapper or a pinocchio.Model; "
+            f"got a {type(name_or_path).__module__}.{type(name_or_path).__qualname__} "
+            f"(`pinrobust robots` lists the names)")
+    robot = robot._checked(locked_joints)
     logger.debug("loaded %r", robot)
     return robot
+
+
+def _by_name_or_path(name_or_path: str | os.PathLike, package_dirs: Sequence[str]) -> Robot:
+    text = os.fspath(name_or_path)
+    shipped = _shipped_robots()
+    if not isinstance(name_or_path, str) or text.endswith(".urdf") or "/" in text:
+        return _load_urdf(Path(text).expanduser(), package_dirs)
+    if text in shipped:
+        return _load_urdf(shipped[text], package_dirs)
+    if text in _erd_robots():
+        return _load_erd(text)
+    raise UnknownRobotError(text, available_robots(include_refused=True))

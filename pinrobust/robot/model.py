@@ -10,13 +10,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import InvalidParameterError
+from ..exceptions import InvalidParameterError, JointNotFoundError
 from .._validation import check_vector
+from .checks import check_model
 
 __all__ = ["Robot"]
 
@@ -53,6 +54,106 @@ class Robot:
             self.q0 = pin.neutral(self.model)
         self.q0 = np.array(self.q0, dtype=float)
         self.q0.setflags(write=False)
+
+    @classmethod
+    def from_pinocchio(
+        cls,
+        model: pin.Model,
+        visual_model: Optional[pin.GeometryModel] = None,
+        collision_model: Optional[pin.GeometryModel] = None,
+        *,
+        name: Optional[str] = None,
+        q0: Optional[np.ndarray] = None,
+        locked_joints: Sequence[str] = (),
+        urdf_path: Optional[Path | str] = None,
+        package_dirs: Sequence[str] = (),
+    ) -> "Robot":
+        """A robot from a Pinocchio model built elsewhere, with the checks :func:`~pinrobust.load_robot` makes.
+
+        The model is used as is (not copied): a fixed base, 1-DoF joints, physical inertias and a
+        positive-definite ``M̂(q0)`` are checked exactly as for a URDF.
+
+        Args:
+            model: The rigid-body model (kinematics and inertial parameters, SI units).
+            visual_model: Its visual geometry, for display only (or ``None``).
+            collision_model: Its collision geometry, for display only (or ``None``).
+            name: Robot name (default: ``model.name``, or ``"robot"`` when that is empty).
+            q0: Reference configuration of size ``nq`` [rad] or [m] (default: ``pin.neutral(model)``).
+            locked_joints: Joint names to lock at ``q0`` (as in :func:`~pinrobust.load_robot`).
+            urdf_path: The URDF the model came from, if any (used by exports and the MuJoCo peer).
+            package_dirs: Folders searched for ``package://`` mesh paths.
+
+        Raises:
+            InvalidParameterError: ``model`` is not a ``pinocchio.Model`` or a geometry is not a
+                ``pinocchio.GeometryModel``.
+            ShapeError, NonFiniteError: ``q0`` of the wrong size or not finite.
+            FloatingBaseError, UnsupportedJointError, InertiaError, JointNotFoundError: as
+                :func:`~pinrobust.load_robot`.
+        """
+        if not isinstance(model, pin.Model):
+            raise InvalidParameterError(
+                f"model must be a pinocchio.Model, got {type(model).__name__}; for a RobotWrapper "
+                f"use load_robot(wrapper) or Robot.from_pinocchio(wrapper.model, wrapper.visual_model, "
+                f"wrapper.collision_model)")
+        for label, geometry in (("visual_model", visual_model), ("collision_model", collision_model)):
+            if geometry is not None and not isinstance(geometry, pin.GeometryModel):
+                raise InvalidParameterError(
+                    f"{label} must be a pinocchio.GeometryModel or None, got {type(geometry).__name__}")
+        name = str(name or model.name or "robot")
+        q0 = pin.neutral(model) if q0 is None else check_vector("q0", q0, model.nq)
+        robot = cls(
+            name=name,
+            model=model,
+            visual_model=visual_model,
+            collision_model=collision_model,
+            urdf_path=Path(urdf_path) if urdf_path is not None else None,
+            q0=q0,
+            package_dirs=tuple(str(d) for d in package_dirs),
+        )
+        robot.check_configuration("q0", robot.q0)
+        return robot._checked(locked_joints)
+
+    def _checked(self, locked_joints: Sequence[str] = ()) -> "Robot":
+        """This robot with ``locked_joints`` locked at ``q0``, after every load-time check
+        (:func:`~pinrobust.robot.checks.check_model`): the one path of URDFs, example-robot-data
+        robots and Pinocchio models alike."""
+        robot = self._with_locked_joints(list(locked_joints)) if locked_joints else self
+        check_model(robot.model, robot.name, robot.q0)
+        return robot
+
+    def _with_locked_joints(self, locked_joints: Sequence[str]) -> "Robot":
+        """A reduced robot with ``locked_joints`` fixed at ``q0`` (their bodies' inertia carried by
+        their parents), keeping the reference posture of the remaining joints."""
+        model = self.model
+        ids = []
+        for jname in locked_joints:
+            if not model.existJointName(jname):
+                raise JointNotFoundError(jname, [model.names[i] for i in range(1, model.njoints)])
+            ids.append(model.getJointId(jname))
+        geoms = [g for g in (self.visual_model, self.collision_model) if g is not None]
+        if geoms:
+            reduced, reduced_geoms = pin.buildReducedModel(model, geoms, ids, np.asarray(self.q0))
+            reduced_geoms = list(reduced_geoms)
+        else:
+            reduced = pin.buildReducedModel(model, ids, np.asarray(self.q0))
+            reduced_geoms = []
+        visual = reduced_geoms.pop(0) if self.visual_model is not None else None
+        collision = reduced_geoms.pop(0) if self.collision_model is not None else None
+        parts = []
+        for j in range(1, reduced.njoints):
+            original = model.joints[model.getJointId(reduced.names[j])]
+            parts.append(np.asarray(self.q0)[original.idx_q : original.idx_q + original.nq])
+        q0 = np.concatenate(parts) if parts else np.zeros(0)
+        return Robot(
+            name=self.name,
+            model=reduced,
+            visual_model=visual,
+            collision_model=collision,
+            urdf_path=self.urdf_path,
+            q0=q0,
+            locked_joints=tuple(locked_joints),
+            package_dirs=self.package_dirs,
+        )
 
     @property
     def nq(self) -> int:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -75,7 +76,7 @@ def adversarial_markdown(rows: list[AdversarialRow], rate: float = 1000.0) -> st
     return "\n".join(out) + "\n"
 
 
-def run_joint_targeted(out_dir: str = "bench/results") -> str:
+def run_joint_targeted(out_dir: Path | str) -> str:
     """The study on the UR5 demo (−4 ± 4j and −20 ± 20j, 1 kHz): writes sampled_adversarial.md / .json
     into ``out_dir`` (checked writable first); returns the markdown table."""
     out = prepare_out(out_dir)

@@ -61,7 +61,7 @@ def benchmarks_markdown(results: dict) -> str:
 
 
 def run_benchmarks(
-    out_dir: Path | str = "bench/results",
+    out_dir: Path | str,
     robots: Optional[dict] = None,
     quick: bool = False,
     memory_steps: int = 1_000_000,
@@ -70,7 +70,8 @@ def run_benchmarks(
     """Run every benchmark, write ``results.json`` and ``results.md`` into ``out_dir``.
 
     Args:
-        out_dir: Results folder (created).
+        out_dir: Results folder (created; required, so that nothing writes into a checkout's
+            ``bench/results`` unless asked).
         robots: ``{name: load_robot kwargs}`` (default :data:`~pinrobust.studies.benchmarks.ROBOTS`).
         quick: Fewer rounds and calls (a smoke run, numbers noisier).
         memory_steps: Steps of the tracemalloc run.

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import gc
 import platform
-import re
 import time
 import tracemalloc
 from dataclasses import dataclass
@@ -102,31 +101,19 @@ def _naive_computed_torque(robot: Robot, sigma: float, omega: float) -> Callable
 
 
 def _mujoco_computed_torque(robot: Robot, sigma: float, omega: float):
-    """Computed torque on the same URDF in MuJoCo (``mj_inverse``), or ``None`` if unavailable."""
+    """Computed torque on the same URDF in MuJoCo (``mj_inverse``), or ``None`` if unavailable.
+
+    The model is MuJoCo's import of the URDF, its own inertias included
+    (:func:`pinrobust.simulation.mujoco_plant.load_mujoco_model`).
+    """
+    from ..exceptions import PinrobustError
+    from ..simulation.mujoco_plant import import_mujoco, load_mujoco_model
+
     try:
-        import mujoco
-    except ImportError:
-        return None, "mujoco not installed (pip install pinrobust[bench])"
-    if robot.urdf_path is None:
-        return None, "no URDF"
-    txt = Path(robot.urdf_path).read_text()
-    txt = re.sub(r"<visual\b.*?</visual>", "", txt, flags=re.S)
-    txt = re.sub(r"<collision\b.*?</collision>", "", txt, flags=re.S)
-    for jname in robot.locked_joints:
-        txt = re.sub(rf'(<joint[^>]*name="{re.escape(jname)}"[^>]*type=")[a-z]+(")', r"\1fixed\2", txt)
-        txt = re.sub(rf'(<joint[^>]*type=")[a-z]+("[^>]*name="{re.escape(jname)}")', r"\1fixed\2", txt)
-    txt = re.sub(
-        r"(<robot[^>]*>)",
-        r'\1<mujoco><compiler fusestatic="true" discardvisual="true" balanceinertia="false"/></mujoco>',
-        txt,
-        count=1,
-    )
-    try:
-        m = mujoco.MjModel.from_xml_string(txt)
-    except Exception as err:  # MuJoCo raises ValueError with its parser's message
-        return None, f"MuJoCo could not load the URDF: {err}"
-    if m.nv != robot.nv:
-        return None, f"MuJoCo model has {m.nv} dof, Pinocchio {robot.nv}"
+        mujoco = import_mujoco("the MuJoCo peer of the benchmark", "bench")
+        m = load_mujoco_model(robot)
+    except PinrobustError as err:
+        return None, str(err)
     d = mujoco.MjData(m)
     a, b = -(sigma**2 + omega**2), 2 * sigma
     # same robot? compare the mass matrices at one state

@@ -3,13 +3,14 @@
 Each plant ``i`` gets its own seed, drawn from ``numpy.random.SeedSequence(seed)``,
 so a campaign's results do not depend on how many workers ran it or in what
 order. Runs go to local processes by default (all cores) or to a Dask
-distributed cluster given its scheduler address (``pip install pinrobust[campaign]``).
+distributed cluster given its scheduler address (``pip install -e ".[campaign]"``).
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, replace
@@ -23,6 +24,7 @@ from .._validation import count, positive_number, seed_value
 from ..references import Sinusoid
 from ..simulation import simulate
 from ..uncertainty import Uncertainty, UncertaintySet
+from .output import Progress, ProgressArg, format_duration, progress_callback
 
 __all__ = ["CampaignSpec", "CampaignResult", "run_campaign", "run_one", "plant_seeds"]
 
@@ -97,6 +99,7 @@ class CampaignResult:
     runs: list[dict]
     keep_worst: int = 5
     workers: str = ""
+    elapsed: float = 0.0  #: wall-clock time of the campaign [s]
 
     @property
     def n(self) -> int:
@@ -123,8 +126,9 @@ class CampaignResult:
 
     def summary(self) -> str:
         worst = self.worst[0] if self.runs else None
+        took = f", {format_duration(self.elapsed)}" if self.elapsed else ""
         return (
-            f"{self.n} plants ({self.workers}): declared bounds held for {self.assumptions_held}, "
+            f"{self.n} plants ({self.workers}{took}): declared bounds held for {self.assumptions_held}, "
             f"(2.24) held for {self.bound_held}, loop resolved for {self.resolved}; worst max|e|/bound "
             f"{worst['max_ratio']:.3g} (seed {worst['seed']})" if worst else "no runs"
         )
@@ -139,6 +143,7 @@ def run_campaign(
     keep_worst: int = 5,
     batch: int = 10,
     scheduler_timeout: float = 10.0,
+    progress: ProgressArg = True,
 ) -> CampaignResult:
     """Sample ``n`` plants, simulate each, tally.
 
@@ -152,6 +157,9 @@ def run_campaign(
         keep_worst: How many worst runs :attr:`CampaignResult.worst` keeps.
         batch: Plants per task (amortises the per-task overhead).
         scheduler_timeout: How long to wait for the Dask scheduler to answer [s].
+        progress: ``True`` (default): a bar (plants done / n, ETA) on stderr when it is a terminal
+            and the campaign lasts over a second, nothing otherwise; ``False``: none; or a callable
+            ``progress(done, n)`` called as batches finish.
 
     Returns:
         The runs in plant order (the same whatever the workers).
@@ -164,14 +172,39 @@ def run_campaign(
         workers = count("workers", workers, "local processes; None = all cores", minimum=1)
     if not isinstance(spec, CampaignSpec):
         raise InvalidParameterError(f"spec must be a CampaignSpec, got {type(spec).__name__}")
+    bar = progress_callback(progress, "campaign", "plant")
     seeds = plant_seeds(seed, n)
     chunks = [seeds[i : i + batch] for i in range(0, n, batch)]
     spec = _light(spec)
+    t0 = time.perf_counter()
+    try:
+        parts, how = _run_chunks(spec, chunks, n, workers, scheduler, scheduler_timeout, bar)
+    finally:
+        if isinstance(bar, Progress):
+            bar.close()
+    runs = [r for part in parts for r in part]
+    result = CampaignResult(runs=runs, keep_worst=keep_worst, workers=how, elapsed=time.perf_counter() - t0)
+    logger.info("campaign: %s", result.summary())
+    return result
+
+
+def _run_chunks(spec: CampaignSpec, chunks: list[list[int]], n: int, workers: Optional[int],
+                scheduler: Optional[str], scheduler_timeout: float, progress) -> tuple[list[list[dict]], str]:
+    """Every chunk's runs, in chunk order, reporting ``progress(plants done, n)`` as chunks finish."""
+    done = 0
+
+    def tick(part: list[dict]) -> list[dict]:
+        nonlocal done
+        done += len(part)
+        if progress is not None:
+            progress(done, n)
+        return part
+
     if scheduler is not None:
         try:
-            from dask.distributed import Client
+            from dask.distributed import Client, as_completed
         except ImportError as err:
-            raise InvalidParameterError("a Dask scheduler needs dask.distributed: pip install pinrobust[campaign]") from err
+            raise InvalidParameterError('a Dask scheduler needs dask.distributed; in this checkout: pip install -e ".[campaign]"') from err
         timeout = positive_number("scheduler_timeout", scheduler_timeout, "[s]")
         try:
             client = Client(scheduler, timeout=timeout)
@@ -183,15 +216,14 @@ def run_campaign(
         with client:
             shared = client.scatter(spec, broadcast=True)  # sent once to each worker
             futures = client.map(_run_seeds, [shared] * len(chunks), chunks, pure=False)
-            parts = client.gather(futures)
-        how = f"Dask scheduler {scheduler}"
+            for future in as_completed(futures):
+                tick(future.result())
+            parts = client.gather(futures)  # in chunk order
+        return parts, f"Dask scheduler {scheduler}"
+    workers = workers or os.cpu_count() or 1
+    if workers == 1:
+        parts = [tick(_run_seeds(spec, c)) for c in chunks]
     else:
-        workers = workers or os.cpu_count() or 1
-        if workers == 1:
-            parts = [_run_seeds(spec, c) for c in chunks]
-        else:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                parts = list(pool.map(_run_seeds, [spec] * len(chunks), chunks))
-        how = f"{workers} local process{'es' if workers > 1 else ''}"
-    runs = [r for part in parts for r in part]
-    return CampaignResult(runs=runs, keep_worst=keep_worst, workers=how)
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            parts = [tick(part) for part in pool.map(_run_seeds, [spec] * len(chunks), chunks)]
+    return parts, f"{workers} local process{'es' if workers > 1 else ''}"

@@ -10,8 +10,10 @@ comparison.md / .json / .png.
 from __future__ import annotations
 
 import json
+import time
 import warnings
 from dataclasses import asdict, dataclass
+from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 import numpy as np
@@ -23,7 +25,16 @@ from ..robot import Robot, add_payload, load_robot
 from ..simulation import simulate
 from ..tuning import states_along, tune_theta
 from ..uncertainty import Uncertainty, perturb_inertia
-from .output import prepare_out, strict_row, write_atomic
+from .output import (
+    Progress,
+    ProgressArg,
+    format_duration,
+    fresh_out,
+    prepare_out,
+    progress_callback,
+    strict_row,
+    write_atomic,
+)
 
 __all__ = [
     "ComparisonRow",
@@ -110,6 +121,7 @@ def controller_comparison(
     omega: float = 4.0,
     seed: int = 0,
     log: Callable[[str], None] = lambda s: None,
+    progress: Optional[Callable[[int, int], None]] = None,
 ) -> list[ComparisonRow]:
     """Every controller on the same plant, model error, control rate and torque budget.
 
@@ -122,11 +134,14 @@ def controller_comparison(
         dt: Integration step [s] (every ZOH period must be a multiple of it).
         sigma, omega: The nominal poles every controller gets.
         seed: Seed of the true plants.
+        log: Called with one line per cell.
+        progress: Called as ``progress(done, total)`` after each cell (simulation).
 
     Returns:
         One row per cell (``bound_held`` only for the Ha–Gilbert law in continuous mode).
     """
     rows = []
+    total = len(robots) * len(levels) * len(rates) * len(CONTROLLERS)
     for name in robots:
         kw = {"locked_joints": ["panda_finger_joint1", "panda_finger_joint2"]} if name == "panda" else {}
         arm = load_robot(name, **kw)
@@ -174,6 +189,8 @@ def controller_comparison(
                     log(f"{name:6} {level:18} {label:10} {cname:16} rms {row.rms_error:9.3g} max {row.max_error:9.3g} "
                         f"peak {row.peak_torque:7.1f} chat {row.chattering:8.3g}")
                     rows.append(row)
+                    if progress is not None:
+                        progress(len(rows), total)
     return rows
 
 
@@ -195,10 +212,7 @@ def comparison_markdown(rows: Sequence[ComparisonRow]) -> str:
 
 def comparison_plot(rows: Sequence[ComparisonRow], path) -> None:
     """RMS tracking error per controller against the control rate, one panel per (robot, error level)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # no backend forced: matplotlib picks Agg itself without a display
 
     robots = list(dict.fromkeys(r.robot for r in rows))
     levels = [lv for lv in ERROR_LEVELS if any(r.level == lv for r in rows)]
@@ -222,19 +236,31 @@ def comparison_plot(rows: Sequence[ComparisonRow], path) -> None:
     plt.close(fig)
 
 
-def run_comparison(out_dir: str = "bench/results", quick: bool = False, duration: float = 3.0,
-                   log: Callable[[str], None] = lambda m: print(m, flush=True)) -> list[ComparisonRow]:
+def run_comparison(out_dir: Optional[str | Path] = None, quick: bool = False, duration: float = 3.0,
+                   log: Callable[[str], None] = lambda m: print(m, flush=True),
+                   progress: ProgressArg = None) -> list[ComparisonRow]:
     """Run the controller comparison and write comparison.md / .json / .png into ``out_dir``.
 
     Args:
-        out_dir: Results folder (created; checked writable before the runs).
+        out_dir: Results folder (created; checked writable before the runs). Default: a fresh
+            ``./pinrobust-compare-<timestamp>`` (:func:`~pinrobust.studies.output.fresh_out`);
+            the checkout's ``bench/results`` only when given explicitly.
         quick: Reduced grid: UR5, exact and ±30 %, continuous and 1 kHz.
         duration: Simulated time per run [s].
-        log: Progress messages.
+        log: Progress messages (one line per cell, then the total and where the files went).
+        progress: ``True`` for a bar (n/N, ETA) on a terminal, or a callable ``progress(done, total)``
+            (:data:`~pinrobust.studies.output.ProgressArg`).
     """
     kw = dict(robots=("ur5",), levels=("exact", "±30 %"), rates=(None, 1000.0)) if quick else {}
-    out = prepare_out(str(out_dir))
-    rows = controller_comparison(duration=duration, log=log, **kw)
+    out = prepare_out(fresh_out("compare") if out_dir is None else out_dir)
+    bar = progress_callback(progress, "compare", "run")
+    write = bar.write if isinstance(bar, Progress) else log  # lines above the bar, not through it
+    t0 = time.perf_counter()
+    try:
+        rows = controller_comparison(duration=duration, log=write, progress=bar, **kw)
+    finally:
+        if isinstance(bar, Progress):
+            bar.close()
     header = (
         f"Controller comparison{' (quick grid)' if quick else ''}: {duration} s, sinusoid 0.3 rad at 0.3 Hz, "
         f"start 0.05 rad off, poles −4 ± 4j for all, torques clipped to the URDF effort limits, "
@@ -245,6 +271,7 @@ def run_comparison(out_dir: str = "bench/results", quick: bool = False, duration
     try:
         comparison_plot(rows, out / "comparison.png")
     except ImportError:
-        log("matplotlib is not installed: no plot (pip install pinrobust[plot])")
+        log('matplotlib is not installed: no plot (in this checkout: pip install -e ".[plot]")')
+    log(f"{len(rows)} runs in {format_duration(time.perf_counter() - t0)}")
     log(f"wrote {out / 'comparison.md'}")
     return rows

@@ -117,7 +117,7 @@ def sampled_data_markdown(rows: Sequence[SampledRow], duration: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run_sampled_data(out_dir: Path | str = "bench/results", duration: float = 3.0,
+def run_sampled_data(out_dir: Path | str, duration: float = 3.0,
                      log: Callable[[str], None] = print) -> str:
     """The study on the UR5 (±30 % link inertia, 1/2/5/10 kHz): writes sampled_data.md / .json into ``out_dir``.
 

@@ -74,8 +74,9 @@ class Uncertainty:
             accepted), or None for a declaration the user makes for whatever Φ the
             controller uses. Both bounds are norms *in Φ's coordinates*, so a
             controller with another Φ refuses them.
-        robot_name, joints: The nominal robot the bounds were derived for (its name and
-            joint names), or None; a controller on another robot refuses them.
+        robot_name: Name of the nominal robot the bounds were derived for, or None; a
+            controller on another robot refuses them.
+        joints: Joint names of that robot, or None.
         q_weights: With ``phi="actuator"``, the diagonal of ``Q`` [N·m] (it becomes
             part of ``phi``).
 

@@ -103,7 +103,7 @@ def test_the_loop_it_is_designed_for(ur5):
         (dict(period=float("nan")), pr.exceptions.InvalidParameterError, r"period must be a finite number"),
         (dict(period="1ms"), pr.exceptions.InvalidParameterError, r"period must be a number"),
         (dict(period=2.0), pr.exceptions.InvalidParameterError, r"period must be ≤ 1"),
-        (dict(theta=0.01), NotImplementedError, r"finite-θ implicit mode of spec §9.1 is not implemented"),
+        (dict(theta=0.01), NotImplementedError, r"finite-θ implicit mode \(docs/sampled-data.md\) is not implemented"),
         (dict(uncertainty=None), pr.exceptions.InvalidParameterError, r"uncertainty is required"),
     ],
 )

@@ -233,7 +233,7 @@ class RobustTracking(RobustLaw):
             warnings.warn(
                 f"boundary-layer gain × period = {ratio:.3g} > {SAFE_GAIN_STEP} (h = {h:.3g} s): "
                 f"the loop cannot resolve |W| ≤ 1 and will chatter; the Theorem 2.1 bound does "
-                f"not describe it (spec §8). Raise theta (pinrobust.tune_theta) or shorten h",
+                f"not describe it (docs/guarantee.md, stiffness). Raise theta (pinrobust.tune_theta) or shorten h",
                 StiffnessWarning,
                 stacklevel=2,
             )

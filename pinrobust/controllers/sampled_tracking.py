@@ -80,7 +80,7 @@ class SampledRobustTracking(RobustLaw):
         self.period = positive_number("period", period, "the control period h, [s]", upper=1.0)
         if theta is not None:
             raise NotImplementedError(
-                "SampledRobustTracking(theta=...): the finite-θ implicit mode of spec §9.1 is not implemented "
+                "SampledRobustTracking(theta=...): the finite-θ implicit mode (docs/sampled-data.md) is not implemented "
                 "yet (issue 10); theta=None is the thin-layer limit"
             )
         super().__init__(robot, sigma, omega, phi, error, phi_norm, cond_limit, q_weights)

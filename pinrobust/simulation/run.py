@@ -143,7 +143,7 @@ def _warn_unresolved(result: SimulationResult, h: float) -> None:
     warnings.warn(
         f"the run did not resolve the law: max gain × h = {result.max_gain_step:.3g} > "
         f"{SAFE_GAIN_STEP} (h = {h:.3g} s). Its error says nothing about Theorem 2.1 "
-        f"(spec §8); shorten dt / raise the control rate, or raise theta (pinrobust.tune_theta)",
+        f"(docs/guarantee.md, stiffness); shorten dt / raise the control rate, or raise theta (pinrobust.tune_theta)",
         StiffnessWarning,
         stacklevel=3,  # the caller of simulate
     )

@@ -20,9 +20,9 @@ VERDICTS = {
     "unchecked": "the stiffness check (gain_every=0) or the assumption monitor (monitor_every=0) was off, "
                  "so nothing says the run tested the theorem",
     "unresolved": "the step did not resolve the boundary layer (gain × h > SAFE_GAIN_STEP): the error is a "
-                  "numerical artefact, not a test of the theorem (spec §8)",
+                  "numerical artefact, not a test of the theorem (docs/guarantee.md, stiffness)",
     "n/a": "no guarantee: the controller has none, or the monitor found the declared bounds false for this plant",
-    "sampled": "zero-order hold: the continuous theorem does not cover the sampled loop (spec §8)",
+    "sampled": "zero-order hold: the continuous theorem does not cover the sampled loop (docs/sampled-data.md)",
 }
 
 

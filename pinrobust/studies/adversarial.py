@@ -68,7 +68,7 @@ def joint_targeted_study(robot_name: str = "ur5", scale: tuple[float, float] = (
 def adversarial_markdown(rows: list[AdversarialRow], rate: float = 1000.0) -> str:
     """The rows as a markdown table."""
     out = [f"Sampled law (thin layer, {rate / 1e3:g} kHz ZOH) under joint-targeted adversaries of the full "
-           "declared ψ̄_N; b_i = h ψ √(M̂⁻¹)_ii / (γ|σ|) is spec §9.2's rough scale, **not a proven bound**",
+           "declared ψ̄_N; b_i = h ψ √(M̂⁻¹)_ii / (γ|σ|) is the rough scale of docs/sampled-data.md, **not a proven bound**",
            "", "| robot | poles | joint | worst \\|e_i\\| [rad] | b_i [rad] | ratio |", "|---|---|---|---|---|---|"]
     for r in rows:
         out.append(f"| {r.robot} | −{r.pole:g} ± {r.pole:g}j | {r.joint} | {r.worst_error:.3g} | {r.rough_scale:.3g} | "

@@ -75,14 +75,14 @@ class DemoRuns:
             "-" * 96,
             *(_row(label, res) for label, res in self.runs.items()),
             f"\nultimate |e| = max over the last third of the run [rad]; guaranteed = δ_H of (2.24).\n"
-            f"θ tuned for the rate (spec §8): {np.array2string(self.tune.theta, precision=3)}; per joint, "
+            f"θ tuned for the rate (docs/guarantee.md, stiffness): {np.array2string(self.tune.theta, precision=3)}; per joint, "
             f"achieved max |e_i| in the tail {np.array2string(self.tail_component_error, precision=1)}"
             f"\nvs guaranteed θ_i√(γ/4β_H) {np.array2string(self.tune.component_ultimate, precision=2)}."
             f"\nrobust law: {self.improvement:.0f}× smaller ultimate error than computed "
             f"torque on the same plant.\n"
             f"Theorem 2.1: 'held' = |e(t)| ≤ (2.24) at every step of a continuous run that reached its end, "
             f"resolved the law and whose declared\nbounds the monitor confirmed (all evaluated, not assumed); "
-            f"'sampled' = zero-order hold, outside the continuous theorem (spec §8),\nshown for what hardware would do.",
+            f"'sampled' = zero-order hold, outside the continuous theorem (docs/sampled-data.md),\nshown for what hardware would do.",
             f"({self.elapsed:.1f} s of simulation)",
         ]
         return "\n".join(lines)

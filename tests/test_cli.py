@@ -49,10 +49,16 @@ def test_bad_robot_name_is_a_one_line_error(capsys):
 
 
 @pytest.mark.parametrize("script", sorted(p.name for p in (ROOT / "examples").glob("*.py")))
-def test_examples_run(script):
-    proc = subprocess.run([sys.executable, str(ROOT / "examples" / script)], capture_output=True, text=True, timeout=300)
+def test_examples_run(script, tmp_path):
+    """Each example runs headless from another folder; error_vs_bound.py writes its figure where it is told
+    (not into the checkout's docs/img)."""
+    extra = [str(tmp_path / "figure.png")] if script == "error_vs_bound.py" else []
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / script), *extra], capture_output=True, text=True,
+                          timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip()
+    if extra:
+        assert (tmp_path / "figure.png").stat().st_size > 10_000
 
 
 def _simulate_args():

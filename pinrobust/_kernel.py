@@ -26,7 +26,18 @@ import numba as nb
 
 from ._kernel_terms import _actuator_terms, _all_finite, _bad_entry, _general_jacobian, _sampled_tail
 from ._layout import *  # noqa: F403,F401 (the layout, used here and re-exported: callers write K.R_E, K.S_PSI...)
-from ._linalg import cholesky_block, gershgorin_block, lambda_max, solve_block, sym_extremes_small
+from ._linalg import (
+    VEC_BLOCK,
+    cholesky_block,
+    cholesky_block_vec,
+    gershgorin_block,
+    lambda_max,
+    lambda_max_bound,
+    lambda_max_bound_small,
+    solve_block,
+    solve_block_vec,
+    sym_extremes_small,
+)
 from .error_functions._kinematics import frame_error_flat
 
 __all__ = ["workspace", "step_plain", "step_with_m", "step_frame"]
@@ -87,25 +98,31 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
         for i in range(n):
             xp += x[i] * x[i]
     elif law == LAW_CHOLESKY:  # Φ = L⁻ᵀ, M̂ = L Lᵀ: p = M̂⁻¹x, ‖Φ⁻¹‖ = ‖Lᵀ‖ = √max_b λ_max(M̂_b)
-        # (the block loop, λ included, is written out here: behind helpers it measured 40–100 ns slower;
-        # _linalg.lambda_max_block is the same choice of λ, for the actuator Φ)
+        # (the block loop is written out here: behind helpers it measured 40–100 ns slower;
+        # _linalg.lambda_max_block is the same exact/Gershgorin choice of λ, for the actuator Φ)
         p, L, y = work[R_P], work[ROWS : ROWS + n], work[R_TMP]
+        sampled = sc[S_PERIOD] > 0.0  # the sampled-data law needs ‖Φ⁻¹‖ and a positive-definite M̂, not p
+        norm = sc[S_PHI_NORM]
         lam, xp, b0 = 0.0, 0.0, 0
         for b in range(int(sc[S_NBLOCKS])):  # M̂ is block diagonal: one block per subtree of the base
             b1 = int(work[R_BLOCK, b])
-            if not cholesky_block(M, L, b0, b1):
-                return NOT_PD
-            solve_block(L, x, p, y, b0, b1)
-            for i in range(b0, b1):
-                xp += x[i] * p[i]
             nb_ = b1 - b0
-            if sc[S_PHI_NORM] == 0.0 and nb_ <= 3:
+            vec = nb_ >= VEC_BLOCK  # large blocks: the vectorised calls; small ones: inlined loops
+            # M̂_b = L_b L_bᵀ, also the check that M̂ is positive definite (that Φ exists)
+            if not (cholesky_block_vec(M, L, b0, b1) if vec else cholesky_block(M, L, b0, b1)):
+                return NOT_PD
+            if not sampled:  # p_b = M̂_b⁻¹x_b, xᵀp += |L_b⁻¹x_b|²
+                xp += solve_block_vec(L, x, p, y, b0, b1) if vec else solve_block(L, x, p, y, b0, b1)
+            if norm == NORM_BOUND:  # certified upper bound, O(n²) (the default)
+                w_, y_ = work[R_DIAG], work[R_OFF]
+                lb = lambda_max_bound(M, b0, b1, w_, y_) if vec else lambda_max_bound_small(M, b0, b1, w_, y_)
+            elif norm == NORM_GERSHGORIN:
+                lb = gershgorin_block(M, b0, b1)
+            elif nb_ <= 3:  # exact, closed form
                 lb = sym_extremes_small(M[b0:b1, b0:b1], nb_)[1]
-            elif sc[S_PHI_NORM] == 0.0:
+            else:  # exact, O(n³) tridiagonalisation
                 lb = lambda_max(M[b0:b1, b0:b1], work[ROWS + n : ROWS + n + nb_, :nb_], work[R_DIAG, :nb_],
                                 work[R_OFF, :nb_], work[R_TMP2, :nb_], work[R_TMP3, :nb_], nb_, work[R_LAMS, b])
-            else:
-                lb = gershgorin_block(M, b0, b1)
             work[R_LAMS, b] = lb
             lam = max(lam, lb)
             b0 = b1
@@ -138,6 +155,9 @@ def _law(q, v, yd, yd_dot, yd_ddot, M, work, sc):
 _VEC = "f8[::1]"
 SIG_PLAIN = f"i8({_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC})"
 SIG_WITH_M = f"i8({_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC}, f8[:, :], {_VEC})"
+#: The same for a C-ordered M̂ (what Pinocchio 3–4 return), compiled apart: with the unit stride known
+#: the loops over M̂ vectorise (the O(n²) bound on λ_max measured ~4× faster at 64 joints).
+SIG_WITH_M_C = f"i8({_VEC}, {_VEC}, {_VEC}, {_VEC}, {_VEC}, f8[:, ::1], {_VEC})"
 
 
 @nb.njit(SIG_PLAIN, cache=True)
@@ -149,7 +169,7 @@ def step_plain(q, v, yd, yd_dot, yd_ddot, buf):
     return _law(q, v, yd, yd_dot, yd_ddot, work[:1], work, sc)
 
 
-@nb.njit(SIG_WITH_M, cache=True)
+@nb.njit([SIG_WITH_M_C, SIG_WITH_M], cache=True)
 def step_with_m(q, v, yd, yd_dot, yd_ddot, M, buf):
     """Φ = Cholesky (needs M̂ from CRBA): everything up to the RNEA call."""
     n = int(buf[S_N])

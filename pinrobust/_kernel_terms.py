@@ -11,6 +11,7 @@ from ._layout import (
     BAD_RESULT,
     ERR_GIVEN,
     INPUT_LIMIT,
+    LAW_ACTUATOR,
     LAW_CHOLESKY,
     LAW_IDENTITY,
     NEAR_SINGULAR,
@@ -175,9 +176,10 @@ def _sampled_tail(law, M, work, sc, n, normU, phi_inv_norm) -> int:
     s, v = work[R_X], work[R_P]
     for i in range(n):
         s[i] = ed[i] - sigma[i] * e[i]  # s = ė − σ ⊙ e
-    if sc[S_ERR] == ERR_GIVEN:  # v = −D1E0⁻¹ s (D1E0 refactored: the Φ branch used the LU rows as scratch)
+    if sc[S_ERR] == ERR_GIVEN:  # v = −D1E0⁻¹ s, with the LU of _general_jacobian
         LU, perm, rhs = work[ROWS + 3 * n : ROWS + 4 * n], work[R_TMP], work[R_TMP3]
-        lu_factor(work[ROWS + 2 * n : ROWS + 3 * n], LU, perm, n)
+        if law == LAW_ACTUATOR:  # its branch used the LU rows and the permutation row as scratch: refactor
+            lu_factor(work[ROWS + 2 * n : ROWS + 3 * n], LU, perm, n)
         for i in range(n):
             rhs[i] = -s[i]
         lu_solve(LU, perm, rhs, v, work[R_TMP2], n)

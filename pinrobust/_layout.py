@@ -27,10 +27,10 @@ R_G = 12  # g (in for ERR_GIVEN*)
 R_TMP = 13  # scratch
 R_TMP2 = 14  # scratch
 R_TMP3 = 15  # scratch
-R_DIAG = 16  # tridiagonal diagonal (scratch)
-R_OFF = 17  # tridiagonal off-diagonal (scratch)
+R_DIAG = 16  # tridiagonal diagonal, or the bound's w (scratch)
+R_OFF = 17  # tridiagonal off-diagonal, or the bound's |M̂|w (scratch)
 R_BLOCK = 18  # end index of each diagonal block of M̂ (in; see S_NBLOCKS)
-R_LAMS = 19  # λ_max of each block (out, and warm start of the next step)
+R_LAMS = 19  # λ_max of each block, or its bound (out; the exact norm's warm start of the next step)
 R_QACT = 20  # diagonal Q of Φ = M̂⁻¹Q (in, LAW_ACTUATOR)
 ROWS = 21
 MATRIX_BLOCKS = 4  # n×n matrices after the rows: L, tridiagonalisation scratch, D1E0 (in), LU / M̂Q⁻²M̂ scratch
@@ -40,7 +40,7 @@ S_PSI_M = 0  # r0/(1 − r0) (in)
 S_PSI_N = 1  # ψ_N = ψ̄_N/(1 − r0) (in, per call)
 S_INV_GAMMA = 2  # 1/γ (in)
 S_LAW = 3  # LAW_* (in)
-S_PHI_NORM = 4  # ‖Φ⁻¹‖ for Φ = Cholesky: 0 exact √λ_max, 1 Gershgorin (in)
+S_PHI_NORM = 4  # ‖Φ⁻¹‖ for Φ = Cholesky: a NORM_* code (in)
 S_ERR = 5  # ERR_* (in)
 S_PSI = 6  # ψ (out)
 S_WNORM = 7  # |W| (out)
@@ -59,6 +59,10 @@ LAW_CT = 0.0  # computed torque: K1 alone
 LAW_IDENTITY = 1.0  # Φ = I
 LAW_CHOLESKY = 2.0  # Φ = L⁻ᵀ, M̂ = L Lᵀ
 LAW_ACTUATOR = 3.0  # Φ = M̂⁻¹ Q (Remark 3.4)
+
+NORM_EXACT = 0.0  # √λ_max(M̂) to rounding (O(n³) above 3×3 blocks)
+NORM_GERSHGORIN = 1.0  # √(max_i Σ_j |M̂_ij|), an upper bound
+NORM_BOUND = 2.0  # √ of the Collatz–Wielandt bound on λ_max(M̂) (_linalg.lambda_max_bound), O(n²)
 
 ERR_JOINT = 0.0  # e = yd − q computed here (Euclidean joint space)
 ERR_GIVEN_MINUS_I = 1.0  # e, ė, g given in the workspace, D1E0 = −I

@@ -16,6 +16,7 @@ step implements it (:attr:`Phi.law`):
   conditioning of ``M̂`` and is rarely provable.
 * :class:`Cholesky` — ``Φ = L⁻ᵀ`` with ``M̂ = L Lᵀ``. Mass-matrix whitening: a
   scaling of the inertias by ``[1 − a, 1 + b]`` gives ``r0 = max(a, b)`` exactly.
+  ``‖Φ⁻¹‖`` is by default a certified O(n²) upper bound (``norm="bound"``), exact on request.
 * :class:`Actuator` — ``Φ = M̂⁻¹Q`` (Remark 3.4): ``|K2_i| ≤ γ⁻¹ψ Q_i``, the
   robust torque shaped per joint.
 
@@ -32,6 +33,7 @@ from typing import ClassVar, Optional, Union
 import numpy as np
 
 from . import _kernel as K
+from ._linalg import lambda_max_bound
 from ._validation import float_array, positive_parameter
 from .exceptions import InvalidParameterError, ShapeError
 
@@ -56,7 +58,7 @@ class Phi(abc.ABC):
     name: ClassVar[str]
     law: ClassVar[float]
     needs_mass_matrix: ClassVar[bool]
-    #: How the step evaluates ``‖Φ⁻¹‖``: ``"exact"``, or ``"gershgorin"`` (an upper bound, Cholesky only).
+    #: How the step evaluates ``‖Φ⁻¹‖``: ``"exact"``, or an upper bound (``"bound"``, ``"gershgorin"``: Cholesky only).
     norm: str = "exact"
     #: Diagonal of ``Q`` [N·m] (Φ = M̂⁻¹Q only).
     q_weights: Optional[np.ndarray] = None
@@ -125,18 +127,39 @@ class Cholesky(Phi):
     The law is invariant under ``Φ → Φ R`` (R orthogonal), so any factor of ``M̂⁻¹``
     gives the same torque; the step needs ``M̂⁻¹x`` and ``‖Φ⁻¹‖``, not Φ itself.
 
+    ``‖Φ⁻¹‖`` enters the law only through ``ψ_M = r0‖Φ⁻¹‖/(1 − r0)`` (3.8), and Theorem 2.1
+    holds for any ``ψ_M`` at least that large: an upper bound on ``‖Φ⁻¹‖`` makes ψ (and the
+    robust term) larger, never the guarantee false. The default is such a bound, because the
+    exact value costs an O(n³) eigenvalue problem per step (at 32–64 joints several times
+    CRBA itself), while the bound costs a few O(n²) products and is tight on arms:
+
     Args:
-        norm: How the step evaluates ``‖Φ⁻¹‖``: ``"exact"`` (``√λ_max(M̂)``, the
-            default, reproducible) or ``"gershgorin"`` (``√(max_i Σ_j |M̂_ij|)``, a
-            cheaper upper bound that gives a larger, still valid ψ).
+        norm: How the step evaluates ``‖Φ⁻¹‖``:
+
+            * ``"bound"`` (default): ``√`` of the Collatz–Wielandt bound
+              ``max_i (|M̂|w)_i / w_i ≥ ρ(|M̂|) ≥ λ_max(M̂)``, ``w`` from
+              :data:`~pinrobust._linalg.CW_ITERS` power iterations on ``|M̂|`` started at
+              ``1`` (per diagonal block). Certified (rounding included), a function of
+              ``M̂(q)`` alone (no warm start, no history). Over 500 random states it measured
+              1.002–1.013 × the exact ``‖Φ⁻¹‖`` (median; worst 1.07) on the UR5, Panda,
+              talos_arm, kinova and Baxter, and 1.03 / 1.06 / 1.08 × (worst 1.17) on 12-, 32-
+              and 64-joint chains (docs/speed.md): it converges to ``√ρ(|M̂|)``, which the sign
+              pattern of a long chain's ``M̂`` puts above ``√λ_max``.
+            * ``"exact"``: ``√λ_max(M̂)`` to rounding (Householder tridiagonalisation, O(n³));
+              the value the report's formulas and ``tests/oracle.py`` use.
+            * ``"gershgorin"``: ``√(max_i Σ_j |M̂_ij|)``, the bound's first iterate (looser).
+
+    Every norm measures the bounds in the same coordinates, so all ``Cholesky`` objects are
+    equal (``==``, and :meth:`~pinrobust.Uncertainty.check_applies`): ``r0`` and ``ψ̄_N``
+    derived for one apply to the others.
     """
 
     name = "cholesky"
     law = K.LAW_CHOLESKY
     needs_mass_matrix = True
-    NORMS: ClassVar[tuple] = ("exact", "gershgorin")
+    NORMS: ClassVar[tuple] = ("bound", "exact", "gershgorin")
 
-    def __init__(self, norm: str = "exact"):
+    def __init__(self, norm: str = "bound"):
         if norm not in self.NORMS:
             raise InvalidParameterError(f"phi_norm must be one of {self.NORMS}, got {norm!r}")
         self.norm = norm
@@ -150,6 +173,9 @@ class Cholesky(Phi):
     def inv_norm(self, M: np.ndarray) -> float:
         if self.norm == "exact":
             return math.sqrt(float(np.linalg.eigvalsh(M)[-1]))
+        if self.norm == "bound":  # the compiled step's own bound (one block: the same value to rounding)
+            n = M.shape[0]
+            return math.sqrt(lambda_max_bound(np.ascontiguousarray(M, dtype=float), 0, n, np.empty(n), np.empty(n)))
         return math.sqrt(float(np.max(np.sum(np.abs(M), axis=1))))
 
     def whiten(self, M, dM, dN):
@@ -161,7 +187,7 @@ class Cholesky(Phi):
     # (equal to every Cholesky: the norm changes how ψ is evaluated, not the coordinates of the bounds)
 
     def __repr__(self) -> str:
-        return "Cholesky()" if self.norm == "exact" else f"Cholesky(norm={self.norm!r})"
+        return "Cholesky()" if self.norm == "bound" else f"Cholesky(norm={self.norm!r})"
 
 
 class Actuator(Phi):
@@ -247,5 +273,5 @@ def as_phi(phi: Union[str, Phi], q_weights=None, norm: Optional[str] = None) -> 
     if phi == "identity":
         return Identity()
     if phi == "cholesky":
-        return Cholesky("exact" if norm is None else norm)
+        return Cholesky() if norm is None else Cholesky(norm)
     return Actuator(q_weights)

@@ -111,8 +111,14 @@ def _trap_weights(n: int, dt: float) -> np.ndarray:
 
 
 def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res, sigma: float, omega: float,
-             h: float, disturbance=None) -> Report:
-    """Evaluate E1–E3, I1–I21 (and §0's law, C1–C6) along ``res``; see the module docstring."""
+             h: float, disturbance=None, law_phi=None) -> Report:
+    """Evaluate E1–E3, I1–I21 (and §0's law, C1–C6) along ``res``; see the module docstring.
+
+    ``law_phi`` is the law's Φ (default ``Cholesky()``): ``‖L_k‖`` is evaluated as its ``inv_norm``, i.e. as
+    the kernel does (the default certified upper bound on √λ_max(M̂); the draft's §0 notes every step only
+    needs ``ψ_k ≥ κ0‖L_k‖|U_k| + ψ_N``, so an upper bound in place of ``‖L_k‖`` leaves each inequality valid).
+    """
+    law_phi = pr.phi.Cholesky() if law_phi is None else law_phi
     rep = Report()
     sig, om = float(sigma), float(omega)
     r0, gam = unc.r0, unc.gamma
@@ -155,7 +161,8 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     s = ed - sig * e
     Lc = np.linalg.cholesky(Mh)
     evh = np.linalg.eigvalsh(Mh)
-    nLt, nLit = np.sqrt(evh[:, -1]), 1 / np.sqrt(evh[:, 0])
+    nLt, nLit = np.array([law_phi.inv_norm(M) for M in Mh]), 1 / np.sqrt(evh[:, 0])
+    assert np.all(nLt >= np.sqrt(evh[:, -1]) * (1 - 1e-12)), "the law's ‖L_k‖ must bound √λ_max(M̂_k) from above"
     Minv_d = np.array([np.diag(np.linalg.inv(M)) for M in Mh])
     # ∂N̂/∂q, ∂N̂/∂q̇ (RNEA derivatives at q̈ = 0) and ‖∂M̂/∂q · q̇/|q̇|‖ (central differences, ε = 1e-6)
     lNq = lNv = lM = 0.0

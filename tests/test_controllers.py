@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import pinrobust as pr
 from conftest import assert_close, random_state
-from oracle import general_form
+from oracle import general_form, sampled_thin_layer
 
 #: Both implementations are double-precision evaluations of the same formula with
 #: different factorisations (sparse UDUᵀ vs dense inverses); their difference is of
@@ -16,6 +18,11 @@ from oracle import general_form
 #: margin of 1e3 while still catching any wrong term (a wrong sign, factor or
 #: transpose changes the torque at order 1).
 RTOL = 1e-9
+
+
+def exact_norm(phi):
+    """The law's Φ for a comparison with the oracle, which takes ‖Φ⁻¹‖ exact (the default is an upper bound)."""
+    return pr.phi.Cholesky("exact") if phi == "cholesky" else phi
 
 
 @pytest.mark.parametrize("phi", ["identity", "cholesky"])
@@ -27,7 +34,7 @@ def test_fast_law_matches_general_form(robots, rng, name, phi):
     omega = rng.uniform(2, 6, m)
     theta = rng.uniform(0.02, 0.5, m)
     r0, psi_n = 0.3, 2.5
-    law = pr.RobustTracking(robot, sigma, omega, theta, pr.Uncertainty(r0, psi_n), phi=phi)
+    law = pr.RobustTracking(robot, sigma, omega, theta, pr.Uncertainty(r0, psi_n), phi=exact_norm(phi))
     saturated = inside = 0
     for k in range(100):
         q, v, yd, yd_dot, yd_ddot = random_state(robot, rng, 10 ** rng.uniform(-6, -1))
@@ -197,7 +204,7 @@ def test_boundary_layer_gain_matches_spec_formulas(ur5, rng):
 def test_continuous_joint_robot_matches_general_form(rng, phi):
     """kinova has continuous joints (nq = 9, nv = 6): e = yd ⊖ q on the manifold, same law."""
     kinova = pr.load_robot("kinova")
-    law = pr.RobustTracking(kinova, -3.0, 4.0, 0.2, pr.Uncertainty(0.25, 1.5), phi=phi)
+    law = pr.RobustTracking(kinova, -3.0, 4.0, 0.2, pr.Uncertainty(0.25, 1.5), phi=exact_norm(phi))
     for _ in range(20):
         q = pin.randomConfiguration(kinova.model)
         v = rng.normal(size=6)
@@ -238,7 +245,7 @@ def test_branched_robot_block_diagonal_mass_matrix(rng, phi):
     baxter = pr.load_robot("baxter")
     assert baxter.mass_matrix_blocks() == [1, 10, 19]
     m = baxter.nv
-    law = pr.RobustTracking(baxter, -4.0, 4.0, 0.1, pr.Uncertainty(0.3, 2.0), phi=phi)
+    law = pr.RobustTracking(baxter, -4.0, 4.0, 0.1, pr.Uncertainty(0.3, 2.0), phi=exact_norm(phi))
     for _ in range(30):
         q, v, yd, yd_dot, yd_ddot = random_state(baxter, rng, 10 ** rng.uniform(-5, -1))
         u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
@@ -361,3 +368,85 @@ def test_time_and_psi_callable_outputs_are_checked(ur5):
         law = pr.RobustTracking(ur5, -4, 4, 0.5, pr.Uncertainty(0.1, bad), phi="identity")
         with pytest.raises(pr.exceptions.InvalidParameterError, match=rf"psi_n_bar\(q, v, t\) returned {shown} .*expected one float"):
             law.torque(q, _z(), q.copy(), _z(), _z())
+
+
+def _robot(name):
+    """A robot by name; ``chain<n>``: a generated serial chain (one n-joint block: the vectorised kernel path)."""
+    return pr.robot.serial_chain(int(name[5:])) if name.startswith("chain") else pr.load_robot(name)
+
+
+@pytest.mark.parametrize("n", [12, 16, 33])
+def test_long_chain_matches_general_form(rng, n):
+    """A block of ≥ VEC_BLOCK joints takes the vectorised factor and solve: the same torque as the oracle."""
+    robot = _robot(f"chain{n}")
+    law = pr.RobustTracking(robot, -4.0, 4.0, 0.1, pr.Uncertainty(0.3, 2.0), phi=pr.phi.Cholesky("exact"))
+    sampled = pr.SampledRobustTracking(robot, 1e-3, -4.0, 4.0, pr.Uncertainty(0.3, 2.0), phi=pr.phi.Cholesky("exact"))
+    for _ in range(10):
+        q, v, yd, yd_dot, yd_ddot = random_state(robot, rng, 10 ** rng.uniform(-5, -1))
+        u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
+        u_ref, *_ = general_form(robot.model, q, v, yd - q, yd_dot - v, -np.eye(n), yd_ddot, [-4.0] * n, [4.0] * n,
+                                 [0.1] * n, 0.3, 2.0, "cholesky")
+        # rounding: M̂ of a long chain is worse conditioned (κ ~ 1e6 at 33 joints): 1e-8 relative
+        assert_close(u, u_ref, rtol=0, atol=1e-8 * np.linalg.norm(u_ref), what=f"u (chain{n})")
+        u_s = np.array(sampled.torque(q, v, yd, yd_dot, yd_ddot))
+        u_sref, *_ = sampled_thin_layer(robot.model, q, v, yd - q, yd_dot - v, -np.eye(n), yd_ddot, [-4.0] * n,
+                                        [4.0] * n, 0.3, 2.0, "cholesky", 1e-3)
+        assert_close(u_s, u_sref, rtol=0, atol=1e-8 * np.linalg.norm(u_sref), what=f"sampled u (chain{n})")
+
+
+def _cw_bound(M, iters=3):
+    """Collatz–Wielandt bound on λ_max(M̂) per diagonal block, in plain numpy (w from power iterations on |M̂|)."""
+    A = np.abs(M)
+    w = np.ones(len(M))
+    best = np.inf
+    for _ in range(iters + 1):
+        y = A @ w
+        best = min(best, np.max(y / w))
+        w = y / np.max(y)
+    return best
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "planar_2link", "baxter", "chain16"])
+def test_default_norm_is_the_certified_bound(robots, rng, name):
+    """Φ = Cholesky's default ‖Φ⁻¹‖: √ of the Collatz–Wielandt bound, ≥ exact; the torque is the fast form's at that ψ."""
+    robot = robots[name] if name in robots else _robot(name)
+    r0, psi_n = 0.3, 2.5
+    law = pr.RobustTracking(robot, -4.0, 4.0, 0.1, pr.Uncertainty(r0, psi_n))
+    exact = pr.RobustTracking(robot, -4.0, 4.0, 0.1, pr.Uncertainty(r0, psi_n), phi=pr.phi.Cholesky("exact"))
+    assert law.phi_norm == "bound" and law.phi == exact.phi
+    data = robot.create_data()
+    ends = [0] + robot.mass_matrix_blocks()
+    gamma = (1 - 2 * r0) / (1 - r0)
+    for k in range(30):
+        q, v, yd, yd_dot, yd_ddot = random_state(robot, rng, 10 ** rng.uniform(-5, -1))
+        u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
+        exact.torque(q, v, yd, yd_dot, yd_ddot)
+        M = pin.crba(robot.model, data, q).copy()
+        M = np.triu(M) + np.triu(M, 1).T
+        lam = max(_cw_bound(M[a:b, a:b]) for a, b in itertools.pairwise(ends))
+        U = yd_ddot - (-32.0 * (yd - q) - 8.0 * (yd_dot - v))  # U = ÿd − HT, σ = −4, ω = 4
+        psi = r0 / (1 - r0) * np.sqrt(lam) * np.linalg.norm(U) + psi_n / (1 - r0)
+        # rounding: the same sums in another order, κ(M̂) ≲ 1e5: 1e-9 relative
+        assert law.last.psi == pytest.approx(psi, rel=1e-9)
+        assert law.last.psi >= exact.last.psi * (1 - 1e-12)  # an upper bound only makes ψ larger
+        x = -((yd_dot - v) + 4.0 * (yd - q)) / (0.1**2 * 16.0)  # x = D1E0ᵀL
+        c = psi / gamma
+        w_norm = c * np.sqrt(x @ np.linalg.solve(M, x))
+        u_ref = pin.rnea(robot.model, data, q, v, U) - c * c * x / max(1.0, w_norm)  # K1 + K2, K2 = −(γ⁻¹ψ)²x/max(1,|W|)
+        assert_close(u, u_ref, rtol=0, atol=RTOL * np.linalg.norm(u_ref), what=f"u ({name}, state {k})")
+
+
+@pytest.mark.parametrize("law_class", ["continuous", "sampled"])
+@pytest.mark.parametrize("norm", ["bound", "exact", "gershgorin"])
+def test_massless_link_singular_mass_matrix_raises_with_q(ur5, law_class, norm):
+    """A massless last link makes M̂ singular: every norm's step refuses it with MassMatrixError, naming q."""
+    broken = ur5.copy()
+    broken.model.inertias[broken.model.njoints - 1] = pin.Inertia.Zero()
+    unc = pr.Uncertainty(0.2, 1.0)
+    phi = pr.phi.Cholesky(norm)
+    law = (pr.RobustTracking(broken, -4, 4, 0.5, unc, phi=phi) if law_class == "continuous"
+           else pr.SampledRobustTracking(broken, 1e-3, -4, 4, unc, phi=phi))
+    q, z = np.array(ur5.q0), np.zeros(6)
+    with pytest.raises(pr.exceptions.MassMatrixError, match=r"not positive definite at q = \[") as info:
+        law.torque(q, z, q + 0.01, z, z)
+    np.testing.assert_array_equal(info.value.q, q)

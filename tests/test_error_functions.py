@@ -70,9 +70,12 @@ def test_fd_check_catches_a_wrong_drift_term(ur5_3):
 
 @pytest.mark.parametrize("phi", ["identity", "cholesky"])
 def test_task_space_law_matches_general_form(ur5_3, rng, phi):
+    """The oracle evaluates ‖Φ⁻¹‖ exactly (√λ_max(M̂)), so the law is built with Cholesky(norm="exact");
+    the default certified bound is checked against plain numpy in tests/test_kernel.py."""
     fp = pr.FramePosition(ur5_3, "ee_link")
+    law_phi = pr.phi.Cholesky(norm="exact") if phi == "cholesky" else phi
     law = pr.RobustTracking(ur5_3, [-3.0, -4.0, -5.0], 4.0, [0.02, 0.05, 0.1], pr.Uncertainty(0.3, 2.0),
-                            phi=phi, error=fp)
+                            phi=law_phi, error=fp)
     for _ in range(50):
         q = q_start(ur5_3) + rng.normal(0, 0.3, 3)
         v = rng.normal(0, 1, 3)

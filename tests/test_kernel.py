@@ -28,7 +28,8 @@ def test_fast_step_equals_reference_implementation(robots, rng, name, phi):
     sigma, omega, theta = -rng.uniform(2, 6, n), rng.uniform(2, 6, n), rng.uniform(0.02, 0.5, n)
     r0, psi_n = 0.3, 2.5
     Q = rng.uniform(1.0, 20.0, n) if phi == "actuator" else None
-    law = pr.RobustTracking(robot, sigma, omega, theta, pr.Uncertainty(r0, psi_n), phi=phi, q_weights=Q)
+    law_phi = pr.phi.Cholesky("exact") if phi == "cholesky" else phi  # the reference takes ‖Φ⁻¹‖ exact
+    law = pr.RobustTracking(robot, sigma, omega, theta, pr.Uncertainty(r0, psi_n), phi=law_phi, q_weights=Q)
     worst, saturated = 0.0, 0
     for k in range(100):
         q, v, yd, yd_dot, yd_ddot = random_state(robot, rng, 10 ** rng.uniform(-6, -1))

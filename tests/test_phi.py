@@ -9,12 +9,12 @@ import pytest
 import pinrobust as pr
 from pinrobust.phi import Actuator, Cholesky, Identity, as_phi
 
-PHIS = [Identity(), Cholesky(), Cholesky("gershgorin"), Actuator(np.linspace(5.0, 30.0, 6))]
+PHIS = [Identity(), Cholesky(), Cholesky("exact"), Cholesky("gershgorin"), Actuator(np.linspace(5.0, 30.0, 6))]
 
 
 @pytest.mark.parametrize("phi", PHIS, ids=repr)
 def test_each_phi_is_consistent_with_its_matrix(ur5, rng, phi):
-    """gram = ΦΦᵀ, inv_norm = ‖Φ⁻¹‖ (or an upper bound, Gershgorin), whiten = the definitions (3.6)–(3.7)."""
+    """gram = ΦΦᵀ, inv_norm = ‖Φ⁻¹‖ (or an upper bound: the default, Gershgorin), whiten = the definitions (3.6)–(3.7)."""
     data = ur5.create_data()
     for _ in range(20):
         q = pin.randomConfiguration(ur5.model)
@@ -23,8 +23,9 @@ def test_each_phi_is_consistent_with_its_matrix(ur5, rng, phi):
         # rounding: M̂ of the UR5 has κ ≲ 1e4, so inverses agree to ~1e-12 relative
         np.testing.assert_allclose(phi.gram(M), P @ P.T, rtol=1e-9, atol=1e-12)
         exact = np.linalg.norm(np.linalg.inv(P), 2)
-        if phi == Cholesky() and phi.norm == "gershgorin":
-            assert phi.inv_norm(M) >= exact * (1 - 1e-12)
+        if phi == Cholesky() and phi.norm != "exact":  # an upper bound, certified (rounding included)
+            assert phi.inv_norm(M) >= exact
+            assert phi.inv_norm(M) <= exact * (1.1 if phi.norm == "bound" else 2.0)  # tight on the UR5
         else:
             assert phi.inv_norm(M) == pytest.approx(exact, rel=1e-9)
         dM = rng.normal(size=(6, 6))
@@ -53,7 +54,7 @@ def test_as_phi_accepts_names_and_objects():
         (lambda: as_phi("actuator"), r"phi='actuator' \(Φ = M̂⁻¹Q, Remark 3.4\) needs q_weights"),
         (lambda: as_phi("cholesky", q_weights=1.0), r"q_weights is only used with phi='actuator'"),
         (lambda: as_phi(Cholesky(), q_weights=1.0), r"q_weights is only used with phi='actuator' \(given with a Cholesky\(\)"),
-        (lambda: Cholesky("frobenius"), r"phi_norm must be one of \('exact', 'gershgorin'\), got 'frobenius'"),
+        (lambda: Cholesky("frobenius"), r"phi_norm must be one of \('bound', 'exact', 'gershgorin'\), got 'frobenius'"),
         (lambda: Actuator([1.0, -1.0]), r"q_weights must be > 0"),
         (lambda: Actuator("a"), r"q_weights must be numbers, got str 'a'"),
         (lambda: Actuator([1.0, 2.0]).sized(6), r"q_weights has shape \(2,\), expected \(\) or \(6,\)"),

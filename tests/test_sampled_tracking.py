@@ -14,6 +14,11 @@ from oracle import sampled_thin_layer
 H = 1e-3
 
 
+def exact_norm(phi):
+    """The law's Φ for a comparison with the oracle, which takes ‖Φ⁻¹‖ exact (the default is an upper bound)."""
+    return pr.phi.Cholesky("exact") if phi == "cholesky" else phi
+
+
 @pytest.mark.parametrize("phi", ["identity", "cholesky", "actuator"])
 @pytest.mark.parametrize("scale_e, clipped_expected", [(1e-6, False), (1e-3, None), (1e-1, True)])
 def test_joint_space_torque_matches_the_explicit_form(ur5, rng, phi, scale_e, clipped_expected):
@@ -22,7 +27,7 @@ def test_joint_space_torque_matches_the_explicit_form(ur5, rng, phi, scale_e, cl
     # ~1e4 × the rounding of either side, far below any difference of formula
     m = ur5.nv
     Q = np.linspace(5.0, 30.0, m) if phi == "actuator" else None
-    law = pr.SampledRobustTracking(ur5, H, -4.0, 4.0, pr.Uncertainty(0.2, 2.0), phi=phi, q_weights=Q)
+    law = pr.SampledRobustTracking(ur5, H, -4.0, 4.0, pr.Uncertainty(0.2, 2.0), phi=exact_norm(phi), q_weights=Q)
     clipped = []
     for _ in range(20):
         q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, scale_e)
@@ -44,7 +49,8 @@ def test_frame_position_torque_matches_the_explicit_form(rng, phi):
     ur5_3 = pr.load_robot("ur5", locked_joints=["wrist_1_joint", "wrist_2_joint", "wrist_3_joint"])
     err = pr.FramePosition(ur5_3, "tool0")
     Q = np.array([20.0, 15.0, 8.0]) if phi == "actuator" else None
-    law = pr.SampledRobustTracking(ur5_3, H, -4.0, 4.0, pr.Uncertainty(0.2, 1.0), phi=phi, error=err, q_weights=Q)
+    law = pr.SampledRobustTracking(ur5_3, H, -4.0, 4.0, pr.Uncertainty(0.2, 1.0), phi=exact_norm(phi), error=err,
+                                   q_weights=Q)
     data = ur5_3.create_data()
     compared = 0
     for _ in range(20):

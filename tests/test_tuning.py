@@ -71,8 +71,8 @@ def test_unshaped_theta_is_uniform(ur5):
 def test_states_along_reports_the_laws_psi(ur5, phi):
     """Each LoopState's ψ is what RobustTracking computes at that state (q = yd, q̇ = ẏd, any θ: θ does not
     enter ψ): the same compiled computation on the same inputs, so equal to the bit. It is also (3.24)
-    with e = ė = 0, U = ÿd: r0‖Φ⁻¹‖|ÿd|/(1 − r0) + ψ̄_N/(1 − r0), ‖Φ⁻¹‖ = √λ_max(M̂) for Cholesky, 1 for
-    Φ = I (numpy's eigvalsh against the compiled λ_max: 1e-12 relative)."""
+    with e = ė = 0, U = ÿd: r0‖Φ⁻¹‖|ÿd|/(1 − r0) + ψ̄_N/(1 − r0), ‖Φ⁻¹‖ from Φ's numpy evaluation (for
+    Cholesky the default certified bound, itself ≥ √λ_max(M̂)), 1 for Φ = I (1e-12 relative)."""
     ref, unc = _setup(ur5, phi)
     states = tuning.states_along(ur5, ref, unc, SIGMA, OMEGA, phi, DURATION, SAMPLES)
     assert len(states) == SAMPLES
@@ -86,7 +86,9 @@ def test_states_along_reports_the_laws_psi(ur5, phi):
         np.testing.assert_array_equal(st.D, -np.eye(6))
         law.torque(st.q, st.v, yd, yd_dot, yd_ddot, st.t)
         assert law.last.psi == st.psi
-        inv_norm = math.sqrt(np.linalg.eigvalsh(st.M)[-1]) if phi == "cholesky" else 1.0
+        inv_norm = pr.phi.as_phi(phi).inv_norm(st.M)  # Cholesky's default: the certified bound ≥ √λ_max(M̂)
+        if phi == "cholesky":
+            assert inv_norm >= math.sqrt(np.linalg.eigvalsh(st.M)[-1]) * (1 - 1e-12)
         psi = r0 * inv_norm / (1 - r0) * np.linalg.norm(yd_ddot) + unc.psi_n_bar_at(st.q, st.v, st.t) / (1 - r0)
         assert st.psi == pytest.approx(psi, rel=1e-12)
 

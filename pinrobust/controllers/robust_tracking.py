@@ -24,8 +24,8 @@ Pinocchio call (tests compare it with the general form of Section 2):
 * ``Φ = L⁻ᵀ`` with ``M̂ = L Lᵀ`` (Cholesky, spec §6): ``Φ Φᵀ = M̂⁻¹``, so with
   ``x = D1E0ᵀ L``, ``|W| = γ⁻¹ψ √(xᵀ M̂⁻¹ x)`` and
   ``K2 = −γ⁻¹ψ M̂ Φ η(W) = −(γ⁻¹ψ)² x / max(1, |W|)``: the law needs ``M̂⁻¹ x``
-  and ``‖Φ⁻¹‖ = √λ_max(M̂)``, not Φ itself (the law is invariant under ``Φ → Φ R``,
-  R orthogonal). The kernel factors M̂ per diagonal block (one per subtree of the
+  and ``‖Φ⁻¹‖ = √λ_max(M̂)`` (by default a certified upper bound, which only makes ψ
+  larger), not Φ itself (the law is invariant under ``Φ → Φ R``, R orthogonal). The kernel factors M̂ per diagonal block (one per subtree of the
   base) and folds K2 into the RNEA acceleration: ``u = rnea(q, q̇, U − (γ⁻¹ψ)² M̂⁻¹x / max(1, |W|))``.
 * ``Φ = M̂⁻¹ Q`` (Remark 3.4, ``phi="actuator"``): ``K2 = −γ⁻¹ψ Q η(W)``.
 
@@ -65,6 +65,9 @@ logger = logging.getLogger(__name__)
 #: unstable for ``G h > 2``; 0.5 leaves margin for the variation of ``ψ`` and
 #: ``M̂`` between samples.
 SAFE_GAIN_STEP = 0.5
+
+#: Kernel code of each way of evaluating ``‖Φ⁻¹‖`` (:attr:`pinrobust.phi.Phi.norm`).
+_NORM_CODES = {"bound": K.NORM_BOUND, "exact": K.NORM_EXACT, "gershgorin": K.NORM_GERSHGORIN}
 
 #: Admissible ``θ_i`` (units of e): the gain ∝ 1/θ² must stay finite in float64.
 THETA_RANGE = (1e-9, 1e9)
@@ -124,7 +127,7 @@ class RobustLaw(TrackingController):
         sc = self._sc
         sc[K.S_PSI_M] = uncertainty.psi_m_factor  # ψ_M = r0‖Φ⁻¹‖/(1 − r0)   (3.8)
         sc[K.S_INV_GAMMA] = self._inv_gamma  # γ = (1 − 2r0)/(1 − r0)    (3.8)
-        sc[K.S_PHI_NORM] = 1.0 if self.phi.norm == "gershgorin" else 0.0
+        sc[K.S_PHI_NORM] = _NORM_CODES[self.phi.norm]  # how the step evaluates ‖Φ⁻¹‖ (Cholesky)
         if uncertainty.state_dependent:
             # ψ_N = ψ̄_N(q, q̇, t)/(1 − r0), evaluated every step          (3.8)
             self._psi_callable = lambda q, v, t: uncertainty.psi_n_bar_at(q, v, t) * inv_1mr0
@@ -139,7 +142,7 @@ class RobustLaw(TrackingController):
 
     @property
     def phi_norm(self) -> str:
-        """How ``‖Φ⁻¹‖`` is evaluated with Φ = Cholesky (``"exact"`` or ``"gershgorin"``)."""
+        """How ``‖Φ⁻¹‖`` is evaluated with Φ = Cholesky (``"bound"``, ``"exact"`` or ``"gershgorin"``)."""
         return self.phi.norm
 
 
@@ -160,9 +163,10 @@ class RobustTracking(RobustLaw):
             Remark 3.4: ``|K2_i| ≤ γ⁻¹ψ Q_i``).
         error: Tracking-error function (default joint space).
         phi_norm: With ``phi="cholesky"``, how ``‖Φ(q)⁻¹‖`` in ``ψ_M`` is evaluated:
-            ``"exact"`` (``√λ_max(M̂)``, the default, reproducible) or
-            ``"gershgorin"`` (``√(max_i Σ_j |M̂_ij|)``, a cheaper upper bound that
-            gives a larger, still valid ψ).
+            ``"bound"`` (the default: a certified O(n²) upper bound, within a few % of
+            ``√λ_max(M̂)``; a larger ψ keeps the guarantee), ``"exact"`` (``√λ_max(M̂)``,
+            O(n³)) or ``"gershgorin"`` (``√(max_i Σ_j |M̂_ij|)``, looser); see
+            :class:`~pinrobust.phi.Cholesky`.
         cond_limit: Largest ``κ₂(D1E0)`` a step accepts (general error functions).
         q_weights: Diagonal of ``Q`` [N·m] with ``phi="actuator"`` (see :class:`~pinrobust.phi.Actuator`). Choose
             ``Q_i = τ_i / (γ⁻¹ ψ_max)`` with ``τ_i`` the torque joint ``i`` can spare

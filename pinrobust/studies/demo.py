@@ -124,7 +124,7 @@ class Demo:
             f"pinrobust demo — {self.robot.name} ({self.robot.nv} joints); true plant: body inertias × "
             f"{np.array2string(self.plant.inertia_scales, precision=2)}\n"
             f"declared set: factors in [{self.scale[0]}, {self.scale[1]}] → proven r0 = {self.uncertainty.r0:.2f}, "
-            f"ψ̄_N(q, q̇) from the regressor, Φ = Cholesky; poles σ ± jω = {self.sigma} ± {self.omega}j\n"
+            f"proven ψ̄_N(q, q̇), Φ = Cholesky; poles σ ± jω = {self.sigma} ± {self.omega}j\n"
             f"reference: sinusoid 0.3 rad at 0.3 Hz about q0, start 0.05 rad off, {duration} s"
         )
 

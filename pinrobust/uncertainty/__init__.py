@@ -2,7 +2,7 @@
 
 * :mod:`.bounds` — the declared bounds ``r0``, ``ψ̄_N`` (:class:`Uncertainty`) and (3.8),
   with the one ``r0 < 0.5`` check.
-* :mod:`.psi_bounds` — proven state-dependent ``ψ̄_N(q, q̇)`` bounds (regressor box maximum).
+* :mod:`.psi_bounds` — proven state-dependent ``ψ̄_N(q, q̇)`` bounds (box maximum over per-body bias torques).
 * :mod:`.sets` — :class:`UncertaintySet`: the physical set of true robots, its sampler and
   its bounds (proven or estimated); :func:`declared_bounds`.
 * :mod:`.true_plant` — :class:`TruePlant` (the one plant type), joint friction.

@@ -202,8 +202,9 @@ class Uncertainty:
         armature), so ``−a M̂ ⪯ ΔM ⪯ b M̂`` and ``r0 = max(a, b)`` exactly, with
         ``a = 1 − lo``, ``b = hi − 1`` over all ranges. ``ψ̄_N(q, q̇)`` is the exact
         maximum of ``|L⁻¹ ΔN|`` over the box of factors (a convex function of
-        them, maximised at a vertex), computed from Pinocchio's joint-torque
-        regressor.
+        them, maximised at a vertex), computed from every body's bias torque in one compiled
+        sweep (:mod:`pinrobust.uncertainty.psi_bounds`: exact per subtree of the base up to
+        ``exact_parts`` bodies, a valid upper bound beyond).
 
         Raises:
             InvalidParameterError: a range without 1 inside, or a ``phi`` other than

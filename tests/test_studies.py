@@ -3,6 +3,7 @@ the studies package's layout."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 from pathlib import Path
 
@@ -84,6 +85,7 @@ def test_comparison_reports_progress_after_every_cell():
     ("step_and_simulation.py", "bench", "run_benchmarks"),
     ("sampled_data.py", "sampled-data", "run_sampled_data"),
     ("sampled_adversarial.py", "sampled-adversarial", "run_joint_targeted"),
+    ("scale.py", "scale", "run_scale"),
 ])
 def test_bench_scripts_write_to_a_fresh_folder_unless_told(script, study, function, tmp_path, monkeypatch, capsys):
     """Each bench/*.py script, run as a script with its study replaced by a recorder: the folder it is given."""
@@ -106,3 +108,36 @@ def test_bench_scripts_write_to_a_fresh_folder_unless_told(script, study, functi
     assert asked == tmp_path / "asked"
     assert f"results in {default}" in capsys.readouterr().out
     assert sorted((ROOT / "bench" / "results").iterdir()) == before
+
+
+def test_scale_benchmark_writes_a_row_per_robot_with_finite_ratios(tmp_path):
+    """A smoke run of bench/scale.py's study (tiny rounds, the 3-joint chain): structure and finiteness, no timing."""
+    import math
+
+    from pinrobust.robot import serial_chain
+    from pinrobust.studies import run_scale, scale_columns
+
+    robot = serial_chain(3, directory=tmp_path)
+    results = run_scale(tmp_path / "out", robots=[robot], rounds=2, calls=5, log=lambda message: None)
+    saved = json.loads((tmp_path / "out" / "scale.json").read_text())
+    assert saved == results and list(saved["columns"]) == list(scale_columns())
+    (row,) = saved["robots"]
+    assert (row["robot"], row["nv"], row["branched"]) == ("chain3", 3, False)
+    mujoco = importlib.util.find_spec("mujoco") is not None
+    expected = {"reference", *scale_columns()} - (set() if mujoco else {"mujoco"})
+    assert set(row["columns"]) == expected
+    assert row["columns"]["reference"]["ratio"] == 1.0
+    for key, cell in row["columns"].items():
+        for field in ("ratio", "ratio_p50", "p50_us", "p99_us", "p99_over_p50"):
+            assert math.isfinite(cell[field]) and cell[field] > 0, (key, field, cell)
+        assert cell["p99_over_p50"] >= 1.0, (key, cell)
+    md = (tmp_path / "out" / "scale.md").read_text()
+    lines = md.splitlines()
+    tables = [i for i, line in enumerate(lines) if line.startswith("| joints |")]
+    assert len(tables) == 2  # ratios, then p99/p50
+    for i in tables:
+        header, _, data = lines[i], lines[i + 1], lines[i + 2]
+        assert header.count("|") == data.count("|") == 3 + len(scale_columns()) + 1
+        assert data.startswith("| 3 | chain3 |")
+    assert ("—" in lines[tables[0] + 2]) == (not mujoco)  # a missing peer is a dash, not a number
+    assert "Φ = Cholesky" in lines[tables[0]] and "MuJoCo computed torque (peer)" in lines[tables[0]]

@@ -1,6 +1,7 @@
 """The benchmark report: :func:`benchmarks_markdown` turns :func:`~pinrobust.studies.benchmarks.measure_all`'s
 results into markdown tables; :func:`run_benchmarks` (``pinrobust bench``) measures and writes
-results.json and results.md.
+results.json and results.md. :func:`scale_markdown` and :func:`run_scale` do the same for
+:func:`~pinrobust.studies.benchmarks.bench_scale` (``bench/scale.py``: scale.json, scale.md).
 """
 
 from __future__ import annotations
@@ -9,9 +10,10 @@ import json
 from pathlib import Path
 from typing import Callable, Optional
 
-from .benchmarks import measure_all
+from .benchmarks import bench_scale, measure_all
+from .output import strict_row, write_atomic
 
-__all__ = ["benchmarks_markdown", "run_benchmarks"]
+__all__ = ["benchmarks_markdown", "run_benchmarks", "scale_markdown", "run_scale"]
 
 
 def _md_table(header: list[str], rows: list[list[str]]) -> str:
@@ -83,5 +85,89 @@ def run_benchmarks(
     text = benchmarks_markdown(results)
     (out / "results.json").write_text(json.dumps(results, indent=2))
     (out / "results.md").write_text(text)
+    log(text)
+    return results
+
+
+#: Short column headers of the scale table (the notes under it say what each column times).
+_SCALE_HEADERS = {"identity": "Φ = I", "proven_psi": "Cholesky + proven ψ̄_N(q, q̇)",
+                  "sampled": "sampled law, 1 kHz", "mujoco": "MuJoCo computed torque (peer)"}
+
+
+def _scale_header(key: str, default_norm: str) -> str:
+    if key == "cholesky":
+        return f"Φ = Cholesky (default: {default_norm} ‖Φ⁻¹‖)"
+    if key.startswith("cholesky_"):
+        return f"Φ = Cholesky, {key[len('cholesky_'):]} ‖Φ⁻¹‖"
+    return _SCALE_HEADERS.get(key, key)
+
+
+def scale_markdown(results: dict) -> str:
+    """The results of :func:`~pinrobust.studies.benchmarks.bench_scale` as markdown (scale.md).
+
+    Two tables, a row per robot: the ratio of each step to ``crba + nonLinearEffects`` measured in the
+    same rounds, and each step's ``p99/p50`` of per-call times; then the notes (the MuJoCo peer's
+    check, or why it is missing).
+    """
+    m = results["machine"]
+    robots = results["robots"]
+    keys = list(results["columns"])
+    norm = results.get("cholesky_norm") or next((r["notes"].get("cholesky_norm") for r in robots), "?")
+    headers = [_scale_header(k, norm) for k in keys]
+    md = [f"Machine: {m['cpu']} ({m['cores']} cores), Python {m['python']}, Pinocchio {m['pinocchio']}; "
+          f"{results['rounds']} interleaved rounds of {results['calls_per_round']} calls per method, GC disabled"]
+
+    def name(r):
+        return f"{r['robot']}" + (" (branched)" if r["branched"] else "")
+
+    def cell(r, key, field, spec=".2f"):
+        c = r["columns"].get(key)
+        return "—" if c is None or c.get(field) is None else format(c[field], spec)
+
+    md.append("\n**Step cost at scale**: ratio to `pin.crba` + `pin.nonLinearEffects` on the same robot and "
+              "states, measured in the same rounds (median over rounds of the mean call time); "
+              "reference p50 in µs")
+    md.append(_md_table(["joints", "robot", "reference µs"] + headers,
+                        [[str(r["nv"]), name(r), _f(r["us_reference_p50"])] + [cell(r, k, "ratio") for k in keys]
+                         for r in robots]))
+    md.append("\n**Latency spread at scale**: p99/p50 of per-call times (one clock pair per call)")
+    md.append(_md_table(["joints", "robot", "reference"] + headers,
+                        [[str(r["nv"]), name(r), cell(r, "reference", "p99_over_p50")]
+                         + [cell(r, k, "p99_over_p50") for k in keys] for r in robots]))
+    md.append("\nWhat each column times:\n")
+    for k in keys:
+        md.append(f"- {_scale_header(k, norm)}: {results['columns'][k]}")
+    md.append("")
+    for r in robots:
+        note = r["notes"].get("mujoco")
+        if note:
+            md.append(f"- peer on {r['robot']}: {note}")
+    return "\n".join(md) + "\n"
+
+
+def run_scale(
+    out_dir: Path | str,
+    robots: Optional[list] = None,
+    rounds: int = 31,
+    calls: int = 1000,
+    log: Callable[[str], None] = print,
+) -> dict:
+    """Run :func:`~pinrobust.studies.benchmarks.bench_scale`, write ``scale.json`` and ``scale.md`` into ``out_dir``.
+
+    Args:
+        out_dir: Results folder (created).
+        robots: Robots to time (default :func:`~pinrobust.studies.benchmarks.scale_robots`).
+        rounds: Interleaved rounds per robot.
+        calls: Calls of each method per round.
+        log: Progress messages.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    results = bench_scale(robots, rounds=rounds, calls=calls, log=log)
+    for r in results["robots"]:
+        r["columns"] = {k: strict_row(c) for k, c in r["columns"].items()}
+    text = scale_markdown(results)
+    write_atomic(out / "scale.json", json.dumps(results, indent=2, allow_nan=False))
+    write_atomic(out / "scale.md", text)
     log(text)
     return results

@@ -10,7 +10,8 @@ median over rounds of a block's mean; latency percentiles come from per-call
 output).
 
 Speed is never asserted in tests; this module only measures (:func:`measure_all` runs every
-benchmark); :mod:`pinrobust.studies.benchmark_report` writes the tables.
+benchmark, :func:`bench_scale` the step at scale: generated chains of 3 to 64 joints and branched
+trees); :mod:`pinrobust.studies.benchmark_report` writes the tables.
 """
 
 from __future__ import annotations
@@ -27,12 +28,14 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers import ComputedTorque, RobustTracking, SampledRobustTracking
+from ..phi import Cholesky, as_phi
 from ..references import Sinusoid
-from ..robot import Robot, load_robot
+from ..robot import Robot, branched_tree, load_robot, serial_chain
 from ..simulation import simulate
 from ..uncertainty import Uncertainty
 
-__all__ = ["measure_all", "bench_step", "bench_frame_step", "bench_latency", "bench_memory", "bench_simulation", "ROBOTS"]
+__all__ = ["measure_all", "bench_step", "bench_frame_step", "bench_latency", "bench_memory", "bench_simulation",
+           "ROBOTS", "bench_scale", "bench_scale_robot", "scale_robots", "scale_columns", "SCALE_CHAINS", "SCALE_BRANCHED"]
 
 #: The robots benchmarked: a 6-joint arm, a 7-joint arm, and a 19-joint fixed-base model.
 ROBOTS = {
@@ -161,7 +164,7 @@ def bench_step(robot: Robot, rounds: int = 15, block: int = 2000, sigma=-4.0, om
         "pinrobust ComputedTorque": ComputedTorque(robot, sigma, omega).torque,
         "pinrobust RobustTracking Φ = I": RobustTracking(robot, sigma, omega, 0.1, unc, phi="identity").torque,
         "pinrobust RobustTracking Φ = Cholesky": RobustTracking(robot, sigma, omega, 0.1, unc, phi="cholesky").torque,
-        "pinrobust RobustTracking Φ = Cholesky, ψ̄_N(q, q̇) from the regressor": RobustTracking(
+        "pinrobust RobustTracking Φ = Cholesky, proven ψ̄_N(q, q̇)": RobustTracking(
             robot, sigma, omega, 0.1, Uncertainty.from_scaling(robot, (0.8, 1.2)), phi="cholesky").torque,
         "pinrobust SampledRobustTracking Φ = Cholesky, 1 kHz thin layer (spec §9.1)": SampledRobustTracking(
             robot, 1e-3, sigma, omega, unc, phi="cholesky").torque,
@@ -383,3 +386,182 @@ def measure_all(
         log(f"simulation: {name}")
         results["simulation"] += bench_simulation(loaded[name], duration=0.1 if quick else 0.5)
     return results
+
+
+# -- the step at scale -------------------------------------------------------------------------
+
+#: Joints of the generated serial chains of :func:`bench_scale` (:func:`pinrobust.robot.serial_chain`).
+SCALE_CHAINS = (3, 12, 32, 64)
+
+#: The branched trees of :func:`bench_scale`: example-robot-data's Baxter (two 7-joint arms, a head
+#: and grippers, 19 joints), the Allegro hand (four fingers of 4 joints on a fixed palm) and a
+#: generated dual-arm robot (:func:`pinrobust.robot.branched_tree`, a torso yaw and two 7-joint arms).
+SCALE_BRANCHED = ("baxter", "allegro_right_hand", "tree2x7")
+
+def scale_columns() -> dict[str, str]:
+    """The columns of the scale table, in order: key → what is timed (besides the reference).
+
+    ``cholesky`` evaluates ‖Φ⁻¹‖ the default way of :class:`~pinrobust.phi.Cholesky`; a
+    ``cholesky_<norm>`` column follows for each other way (:data:`pinrobust.phi.Cholesky.NORMS`).
+    """
+    default = as_phi("cholesky").norm
+    cols = {
+        "identity": "RobustTracking, Φ = I, constant ψ̄_N",
+        "cholesky": f"RobustTracking, Φ = Cholesky, ‖Φ⁻¹‖ by {default!r} (the default), constant ψ̄_N",
+    }
+    for norm in Cholesky.NORMS:
+        if norm != default:
+            cols[f"cholesky_{norm}"] = f"RobustTracking, Φ = Cholesky, ‖Φ⁻¹‖ by {norm!r}, constant ψ̄_N"
+    cols["proven_psi"] = ("RobustTracking, Φ = Cholesky, proven ψ̄_N(q, q̇) (one compiled sweep, box maximum): "
+                          "Uncertainty.from_scaling(robot, (0.8, 1.4)), the default set-up")
+    cols["sampled"] = "SampledRobustTracking, Φ = Cholesky, 1 kHz, constant ψ̄_N"
+    cols["mujoco"] = "MuJoCo computed torque: mj_inverse on the same URDF (a peer, not a pinrobust law)"
+    return cols
+
+
+_REFERENCE = "reference"
+
+
+def scale_robots(chains=SCALE_CHAINS, branched=SCALE_BRANCHED, directory=None) -> list[Robot]:
+    """The robots of :func:`bench_scale`: ``serial_chain(n)`` for each ``n`` of ``chains``, then ``branched``.
+
+    Args:
+        chains: Joint counts of generated serial chains.
+        branched: Robot names for :func:`~pinrobust.load_robot`, or ``"tree<a>x<j>"`` for
+            ``branched_tree(a, j)`` (a generated robot of ``a`` arms of ``j`` joints on a torso yaw).
+        directory: Where generated URDFs go (default ``<tempdir>/pinrobust-generated``).
+    """
+    import re
+
+    robots = [serial_chain(n, directory=directory) for n in chains]
+    for name in branched:
+        tree = re.fullmatch(r"tree(\d+)x(\d+)", name)
+        robots.append(branched_tree(int(tree[1]), int(tree[2]), directory=directory) if tree else load_robot(name))
+    return robots
+
+
+def _scale_methods(robot: Robot, sigma: float, omega: float) -> tuple[dict, dict]:
+    """``{key: step}`` of :func:`scale_columns` (reference first, the peer only if MuJoCo loads it) and notes."""
+    model, data = robot.model, robot.create_data()
+
+    def reference(q, v, yd, yd_dot, yd_ddot):
+        pin.crba(model, data, q)
+        pin.nonLinearEffects(model, data, q, v)
+
+    unc = Uncertainty(0.3, 2.0)
+    default_norm = as_phi("cholesky").norm
+    methods = {
+        _REFERENCE: reference,
+        "identity": RobustTracking(robot, sigma, omega, 0.1, unc, phi="identity").torque,
+        "cholesky": RobustTracking(robot, sigma, omega, 0.1, unc, phi="cholesky").torque,
+    }
+    for norm in Cholesky.NORMS:
+        if norm != default_norm:
+            methods[f"cholesky_{norm}"] = RobustTracking(robot, sigma, omega, 0.1, unc, phi="cholesky",
+                                                         phi_norm=norm).torque
+    proven = Uncertainty.from_scaling(robot, (0.8, 1.4))
+    methods["proven_psi"] = RobustTracking(robot, sigma, omega, 0.1, proven, phi="cholesky").torque
+    methods["sampled"] = SampledRobustTracking(robot, 1e-3, sigma, omega, unc, phi="cholesky").torque
+    notes = {"cholesky_norm": default_norm}
+    mj, note = _mujoco_computed_torque(robot, sigma, omega)
+    if robot.urdf_path is not None:  # one line, with the file's name rather than its install path
+        note = note.replace(str(robot.urdf_path), Path(robot.urdf_path).name)
+    notes["mujoco"] = " ".join(note.split())
+    if mj is not None:
+        methods["mujoco"] = mj
+    return methods, notes
+
+
+def _time_calls(f: Callable, states: _States, start: int, out: np.ndarray) -> None:
+    """Time ``len(out)`` calls of ``f``, one stamp pair each, into ``out`` [ns]."""
+    n = len(states.q)
+    Q, V, Y, Yd, Ydd = states.q, states.v, states.yd, states.yd_dot, states.yd_ddot
+    clock = time.perf_counter_ns
+    for k in range(len(out)):
+        j = (start + k) % n
+        t0 = clock()
+        f(Q[j], V[j], Y[j], Yd[j], Ydd[j])
+        out[k] = clock() - t0
+
+
+def bench_scale_robot(robot: Robot, rounds: int = 31, calls: int = 1000, sigma=-4.0, omega=4.0) -> dict:
+    """The step cost of every :func:`scale_columns` method on ``robot``, side by side with the reference.
+
+    Each of ``rounds`` interleaved rounds times ``calls`` calls of every method (the reference
+    ``pin.crba`` + ``pin.nonLinearEffects`` among them) on the same seeded states, one
+    ``perf_counter_ns`` pair per call, with the garbage collector disabled. A method's ``ratio`` is the
+    median over rounds of its mean call time over the reference's in that round; ``p50``/``p99`` are
+    per-call percentiles over all its calls [µs] (they include the ~0.05 µs of one clock pair, as the
+    reference's do).
+
+    Returns:
+        ``{"robot", "nv", "branched", "us_reference_p50", "columns": {key: {ratio, ratio_p50, p50_us,
+        p99_us, p99_over_p50}}, "notes"}``; a column MuJoCo cannot load is absent and its reason is in
+        ``notes["mujoco"]``.
+    """
+    states = _States.random(robot, 64, seed=5)
+    methods, notes = _scale_methods(robot, sigma, omega)
+    warm = np.empty(200, dtype=np.int64)
+    for f in methods.values():  # compilation, caches
+        _time_calls(f, states, 0, warm)
+    stamps = {k: np.empty((rounds, calls), dtype=np.int64) for k in methods}
+    gc_was = gc.isenabled()
+    gc.disable()
+    try:
+        for r in range(rounds):
+            for key, f in methods.items():
+                _time_calls(f, states, r * calls, stamps[key][r])
+    finally:
+        if gc_was:
+            gc.enable()
+    ref = stamps[_REFERENCE]
+    ref_mean, ref_p50 = ref.mean(axis=1), float(np.percentile(ref, 50))
+    columns = {}
+    for key, t in stamps.items():
+        p50, p99 = float(np.percentile(t, 50)), float(np.percentile(t, 99))
+        columns[key] = {
+            "ratio": float(np.median(t.mean(axis=1) / ref_mean)),
+            "ratio_p50": p50 / ref_p50,
+            "p50_us": p50 / 1e3,
+            "p99_us": p99 / 1e3,
+            "p99_over_p50": p99 / p50,
+        }
+    parents = list(robot.model.parents)[1:]
+    return {
+        "robot": robot.name,
+        "nv": robot.nv,
+        "branched": len(set(parents)) < len(parents),  # a body with two children (the base included)
+        "us_reference_p50": ref_p50 / 1e3,
+        "rounds": rounds,
+        "calls_per_round": calls,
+        "columns": columns,
+        "notes": notes,
+    }
+
+
+def bench_scale(
+    robots: Optional[list] = None,
+    rounds: int = 31,
+    calls: int = 1000,
+    log: Callable[[str], None] = print,
+) -> dict:
+    """The scale benchmark: :func:`bench_scale_robot` on each robot (default :func:`scale_robots`).
+
+    Args:
+        robots: Robots to time (default: the chains of :data:`SCALE_CHAINS` and the trees of
+            :data:`SCALE_BRANCHED`).
+        rounds: Interleaved rounds per robot.
+        calls: Calls of each method per round.
+        log: Progress messages.
+
+    Returns:
+        ``{"machine", "rounds", "calls_per_round", "columns": scale_columns(), "cholesky_norm"`` (the
+        default ‖Φ⁻¹‖ evaluation, the ``cholesky`` column's), ``"robots": [...]}``.
+    """
+    robots = scale_robots() if robots is None else robots
+    out = {"machine": _machine(), "rounds": rounds, "calls_per_round": calls, "columns": scale_columns(),
+           "cholesky_norm": as_phi("cholesky").norm, "robots": []}
+    for robot in robots:
+        log(f"step at scale: {robot.name} ({robot.nv} joints)")
+        out["robots"].append(bench_scale_robot(robot, rounds=rounds, calls=calls))
+    return out

@@ -231,5 +231,6 @@ def test_the_demo_check_catches_a_changed_verdict():
     check_demo_output(shown, shown)
     with pytest.raises(AssertionError):
         check_demo_output(shown.replace("held", "violated", 1), shown)
+    assert "0.00196" in shown, "the README's demo row changed: update this test's number"
     with pytest.raises(AssertionError):
-        check_demo_output(shown.replace("0.00195", "0.00395", 1), shown)
+        check_demo_output(shown.replace("0.00196", "0.00396", 1), shown)

@@ -450,3 +450,27 @@ def test_massless_link_singular_mass_matrix_raises_with_q(ur5, law_class, norm):
     with pytest.raises(pr.exceptions.MassMatrixError, match=r"not positive definite at q = \[") as info:
         law.torque(q, z, q + 0.01, z, z)
     np.testing.assert_array_equal(info.value.q, q)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "baxter"])
+def test_proven_bound_fast_path_matches_the_checked_path(name):
+    """With the library's proven ψ̄_N on the law's own model, the step calls the compiled sweep directly and
+    takes M̂(q) from it instead of running CRBA again. Against the same bound called through a plain Python
+    callable (the validated path, CRBA for M̂): the same ψ and torque to 1e-12 relative (the sweep's M̂ and
+    CRBA's agree to ~1e-15). And the fast path is really taken (otherwise this would compare a path with itself)."""
+    kwargs = {"locked_joints": ["panda_finger_joint1", "panda_finger_joint2"]} if name == "panda" else {}
+    robot = pr.load_robot(name, **kwargs)
+    unc = pr.Uncertainty.from_scaling(robot, (0.8, 1.4))
+    slow_unc = pr.Uncertainty(unc.r0, lambda q, v, t: unc.psi_n_bar(q, v, t), proven=True)
+    fast = pr.RobustTracking(robot, -4.0, 4.0, 0.05, unc)
+    slow = pr.RobustTracking(robot, -4.0, 4.0, 0.05, slow_unc)
+    assert fast._psi_mass_matrix is not None and slow._psi_mass_matrix is None
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        q = robot.q0 + rng.normal(0, 0.4, robot.nv)
+        v, yd = rng.normal(0, 1, robot.nv), robot.q0 + rng.normal(0, 0.4, robot.nv)
+        yd_dot, yd_ddot = rng.normal(0, 1, robot.nv), rng.normal(0, 2, robot.nv)
+        u_fast = fast.torque(q, v, yd, yd_dot, yd_ddot).copy()
+        u_slow = slow.torque(q, v, yd, yd_dot, yd_ddot)
+        assert fast.last.psi == pytest.approx(slow.last.psi, rel=1e-12)
+        np.testing.assert_allclose(u_fast, u_slow, rtol=1e-12, atol=1e-12 * np.abs(u_slow).max())

@@ -161,6 +161,8 @@ class TrackingController(Controller):
         self._D = w[K.ROWS + 2 * n : K.ROWS + 3 * n]
         self._sc[K.S_LAW] = K.LAW_CT  # K1 alone; a robust law sets its Φ's path (RobustLaw)
         self._psi_callable = None
+        #: ``M̂(q)`` the ψ̄_N sweep writes when it runs first on this model (then the step skips CRBA)
+        self._psi_mass_matrix = None
         #: hook for baselines: called with the acceleration passed to RNEA, may add to it in place
         self._extra_acceleration = None
         self._last = StepTerms(self)
@@ -258,7 +260,10 @@ class TrackingController(Controller):
             if path == 0:  # PLAIN (literals: a global lookup per test measured ~40 ns a step)
                 code = _step_plain(q, v, yd, yd_dot, yd_ddot, self._buf)
             elif path == 1:  # WITH_M
-                code = _step_with_m(q, v, yd, yd_dot, yd_ddot, _crba(self._model, self._data, q), self._buf)
+                M = self._psi_mass_matrix  # M̂(q) of the ψ̄_N sweep just above, if it computes one
+                if M is None:
+                    M = _crba(self._model, self._data, q)
+                code = _step_with_m(q, v, yd, yd_dot, yd_ddot, M, self._buf)
             elif path == 2:  # FRAME: compiled frame-position error fused with the law
                 M = _crba(self._model, self._data, q) if self._law_needs_m else self._M1
                 code = _step_frame(q, v, yd, yd_dot, yd_ddot, M, self._buf, self._fused)

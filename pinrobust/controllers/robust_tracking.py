@@ -128,9 +128,16 @@ class RobustLaw(TrackingController):
         sc[K.S_PSI_M] = uncertainty.psi_m_factor  # ψ_M = r0‖Φ⁻¹‖/(1 − r0)   (3.8)
         sc[K.S_INV_GAMMA] = self._inv_gamma  # γ = (1 − 2r0)/(1 − r0)    (3.8)
         sc[K.S_PHI_NORM] = _NORM_CODES[self.phi.norm]  # how the step evaluates ‖Φ⁻¹‖ (Cholesky)
+        self._psi_callable = self._psi_mass_matrix = None
         if uncertainty.state_dependent:
             # ψ_N = ψ̄_N(q, q̇, t)/(1 − r0), evaluated every step          (3.8)
-            self._psi_callable = lambda q, v, t: uncertainty.psi_n_bar_at(q, v, t) * inv_1mr0
+            checked = uncertainty.psi_n_bar_at
+            fast = getattr(uncertainty.psi_n_bar, "step_callable", None)
+            fast = fast(self.robot.model, inv_1mr0, checked) if fast is not None else None
+            if fast is not None:  # the library's proven bound on this model: its sweep also gives M̂(q)
+                self._psi_callable, self._psi_mass_matrix = fast, uncertainty.psi_n_bar.mass_matrix
+            else:
+                self._psi_callable = lambda q, v, t: checked(q, v, t) * inv_1mr0
         else:
             sc[K.S_PSI_N] = uncertainty.psi_n_bar_at(None, None, 0.0) * inv_1mr0
         self._select_path()

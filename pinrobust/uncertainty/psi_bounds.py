@@ -52,7 +52,7 @@ regressor (``N_k = Y_k(q, q̇, 0) π̂_k``), with the same maximisation.
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Callable, Optional
 
 import numba as nb
 import numpy as np
@@ -234,6 +234,28 @@ class ScalingPsiBound:
         if out < 0.0:
             self._fail(out, q, v, self._mass_matrix)
         return out
+
+    def step_callable(self, model: pin.Model, scale: float, checked: Callable[[np.ndarray, np.ndarray, float], float]):
+        """``(q, v, t) → scale · ψ̄_N(q, q̇)`` for a controller's per-step call, or ``None``.
+
+        The compiled sweep called directly (no Python frames in between), for a controller whose
+        nominal model is this bound's ``model`` (then :attr:`mass_matrix` after the call is that
+        controller's ``M̂(q)`` too, so it need not run CRBA again). Any value that is not a finite
+        bound ≥ 0 (a failed factorisation, a wrong input) goes through ``checked``, the validated
+        path, which raises the package error. ``None`` when the sweep does not model the robot's
+        joints or ``model`` is another model.
+        """
+        if not self._compiled or model is not self._model:
+            return None
+        sweep, ints, floats, work = _psi_sweep, self._ints, self._floats, self._work
+
+        def psi(q, v, t):
+            out = sweep(q, v, ints, floats, work, 2)
+            if 0.0 <= out < math.inf:
+                return out * scale
+            return checked(q, v, t) * scale
+
+        return psi
 
     def at_mass_matrix(self, q: np.ndarray, v: np.ndarray, M: np.ndarray) -> float:
         """The bound at ``(q, q̇)`` given ``M̂(q)`` (for callers that already computed it)."""

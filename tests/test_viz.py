@@ -267,7 +267,8 @@ def _static_commands(html: str) -> list[dict]:
 def screenshot(url: str, out: Path) -> np.ndarray:
     import matplotlib.image as mpimg
 
-    with tempfile.TemporaryDirectory() as profile:
+    # (chromium's helper processes may still write into the profile as it exits: not what is tested)
+    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
         proc = subprocess.run(
             [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle", "--use-angle=swiftshader",
              "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run", "--disable-background-networking",

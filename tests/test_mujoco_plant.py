@@ -122,6 +122,10 @@ def test_engines_give_the_same_trajectory_without_model_error(robots, name):
     pin_run = pr.simulate(robot, law, ref, **kw)
     mj_run = pr.simulate(robot, law, ref, plant_engine="mujoco", **kw)
     half = pr.simulate(robot, law, ref, **{**kw, "dt": 2e-4})
+    # the result says which engine ran (summary, JSON and the one-line repr)
+    assert (pin_run.plant_engine, mj_run.plant_engine) == ("pinocchio", "mujoco")
+    assert mj_run.summary()["plant_engine"] == "mujoco" and "(mujoco)" in repr(mj_run)
+    assert "(mujoco)" not in repr(pin_run)
     engines = np.max(np.abs(mj_run.q - pin_run.q))
     # The RK4 step's own error at dt, estimated by halving it (Richardson: the error at dt is ~16/15 of this).
     rk4 = np.max(np.abs(half.q[::2] - pin_run.q))

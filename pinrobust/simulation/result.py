@@ -163,6 +163,8 @@ class SimulationResult:
             ``units`` label the error), or ``None`` when not known.
         exact_bound_applies: Whether (2.25) covers the run (:func:`exact_bound_applies`:
             the plant is the controller's model); ``None`` when not known.
+        plant_engine: Whose forward dynamics integrated the plant (``"pinocchio"`` or
+            ``"mujoco"``).
     """
 
     t: np.ndarray
@@ -195,6 +197,7 @@ class SimulationResult:
     stop_error: Optional[Exception] = None
     error_function: Optional[object] = None
     exact_bound_applies: Optional[bool] = None
+    plant_engine: str = "pinocchio"
 
     @property
     def joint_space(self) -> bool:
@@ -334,7 +337,9 @@ class SimulationResult:
         """One line: controller, plant, mode, duration, ultimate ``|e|`` and bound with units, verdict."""
         name = self.controller.split("(")[0] or "controller"
         bound = f"{self.ultimate_bound:.3g} {self.units}" if math.isfinite(self.ultimate_bound) else "none"
-        return (f"<SimulationResult {name} on {self.plant!r}, {self.mode}, {self.duration:g} s ({self.steps} steps): "
+        engine = "" if self.plant_engine == "pinocchio" else f" ({self.plant_engine})"
+        return (f"<SimulationResult {name} on {self.plant!r}{engine}, {self.mode}, {self.duration:g} s "
+                f"({self.steps} steps): "
                 f"ultimate |e| = {self.ultimate_error:.3g} {self.units}, bound {bound}, verdict {self.verdict!r}"
                 f"{', stopped' if self.stopped else ''}>")
 
@@ -355,6 +360,7 @@ class SimulationResult:
             "dt": self.dt,
             "control_period": self.control_period,
             "integrator": self.integrator,
+            "plant_engine": self.plant_engine,
             "duration": self.duration,
             "units": self.units,
             "steps": self.steps,

@@ -257,7 +257,7 @@ def simulate(
     rec = recorder.arrays(k_done, run.dt)
     result = SimulationResult(
         **rec, **_bounds(controller, rec, robust), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
-        controller=repr(controller), plant=run.plant.name, stopped=stopped, stop_error=stop_error,
+        controller=repr(controller), plant=run.plant.name, stopped=stopped, stop_error=stop_error, plant_engine=engine,
         error_function=controller.error,
         exact_bound_applies=exact_bound_applies(controller, run.plant, run.disturbance is not None,
                                                 run.continuous),

@@ -139,7 +139,7 @@ def test_animation_frames_follow_simulated_time(ur5_run):
     np.testing.assert_allclose(times, (res.t[idx] - res.t[0]) / 0.5)
     # one key frame per 1/30 s of animation, up to one sample's rounding (dt / speed)
     assert np.all(np.diff(times) > 0) and np.max(np.diff(times)) <= 1 / 30 + res.dt / 0.5 + 1e-9
-    with pytest.raises(InvalidParameterError, match=r"speed must be a finite number > 0 \(1 = real time\), got 0.0"):
+    with pytest.raises(InvalidParameterError, match=r"speed must be > 0 \(playback speed, 1 = real time\), got 0.0"):
         viz.animation_frames(res, fps=30.0, speed=0.0)
 
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import html
 import logging
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Optional, Union
@@ -25,6 +24,7 @@ from typing import Any, Callable, Optional, Union
 import numpy as np
 import pinocchio as pin
 
+from .._validation import positive_number
 from ..error_functions import FramePosition
 from ..exceptions import InvalidParameterError
 from ..references import Reference
@@ -94,13 +94,6 @@ def _drawn(robot: Union[Robot, TruePlant]) -> Robot:
     return robot.robot if isinstance(robot, TruePlant) else robot
 
 
-def _positive(name: str, value: float, units: str) -> float:
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise InvalidParameterError(f"{name} must be a finite number > 0 {units}, got {value!r}")
-    return value
-
-
 def animation_frames(res: SimulationResult, fps: float, speed: float) -> tuple[np.ndarray, np.ndarray]:
     """The samples shown and their animation times: ``(indices, times [s of wall time])``.
 
@@ -108,8 +101,8 @@ def animation_frames(res: SimulationResult, fps: float, speed: float) -> tuple[n
     sample at simulated time ``t`` plays at ``t / speed`` (so at ``speed = 1`` the scrubber reads
     simulated time).
     """
-    fps = _positive("fps", fps, "[frames/s]")
-    speed = _positive("speed", speed, "(1 = real time)")
+    fps = positive_number("fps", fps, "animation frames per second, [1/s]")
+    speed = positive_number("speed", speed, "playback speed, 1 = real time")
     if len(res.t) == 0:
         raise InvalidParameterError("the result has no samples to play (expected a run of at least one step)")
     t0 = float(res.t[0])

@@ -28,6 +28,7 @@ nav:
   - The guarantee and its limits: guarantee.md
   - Task space and your own errors: task-space.md
   - Uncertainty and campaigns: uncertainty.md
+  - Identification from logs: identification.md
   - Sampled-data law: sampled-data.md
   - Draft sampled-data certificate: sampled-data-certificate-draft.md
   - Command line, plots, 3-D view: cli.md
@@ -39,6 +40,7 @@ nav:
       - Overview: api/index.md
       - Robots: api/robots.md
       - Uncertainty: api/uncertainty.md
+      - Identification: api/identification.md
       - Choices of Φ: api/phi.md
       - References and tracking errors: api/references.md
       - Controllers: api/controllers.md

@@ -105,6 +105,28 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_excite(args: argparse.Namespace) -> int:
+    from .studies.identification import run_excitation
+
+    out = prepare_out(args.out or fresh_out("excite"))
+    run = run_excitation(args.robot, out, duration=args.duration, harmonics=args.harmonics,
+                         base_frequency=args.base_frequency, seed=args.seed, simulate_plant=args.simulate,
+                         plant_seed=args.plant_seed, note=lambda m: print(m, file=sys.stderr, flush=True))
+    print(json.dumps(run.to_json(), indent=2, allow_nan=False) if args.json else run.text())
+    return 0
+
+
+def _cmd_identify(args: argparse.Namespace) -> int:
+    from .studies.identification import run_identification
+
+    run = run_identification(args.log, args.robot, lambda: prepare_out(args.out or fresh_out("identify")),
+                             confidence=args.confidence, cutoff=args.cutoff, min_speed=args.min_speed,
+                             topic=args.topic, drop_nan=args.drop_nan, disturbance=args.disturbance, rate=args.rate,
+                             note=lambda m: print(m, file=sys.stderr, flush=True))
+    print(json.dumps(run.to_json(), indent=2, allow_nan=False) if args.json else run.text())
+    return 0
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     out = prepare_out(args.out or fresh_out("bench"))
     run_benchmarks(out, quick=args.quick, log=lambda m: print(m, flush=True))
@@ -280,6 +302,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_simulate(sub)
     _add_tune(sub)
     _add_studies(sub)
+    _add_identification(sub)
     return parser
 
 
@@ -375,6 +398,56 @@ def _add_studies(sub) -> None:
     compare.add_argument("--out", help="results folder (default: a new ./pinrobust-compare-<date>-<time>; "
                                         "the checkout's tables: --out bench/results)")
     compare.set_defaults(func=_cmd_compare)
+
+
+def _disturbance(text: str):
+    if text == "residual":
+        return text
+    return _number("disturbance", lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0 [N·m] or 'residual'")(text)
+
+
+def _add_identification(sub) -> None:
+    excite = sub.add_parser("excite", help="design an excitation trajectory for identification (and, with "
+                                           "--simulate, a simulated log of a perturbed plant)")
+    excite.add_argument("--robot", required=True, help="robot name or URDF path")
+    excite.add_argument("--out", help="output folder (excitation.npz; with --simulate log.csv, true_plant.urdf, "
+                                      "true_plant.json; default: a new ./pinrobust-excite-<date>-<time>)")
+    excite.add_argument("--duration", type=_positive("duration"), default=60.0,
+                        help="log length [s], rounded down to whole periods (default 60)")
+    excite.add_argument("--harmonics", type=_count("harmonics", 2), default=5,
+                        help="harmonics of the Fourier series (default 5)")
+    excite.add_argument("--base-frequency", type=_positive("base-frequency"), default=0.1,
+                        help="fundamental frequency [Hz]; the period is its inverse (default 0.1)")
+    excite.add_argument("--seed", type=_count("seed", 0), default=0, help="seed of the optimiser's random starts")
+    excite.add_argument("--simulate", action="store_true",
+                        help="also log a perturbed plant (masses, inertias ×[0.8, 1.2], CoM ±1 cm, friction) "
+                             "following it at 1000 Hz with realistic sensor noise, and write that plant")
+    excite.add_argument("--plant-seed", type=_count("plant-seed", 0), default=0,
+                        help="seed of the simulated plant and its sensor noise (default 0)")
+    excite.add_argument("--json", action="store_true", help="print the design as JSON (progress stays on stderr)")
+    excite.set_defaults(func=_cmd_excite)
+
+    ident = sub.add_parser("identify", help="identify a robot from a joint log: a measured uncertainty set and the "
+                                            "guarantee it gives, vs the a-priori ×[0.8, 1.4] set")
+    ident.add_argument("log", help="joint log: .csv, .npz, or a ROS 2 bag (folder, .mcap or .db3)")
+    ident.add_argument("--robot", required=True, help="nominal robot name or URDF path (the log's joints)")
+    ident.add_argument("--out", help="output folder (identified.urdf, identification.json, summary.txt; "
+                                     "default: a new ./pinrobust-identify-<date>-<time>)")
+    ident.add_argument("--confidence", type=_finite("confidence"), default=0.95,
+                       help="probability that the set holds the true parameters, in (0, 1) (default 0.95)")
+    ident.add_argument("--cutoff", type=_positive("cutoff"), default=10.0,
+                       help="low-pass cut-off of q, q̇ [Hz] (default 10)")
+    ident.add_argument("--min-speed", type=_number("min-speed", lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0"),
+                       default=0.05, help="drop joint equations with |q̇| below this [rad/s] (default 0.05)")
+    ident.add_argument("--topic", help="the bag's sensor_msgs/JointState topic (default: its only one)")
+    ident.add_argument("--drop-nan", action="store_true", help="drop samples with NaN entries instead of refusing")
+    ident.add_argument("--disturbance", type=_disturbance, default=0.0,
+                       help="bound d [N·m] on torques no parameter explains, or 'residual' (the residuals' "
+                            "confidence quantile; conservative); default 0")
+    ident.add_argument("--rate", type=_positive("rate"), default=1000.0,
+                       help="control rate [Hz] of the guarantee (default 1000)")
+    ident.add_argument("--json", action="store_true", help="print only the JSON (progress stays on stderr)")
+    ident.set_defaults(func=_cmd_identify)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

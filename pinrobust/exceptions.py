@@ -178,7 +178,7 @@ class UncertaintyTooLargeError(InvalidParameterError):
             for a value the user declared.
     """
 
-    def __init__(self, r0: float, parts: Optional[Mapping[str, float]] = None):
+    def __init__(self, r0: float, parts: Optional[Mapping[str, float]] = None, hint: Optional[str] = None):
         self.r0 = float(r0)
         self.parts = dict(parts or {})
         need = "Theorem 2.1 needs r0 < 0.5 (γ = (1 − 2 r0)/(1 − r0) must be positive)"
@@ -186,7 +186,7 @@ class UncertaintyTooLargeError(InvalidParameterError):
             worst = max(self.parts, key=self.parts.get)
             detail = ", ".join(f"{k} ±{v:.0%}" for k, v in self.parts.items())
             text = (f"r0 = {self.r0:.3g} is outside [0, 0.5): the {worst} makes ‖Φ⁻¹M̂⁻¹ΔMΦ‖ reach {self.r0:.3g} "
-                    f"({detail}); {need} — narrow that part or put the nominal model at its middle")
+                    f"({detail}); {need} — {hint or 'narrow that part or put the nominal model at its middle'}")
         else:
             text = (f"r0 = {self.r0:.3g} is outside [0, 0.5): {need}; a model error this large is not covered — "
                     f"improve the model or choose Φ (e.g. phi='cholesky') to shrink r0")
@@ -207,6 +207,23 @@ class BoundsMismatchError(InvalidParameterError):
         super().__init__(message)
 
 
+class IdentificationError(PinrobustError, ValueError):
+    """Logged data cannot give the requested estimate or set (too little excitation, a unit or sign
+    mismatch with the model, a confidence outside (0, 1))."""
+
+
+class NotIdentifiableError(IdentificationError):
+    """The data do not excite some parameter combinations: the regressor is (numerically) rank deficient.
+
+    Attributes:
+        parameters: Names of the base parameters the data cannot separate.
+    """
+
+    def __init__(self, parameters, message: str):
+        self.parameters = tuple(parameters)
+        super().__init__(message)
+
+
 class PinrobustWarning(UserWarning):
     """Base class of pinrobust's warnings."""
 
@@ -217,3 +234,52 @@ class StiffnessWarning(PinrobustWarning):
     The loop then cannot resolve the boundary layer ``|W| <= 1``: the law chatters
     and the Theorem 2.1 bound no longer describes what is computed.
     """
+
+
+class LogError(IdentificationError):
+    """A joint log (:class:`pinrobust.identification.logs.JointLog`) is malformed or cannot be read.
+
+    Raised for wrong shapes, non-finite samples, time that does not increase strictly, an empty log,
+    a bag without a ``sensor_msgs/msg/JointState`` topic, or a file that is not a joint log.
+    """
+
+
+class LogJointError(LogError, KeyError):
+    """Joints asked of a log (a robot's joints) are not in it.
+
+    Attributes:
+        missing: The joints asked for that the log does not have.
+        present: The joints the log has, in its order.
+    """
+
+    def __init__(self, missing: Sequence[str], present: Sequence[str], where: str = "the log",
+                 asked: Sequence[str] = ()):
+        self.missing = tuple(missing)
+        self.present = tuple(present)
+        # suggest for a missing joint the log's closest joint that was not asked for (each used once)
+        spare = [p for p in self.present if p not in set(asked) | set(self.missing)]
+        pairs = sorted(((difflib.SequenceMatcher(None, m, p).ratio(), m, p) for m in self.missing for p in spare),
+                       reverse=True)
+        hints: dict[str, str] = {}
+        for score, m, p in pairs:
+            if score >= 0.6 and m not in hints and p not in hints.values():
+                hints[m] = p
+        hint = (" (close names: " + ", ".join(f"{m!r} → {hints[m]!r}?" for m in self.missing if m in hints) + ")"
+                if hints else "")
+        super().__init__(
+            f"{where} has no joint{'s' if len(self.missing) > 1 else ''} {list(self.missing)}{hint}; "
+            f"it has {list(self.present)}. Expected every joint asked for (the robot's): log them, or lock "
+            f"the missing ones in the model (load_robot(..., locked_joints=[...]))"
+        )
+
+    def __str__(self) -> str:  # KeyError would otherwise repr() the message
+        return str(self.args[0])
+
+
+class LogFormatError(LogError):
+    """A log file's type is not one :func:`pinrobust.identification.logs.read_log` reads or
+    :meth:`~pinrobust.identification.logs.JointLog.save` writes."""
+
+
+class LogNotFoundError(LogError, FileNotFoundError):
+    """A log file or bag folder does not exist."""

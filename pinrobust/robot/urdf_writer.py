@@ -12,8 +12,11 @@ from .model import Robot
 __all__ = ["write_urdf"]
 
 
-def write_urdf(robot: Robot, path) -> Path:
+def write_urdf(robot: Robot, path, damping=None, friction=None) -> Path:
     """Write ``robot`` (e.g. a true plant) as a URDF file with its current inertial parameters.
+
+    ``damping`` [N·m·s/rad] and ``friction`` [N·m] (one per joint, optional) are written as each joint's
+    ``<dynamics>`` (e.g. identified friction; :func:`pinrobust.urdf_friction` reads them back).
 
     The robot's own URDF is read with yourdfpy and each moving joint's child link
     gets the body inertia of the model (which includes the links fixed to it and
@@ -46,6 +49,17 @@ def write_urdf(robot: Robot, path) -> Path:
         origin[:3, 3] = inertia.lever
         link.inertial = yourdfpy.Inertial(origin=origin, mass=float(inertia.mass), inertia=np.array(inertia.inertia))
         kept.add(link.name)
+    if damping is not None or friction is not None:
+        names = robot.joint_names
+        damping = np.zeros(len(names)) if damping is None else np.asarray(damping, dtype=float)
+        friction = np.zeros(len(names)) if friction is None else np.asarray(friction, dtype=float)
+        if damping.shape != (len(names),) or friction.shape != (len(names),):
+            raise InvalidParameterError(
+                f"damping and friction need one value per joint ({len(names)}: {', '.join(names)}), got shapes "
+                f"{damping.shape} and {friction.shape}")
+        joints = {jn.name: jn for jn in urdf.robot.joints}
+        for name, dv, fv in zip(names, damping, friction):
+            joints[name].dynamics = yourdfpy.Dynamics(damping=float(dv), friction=float(fv))
     for link in urdf.robot.links:  # everything else is carried by a moving body in the model
         if link.name not in kept:
             link.inertial = None

@@ -28,13 +28,16 @@ One module per study:
 Everything listed is importable from :mod:`pinrobust.studies` itself.
 """
 
-from . import adversarial, benchmark_report, benchmarks, campaign, comparison, demo, output, sampled_data, single_run
+from . import (adversarial, benchmark_report, benchmarks, campaign, comparison, demo, identification,
+               identification_campaign, output, sampled_data, single_run)
 from .adversarial import *  # noqa: F403
 from .benchmark_report import *  # noqa: F403 (each module's __all__ is the package's)
 from .benchmarks import *  # noqa: F403
 from .campaign import *  # noqa: F403
 from .comparison import *  # noqa: F403
 from .demo import *  # noqa: F403
+from .identification import *  # noqa: F403
+from .identification_campaign import *  # noqa: F403
 from .output import *  # noqa: F403
 from .sampled_data import *  # noqa: F403
 from .single_run import *  # noqa: F403
@@ -42,6 +45,6 @@ from .single_run import *  # noqa: F403
 __all__ = [
     name
     for module in (sampled_data, adversarial, comparison, benchmarks, benchmark_report, campaign, demo, single_run,
-                   output)
+                   output, identification, identification_campaign)
     for name in module.__all__
 ]

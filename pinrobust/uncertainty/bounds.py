@@ -79,6 +79,9 @@ class Uncertainty:
         joints: Joint names of that robot, or None.
         q_weights: With ``phi="actuator"``, the diagonal of ``Q`` [N·m] (it becomes
             part of ``phi``).
+        confidence: For bounds proven over a set *estimated* from data
+            (:func:`pinrobust.identification.identify`), the probability that the true plant lies in
+            that set: the bounds hold with this confidence. None for a declared set.
 
     Raises:
         InvalidParameterError: ``r0`` outside ``[0, 0.5)`` (:class:`UncertaintyTooLargeError`
@@ -93,9 +96,14 @@ class Uncertainty:
     robot_name: Optional[str] = None
     joints: Optional[tuple] = None
     q_weights: InitVar[Optional[np.ndarray]] = None
+    confidence: Optional[float] = None
 
     def __post_init__(self, q_weights) -> None:
         object.__setattr__(self, "r0", check_r0(self.r0))
+        if self.confidence is not None and not (isinstance(self.confidence, (float, int)) and
+                                                0.0 < float(self.confidence) < 1.0):
+            raise InvalidParameterError(
+                f"confidence must be a probability in (0, 1) or None, got {self.confidence!r}")
         if not callable(self.psi_n_bar):
             psi = self.psi_n_bar
             if not isinstance(psi, (int, float, np.floating)) or not math.isfinite(psi) or psi < 0:

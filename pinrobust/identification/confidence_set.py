@@ -1,0 +1,324 @@
+"""A confidence set of base parameters and the law's bounds proven over it (docs/identification.md §3–4).
+
+The set is the ellipsoid
+
+.. math::
+
+    E_c = \\{\\beta : (\\beta - \\hat\\beta)^T \\Sigma_\\beta^{-1} (\\beta - \\hat\\beta) \\le \\chi^2_p(c)\\}
+
+which contains the true base parameters with probability ``c`` (least squares with Gaussian
+effort noise; ``p`` base parameters). Torques depend on the parameters only through ``β``, so
+the model error the law must absorb is fixed by ``β* − β_ctrl`` (``β_ctrl`` the controller's
+model: the consistent rigid-body fit, no friction). For every ``β* ∈ E_c``:
+
+* **ψ̄_N(q, q̇)** ``= |L⁻¹ Y_b(q, q̇, 0) c| + χ ‖L⁻¹ Y_b(q, q̇, 0) S‖₂ + ‖L⁻¹‖ d`` with
+  ``c = β̂ − β_ctrl``, ``S = Σ_β^{1/2}``, ``χ = sqrt(χ²_p(c))``, ``L`` the Cholesky factor of ``M̂(q)``
+  and ``d`` a bound on unmodelled torques: the exact maximum of ``|L⁻¹ ΔN|`` over the ellipsoid (the
+  first two terms), plus the triangle inequality for ``d``.
+* **r0**, two ways. *At every configuration* (:meth:`ParameterSet.r0_global`): a lift ``P`` (``K P = I``)
+  turns a base-parameter error into per-body errors with the same torques; if each body's spatial
+  inertia error satisfies ``−ε Î_k ⪯ ΔI_k ⪯ ε Î_k`` on the twists the body can have, then
+  ``−ε M̂ ⪯ ΔM ⪯ ε M̂`` at every configuration, i.e. ``‖L⁻¹ ΔM L⁻ᵀ‖ ≤ ε``. Sound but loose (a thin body's
+  relative error counts fully even where the bodies around it dominate ``M̂``). *At one configuration*
+  (:meth:`ParameterSet.r0_at`): the exact Frobenius maximum over the ellipsoid of ``L⁻¹ ΔM(q) L⁻ᵀ``,
+  tight; over a region, its largest value on samples (estimated, labelled so).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Union
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg as sla
+import scipy.stats as stats
+
+from ..exceptions import IdentificationError, InvalidParameterError, UncertaintyTooLargeError
+from ..phi import as_phi
+from ..robot import Robot
+from ..uncertainty import TruePlant, Uncertainty
+from ..uncertainty.bounds import check_r0
+from .parameters import BaseParameters
+
+__all__ = ["ParameterSet", "EllipsoidPsiBound", "check_confidence"]
+
+logger = logging.getLogger(__name__)
+
+
+def check_confidence(confidence) -> float:
+    """A confidence level in (0, 1), or :class:`~pinrobust.exceptions.IdentificationError`."""
+    if isinstance(confidence, bool) or not isinstance(confidence, (int, float, np.floating)) \
+            or not math.isfinite(confidence) or not 0.0 < confidence < 1.0:
+        raise IdentificationError(
+            f"confidence must be a probability strictly between 0 and 1 (e.g. 0.95), got {confidence!r}")
+    return float(confidence)
+
+
+@dataclass(frozen=True)
+class ParameterSet:
+    """The ``c``-confidence ellipsoid of base parameters around the controller's model.
+
+    Attributes:
+        base: The base parameters (``β = K π``).
+        center: ``β̂``, the least-squares estimate.
+        covariance: ``Σ_β``.
+        confidence: ``c``: the probability that the set contains the true ``β``.
+        controller_pi: Full parameters of the controller's model: its rigid body, and the friction it
+            compensates by feed-forward (zero for none).
+    """
+
+    base: BaseParameters
+    center: np.ndarray
+    covariance: np.ndarray
+    confidence: float
+    controller_pi: np.ndarray
+    _sqrt: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "confidence", check_confidence(self.confidence))
+        w, V = np.linalg.eigh(0.5 * (self.covariance + self.covariance.T))
+        object.__setattr__(self, "_sqrt", (V * np.sqrt(np.maximum(w, 0.0))) @ V.T)
+
+    @property
+    def dimension(self) -> int:
+        return self.base.rank
+
+    @property
+    def radius(self) -> float:
+        """``χ = sqrt(χ²_p(c))``: the ellipsoid's radius in standard deviations."""
+        return float(math.sqrt(stats.chi2.ppf(self.confidence, self.dimension)))
+
+    @property
+    def offset(self) -> np.ndarray:
+        """``c = β̂ − K π_ctrl``: the estimate seen from the controller's model."""
+        return self.center - self.base.K @ self.controller_pi
+
+    def mahalanobis2(self, beta: np.ndarray) -> float:
+        """``(β − β̂)ᵀ Σ_β⁻¹ (β − β̂)``."""
+        d = np.asarray(beta, dtype=float) - self.center
+        return float(d @ np.linalg.solve(self.covariance, d))
+
+    def contains(self, plant: Union[TruePlant, Robot]) -> bool:
+        """The plant's base parameters (its friction included) lie in the set."""
+        return self.mahalanobis2(self.base.values(plant)) <= self.radius**2
+
+    def intervals(self) -> tuple[np.ndarray, np.ndarray]:
+        """The ellipsoid's bounding box: ``β̂_i ∓ χ sqrt(Σ_ii)`` per base parameter (exact projections)."""
+        half = self.radius * np.sqrt(np.diag(self.covariance))
+        return self.center - half, self.center + half
+
+    def friction_ranges(self) -> dict:
+        """Per joint ``{"viscous": (lo, hi), "coulomb": (lo, hi)}`` from the bounding box (clipped at 0)."""
+        layout = self.base.layout
+        lo, hi = self.intervals()
+        out = {}
+        for r, i in enumerate(self.base.independent):
+            if i < layout.rigid_size or np.count_nonzero(self.base.K[r]) != 1:
+                continue
+            kind, joint = layout.names[i].split(".", 1)
+            out.setdefault(joint, {})[kind] = (max(lo[r], 0.0), max(hi[r], 0.0))
+        return out
+
+    # -- the law's bounds -------------------------------------------------------------------
+    def _rigid(self):
+        """Rows of the rigid-body base parameters, their ``K`` block, and a check that friction is apart."""
+        base, rs = self.base, self.base.layout.rigid_size
+        rows = [r for r, i in enumerate(base.independent) if i < rs]
+        others = [r for r in range(base.rank) if r not in rows]
+        if any(np.any(base.K[r, rs:]) for r in rows) or any(np.any(base.K[r, :rs]) for r in others):
+            raise IdentificationError("rigid-body and friction base parameters are mixed; cannot bound r0")
+        return rows, base.K[np.ix_(rows, range(rs))]
+
+    def r0_global(self, samples: int = 60, seed: int = 0) -> tuple[float, np.ndarray]:
+        """``r0`` proven at every configuration: ``max_k ε_k`` by the per-body argument (module docstring).
+
+        Body ``k`` moves only with twists in ``V_k`` = the span of its Jacobian's range over all
+        configurations (found from ``samples`` random ones: the span of an analytic family, reached by
+        generic samples). ``ε_k = sup_{β ∈ E} ‖R_k^{-1/2} P_kᵀ ΔI_k P_k R_k^{-1/2}‖``, ``P_k`` a basis of ``V_k``,
+        ``R_k = P_kᵀ Î_k P_k``, ``ΔI_k`` the spatial-inertia error of the least-norm lift; bounded above by
+        the Frobenius norm, exactly maximised over the ellipsoid. Returns ``(max ε_k, ε per body)``.
+        """
+        layout = self.base.layout
+        model, data = layout.robot.model, layout.robot.create_data()
+        nb = layout.bodies
+        rows, Kr = self._rigid()
+        rng = np.random.default_rng(seed)
+        lo = np.maximum(np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi), -np.pi)
+        hi = np.minimum(np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi), np.pi)
+        jac = [[] for _ in range(nb)]
+        for _ in range(samples):
+            pin.computeJointJacobians(model, data, rng.uniform(lo, hi))
+            for k in range(nb):
+                jac[k].append(pin.getJointJacobian(model, data, k + 1, pin.LOCAL).copy())
+        A = []
+        for k in range(nb):
+            U, sv, _ = np.linalg.svd(np.hstack(jac[k]))
+            P = U[:, : int(np.sum(sv > 1e-9 * sv[0]))]
+            R = P.T @ spatial_matrix(self.controller_pi[layout.body(k)]) @ P
+            w, V = np.linalg.eigh(R)
+            if w[0] <= 0:
+                raise IdentificationError(
+                    f"body {model.names[k + 1]} of the controller's model has no inertia along a direction it "
+                    f"moves in (eigenvalues {np.round(w, 9).tolist()}); r0 cannot be bounded relative to it")
+            Rm = (V / np.sqrt(w)) @ V.T
+            A.append(np.array([(Rm @ P.T @ spatial_matrix(e) @ P @ Rm).ravel() for e in np.eye(10)]).T)
+        # least-norm lift: minimise Σ_k |A_k δπ_k|² subject to K δπ = δβ. Null-space form (well scaled whatever the
+        # bodies' sizes): δπ = K⁺δβ + N z, N a basis of ker K, z = −(A N)⁺ A K⁺ δβ; K P = I holds exactly.
+        A_all = sla.block_diag(*A)
+        K_pinv = np.linalg.pinv(Kr)
+        null = sla.null_space(Kr)
+        AN = A_all @ null
+        z = -np.linalg.lstsq(AN, A_all @ K_pinv, rcond=None)[0]
+        lift = K_pinv + null @ z
+        if np.abs(Kr @ lift - np.eye(Kr.shape[0])).max() > 1e-8:
+            raise IdentificationError("could not lift base-parameter errors to bodies (K P ≠ I)")
+        c = self.offset[rows]
+        S = self._sqrt[rows]
+        chi = self.radius
+        eps = np.array([np.linalg.norm(A[k] @ lift[layout.body(k)] @ c)
+                        + chi * np.linalg.norm(A[k] @ lift[layout.body(k)] @ S, 2) for k in range(nb)])
+        return float(eps.max()), eps
+
+    def r0_at(self, robot: Robot, q: np.ndarray) -> float:
+        """A proven bound on ``‖L⁻¹ΔM(q)L⁻ᵀ‖`` over the set at one configuration ``q``.
+
+        ``ΔM(q)`` is linear in ``δβ`` (column ``i``: ``Y_b(q, 0, e_i) − Y_b(q, 0, 0)``); the bound is the
+        spectral norm at the centre plus ``χ`` times the largest singular value of ``δβ ↦ vec(L⁻¹ΔML⁻ᵀ)``
+        (a Frobenius norm, ≥ the spectral one), times ``S``: exact for the Frobenius norm over the ellipsoid.
+        """
+        n = robot.nv
+        data = robot.create_data()
+        M = pin.crba(robot.model, data, np.asarray(q, dtype=float))
+        M = np.triu(M) + np.triu(M, 1).T
+        L = np.linalg.cholesky(M)
+        zero = np.zeros(n)
+        Y0 = self.base.regressor(q, zero, zero)
+        Li = sla.solve_triangular(L, np.eye(n), lower=True)
+        cols = np.stack([Li @ (self.base.regressor(q, zero, e) - Y0) for e in np.eye(n)], axis=1)  # (n, n, p)
+        B = np.einsum("aip,bi->abp", cols, Li).reshape(n * n, -1)
+        C = (B @ self.offset).reshape(n, n)
+        centre = float(np.abs(np.linalg.eigvalsh(0.5 * (C + C.T))).max())
+        return centre + self.radius * float(np.linalg.norm(B @ self._sqrt, 2))
+
+    def bounds(self, robot: Robot, phi="cholesky", disturbance: float = 0.0, configurations=None,
+               margin: float = 1.2) -> Uncertainty:
+        """``r0`` and ``ψ̄_N(q, q̇)`` for every plant in the set (Φ = Cholesky), labelled with ``c``.
+
+        ``ψ̄_N`` is proven at every state (:class:`EllipsoidPsiBound`). ``r0``: the proof for every
+        configuration (:meth:`r0_global`) when ``configurations`` is None; with ``configurations``
+        (the states the controller will visit: samples of its workspace, e.g. along and around the
+        reference), the per-state proven bound's largest value over them times ``margin`` — labelled
+        estimated (between samples it is not proven) unless the global proof is smaller.
+
+        Args:
+            robot: The controller's model (its inertias must be ``controller_pi``).
+            phi: Must be Cholesky (the only Φ with a proof, as for declared sets).
+            disturbance: A bound ``d`` [N·m] on torques the model does not have (unmodelled dynamics, an
+                external load): added as ``‖L⁻¹‖ d``.
+            configurations: Array ``(K, nq)`` of configurations, or None.
+            margin: Factor ≥ 1 on the sampled ``r0``.
+
+        Raises:
+            InvalidParameterError: another Φ, a negative ``disturbance``, ``margin < 1``.
+            UncertaintyTooLargeError: ``r0 ≥ 0.5`` (the data do not pin the model down enough), naming
+                the worst body (global) or saying to pass ``configurations``.
+        """
+        phi = as_phi(phi).sized(robot.nv)
+        if phi.name != "cholesky":
+            raise InvalidParameterError(
+                f"bounds from an identified set are proven for phi='cholesky' only, got phi={phi.name!r}")
+        if isinstance(disturbance, bool) or not (isinstance(disturbance, (int, float, np.floating))
+                                                 and math.isfinite(disturbance) and disturbance >= 0):
+            raise InvalidParameterError(f"disturbance must be a bound ≥ 0 [N·m], got {disturbance!r}")
+        if not (isinstance(margin, (int, float)) and margin >= 1):
+            raise InvalidParameterError(f"margin must be ≥ 1 (a factor on a sampled supremum), got {margin!r}")
+        names = self.base.layout.robot.model.names
+        r_glob, eps = self.r0_global()
+        worst = names[int(np.argmax(eps)) + 1]
+        proven = True
+        if configurations is None:
+            r0 = r_glob
+            if r0 >= 0.5:
+                raise UncertaintyTooLargeError(
+                    r0, {f"identified error of body {worst} (proof for every configuration)": r0},
+                    hint="pass configurations= (the region the controller visits) for the per-configuration "
+                         "bound, or identify from a longer or better-excited log")
+            how = f"r0 = {r0:.3g} proven at every configuration (worst body {worst})"
+        else:
+            configurations = np.atleast_2d(np.asarray(configurations, dtype=float))
+            sampled = max(self.r0_at(robot, q) for q in configurations)
+            if r_glob <= margin * sampled:
+                r0, how = r_glob, f"r0 = {r_glob:.3g} proven at every configuration (worst body {worst})"
+            else:
+                r0, proven = margin * sampled, False
+                how = (f"r0 = {r0:.3g} ESTIMATED over the region: the per-configuration proven bound's largest "
+                       f"value over {len(configurations)} configurations × margin {margin:g} (proven for every "
+                       f"configuration: {r_glob:.3g})")
+            check_r0(r0, {"identified model error over the configurations": r0})  # raises with the value
+        psi = EllipsoidPsiBound(robot, self, float(disturbance))
+        text = (f"at confidence {self.confidence:g} (every plant whose {self.dimension} base parameters lie in "
+                f"the {self.confidence:g} ellipsoid): {how}; ψ̄_N(q, q̇) proven, exact over the ellipsoid"
+                + (f", plus d = {disturbance:g} N·m unmodelled" if disturbance else ""))
+        return Uncertainty(r0, psi, proven=proven, description=text, phi=phi, robot_name=robot.name,
+                           joints=tuple(robot.joint_names), confidence=self.confidence)
+
+
+def spatial_matrix(pi: np.ndarray) -> np.ndarray:
+    """The 6×6 spatial inertia (Pinocchio's order: linear, then angular) of ten dynamic parameters, linear
+    in them (``pinocchio.Inertia.FromDynamicParameters`` divides by the mass, so it fails at ``m = 0``)."""
+    m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = np.asarray(pi, dtype=float)
+    H = np.array([[0.0, -hz, hy], [hz, 0.0, -hx], [-hy, hx, 0.0]])
+    out = np.zeros((6, 6))
+    out[:3, :3] = m * np.eye(3)
+    out[:3, 3:] = -H
+    out[3:, :3] = H
+    out[3:, 3:] = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
+    return out
+
+
+class EllipsoidPsiBound:
+    """``ψ̄_N(q, q̇) = |L⁻¹Y_b c| + χ‖L⁻¹Y_b S‖₂ + ‖L⁻¹‖ d``: the exact maximum of ``|L⁻¹ΔN|`` over the
+    ellipsoid, plus the unmodelled part (module docstring). Picklable."""
+
+    def __init__(self, robot: Robot, parameter_set: ParameterSet, disturbance: float = 0.0):
+        self.robot = robot
+        self.set = parameter_set
+        self.disturbance = float(disturbance)
+        self._chi = parameter_set.radius
+        self._c = parameter_set.offset
+        self._S = parameter_set._sqrt
+        self._zero = np.zeros(robot.nv)
+        self._data = robot.create_data()
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state.pop("_data")
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._data = self.robot.create_data()
+
+    def parts(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float, float]:
+        """The three terms: centre, ellipsoid, unmodelled (their sum is the bound)."""
+        M = pin.crba(self.robot.model, self._data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        L = np.linalg.cholesky(M)
+        Yb = self.set.base.regressor(q, v, self._zero)
+        B = sla.solve_triangular(L, Yb, lower=True)
+        centre = float(np.linalg.norm(B @ self._c))
+        BS = B @ self._S
+        ell = self._chi * math.sqrt(max(float(np.linalg.eigvalsh(BS @ BS.T)[-1]), 0.0))
+        unmodelled = 0.0
+        if self.disturbance:
+            unmodelled = self.disturbance / math.sqrt(float(np.linalg.eigvalsh(M)[0]))
+        return centre, ell, unmodelled
+
+    def __call__(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> float:
+        return float(sum(self.parts(q, v)))
+
+    def __repr__(self) -> str:
+        return f"EllipsoidPsiBound({self.robot.name!r}, confidence={self.set.confidence:g}, d={self.disturbance:g} N·m)"

@@ -22,6 +22,7 @@ from pinrobust.identification import (
     FourierExcitation,
     JointLog,
     SensorNoise,
+    design_excitation,
     identify,
     simulate_log,
 )
@@ -58,7 +59,8 @@ def ur5_plant(ur5):
 
 @pytest.fixture(scope="module")
 def ur5_ident(ur5, ur5_base, ur5_plant):
-    log = simulate_log(ur5_plant, excitation(ur5), duration=40.0, seed=1)
+    design = design_excitation(ur5, duration=40.0, maxiter=20, restarts=1)  # a short design (cond ≈ 6.7)
+    log = simulate_log(ur5_plant, design.trajectory, duration=design.duration, seed=1)
     return identify(ur5, log, base=ur5_base)
 
 
@@ -296,14 +298,23 @@ def test_r0_global_per_body_ordering_and_mass_matrix(ur5_ident):
         assert xi @ I_hat @ xi > 0
 
 
-def test_global_r0_too_large_says_what_to_do(ur5_ident):
-    r0 = ur5_ident.parameter_set.r0_global()[0]
-    if r0 < 0.5:
-        assert ur5_ident.bounds().proven
-        return
+def test_r0_for_every_configuration_is_usable_with_a_designed_excitation(ur5_ident):
+    """40 s of a designed excitation: the proof for every configuration gives r0 ≈ 0.14 (pairs of bodies; the
+    per-body proof alone gives ≈ 0.7 there), so the bounds are proven without any sampled region."""
+    r0, eps = ur5_ident.parameter_set.r0_global()
+    assert r0 < 0.3
+    unc = ur5_ident.bounds()
+    assert unc.proven and unc.r0 == r0 and "proven at every configuration" in unc.description
+
+
+def test_global_r0_too_large_says_what_to_do(ur5, ur5_base, ur5_plant):
+    # 4 s of a random motion: far too little data for a proof at every configuration
+    log = simulate_log(ur5_plant, excitation(ur5), duration=4.0, seed=3)
+    ident = identify(ur5, log, base=ur5_base)
+    assert ident.parameter_set.r0_global()[0] >= 0.5
     with pytest.raises(pr.exceptions.UncertaintyTooLargeError,
                        match=r"identified error of body \w+ \(proof for every configuration\).*pass configurations="):
-        ur5_ident.bounds()
+        ident.bounds()
 
 
 def test_bounds_labels_and_region(ur5_ident, ur5):

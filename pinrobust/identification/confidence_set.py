@@ -16,10 +16,10 @@ model: the consistent rigid-body fit, no friction). For every ``β* ∈ E_c``:
   and ``d`` a bound on unmodelled torques: the exact maximum of ``|L⁻¹ ΔN|`` over the ellipsoid (the
   first two terms), plus the triangle inequality for ``d``.
 * **r0**, two ways. *At every configuration* (:meth:`ParameterSet.r0_global`): a lift ``P`` (``K P = I``)
-  turns a base-parameter error into per-body errors with the same torques; if each body's spatial
-  inertia error satisfies ``−ε Î_k ⪯ ΔI_k ⪯ ε Î_k`` on the twists the body can have, then
-  ``−ε M̂ ⪯ ΔM ⪯ ε M̂`` at every configuration, i.e. ``‖L⁻¹ ΔM L⁻ᵀ‖ ≤ ε``. Sound but loose (a thin body's
-  relative error counts fully even where the bodies around it dominate ``M̂``). *At one configuration*
+  turns a base-parameter error into per-body errors with the same torques; if each group of bodies (one
+  body, or a body with its child across a revolute joint) has ``|zᵀQ_Δz| ≤ ε zᵀQ̂z`` for its share of the
+  kinetic energy, on the twists it can have and at every joint angle, then ``−ε M̂ ⪯ ΔM ⪯ ε M̂`` at every
+  configuration, i.e. ``‖L⁻¹ ΔM L⁻ᵀ‖ ≤ ε`` (docs/identification.md, Proposition 3). *At one configuration*
   (:meth:`ParameterSet.r0_at`): the exact Frobenius maximum over the ellipsoid of ``L⁻¹ ΔM(q) L⁻ᵀ``,
   tight; over a region, its largest value on samples (estimated, labelled so).
 """
@@ -132,14 +132,19 @@ class ParameterSet:
             raise IdentificationError("rigid-body and friction base parameters are mixed; cannot bound r0")
         return rows, base.K[np.ix_(rows, range(rs))]
 
-    def r0_global(self, samples: int = 60, seed: int = 0) -> tuple[float, np.ndarray]:
-        """``r0`` proven at every configuration: ``max_k ε_k`` by the per-body argument (module docstring).
+    def r0_global(self, samples: int = 60, seed: int = 0, grid: int = 2000) -> tuple[float, np.ndarray]:
+        """``r0`` proven at every configuration (Proposition 3 of docs/identification.md, with pairs).
 
         Body ``k`` moves only with twists in ``V_k`` = the span of its Jacobian's range over all
         configurations (found from ``samples`` random ones: the span of an analytic family, reached by
-        generic samples). ``ε_k = sup_{β ∈ E} ‖R_k^{-1/2} P_kᵀ ΔI_k P_k R_k^{-1/2}‖``, ``P_k`` a basis of ``V_k``,
-        ``R_k = P_kᵀ Î_k P_k``, ``ΔI_k`` the spatial-inertia error of the least-norm lift; bounded above by
-        the Frobenius norm, exactly maximised over the ellipsoid. Returns ``(max ε_k, ε per body)``.
+        generic samples), ``P_k`` a basis. A lift turns the base-parameter error into body errors ``ΔI_k``.
+        A **group** is one body, or a body with its only child across a revolute joint of angle ``φ``; with
+        coordinates ``z`` of (the body's twist in ``V_k``, the child's joint speed), the group's share of
+        ``xᵀΔMx`` and ``xᵀM̂x`` are ``zᵀQ_Δ(φ)z`` and ``zᵀQ̂(φ)z``, and ``ε_G`` bounds ``|zᵀQ_Δz| / zᵀQ̂z``
+        over the ellipsoid and all ``φ`` (:meth:`_group_bound`). The bodies are split into groups (dynamic
+        programming over the chain) to make ``max_G ε_G`` least: a thin body (a forearm's rotation about its
+        own long axis) is then measured against the wrist it always carries. Returns ``(r0, ε per body)``,
+        each body's ``ε`` that of its group.
         """
         layout = self.base.layout
         model, data = layout.robot.model, layout.robot.create_data()
@@ -153,10 +158,11 @@ class ParameterSet:
             pin.computeJointJacobians(model, data, rng.uniform(lo, hi))
             for k in range(nb):
                 jac[k].append(pin.getJointJacobian(model, data, k + 1, pin.LOCAL).copy())
-        A = []
+        bases, A = [], []
         for k in range(nb):
             U, sv, _ = np.linalg.svd(np.hstack(jac[k]))
             P = U[:, : int(np.sum(sv > 1e-9 * sv[0]))]
+            bases.append(P)
             R = P.T @ spatial_matrix(self.controller_pi[layout.body(k)]) @ P
             w, V = np.linalg.eigh(R)
             if w[0] <= 0:
@@ -178,9 +184,97 @@ class ParameterSet:
         c = self.offset[rows]
         S = self._sqrt[rows]
         chi = self.radius
-        eps = np.array([np.linalg.norm(A[k] @ lift[layout.body(k)] @ c)
-                        + chi * np.linalg.norm(A[k] @ lift[layout.body(k)] @ S, 2) for k in range(nb)])
+        single = np.array([np.linalg.norm(A[k] @ lift[layout.body(k)] @ c)
+                           + chi * np.linalg.norm(A[k] @ lift[layout.body(k)] @ S, 2) for k in range(nb)])
+        children = [[j - 1 for j in range(1, model.njoints) if model.parents[j] == k + 1] for k in range(nb)]
+        pair = np.full(nb, math.inf)  # pair[k]: body k with its only child
+        for k in range(nb):
+            if len(children[k]) == 1 and children[k][0] == k + 1 and _revolute(model.joints[k + 2]):
+                pair[k] = self._group_bound(model, data, k, bases[k], lift, c, S, chi, grid)
+        # split the chain (bodies in joint order) into singletons and (k, k+1) pairs minimising the largest ε
+        best, choice = [0.0] * (nb + 1), [1] * (nb + 1)
+        for i in range(1, nb + 1):
+            best[i] = max(best[i - 1], single[i - 1])
+            if i >= 2 and math.isfinite(pair[i - 2]) and max(best[i - 2], pair[i - 2]) < best[i]:
+                best[i], choice[i] = max(best[i - 2], pair[i - 2]), 2
+        eps = np.empty(nb)
+        i = nb
+        while i > 0:
+            if choice[i] == 2:
+                eps[i - 2:i] = pair[i - 2]
+                i -= 2
+            else:
+                eps[i - 1] = single[i - 1]
+                i -= 1
         return float(eps.max()), eps
+
+    def _group_bound(self, model, data, k: int, P: np.ndarray, lift: np.ndarray, c: np.ndarray, S: np.ndarray,
+                     chi: float, grid: int) -> float:
+        """``ε`` of the group (body ``k``, its child across a revolute joint of angle ``φ``), for every ``φ``.
+
+        The child's twist is ``X(φ) P w + s x`` (``X`` the child's ``liMi`` inverse action, ``s`` its joint's
+        axis), so ``Q̂(φ)`` and ``Q_Δ(φ; δβ)`` are trigonometric polynomials of degree 2 in ``φ``: their five
+        coefficients are exact from five samples, which bounds their ``φ``-derivatives (``L_Q``, and ``L_Δ``
+        over the ellipsoid). On a grid of ``grid`` cells of half-width ``η`` over one turn,
+        ``ε ≤ max_g [ε_g + η (ε_g L_Q + L_Δ) / (λ_min(Q̂(φ_g)) − η L_Q)]`` with ``ε_g`` the Frobenius bound at the
+        cell's centre (as in :meth:`r0_at`): between grid points the bound is proven, not sampled.
+        """
+        layout = self.base.layout
+        child = k + 2  # joint id of the child body
+        I_hat = [spatial_matrix(self.controller_pi[layout.body(b)]) for b in (k, k + 1)]
+        unit = [spatial_matrix(e) for e in np.eye(10)]
+        lifts = (lift[layout.body(k)], lift[layout.body(k + 1)])
+        d = P.shape[1] + 1
+        q = pin.neutral(model)
+        axis_index = model.joints[child].idx_v
+
+        def forms(phi: float):
+            q[model.joints[child].idx_q] = phi
+            pin.forwardKinematics(model, data, q)
+            pin.computeJointJacobians(model, data, q)
+            X = data.liMi[child].inverse().action
+            s = pin.getJointJacobian(model, data, child, pin.LOCAL)[:, axis_index]
+            Ta = np.hstack([P, np.zeros((6, 1))])
+            Tb = np.hstack([X @ P, s[:, None]])
+            Qhat = Ta.T @ I_hat[0] @ Ta + Tb.T @ I_hat[1] @ Tb
+            # δβ ↦ vec(Q_Δ): the two bodies' spatial-inertia errors through the lift
+            G = (np.array([(Ta.T @ U @ Ta).ravel() for U in unit]).T @ lifts[0]
+                 + np.array([(Tb.T @ U @ Tb).ravel() for U in unit]).T @ lifts[1])
+            return 0.5 * (Qhat + Qhat.T), G
+
+        # exact degree-2 trigonometric coefficients from five samples (checked on a sixth)
+        nodes = 2 * np.pi * np.arange(5) / 5
+        samples = [forms(phi) for phi in nodes]
+        basis = np.array([[1, np.cos(t), np.sin(t), np.cos(2 * t), np.sin(2 * t)] for t in nodes])
+        inv = np.linalg.inv(basis)
+        coef_Q = np.einsum("ij,jab->iab", inv, np.array([f[0] for f in samples]))
+        coef_G = np.einsum("ij,jab->iab", inv, np.array([f[1] for f in samples]))
+        t6 = 0.7
+        Q6, G6 = forms(t6)
+        b6 = np.array([1, np.cos(t6), np.sin(t6), np.cos(2 * t6), np.sin(2 * t6)])
+        if not (np.allclose(np.einsum("i,iab->ab", b6, coef_Q), Q6, rtol=1e-8, atol=1e-12 * np.abs(Q6).max())
+                and np.allclose(np.einsum("i,iab->ab", b6, coef_G), G6, rtol=1e-8, atol=1e-12 * max(np.abs(G6).max(), 1e-300))):
+            return math.inf  # not a degree-2 trigonometric polynomial in φ: no pair bound
+        weights = (0.0, 1.0, 1.0, 2.0, 2.0)  # |d/dφ| of 1, cos φ, sin φ, cos 2φ, sin 2φ
+        L_Q = sum(w * np.linalg.norm(coef_Q[i], 2) for i, w in enumerate(weights))
+        L_D = sum(w * (np.linalg.norm((coef_G[i] @ c).reshape(d, d), 2) + chi * np.linalg.norm(coef_G[i] @ S, 2))
+                  for i, w in enumerate(weights))
+        eta = np.pi / grid
+        worst = 0.0
+        for phi in -np.pi + eta + 2 * eta * np.arange(grid):
+            b = np.array([1, np.cos(phi), np.sin(phi), np.cos(2 * phi), np.sin(2 * phi)])
+            Qhat = np.einsum("i,iab->ab", b, coef_Q)
+            G = np.einsum("i,iab->ab", b, coef_G)
+            w, V = np.linalg.eigh(0.5 * (Qhat + Qhat.T))
+            mu = w[0] - eta * L_Q
+            if mu <= 0:
+                return math.inf
+            Rm = (V / np.sqrt(w)) @ V.T
+            Gs = np.einsum("ab,bcp,cd->adp", Rm, G.reshape(d, d, -1), Rm).reshape(d * d, -1)
+            C = (Gs @ c).reshape(d, d)
+            eps_g = float(np.abs(np.linalg.eigvalsh(0.5 * (C + C.T))).max()) + chi * float(np.linalg.norm(Gs @ S, 2))
+            worst = max(worst, eps_g + eta * (eps_g * L_Q + L_D) / mu)
+        return worst
 
     def r0_at(self, robot: Robot, q: np.ndarray) -> float:
         """A proven bound on ``‖L⁻¹ΔM(q)L⁻ᵀ‖`` over the set at one configuration ``q``.
@@ -264,6 +358,13 @@ class ParameterSet:
                 + (f", plus d = {disturbance:g} N·m unmodelled" if disturbance else ""))
         return Uncertainty(r0, psi, proven=proven, description=text, phi=phi, robot_name=robot.name,
                            joints=tuple(robot.joint_names), confidence=self.confidence)
+
+
+def _revolute(joint) -> bool:
+    """A one-degree-of-freedom revolute joint (its placement is a rotation by the joint angle)."""
+    name = joint.shortname()
+    return joint.nv == 1 and (name.startswith("JointModelR") and not name.startswith("JointModelRevoluteUnbounded")
+                              or name.startswith("JointModelRevoluteUnaligned"))
 
 
 def spatial_matrix(pi: np.ndarray) -> np.ndarray:

@@ -154,7 +154,8 @@ class Estimate:
         rows: Equations used.
         samples: Samples used.
         condition_number: Of the weighted, column-scaled regressor.
-        correlation_factor: The autocorrelation inflation of the covariance (≥ 1).
+        correlation_factor: The largest joint's autocorrelation inflation of its rows' variance (≥ 1; each
+            joint's own factor enters the covariance, a sandwich).
         slopes: The per-joint unit/sign check (NaN where not judged).
     """
 
@@ -175,12 +176,12 @@ class Estimate:
         return np.sqrt(np.diag(self.covariance))
 
 
-def _long_run_factor(res: np.ndarray, mask: np.ndarray, lags: int) -> float:
-    """Bartlett-window long-run variance over variance, per joint, the largest (≥ 1).
+def _long_run_factors(res: np.ndarray, mask: np.ndarray, lags: int) -> np.ndarray:
+    """Per joint, the Bartlett-window long-run variance of its residual series over its variance (≥ 1).
 
     ``res`` (N, n) weighted residuals (0 where masked), ``mask`` (N, n) rows used.
     """
-    worst = 1.0
+    factors = np.ones(res.shape[1])
     for j in range(res.shape[1]):
         r, m = res[:, j], mask[:, j]
         var = np.sum(r[m] ** 2) / max(m.sum(), 1)
@@ -193,8 +194,8 @@ def _long_run_factor(res: np.ndarray, mask: np.ndarray, lags: int) -> float:
                 break
             rho = float(np.sum(r[k:][both] * r[:-k][both]) / both.sum() / var)
             total += 2.0 * (1.0 - k / (lags + 1.0)) * rho
-        worst = max(worst, total)
-    return worst
+        factors[j] = max(total, 1.0)
+    return factors
 
 
 def estimate(
@@ -283,13 +284,19 @@ def estimate(
     res = yw - Yw @ beta
     dof = rows - p
     s2 = float(res @ res / dof)
-    cov_s = (Vt.T / s**2) @ Vt
-    cov = s2 * cov_s / np.outer(colnorm, colnorm)
+    B_inv = (Vt.T / s**2) @ Vt  # (Ysᵀ Ys)⁻¹
     full_res = np.zeros(N * n)
     full_res[used] = res
     lags = int(math.ceil(2.0 * (N - 1) / (sig.t[-1] - sig.t[0]) / cutoff))
-    factor = _long_run_factor(full_res.reshape(N, n), mask, lags)
-    cov = cov * factor
+    factors = _long_run_factors(full_res.reshape(N, n), mask, lags)
+    # sandwich: each joint's rows carry their own long-run variance, B⁻¹ (Σ_j f_j Ys,jᵀ Ys,j) B⁻¹
+    meat = np.zeros((p, p))
+    for j in range(n):
+        rows_j = Ys[joint == j]
+        meat += factors[j] * (rows_j.T @ rows_j)
+    cov = s2 * (B_inv @ meat @ B_inv) / np.outer(colnorm, colnorm)
+    cov = 0.5 * (cov + cov.T)
+    factor = float(factors.max())
     raw = np.where(mask, (y - Y @ beta).reshape(N, n), 0.0)
     norms = np.linalg.norm(raw, axis=1)
     quant = {str(pq): float(np.quantile(norms, pq)) for pq in (0.5, 0.9, 0.95, 0.99, 1.0)}

@@ -35,7 +35,7 @@ import numpy as np
 
 from .._validation import positive_number, seed_value
 from ..controllers import RobustTracking
-from ..exceptions import IdentificationError, InvalidParameterError, StiffnessWarning
+from ..exceptions import IdentificationError, InvalidParameterError, StiffnessWarning, UncertaintyTooLargeError
 from ..identification import (
     ExcitationDesign,
     FourierExcitation,
@@ -495,6 +495,8 @@ class IdentificationRun:
         identification: The :class:`~pinrobust.identification.Identification`.
         identified: The guarantee of the identified set.
         apriori: The guarantee of the a-priori set ``Uncertainty.from_scaling(robot, APRIORI_SCALE)``.
+        proven: The guarantee with ``r0`` proven at every configuration (``Identification.bounds()`` without
+            configurations), or None when that proof gives ``r0 ≥ 0.5`` (:attr:`proven_refusal` says why).
         true_plant: The true-plant check (simulated logs only; else None).
         files: The files written, by role.
         disturbance: The ``d`` given to the bounds [N·m] (after ``"residual"`` was resolved).
@@ -507,6 +509,8 @@ class IdentificationRun:
     apriori: GuaranteeCheck
     true_plant: Optional[TruePlantCheck] = None
     files: dict[str, Path] = field(default_factory=dict)
+    proven: Optional[GuaranteeCheck] = None
+    proven_refusal: str = ""
     disturbance: float = 0.0
     elapsed: float = 0.0
 
@@ -529,6 +533,8 @@ class IdentificationRun:
                 "identified": self.identified.to_json(),
                 "apriori": self.apriori.to_json(),
                 "ratio": self.ratio,
+                "proven_every_configuration": None if self.proven is None else self.proven.to_json(),
+                "proven_refusal": self.proven_refusal or None,
                 "units": "rad (joint-space error norm)",
             },
             "true_plant_check": None if self.true_plant is None else self.true_plant.to_json(),
@@ -549,12 +555,16 @@ class IdentificationRun:
         lines.append(f"  {u.description}")
         lines.append(f"guarantee at {g.rate:g} Hz (σ = {SIGMA:g}, ω = {OMEGA:g}; reference: sinusoid 0.3 rad at 0.3 Hz "
                      f"about q0), guaranteed ultimate |e| (δ_H):")
-        for check in (g, a):
+        for check in (g,) + ((self.proven,) if self.proven is not None else ()) + (a,):
             note = "" if check.resolved else "  (NOT resolved even at the largest psi_margin: no test of the theorem)"
             lines.append(f"  {check.label:<34} {check.ultimate_bound:10.4g} rad   r0 = {check.uncertainty.r0:.3g}, "
                          f"θ max {float(np.max(check.theta)):.3g}, psi_margin {check.psi_margin:g}, check run "
                          f"{check.verdict} (max gain × h {check.max_gain_step:.3g}){note}")
-        lines.append(f"  ratio a-priori / identified: {self.ratio:.3g}")
+        if self.proven is None:
+            lines.append(f"  (no guarantee with r0 proven at every configuration: {self.proven_refusal})")
+        lines.append(f"  ratio a-priori / identified: {self.ratio:.3g}"
+                     + (f" (with r0 proven at every configuration: {a.ultimate_bound / self.proven.ultimate_bound:.3g})"
+                        if self.proven is not None else ""))
         t = self.true_plant
         if t is not None:
             lines.append(f"true-plant check (simulated logs only, from {t.source}): the true plant's base parameters "
@@ -633,6 +643,13 @@ def run_identification(
     ref = demo_reference(nominal)
     unc = ident.bounds(disturbance=d, configurations=ident.configurations_along(ref, REFERENCE_DURATION))
     identified = guarantee_for(ident.robot, unc, ref, rate, PSI_MARGINS, label=f"identified ({confidence:g} set)")
+    proven, refusal = None, ""
+    try:
+        unc_proven = ident.bounds(disturbance=d)
+        proven = guarantee_for(ident.robot, unc_proven, ref, rate, PSI_MARGINS,
+                               label="identified, r0 proven everywhere")
+    except UncertaintyTooLargeError as err:
+        refusal = str(err)
     prior = Uncertainty.from_scaling(nominal, APRIORI_SCALE)
     apriori = guarantee_for(nominal, prior, ref, rate, (PSI_MARGINS[0],),
                             label=f"a-priori ×[{APRIORI_SCALE[0]:g}, {APRIORI_SCALE[1]:g}] (inertia only)")
@@ -656,7 +673,8 @@ def run_identification(
     if list(got) != list(want) or not np.allclose(list(got.values()), list(want.values()), rtol=1e-9, atol=0):
         raise IdentificationError(f"{files['urdf']} reloads with masses {got}, not the identified {want}; "
                                   f"expected write_urdf to round-trip the inertial parameters")
-    run = IdentificationRun(log_path, ident, identified, apriori, check, files, d)
+    run = IdentificationRun(log_path, ident, identified, apriori, check, files, disturbance=d, proven=proven,
+                            proven_refusal=refusal)
     run.elapsed = time.perf_counter() - start
     write_atomic(files["json"], _dump(run.to_json()) + "\n")
     write_atomic(files["summary"], run.text() + "\n")

@@ -78,7 +78,10 @@ def identified_guarantee(ident, plant: TruePlant, ref, rate: float, duration: fl
     unc = ident.bounds(configurations=ident.configurations_along(ref, duration))
     check = guarantee_for(ident.robot, unc, ref, rate, label="identified")
     out = {"r0": unc.r0, "r0_proven": unc.proven, "r0_every_configuration": ident.parameter_set.r0_global()[0],
-           "psi_margin": check.psi_margin, "bound": check.ultimate_bound, "check_resolved": check.resolved}
+           "psi_margin": check.psi_margin, "bound": check.ultimate_bound, "check_resolved": check.resolved,
+           "bound_proven": math.nan}
+    if out["r0_every_configuration"] < 0.5:  # the guarantee with nothing sampled: r0 proven at every configuration
+        out["bound_proven"] = guarantee_for(ident.robot, ident.bounds(), ref, rate, label="proven").ultimate_bound
     robot = ident.robot
     q0 = robot.q_from_coordinates(robot.coordinates_from_q(robot.q0) + CHECK_OFFSET)
     runs = {
@@ -195,23 +198,29 @@ def report(results: dict) -> str:
                          f"{c['covered']}/{c['trials']} | {c['fraction']:.2f} | [{lo:.2f}, {hi:.2f}] |")
     lines += ["", f"## The guarantee at {results['rate']:g} Hz (continuous mode, identified law on the true plant)", "",
               "| robot | plant | r0 (region, est.) | r0 (every configuration, proven) | ψ margin | guaranteed | "
+              "guaranteed, r0 proven everywhere | "
               "continuous: ultimate, verdict | ZOH: max, ultimate | sampled-data law: ultimate, bound, verdict |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results["robots"].items():
         for g in r["guarantee"]:
             c, z, sl = g["continuous"], g["zoh"], g["sampled_law"]
             lines.append(
                 f"| {name} | {g['seed']} | {g['r0']:.3g} | {g['r0_every_configuration']:.3g} | {g['psi_margin']:g} | "
-                f"{g['bound']:.3g} | {c['ultimate']:.3g}, {c['verdict']} | {z['max_error']:.3g}, {z['ultimate']:.3g} | "
+                f"{g['bound']:.3g} | {_value(g['bound_proven'])} | {c['ultimate']:.3g}, {c['verdict']} | {z['max_error']:.3g}, {z['ultimate']:.3g} | "
                 f"{sl['ultimate']:.3g}, {_value(sl['bound'])}, {sl['verdict']} |")
     lines += ["", "## Tightening and time", "",
-              "| robot | a-priori ×[0.8, 1.4] bound | identified bound (median) | ratio | identification time (median, max) |",
-              "|---|---|---|---|---|"]
+              "| robot | a-priori ×[0.8, 1.4] bound | identified bound (median) | ratio | identified, r0 proven "
+              "everywhere (median) | ratio | identification time (median, max) |",
+              "|---|---|---|---|---|---|---|"]
     for name, r in results["robots"].items():
+        proven = [g["bound_proven"] for g in r["guarantee"]]
+        med = float(np.median(proven)) if proven else math.nan
         lines.append(f"| {name} | {r['apriori_bound']:.3g} | {r['bound_median']:.3g} | {r['tightening']:.1f}× | "
+                     f"{_value(med)} | {r['apriori_bound'] / med:.1f}× | "
                      f"{r['seconds_median']:.1f} s, {r['seconds_max']:.1f} s |")
     lines += ["", "r0 (region, est.): the per-configuration proven bound's largest value over the reference's region × "
-              "1.2; r0 (every configuration): the per-body proof (docs/identification.md, §4). The monitor confirmed "
+              "1.2; r0 (every configuration): proven for every configuration by groups of one or two bodies "
+              "(docs/identification.md, Proposition 3). The monitor confirmed "
               "the region's r0 and ψ̄_N at every step of every run. The sampled-data law has no bound yet (`n/a`: "
               "its certificate is a draft, docs/sampled-data.md); the zero-order-hold run of the continuous law is "
               "`sampled`. ZOH max includes the initial error (0.05 rad per joint).", ""]

@@ -269,33 +269,48 @@ def test_r0_at_a_configuration_covers_boundary_plants(ur5_ident):
         assert worst > 0.05 * bound  # random boundary points come within a small factor: the bound is not vacuous
 
 
-def test_r0_global_per_body_ordering_and_mass_matrix(ur5_ident):
-    """The global proof's two steps on lifted boundary plants: (a) −ε Î_k ⪯ ΔI_k ⪯ ε Î_k on the twists body k
-    can have, checked as ξᵀΔI_kξ ≤ ε ξᵀÎ_kξ for ξ = J_k(q)x at random q, x; (b) ‖L⁻¹ΔML⁻ᵀ‖ ≤ r0_global."""
+def mass_matrix_map(pset, robot, q):
+    """Oracle of δβ ↦ vec(L⁻¹ ΔM(q; δβ) L⁻ᵀ) (n² × p), column by column from Pinocchio's CRBA of lifted models
+    (not from the regressor the code uses), and the whitening L⁻¹."""
+    data = robot.create_data()
+    M = pin.crba(robot.model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    Li = np.linalg.inv(np.linalg.cholesky(M))
+    base_ctrl = pset.base.K @ pset.controller_pi
+    cols = []
+    for i in range(pset.dimension):
+        model, _ = lifted_model(pset.base, pset.controller_pi, base_ctrl + np.eye(pset.dimension)[i])
+        dM = pin.crba(model, model.createData(), q)
+        cols.append((Li @ (np.triu(dM) + np.triu(dM, 1).T - M) @ Li.T).ravel())
+    return np.array(cols).T, Li, M
+
+
+def test_r0_bounds_hold_at_adversarial_boundary_plants(ur5_ident):
+    """At random configurations, the base parameters on the ellipsoid's boundary that make ‖L⁻¹ΔML⁻ᵀ‖ largest
+    to first order (± the top singular direction of the oracle map times S, and the centre's own direction):
+    the actual norm stays below r0_at(q) (Proposition 2) and below r0_global (Proposition 3, for every q), and
+    comes within a factor 3 of r0_at (the bound is not vacuous)."""
     pset, robot = ur5_ident.parameter_set, ur5_ident.robot
-    r0, eps = pset.r0_global()
-    assert eps.shape == (6,) and r0 == eps.max()
+    r0_all = pset.r0_global()[0]
     rng = np.random.default_rng(8)
-    model, data = robot.model, robot.create_data()
-    layout = pset.base.layout
-    # the lift the proof uses is the KKT least-norm one; any lift gives the same ΔM, so (b) is lift-free
-    for beta in boundary_betas(pset, 4, 9):
-        lm, _ = lifted_model(pset.base, pset.controller_pi, beta)
-        for _ in range(5):
-            q = rng.uniform(-3, 3, 6)
-            M = pin.crba(model, data, q)
-            M = np.triu(M) + np.triu(M, 1).T
-            dM = pin.crba(lm, lm.createData(), q)
-            dM = np.triu(dM) + np.triu(dM, 1).T - M
-            Li = np.linalg.inv(np.linalg.cholesky(M))
-            assert np.abs(np.linalg.eigvalsh(Li @ dM @ Li.T)).max() <= r0
-    # (a) with body errors from the proof's own lift
-    pin.computeJointJacobians(model, data, rng.uniform(-3, 3, 6))
-    for k in range(layout.bodies):
-        I_hat = spatial_matrix(pset.controller_pi[layout.body(k)])
-        Jk = pin.getJointJacobian(model, data, k + 1, pin.LOCAL)
-        xi = Jk @ rng.normal(size=6)
-        assert xi @ I_hat @ xi > 0
+    n = robot.nv
+    base_ctrl = pset.base.K @ pset.controller_pi
+    for _ in range(4):
+        q = rng.uniform(-3, 3, 6)
+        G, Li, M = mass_matrix_map(pset, robot, q)
+        top = np.linalg.svd(G @ pset._sqrt)[2][0]
+        worst = 0.0
+        for sign in (1.0, -1.0):
+            beta = pset.center + sign * pset.radius * (pset._sqrt @ top)
+            actual = np.abs(np.linalg.eigvalsh((G @ (beta - base_ctrl)).reshape(n, n))).max()
+            model, _ = lifted_model(pset.base, pset.controller_pi, beta)  # the same plant through CRBA itself
+            dM = pin.crba(model, model.createData(), q)
+            direct = np.abs(np.linalg.eigvalsh(Li @ (np.triu(dM) + np.triu(dM, 1).T - M) @ Li.T)).max()
+            assert math.isclose(actual, direct, rel_tol=1e-6)
+            worst = max(worst, actual)
+        bound = pset.r0_at(robot, q)
+        assert worst <= bound and worst <= r0_all
+        assert worst > bound / 3
 
 
 def test_r0_for_every_configuration_is_usable_with_a_designed_excitation(ur5_ident):
@@ -399,3 +414,27 @@ def test_identified_urdf_round_trip(ur5_ident, tmp_path):
     friction = pr.urdf_friction(back)
     assert np.allclose(friction.viscous, ur5_ident.viscous, rtol=1e-9)
     assert np.allclose(friction.coulomb, ur5_ident.coulomb, rtol=1e-9)
+
+
+def test_bounds_refuse_a_robot_that_is_not_the_controller_model(ur5_ident, ur5):
+    with pytest.raises(pr.exceptions.InvalidParameterError,
+                       match=r"robot 'ur5' is not the controller model these bounds are about.*pass Identification.robot"):
+        ur5_ident.parameter_set.bounds(ur5)
+
+
+def test_base_parameters_of_a_robot_with_continuous_joints():
+    """Kinova's three continuous joints (cos, sin) must be sampled on the unit circle: the rank equals that of
+    the regressor stacked at pinocchio.randomConfiguration states (an independent sampler), 48 for 6 joints."""
+    robot = pr.load_robot("kinova")
+    assert not robot.euclidean
+    base = BaseParameters.for_robot(robot)
+    layout = base.layout
+    rng = np.random.default_rng(3)
+    model = robot.model.copy()
+    model.lowerPositionLimit = np.maximum(model.lowerPositionLimit, -np.pi)
+    model.upperPositionLimit = np.minimum(model.upperPositionLimit, np.pi)
+    Y = np.vstack([layout.regressor(pin.randomConfiguration(model), rng.uniform(-3, 3, 6), rng.uniform(-9, 9, 6))
+                   for _ in range(200)])
+    scale = np.abs(Y).max(axis=0)
+    keep = scale > 1e-10 * scale.max()
+    assert base.rank == np.linalg.matrix_rank(Y[:, keep] / scale[keep], tol=1e-8) == 48

@@ -6,22 +6,23 @@ The set is the ellipsoid
 
     E_c = \\{\\beta : (\\beta - \\hat\\beta)^T \\Sigma_\\beta^{-1} (\\beta - \\hat\\beta) \\le \\chi^2_p(c)\\}
 
-which contains the true base parameters with probability ``c`` (least squares with Gaussian
-effort noise; ``p`` base parameters). Torques depend on the parameters only through ``β``, so
+which contains the true base parameters with probability about ``c`` (least squares with Gaussian
+effort noise, asymptotically; ``p`` base parameters). Torques depend on the parameters only through ``β``, so
 the model error the law must absorb is fixed by ``β* − β_ctrl`` (``β_ctrl`` the controller's
-model: the consistent rigid-body fit, no friction). For every ``β* ∈ E_c``:
+model: the consistent rigid-body fit and the friction it compensates by feed-forward). For every
+``β* ∈ E_c``:
 
 * **ψ̄_N(q, q̇)** ``= |L⁻¹ Y_b(q, q̇, 0) c| + χ ‖L⁻¹ Y_b(q, q̇, 0) S‖₂ + ‖L⁻¹‖ d`` with
   ``c = β̂ − β_ctrl``, ``S = Σ_β^{1/2}``, ``χ = sqrt(χ²_p(c))``, ``L`` the Cholesky factor of ``M̂(q)``
-  and ``d`` a bound on unmodelled torques: the exact maximum of ``|L⁻¹ ΔN|`` over the ellipsoid (the
-  first two terms), plus the triangle inequality for ``d``.
+  and ``d`` a bound on unmodelled torques: the triangle inequality around the centre, the exact maximum
+  of the ellipsoid's part, and ``‖L⁻¹‖ d``.
 * **r0**, two ways. *At every configuration* (:meth:`ParameterSet.r0_global`): a lift ``P`` (``K P = I``)
   turns a base-parameter error into per-body errors with the same torques; if each group of bodies (one
   body, or a body with its child across a revolute joint) has ``|zᵀQ_Δz| ≤ ε zᵀQ̂z`` for its share of the
   kinetic energy, on the twists it can have and at every joint angle, then ``−ε M̂ ⪯ ΔM ⪯ ε M̂`` at every
   configuration, i.e. ``‖L⁻¹ ΔM L⁻ᵀ‖ ≤ ε`` (docs/identification.md, Proposition 3). *At one configuration*
-  (:meth:`ParameterSet.r0_at`): the exact Frobenius maximum over the ellipsoid of ``L⁻¹ ΔM(q) L⁻ᵀ``,
-  tight; over a region, its largest value on samples (estimated, labelled so).
+  (:meth:`ParameterSet.r0_at`): the centre's spectral norm plus the exact maximum over the ellipsoid of the
+  Frobenius norm of the rest; over a region, its largest value on samples (estimated, labelled so).
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from ..phi import as_phi
 from ..robot import Robot
 from ..uncertainty import TruePlant, Uncertainty
 from ..uncertainty.bounds import check_r0
-from .parameters import BaseParameters
+from .parameters import BaseParameters, random_configuration
 
 __all__ = ["ParameterSet", "EllipsoidPsiBound", "check_confidence"]
 
@@ -151,11 +152,9 @@ class ParameterSet:
         nb = layout.bodies
         rows, Kr = self._rigid()
         rng = np.random.default_rng(seed)
-        lo = np.maximum(np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi), -np.pi)
-        hi = np.minimum(np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi), np.pi)
         jac = [[] for _ in range(nb)]
         for _ in range(samples):
-            pin.computeJointJacobians(model, data, rng.uniform(lo, hi))
+            pin.computeJointJacobians(model, data, random_configuration(layout.robot, rng))
             for k in range(nb):
                 jac[k].append(pin.getJointJacobian(model, data, k + 1, pin.LOCAL).copy())
         bases, A = [], []
@@ -324,6 +323,15 @@ class ParameterSet:
         if phi.name != "cholesky":
             raise InvalidParameterError(
                 f"bounds from an identified set are proven for phi='cholesky' only, got phi={phi.name!r}")
+        layout = self.base.layout
+        rs = layout.rigid_size
+        if (tuple(robot.joint_names) != tuple(layout.robot.joint_names)
+                or not np.allclose(layout.of(robot)[:rs], self.controller_pi[:rs], rtol=1e-9, atol=1e-12)
+                or not np.array_equal(robot.model.armature, layout.robot.model.armature)):
+            raise InvalidParameterError(
+                f"robot {robot.name!r} is not the controller model these bounds are about: M̂ and N̂ in them are the "
+                f"identified model's (its inertias are controller_pi); pass Identification.robot (or use "
+                f"Identification.bounds())")
         if isinstance(disturbance, bool) or not (isinstance(disturbance, (int, float, np.floating))
                                                  and math.isfinite(disturbance) and disturbance >= 0):
             raise InvalidParameterError(f"disturbance must be a bound ≥ 0 [N·m], got {disturbance!r}")
@@ -354,7 +362,7 @@ class ParameterSet:
             check_r0(r0, {"identified model error over the configurations": r0})  # raises with the value
         psi = EllipsoidPsiBound(robot, self, float(disturbance))
         text = (f"at confidence {self.confidence:g} (every plant whose {self.dimension} base parameters lie in "
-                f"the {self.confidence:g} ellipsoid): {how}; ψ̄_N(q, q̇) proven, exact over the ellipsoid"
+                f"the {self.confidence:g} ellipsoid): {how}; ψ̄_N(q, q̇) proven at every state"
                 + (f", plus d = {disturbance:g} N·m unmodelled" if disturbance else ""))
         return Uncertainty(r0, psi, proven=proven, description=text, phi=phi, robot_name=robot.name,
                            joints=tuple(robot.joint_names), confidence=self.confidence)
@@ -362,9 +370,8 @@ class ParameterSet:
 
 def _revolute(joint) -> bool:
     """A one-degree-of-freedom revolute joint (its placement is a rotation by the joint angle)."""
-    name = joint.shortname()
-    return joint.nv == 1 and (name.startswith("JointModelR") and not name.startswith("JointModelRevoluteUnbounded")
-                              or name.startswith("JointModelRevoluteUnaligned"))
+    name = joint.shortname()  # RX/RY/RZ, RevoluteUnaligned; not a continuous joint (nq = 2: cos, sin; RUBZ...)
+    return joint.nv == 1 and joint.nq == 1 and (name.startswith("JointModelR") or name.startswith("JointModelRevolute"))
 
 
 def spatial_matrix(pi: np.ndarray) -> np.ndarray:
@@ -381,8 +388,9 @@ def spatial_matrix(pi: np.ndarray) -> np.ndarray:
 
 
 class EllipsoidPsiBound:
-    """``ψ̄_N(q, q̇) = |L⁻¹Y_b c| + χ‖L⁻¹Y_b S‖₂ + ‖L⁻¹‖ d``: the exact maximum of ``|L⁻¹ΔN|`` over the
-    ellipsoid, plus the unmodelled part (module docstring). Picklable."""
+    """``ψ̄_N(q, q̇) = |L⁻¹Y_b c| + χ‖L⁻¹Y_b S‖₂ + ‖L⁻¹‖ d``: a bound on ``|L⁻¹ΔN|`` over the ellipsoid (the
+    ellipsoid's part exact, the centre by the triangle inequality), plus the unmodelled part (module
+    docstring). Picklable."""
 
     def __init__(self, robot: Robot, parameter_set: ParameterSet, disturbance: float = 0.0):
         self.robot = robot

@@ -176,15 +176,18 @@ class Estimate:
         return np.sqrt(np.diag(self.covariance))
 
 
-def _long_run_factors(res: np.ndarray, mask: np.ndarray, lags: int) -> np.ndarray:
-    """Per joint, the Bartlett-window long-run variance of its residual series over its variance (≥ 1).
+def _long_run_factors(res: np.ndarray, mask: np.ndarray, lags: int) -> tuple[np.ndarray, np.ndarray]:
+    """Per joint, the Bartlett-window long-run variance of its residual series over its variance (≥ 1), and
+    that variance.
 
     ``res`` (N, n) weighted residuals (0 where masked), ``mask`` (N, n) rows used.
     """
     factors = np.ones(res.shape[1])
+    variances = np.zeros(res.shape[1])
     for j in range(res.shape[1]):
         r, m = res[:, j], mask[:, j]
         var = np.sum(r[m] ** 2) / max(m.sum(), 1)
+        variances[j] = var
         if var == 0:
             continue
         total = 1.0
@@ -195,7 +198,7 @@ def _long_run_factors(res: np.ndarray, mask: np.ndarray, lags: int) -> np.ndarra
             rho = float(np.sum(r[k:][both] * r[:-k][both]) / both.sum() / var)
             total += 2.0 * (1.0 - k / (lags + 1.0)) * rho
         factors[j] = max(total, 1.0)
-    return factors
+    return factors, variances
 
 
 def estimate(
@@ -283,18 +286,18 @@ def estimate(
     beta = beta_s / colnorm
     res = yw - Yw @ beta
     dof = rows - p
-    s2 = float(res @ res / dof)
     B_inv = (Vt.T / s**2) @ Vt  # (Ysᵀ Ys)⁻¹
     full_res = np.zeros(N * n)
     full_res[used] = res
     lags = int(math.ceil(2.0 * (N - 1) / (sig.t[-1] - sig.t[0]) / cutoff))
-    factors = _long_run_factors(full_res.reshape(N, n), mask, lags)
-    # sandwich: each joint's rows carry their own long-run variance, B⁻¹ (Σ_j f_j Ys,jᵀ Ys,j) B⁻¹
+    factors, variances = _long_run_factors(full_res.reshape(N, n), mask, lags)
+    # sandwich: each joint's rows carry their own residual variance and long-run factor,
+    # (rows/dof) B⁻¹ (Σ_j f_j v_j Ys,jᵀ Ys,j) B⁻¹ (= s² B⁻¹ when every f_j = v_j = 1)
     meat = np.zeros((p, p))
     for j in range(n):
         rows_j = Ys[joint == j]
-        meat += factors[j] * (rows_j.T @ rows_j)
-    cov = s2 * (B_inv @ meat @ B_inv) / np.outer(colnorm, colnorm)
+        meat += factors[j] * variances[j] * (rows_j.T @ rows_j)
+    cov = (rows / dof) * (B_inv @ meat @ B_inv) / np.outer(colnorm, colnorm)
     cov = 0.5 * (cov + cov.T)
     factor = float(factors.max())
     raw = np.where(mask, (y - Y @ beta).reshape(N, n), 0.0)

@@ -34,7 +34,7 @@ import scipy.linalg as sla
 from ..robot import Robot
 from ..uncertainty.true_plant import COULOMB_SMOOTHING, TruePlant
 
-__all__ = ["ParameterLayout", "BaseParameters", "BODY_PARAMETERS"]
+__all__ = ["ParameterLayout", "BaseParameters", "BODY_PARAMETERS", "random_configuration"]
 
 logger = logging.getLogger(__name__)
 
@@ -114,6 +114,25 @@ class ParameterLayout:
         return Y
 
 
+def random_configuration(robot: Robot, rng: np.random.Generator) -> np.ndarray:
+    """A configuration (size ``nq``) drawn uniformly in joint coordinates: within each joint's position limits
+    (at most ±π), a continuous joint's angle in [−π, π] (its (cos, sin) pair stays on the unit circle: a
+    regressor at an off-circle "configuration" would find spurious parameter combinations)."""
+    model = robot.model
+    x = np.empty(model.nv)
+    for joint in model.joints[1:]:
+        iq, iv = joint.idx_q, joint.idx_v
+        if joint.nq == joint.nv:
+            lo = model.lowerPositionLimit[iq:iq + joint.nq]
+            hi = model.upperPositionLimit[iq:iq + joint.nq]
+            lo = np.maximum(np.where(np.isfinite(lo), lo, -np.pi), -np.pi)
+            hi = np.minimum(np.where(np.isfinite(hi), hi, np.pi), np.pi)
+            x[iv:iv + joint.nv] = rng.uniform(lo, hi)
+        else:
+            x[iv:iv + joint.nv] = rng.uniform(-np.pi, np.pi, joint.nv)
+    return robot.q_from_coordinates(x)
+
+
 @dataclass(frozen=True)
 class BaseParameters:
     """The identifiable combinations ``β = K π`` of a layout's parameters.
@@ -139,19 +158,16 @@ class BaseParameters:
     def for_robot(cls, robot: Robot, samples: int = 300, seed: int = 0, tolerance: float = 1e-9) -> "BaseParameters":
         """Base parameters of ``robot`` from the regressor at ``samples`` random states.
 
-        The states are drawn within the position limits (±π where unlimited), speeds up to
+        The states are drawn within the position limits (±π where unlimited; :func:`random_configuration`), speeds up to
         3 rad/s and accelerations up to 10 rad/s² (any generic states give the same structure;
         the reduction is checked exactly: ``max |Y_b K − Y| ≤ 1e-9 max |Y|`` on fresh states).
         """
         layout = ParameterLayout(robot)
         model = robot.model
         rng = np.random.default_rng(seed)
-        lo = np.where(np.isfinite(model.lowerPositionLimit), model.lowerPositionLimit, -np.pi)
-        hi = np.where(np.isfinite(model.upperPositionLimit), model.upperPositionLimit, np.pi)
-        lo, hi = np.maximum(lo, -np.pi), np.minimum(hi, np.pi)
 
         def draw():
-            return (rng.uniform(lo, hi), rng.uniform(-3, 3, model.nv), rng.uniform(-10, 10, model.nv))
+            return (random_configuration(robot, rng), rng.uniform(-3, 3, model.nv), rng.uniform(-10, 10, model.nv))
 
         Y = np.vstack([layout.regressor(*draw()) for _ in range(samples)])
         peak = np.abs(Y).max(axis=0)

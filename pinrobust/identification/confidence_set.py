@@ -77,6 +77,7 @@ class ParameterSet:
     confidence: float
     controller_pi: np.ndarray
     _sqrt: np.ndarray = field(init=False, repr=False, compare=False)
+    _proofs: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "confidence", check_confidence(self.confidence))
@@ -145,8 +146,15 @@ class ParameterSet:
         over the ellipsoid and all ``φ`` (:meth:`_group_bound`). The bodies are split into groups (dynamic
         programming over the chain) to make ``max_G ε_G`` least: a thin body (a forearm's rotation about its
         own long axis) is then measured against the wrist it always carries. Returns ``(r0, ε per body)``,
-        each body's ``ε`` that of its group.
+        each body's ``ε`` that of its group. Computed once per set and arguments (a few seconds), then reused.
         """
+        key = (samples, seed, grid)
+        if key not in self._proofs:
+            self._proofs[key] = self._r0_global(samples, seed, grid)
+        r0, eps = self._proofs[key]
+        return r0, eps.copy()
+
+    def _r0_global(self, samples: int, seed: int, grid: int) -> tuple[float, np.ndarray]:
         layout = self.base.layout
         model, data = layout.robot.model, layout.robot.create_data()
         nb = layout.bodies

@@ -42,6 +42,7 @@ from ..phi import as_phi
 from ..robot import Robot
 from ..uncertainty import TruePlant, Uncertainty
 from ..uncertainty.bounds import check_r0
+from .consistency import least_norm_lift
 from .parameters import BaseParameters, random_configuration
 
 __all__ = ["ParameterSet", "EllipsoidPsiBound", "check_confidence"]
@@ -126,13 +127,11 @@ class ParameterSet:
 
     # -- the law's bounds -------------------------------------------------------------------
     def _rigid(self):
-        """Rows of the rigid-body base parameters, their ``K`` block, and a check that friction is apart."""
-        base, rs = self.base, self.base.layout.rigid_size
-        rows = [r for r, i in enumerate(base.independent) if i < rs]
-        others = [r for r in range(base.rank) if r not in rows]
-        if any(np.any(base.K[r, rs:]) for r in rows) or any(np.any(base.K[r, :rs]) for r in others):
-            raise IdentificationError("rigid-body and friction base parameters are mixed; cannot bound r0")
-        return rows, base.K[np.ix_(rows, range(rs))]
+        """Rows of the rigid-body base parameters and their ``K`` block (refused when friction is mixed in)."""
+        try:
+            return self.base.rigid_block()
+        except ArithmeticError as err:
+            raise IdentificationError(f"{err}; cannot bound r0") from None
 
     def r0_global(self, samples: int = 60, seed: int = 0, grid: int = 2000) -> tuple[float, np.ndarray]:
         """``r0`` proven at every configuration (Proposition 3 of docs/identification.md, with pairs).
@@ -178,16 +177,7 @@ class ParameterSet:
                     f"moves in (eigenvalues {np.round(w, 9).tolist()}); r0 cannot be bounded relative to it")
             Rm = (V / np.sqrt(w)) @ V.T
             A.append(np.array([(Rm @ P.T @ spatial_matrix(e) @ P @ Rm).ravel() for e in np.eye(10)]).T)
-        # least-norm lift: minimise Σ_k |A_k δπ_k|² subject to K δπ = δβ. Null-space form (well scaled whatever the
-        # bodies' sizes): δπ = K⁺δβ + N z, N a basis of ker K, z = −(A N)⁺ A K⁺ δβ; K P = I holds exactly.
-        A_all = sla.block_diag(*A)
-        K_pinv = np.linalg.pinv(Kr)
-        null = sla.null_space(Kr)
-        AN = A_all @ null
-        z = -np.linalg.lstsq(AN, A_all @ K_pinv, rcond=None)[0]
-        lift = K_pinv + null @ z
-        if np.abs(Kr @ lift - np.eye(Kr.shape[0])).max() > 1e-8:
-            raise IdentificationError("could not lift base-parameter errors to bodies (K P ≠ I)")
+        lift = least_norm_lift(Kr, A)  # the least Σ_k |A_k δπ_k|² with K δπ = δβ
         c = self.offset[rows]
         S = self._sqrt[rows]
         chi = self.radius
@@ -278,8 +268,7 @@ class ParameterSet:
                 return math.inf
             Rm = (V / np.sqrt(w)) @ V.T
             Gs = np.einsum("ab,bcp,cd->adp", Rm, G.reshape(d, d, -1), Rm).reshape(d * d, -1)
-            C = (Gs @ c).reshape(d, d)
-            eps_g = float(np.abs(np.linalg.eigvalsh(0.5 * (C + C.T))).max()) + chi * float(np.linalg.norm(Gs @ S, 2))
+            eps_g = _centre_plus_ellipsoid(Gs, c, S, chi)
             worst = max(worst, eps_g + eta * (eps_g * L_Q + L_D) / mu)
         return worst
 
@@ -291,18 +280,13 @@ class ParameterSet:
         (a Frobenius norm, ≥ the spectral one), times ``S``: exact for the Frobenius norm over the ellipsoid.
         """
         n = robot.nv
-        data = robot.create_data()
-        M = pin.crba(robot.model, data, np.asarray(q, dtype=float))
-        M = np.triu(M) + np.triu(M, 1).T
-        L = np.linalg.cholesky(M)
+        _, L = _mass_matrix(robot, robot.create_data(), np.asarray(q, dtype=float))
         zero = np.zeros(n)
         Y0 = self.base.regressor(q, zero, zero)
         Li = sla.solve_triangular(L, np.eye(n), lower=True)
         cols = np.stack([Li @ (self.base.regressor(q, zero, e) - Y0) for e in np.eye(n)], axis=1)  # (n, n, p)
         B = np.einsum("aip,bi->abp", cols, Li).reshape(n * n, -1)
-        C = (B @ self.offset).reshape(n, n)
-        centre = float(np.abs(np.linalg.eigvalsh(0.5 * (C + C.T))).max())
-        return centre + self.radius * float(np.linalg.norm(B @ self._sqrt, 2))
+        return _centre_plus_ellipsoid(B, self.offset, self._sqrt, self.radius)
 
     def bounds(self, robot: Robot, phi="cholesky", disturbance: float = 0.0, configurations=None,
                margin: float = 1.2) -> Uncertainty:
@@ -376,6 +360,22 @@ class ParameterSet:
                            joints=tuple(robot.joint_names), confidence=self.confidence)
 
 
+def _mass_matrix(robot: Robot, data, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``M̂(q)`` (CRBA fills its upper triangle; mirrored here) and its lower Cholesky factor ``L``."""
+    M = pin.crba(robot.model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    return M, np.linalg.cholesky(M)
+
+
+def _centre_plus_ellipsoid(G: np.ndarray, c: np.ndarray, S: np.ndarray, chi: float) -> float:
+    """``‖mat(G c)‖₂ + χ ‖G S‖₂`` for ``G`` the (d² × p) map ``δβ ↦ vec`` of a symmetric d × d form: a bound on that
+    form's spectral norm over the ellipsoid ``c + χ S u``, ``|u| ≤ 1`` (the centre's spectral norm, plus the exact
+    maximum of the rest's Frobenius norm, which is at least its spectral norm)."""
+    d = math.isqrt(G.shape[0])
+    C = (G @ c).reshape(d, d)
+    return float(np.abs(np.linalg.eigvalsh(0.5 * (C + C.T))).max()) + chi * float(np.linalg.norm(G @ S, 2))
+
+
 def _revolute(joint) -> bool:
     """A one-degree-of-freedom revolute joint (its placement is a rotation by the joint angle)."""
     name = joint.shortname()  # RX/RY/RZ, RevoluteUnaligned; not a continuous joint (nq = 2: cos, sin; RUBZ...)
@@ -421,9 +421,7 @@ class EllipsoidPsiBound:
 
     def parts(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float, float]:
         """The three terms: centre, ellipsoid, unmodelled (their sum is the bound)."""
-        M = pin.crba(self.robot.model, self._data, q)
-        M = np.triu(M) + np.triu(M, 1).T
-        L = np.linalg.cholesky(M)
+        M, L = _mass_matrix(self.robot, self._data, q)
         Yb = self.set.base.regressor(q, v, self._zero)
         B = sla.solve_triangular(L, Yb, lower=True)
         centre = float(np.linalg.norm(B @ self._c))

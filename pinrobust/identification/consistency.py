@@ -27,7 +27,8 @@ import scipy.optimize as opt
 from ..exceptions import IdentificationError
 from .parameters import BaseParameters
 
-__all__ = ["pseudo_inertia", "log_cholesky", "relative_map", "consistent_parameters", "ConsistentFit"]
+__all__ = ["pseudo_inertia", "log_cholesky", "relative_map", "least_norm_lift", "consistent_parameters",
+           "ConsistentFit"]
 
 logger = logging.getLogger(__name__)
 
@@ -82,6 +83,25 @@ def relative_map(pi_hat: np.ndarray) -> np.ndarray:
     return np.array(cols).T
 
 
+def least_norm_lift(K: np.ndarray, A: list) -> np.ndarray:
+    """The lift ``P`` (``K P = I``) that turns a base-parameter change ``δβ`` into the body changes
+    ``δπ = P δβ`` of least ``Σ_k |A_k δπ_k|²`` (``A`` one matrix per body, ten columns each).
+
+    Null-space form, well scaled whatever the bodies' sizes: ``δπ = K⁺δβ + N z``, ``N`` a basis of ``ker K``,
+    ``z = −(A N)⁺ A K⁺ δβ``.
+
+    Raises:
+        IdentificationError: ``K P = I`` fails (``K`` not of full row rank).
+    """
+    A_all = sla.block_diag(*A)
+    K_pinv = np.linalg.pinv(K)
+    null = sla.null_space(K)
+    lift = K_pinv - null @ np.linalg.lstsq(A_all @ null, A_all @ K_pinv, rcond=None)[0]
+    if np.abs(K @ lift - np.eye(K.shape[0])).max() > 1e-8:
+        raise IdentificationError("could not lift base-parameter errors to bodies (K P ≠ I)")
+    return lift
+
+
 def _consistent_start(base: BaseParameters, beta: np.ndarray, prior: np.ndarray, A: list) -> np.ndarray:
     """A consistent start near the estimate: the prior moved onto ``K π = β̂`` by the least change in the prior's
     relative metric, then each body's pseudo-inertia clipped to eigenvalues ≥ 1e-3 of the prior body's largest.
@@ -90,15 +110,9 @@ def _consistent_start(base: BaseParameters, beta: np.ndarray, prior: np.ndarray,
     link's mass) in directions it then crawls along."""
     layout = base.layout
     rs = layout.rigid_size
-    rows = [r for r, i in enumerate(base.independent) if i < rs]
-    K = base.K[np.ix_(rows, range(rs))]
-    A_all = sla.block_diag(*A)
-    K_pinv = np.linalg.pinv(K)
-    null = sla.null_space(K)
-    delta = K_pinv @ (beta[rows] - K @ prior[:rs])
-    delta = delta + null @ (-np.linalg.lstsq(A_all @ null, A_all @ delta, rcond=None)[0])
+    rows, K = base.rigid_block()
     out = prior.copy()
-    out[:rs] += delta
+    out[:rs] += least_norm_lift(K, A) @ (beta[rows] - K @ prior[:rs])
     for k in range(layout.bodies):
         J = pseudo_inertia(out[layout.body(k)])
         w, V = np.linalg.eigh(J)

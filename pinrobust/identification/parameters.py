@@ -208,6 +208,20 @@ class BaseParameters:
             out.append(self.layout.names[i] + (f" (+{len(others)} folded)" if others else ""))
         return tuple(out)
 
+    def rigid_block(self) -> tuple[list, np.ndarray]:
+        """The rows of the rigid-body base parameters and their ``K`` block (``β_rigid = K_r π_rigid``).
+
+        Raises:
+            ArithmeticError: a base parameter mixes rigid-body and friction parameters (the friction
+                columns are independent of the rigid body's for every robot the reduction has met).
+        """
+        rs = self.layout.rigid_size
+        rows = [r for r, i in enumerate(self.independent) if i < rs]
+        others = [r for r in range(self.rank) if r not in rows]
+        if any(np.any(self.K[r, rs:]) for r in rows) or any(np.any(self.K[r, :rs]) for r in others):
+            raise ArithmeticError("rigid-body and friction base parameters are mixed")
+        return rows, self.K[np.ix_(rows, range(rs))]
+
     def regressor(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``Y_b(q, q̇, q̈)`` (nv × rank): ``τ = Y_b β``."""
         return self.layout.regressor(q, v, a)[:, self.independent]

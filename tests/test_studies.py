@@ -51,12 +51,28 @@ def test_every_study_is_importable_from_the_package():
 
     for name in studies.__all__:
         assert getattr(studies, name) is not None, name
+    for module in studies.LAZY_MODULES:  # imported on first use: every name still reachable from the package
+        for name in importlib.import_module(f"pinrobust.studies.{module}").__all__:
+            assert getattr(studies, name) is not None, (module, name)
     for module in ("sampled_data", "comparison", "benchmarks", "benchmark_report", "campaign", "demo", "single_run",
-                   "output"):
+                   "output", "identification", "identification_campaign"):
         mod = importlib.import_module(f"pinrobust.studies.{module}")
         assert f":mod:`.{module}`" in studies.__doc__, module
         for name in mod.__all__:
             assert hasattr(mod, name), (module, name)
+
+
+def test_the_command_line_does_not_import_identification():
+    """`pinrobust demo` and the other commands start without scipy's optimisers: the identification studies are
+    imported on first use (a fresh interpreter, so no other test has imported them)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, pinrobust.cli; "
+            "print(sorted(m for m in sys.modules if m.startswith('pinrobust.identification') "
+            "or m.startswith('pinrobust.studies.identification')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out
 
 
 def test_joint_targeted_study_rows_and_table():

@@ -24,20 +24,25 @@ One module per study:
 * :mod:`.single_run` — the objects of one ``pinrobust simulate`` run (:func:`build_single_run`).
 * :mod:`.output` — results folders: :func:`prepare_out` (checked before any work),
   :func:`write_atomic`, :func:`strict_row` (strict JSON).
+* :mod:`.identification` — ``pinrobust excite`` and ``pinrobust identify`` (:func:`run_excitation`,
+  :func:`run_identification`, :func:`guarantee_for`).
+* :mod:`.identification_campaign` — identification on data nobody tuned to: coverage, the guarantee on
+  the true plant, tightening (:func:`run_identification_campaign`; ``bench/identification.py``).
 
-Everything listed is importable from :mod:`pinrobust.studies` itself.
+Everything listed is importable from :mod:`pinrobust.studies` itself. The two identification modules
+are imported on first use (they load scipy's optimisers and statistics, which no other command needs):
+``from pinrobust.studies import run_identification_campaign`` works, ``import pinrobust.cli`` stays fast.
 """
 
-from . import (adversarial, benchmark_report, benchmarks, campaign, comparison, demo, identification,
-               identification_campaign, output, sampled_data, single_run)
+import importlib
+
+from . import adversarial, benchmark_report, benchmarks, campaign, comparison, demo, output, sampled_data, single_run
 from .adversarial import *  # noqa: F403
 from .benchmark_report import *  # noqa: F403 (each module's __all__ is the package's)
 from .benchmarks import *  # noqa: F403
 from .campaign import *  # noqa: F403
 from .comparison import *  # noqa: F403
 from .demo import *  # noqa: F403
-from .identification import *  # noqa: F403
-from .identification_campaign import *  # noqa: F403
 from .output import *  # noqa: F403
 from .sampled_data import *  # noqa: F403
 from .single_run import *  # noqa: F403
@@ -45,6 +50,18 @@ from .single_run import *  # noqa: F403
 __all__ = [
     name
     for module in (sampled_data, adversarial, comparison, benchmarks, benchmark_report, campaign, demo, single_run,
-                   output, identification, identification_campaign)
+                   output)
     for name in module.__all__
 ]
+
+#: Modules imported on first use of one of their names (module docstring).
+LAZY_MODULES = ("identification", "identification_campaign")
+
+
+def __getattr__(name: str):
+    """A name of a :data:`LAZY_MODULES` module, importing it then (PEP 562)."""
+    for module_name in LAZY_MODULES:
+        module = importlib.import_module(f".{module_name}", __name__)
+        if name in module.__all__:
+            return getattr(module, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -88,7 +88,7 @@ def prepare_signals(log, cutoff: float, order: int = 4) -> Signals:
     b, a = signal.butter(order, cutoff / (0.5 * rate))
     qf = signal.filtfilt(b, a, log.q, axis=0)
     vf = signal.filtfilt(b, a, log.v, axis=0)
-    if getattr(log, "a", None) is not None:
+    if log.a is not None:
         af = signal.filtfilt(b, a, log.a, axis=0)
     else:
         af = np.gradient(vf, t, axis=0)
@@ -232,7 +232,7 @@ def estimate(
         raise IdentificationError(f"min_speed must be ≥ 0 [rad/s], got {min_speed}")
     max_condition = positive_number("max_condition", max_condition, "largest accepted condition number")
     base = base or BaseParameters.for_robot(robot)
-    log = log.select(robot.joint_names) if hasattr(log, "select") else log
+    log = log.select(robot.joint_names)
     sig = prepare_signals(log, cutoff)
     slopes = check_effort_convention(robot, sig, unit_tolerance) if check_convention else np.full(robot.nv, np.nan)
     N, n, p = len(sig.t), robot.nv, base.rank

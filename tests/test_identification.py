@@ -402,6 +402,27 @@ def test_guarantee_holds_on_the_true_plant_and_an_adversarial_boundary_plant(ur5
     assert res.verdict == "held", res.summary()
 
 
+def test_r0_proven_over_the_tube_is_small_and_its_guarantee_holds_on_the_true_plant(ur5_ident, ur5_plant, ur5):
+    """Proposition 4: r0 proven over a 0.1 rad tube around the reference is well below the proof for every
+    configuration (this short log: 0.080 against 0.14; 60 s of designed excitation give ≤ 0.05, bench/); a run
+    started on the reference at its velocity has a guarantee the tube admits, and on the true plant the monitor
+    confirms r ≤ r0 at every step, the error stays inside the tube and within (2.24): held."""
+    ref = pr.Sinusoid(center=ur5.q0, amplitude=0.3, frequency=0.3)
+    tube = ur5_ident.tube_along(ref, 1.5, width=0.1)
+    unc = ur5_ident.bounds(region=tube)
+    assert unc.proven and "proven over the tube" in unc.description
+    assert unc.r0 < 0.6 * ur5_ident.parameter_set.r0_global()[0]
+    theta = pr.tune_theta(ur5_ident.robot, 5000.0, ref, unc, psi_margin=4.0).theta
+    law = pr.RobustTracking(ur5_ident.robot, sigma=-4.0, omega=4.0, theta=theta, uncertainty=unc)
+    yd, vd, _ = ref(0.0)
+    guarantee = pr.Guarantee.for_controller(law, np.zeros(6), np.zeros(6))
+    assert tube.admits(guarantee), guarantee.ultimate
+    res = pr.simulate(ur5_plant, law, ref, q0=ur5.q_from_coordinates(yd), v0=vd, duration=1.5, dt=2e-4,
+                      disturbance=ur5_ident.feedforward_disturbance)
+    assert res.verdict == "held", res.summary()
+    assert res.max_error < tube.width
+
+
 def test_identified_urdf_round_trip(ur5_ident, tmp_path):
     """write_urdf → load_robot gives the identified inertias (to the URDF's printed precision, 1e-9 relative)
     and urdf_friction gives the identified friction."""

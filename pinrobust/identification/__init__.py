@@ -17,7 +17,8 @@ Modules: :mod:`~.parameters` (what torques are linear in; base parameters),
 :mod:`~.excitation` (the trajectory), :mod:`~.logs` (reading and writing logs),
 :mod:`~.sensors` (simulated logging), :mod:`~.estimation` (weighted least squares and covariance),
 :mod:`~.consistency` (physically consistent parameters), :mod:`~.confidence_set` (the ellipsoid and
-the bounds proven over it), :mod:`~.identified` (:func:`identify`, the whole pipeline).
+the bounds proven over it), :mod:`~.region` (``r0`` proven over a tube around the reference),
+:mod:`~.identified` (:func:`identify`, the whole pipeline).
 """
 
 from .confidence_set import EllipsoidPsiBound, ParameterSet
@@ -26,10 +27,12 @@ from .excitation import ExcitationDesign, FourierExcitation, design_excitation
 from .identified import Identification, identify
 from .logs import JointLog, read_log, write_rosbag
 from .parameters import BaseParameters, ParameterLayout
+from .region import ConfigurationTube, RegionProof, prove_r0_over
 from .sensors import SensorNoise, simulate_log
 
 __all__ = [
     "BaseParameters",
+    "ConfigurationTube",
     "EllipsoidPsiBound",
     "Estimate",
     "ExcitationDesign",
@@ -38,10 +41,12 @@ __all__ = [
     "JointLog",
     "ParameterLayout",
     "ParameterSet",
+    "RegionProof",
     "SensorNoise",
     "design_excitation",
     "estimate",
     "identify",
+    "prove_r0_over",
     "read_log",
     "simulate_log",
     "write_rosbag",

@@ -30,7 +30,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Union
+from typing import TYPE_CHECKING, Union
 
 import numpy as np
 import pinocchio as pin
@@ -44,6 +44,9 @@ from ..uncertainty import TruePlant, Uncertainty
 from ..uncertainty.bounds import check_r0
 from .consistency import least_norm_lift
 from .parameters import BaseParameters, random_configuration
+
+if TYPE_CHECKING:
+    from .region import RegionProof
 
 __all__ = ["ParameterSet", "EllipsoidPsiBound", "check_confidence"]
 
@@ -288,15 +291,28 @@ class ParameterSet:
         B = np.einsum("aip,bi->abp", cols, Li).reshape(n * n, -1)
         return _centre_plus_ellipsoid(B, self.offset, self._sqrt, self.radius)
 
+    def r0_over(self, robot: Robot, tube) -> "RegionProof":
+        """``r0`` proven at every configuration of a :class:`~.region.ConfigurationTube` (Proposition 4 of
+        docs/identification.md; :func:`~.region.prove_r0_over`). Computed once per set and tube, then reused."""
+        from .region import prove_r0_over
+
+        key = ("tube", tube)  # frozen: hashed by its fields (the reference by identity), and kept alive here
+        if key not in self._proofs:
+            self._proofs[key] = prove_r0_over(self, robot, tube)
+        return self._proofs[key]
+
     def bounds(self, robot: Robot, phi="cholesky", disturbance: float = 0.0, configurations=None,
-               margin: float = 1.2) -> Uncertainty:
+               margin: float = 1.2, region=None) -> Uncertainty:
         """``r0`` and ``ψ̄_N(q, q̇)`` for every plant in the set (Φ = Cholesky), labelled with ``c``.
 
-        ``ψ̄_N`` is proven at every state (:class:`EllipsoidPsiBound`). ``r0``: the proof for every
-        configuration (:meth:`r0_global`) when ``configurations`` is None; with ``configurations``
-        (the states the controller will visit: samples of its workspace, e.g. along and around the
-        reference), the per-state proven bound's largest value over them times ``margin`` — labelled
-        estimated (between samples it is not proven) unless the global proof is smaller.
+        ``ψ̄_N`` is proven at every state (:class:`EllipsoidPsiBound`). ``r0``, three ways: the proof for
+        every configuration (:meth:`r0_global`) when neither ``region`` nor ``configurations`` is given;
+        with ``region`` (a :class:`~.region.ConfigurationTube` around the reference), the proof over that
+        tube (:meth:`r0_over`) — proven, and valid for a run whose guarantee stays inside the tube
+        (:meth:`ConfigurationTube.admits <.region.ConfigurationTube.admits>`); with ``configurations``
+        (samples of the states the controller will visit), the per-state proven bound's largest value over
+        them times ``margin`` — labelled estimated (between samples it is not proven). The global proof is
+        used instead whenever it is smaller.
 
         Args:
             robot: The controller's model (its inertias must be ``controller_pi``).
@@ -305,9 +321,13 @@ class ParameterSet:
                 external load): added as ``‖L⁻¹‖ d``.
             configurations: Array ``(K, nq)`` of configurations, or None.
             margin: Factor ≥ 1 on the sampled ``r0``.
+            region: A :class:`~.region.ConfigurationTube`, or None.
 
         Raises:
-            InvalidParameterError: another Φ, a negative ``disturbance``, ``margin < 1``.
+            InvalidParameterError: another Φ, a negative ``disturbance``, ``margin < 1``, both ``region`` and
+                ``configurations``.
+            IdentificationError: ``region`` on a robot the tube proof does not apply to (a joint ``M``
+                depends on is not revolute).
             UncertaintyTooLargeError: ``r0 ≥ 0.5`` (the data do not pin the model down enough), naming
                 the worst body (global) or saying to pass ``configurations``.
         """
@@ -329,11 +349,27 @@ class ParameterSet:
             raise InvalidParameterError(f"disturbance must be a bound ≥ 0 [N·m], got {disturbance!r}")
         if not (isinstance(margin, (int, float)) and margin >= 1):
             raise InvalidParameterError(f"margin must be ≥ 1 (a factor on a sampled supremum), got {margin!r}")
+        if region is not None and configurations is not None:
+            raise InvalidParameterError(
+                "pass region= (r0 proven over a tube) or configurations= (r0 estimated on samples), not both")
         names = self.base.layout.robot.model.names
         r_glob, eps = self.r0_global()
         worst = names[int(np.argmax(eps)) + 1]
         proven = True
-        if configurations is None:
+        if region is not None:
+            from .region import ConfigurationTube
+
+            if not isinstance(region, ConfigurationTube):
+                raise InvalidParameterError(
+                    f"region must be a pinrobust.identification.ConfigurationTube, got {type(region).__name__}")
+            proof = self.r0_over(robot, region)
+            if r_glob <= proof.r0:
+                r0, how = r_glob, f"r0 = {r_glob:.3g} proven at every configuration (worst body {worst})"
+            else:
+                r0, how = proof.r0, (proof.describe() + f"; valid while the error stays inside the tube (proven "
+                                                        f"for every configuration: {r_glob:.3g})")
+            check_r0(r0, {f"identified model error over the tube {region.describe()}": r0})
+        elif configurations is None:
             r0 = r_glob
             if r0 >= 0.5:
                 raise UncertaintyTooLargeError(

@@ -38,6 +38,7 @@ from .confidence_set import ParameterSet, check_confidence
 from .consistency import ConsistentFit, consistent_parameters
 from .estimation import Estimate, estimate
 from .parameters import BaseParameters
+from .region import ConfigurationTube
 
 __all__ = ["Identification", "identify"]
 
@@ -102,7 +103,7 @@ class Identification:
         return self.parameter_set.contains(plant)
 
     def bounds(self, phi="cholesky", disturbance: Union[float, str] = 0.0, configurations=None,
-               margin: float = 1.2) -> Uncertainty:
+               margin: float = 1.2, region=None) -> Uncertainty:
         """The law's ``r0`` and ``ψ̄_N(q, q̇)`` for the controller model :attr:`robot`, at :attr:`confidence`.
 
         Args:
@@ -115,6 +116,8 @@ class Identification:
                 :meth:`configurations_along`): ``r0`` over them (estimated between samples), else
                 ``r0`` proven at every configuration (sound, looser).
             margin: Factor ≥ 1 on a sampled ``r0``.
+            region: A :class:`~pinrobust.identification.ConfigurationTube` (e.g. :meth:`tube_along`):
+                ``r0`` proven over it (valid while the guarantee keeps the error inside it).
 
         See :meth:`ParameterSet.bounds <pinrobust.identification.confidence_set.ParameterSet.bounds>`.
         """
@@ -123,7 +126,12 @@ class Identification:
                 raise InvalidParameterError(
                     f"disturbance must be a bound ≥ 0 [N·m] or 'residual', got {disturbance!r}")
             disturbance = self.residual_bound
-        return self.parameter_set.bounds(self.robot, phi, disturbance, configurations, margin)
+        return self.parameter_set.bounds(self.robot, phi, disturbance, configurations, margin, region)
+
+    def tube_along(self, reference, duration: float, width: float = 0.1) -> "ConfigurationTube":
+        """The configurations within ``width`` [rad] of ``reference`` on ``[0, duration]``, joint by joint: the
+        region :meth:`bounds` proves ``r0`` over with ``region=``."""
+        return ConfigurationTube(reference, duration, width)
 
     def configurations_along(self, reference, duration: float, spread: float = 0.1, samples: int = 200,
                              seed: int = 0) -> np.ndarray:

@@ -1,0 +1,442 @@
+"""``r0`` proven over the configurations a controller visits: a tube around its reference (Proposition 4
+of docs/identification.md).
+
+Proposition 2 (:meth:`ParameterSet.r0_at <.confidence_set.ParameterSet.r0_at>`) bounds
+``‖L⁻¹ΔM(q)L⁻ᵀ‖`` over the confidence ellipsoid at one configuration. Here that bound is extended,
+with a proof, to every configuration of a **tube** ``𝒬 = {q : |q − yd(t)|∞ ≤ w for some t ∈ [0, T]}``:
+
+* ``𝒬`` is covered by boxes (cells) of half-width ``η`` in the joints ``M`` depends on (a root
+  joint's angle rotates the whole subtree rigidly, so ``M`` does not depend on it);
+* in a cell with centre ``q_g``, whitened by ``W = L(q_g)⁻¹``, the form ``D(q) = W ΔM(q) Wᵀ`` and
+  ``R(q) = W M̂(q) Wᵀ`` are expanded to first order; the first-order part is convex in the offset, so its
+  largest norm over the box is at a vertex, where Proposition 2 bounds it over the ellipsoid;
+* the second-order remainder is bounded for every ``q``: ``M`` is a trigonometric polynomial of degree
+  ≤ 2 in each revolute angle, so its Fourier coefficients are exact from a ``5^d`` grid and bound every
+  second derivative;
+* ``‖L(q)⁻¹ΔM(q)L(q)⁻ᵀ‖ = ‖R^{-1/2} D R^{-1/2}‖ ≤ ‖D‖ / (1 − ‖R − I‖)``.
+
+A guarantee computed with this ``r0`` holds for a run whose error bound stays inside the tube
+(:meth:`ConfigurationTube.admits`): the first exit would need ``|e_i| = w`` while the theorem, valid
+up to that time, bounds ``|e_i|`` below ``w``.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import logging
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+import scipy.linalg as sla
+
+from .._validation import count, positive_number, real_number
+from ..exceptions import IdentificationError, InvalidParameterError
+from ..robot import Robot
+
+__all__ = ["ConfigurationTube", "RegionProof", "TubeProver", "CellBound", "prove_r0_over"]
+
+logger = logging.getLogger(__name__)
+
+#: Trigonometric degree of ``M(q)`` in each revolute angle: body twists are linear in (cos φ, sin φ) of each
+#: joint they are carried across, and ``M`` is quadratic in them.
+DEGREE = 2
+#: Grid points per angle that make the Fourier coefficients of a degree-2 trigonometric polynomial exact.
+NODES = 2 * DEGREE + 1
+#: Largest ``5^d · n² · (1 + p)`` the exact expansion may hold (doubles): 7 dependent joints would need 5× more
+#: than the Panda's 6.
+EXPANSION_BUDGET = 6e8
+#: Largest second-order part ``½ η² K`` of the bound on ``‖R − I‖`` a cell's half-width ``η`` may give.
+RHO_REMAINDER = 0.2
+#: The angles of the exact expansion, and the weights that give ``f'(0)`` from ``f`` at them for a degree-2
+#: trigonometric polynomial: ``f'(0) = b1 + 2 b2 = (2/5) Σ_k (sin θ_k + 2 sin 2θ_k) f(θ_k)``.
+NODE_ANGLES = 2 * np.pi * np.arange(NODES) / NODES
+DERIVATIVE_WEIGHTS = (2.0 / NODES) * (np.sin(NODE_ANGLES) + 2.0 * np.sin(2.0 * NODE_ANGLES))
+
+
+@dataclass(frozen=True)
+class ConfigurationTube:
+    """The configurations within ``width`` of a reference, joint by joint: ``|q_i − yd_i(t)| ≤ w``.
+
+    Args:
+        reference: A joint-space reference (its ``yd`` are joint coordinates).
+        duration: The time span ``[0, T]`` [s] it covers.
+        width: ``w`` [rad], per joint.
+        samples: Reference samples used to cover the tube (default: one per 5 ms, at least 200). Between
+            two samples the reference is taken to move at most ``Δt`` times its largest sampled speed
+            (twice the distance to the nearer sample): give more samples for a reference with sharp turns.
+    """
+
+    reference: object
+    duration: float
+    width: float = 0.1
+    samples: int = 0
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "duration", real_number("duration", self.duration, "the time span [s]"))
+        if self.duration < 0:
+            raise InvalidParameterError(f"duration must be ≥ 0 [s], got {self.duration}")
+        object.__setattr__(self, "width", positive_number("width", self.width, "the tube's half-width per joint [rad]"))
+        samples = self.samples or max(200, int(math.ceil(self.duration / 5e-3)) + 1)
+        object.__setattr__(self, "samples", count("samples", samples, "reference samples", minimum=2))
+
+    def points(self) -> tuple[np.ndarray, float]:
+        """Reference samples ``(K, size)`` and the slack ``η_s`` [rad] every ``yd(t)`` is within of one."""
+        ts = np.linspace(0.0, self.duration, self.samples)
+        yd, speed = [], 0.0
+        for t in ts:
+            y, v, _ = self.reference(float(t))
+            yd.append(np.asarray(y, dtype=float))
+            speed = max(speed, float(np.max(np.abs(v))))
+        step = ts[1] - ts[0] if self.samples > 1 else 0.0
+        return np.array(yd), speed * step
+
+    def admits(self, guarantee) -> bool:
+        """A Theorem 2.1 :class:`~pinrobust.Guarantee` keeps every joint strictly inside the tube.
+
+        Its bounds decrease with time, so their values at ``t0`` are their suprema: ``|e_i(t)| ≤
+        min(|e(t)| bound (2.24), θ_i |v(t)| (Remark 3.2))`` at ``t0`` must be ``< w``.
+        """
+        t0 = np.array([guarantee.t0])
+        per_joint = np.minimum(guarantee.bound(t0)[0], guarantee.component_bounds(t0)[0])
+        return bool(np.all(per_joint < self.width))
+
+    def describe(self) -> str:
+        return f"|q − yd(t)|∞ ≤ {self.width:g} rad for t ∈ [0, {self.duration:g}] s"
+
+
+@dataclass(frozen=True)
+class RegionProof:
+    """``r0`` proven over a :class:`ConfigurationTube`.
+
+    Attributes:
+        r0: The proven bound, the largest over the cells.
+        tube: The region.
+        cells: How many cells cover it.
+        half_width: Their half-width ``η`` [rad] (finer where a cell was split).
+        largest_centre: The largest per-configuration bound (Proposition 2) at a cell's centre: what
+            ``r0`` would be with no proof between centres; ``r0 − largest_centre`` is what the proof costs.
+        worst: The centre of the cell that sets ``r0``.
+        seconds: Time the proof took.
+    """
+
+    r0: float
+    tube: ConfigurationTube
+    cells: int
+    half_width: float
+    largest_centre: float
+    worst: np.ndarray
+    seconds: float
+
+    def describe(self) -> str:
+        return (f"r0 = {self.r0:.3g} proven over the tube {self.tube.describe()} ({self.cells} cells of half-width "
+                f"≤ {self.half_width:g} rad; largest value at a cell centre {self.largest_centre:.3g})")
+
+
+class _MassForms:
+    """``ΔM(q; δβ)`` as an ``(n, n, p_r)`` tensor (column ``i`` of ``M``, per rigid base parameter) and ``M̂(q)``."""
+
+    def __init__(self, parameter_set, robot: Robot):
+        base = parameter_set.base
+        self.robot = robot
+        self.model = robot.model
+        self.data = robot.model.createData()
+        self.rows, _ = parameter_set._rigid()
+        self.columns = [int(base.independent[r]) for r in self.rows]  # rigid regressor columns of the rows
+        self.n = robot.nv
+        self.zero = np.zeros(self.n)
+        self.unit = np.eye(self.n)
+
+    def delta(self, q: np.ndarray) -> np.ndarray:
+        Y0 = pin.computeJointTorqueRegressor(self.model, self.data, q, self.zero, self.zero)[:, self.columns]
+        out = np.empty((self.n, self.n, len(self.columns)))
+        for i in range(self.n):
+            out[:, i, :] = pin.computeJointTorqueRegressor(self.model, self.data, q, self.zero, self.unit[i])[
+                :, self.columns] - Y0
+        return out
+
+    def nominal(self, q: np.ndarray) -> np.ndarray:
+        M = pin.crba(self.model, self.data, q)
+        return np.triu(M) + np.triu(M, 1).T
+
+
+def _dependent_joints(robot: Robot) -> list[int]:
+    """``idx_q`` of the joints ``M`` depends on (parent not the universe); each must be a 1-dof revolute."""
+    from .confidence_set import _revolute
+
+    model = robot.model
+    out = []
+    for j in range(1, model.njoints):
+        if model.parents[j] == 0:
+            continue
+        if not _revolute(model.joints[j]):
+            raise IdentificationError(
+                f"the proof over a tube needs revolute joints (M is then a trigonometric polynomial of each angle); "
+                f"joint {model.names[j]!r} is {model.joints[j].shortname()}: use bounds(configurations=...) "
+                f"(estimated) or the proof for every configuration")
+        out.append(model.joints[j].idx_q)
+    return out
+
+
+def _second_order_constants(forms: _MassForms, dep: list[int], anchor: np.ndarray, c: np.ndarray, S: np.ndarray,
+                            chi: float, W: np.ndarray) -> tuple[float, float]:
+    """``Σ_{j,l} sup_q ‖W ∂_j∂_l X(q) Wᵀ‖`` for ``X = ΔM`` (over the ellipsoid) and ``X = M̂``, for every ``q``.
+
+    On the grid of ``5`` angles per dependent joint the samples determine the Fourier coefficients
+    ``X_m`` (``m ∈ {−2..2}^d``) exactly; ``‖∂_j∂_l X‖ ≤ Σ_m |m_j m_l| ‖W X_m Wᵀ‖`` and for ``ΔM``
+    ``sup_δβ ‖W X_m(δβ) Wᵀ‖ ≤ ‖W X_m(c) Wᵀ‖ + χ ‖G_m S‖₂``. Exactness is checked at a random angle.
+    """
+    d, n = len(dep), forms.n
+    width = n * n * (1 + S.shape[1])
+    if NODES**d * width > EXPANSION_BUDGET:
+        raise IdentificationError(
+            f"the proof over a tube expands M over {NODES}^{d} configurations ({d} joints M depends on) with "
+            f"{width} numbers each: more than this machine's budget of {EXPANSION_BUDGET:.0e}; use "
+            f"bounds(configurations=...) (estimated) or the proof for every configuration")
+    nodes = NODE_ANGLES
+    grid = np.empty((NODES,) * d + (width,))
+    grid_m = np.empty((NODES,) * d + (n * n,))
+    q = anchor.copy()
+    for idx in itertools.product(range(NODES), repeat=d):
+        q[dep] = nodes[list(idx)]
+        B = np.einsum("ab,bip,ji->ajp", W, forms.delta(q), W).reshape(n * n, -1)
+        grid[idx] = np.concatenate([B @ c, (B @ S).ravel()])
+        grid_m[idx] = (W @ forms.nominal(q) @ W.T).ravel()
+    # real FFT over the angles: the last axis keeps m_d ∈ {0, 1, 2}; m and −m have equal norms (conjugates)
+    F = np.fft.rfftn(grid, axes=range(d)) / NODES**d
+    Fm = np.fft.rfftn(grid_m, axes=range(d)) / NODES**d
+    freq = np.array([0, 1, 2, -2, -1])
+    m = np.array(list(itertools.product(*([freq] * (d - 1) + [np.array([0, 1, 2])]))))
+    weight = np.where(m[:, -1] == 0, 1.0, 2.0)
+    F = F.reshape(len(m), width)
+    Fm = Fm.reshape(len(m), n * n)
+    # exactness: rebuild M̂ at a random configuration from the coefficients
+    rng = np.random.default_rng(12345)
+    qr = anchor.copy()
+    qr[dep] = rng.uniform(-np.pi, np.pi, d)
+    # the m_d = 0 terms once, the others twice: Re(·) of the doubled half is the full (real) sum
+    full = np.real((weight * np.exp(1j * (m @ qr[dep]))) @ Fm)
+    direct = (W @ forms.nominal(qr) @ W.T).ravel()
+    if not np.allclose(full, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max()):
+        raise IdentificationError(
+            "M(q) is not a degree-2 trigonometric polynomial of the joint angles on this robot (Fourier check "
+            f"failed by {np.abs(full - direct).max():.3g}); the proof over a tube does not apply")
+    p = S.shape[1]
+    nd = np.empty(len(m))
+    for k in range(len(m)):
+        C = F[k, : n * n].reshape(n, n)
+        nd[k] = np.linalg.norm(C, 2) + chi * np.linalg.norm(F[k, n * n:].reshape(n * n, p), 2)
+    nm = np.linalg.norm(Fm.reshape(len(m), n, n), 2, axis=(1, 2))
+    absm = np.abs(m).sum(axis=1)  # Σ_{j,l} |m_j||m_l| = (Σ_j |m_j|)²
+    return float(np.sum(weight * nd * absm**2)), float(np.sum(weight * nm * absm**2))
+
+
+@dataclass(frozen=True)
+class CellBound:
+    """The parts of one cell's bound (half-width ``eta`` [rad] about ``centre``), each an inequality of the proof.
+
+    ``bound = (first + ½ κ η² K_Δ) / (1 − rho)`` with ``rho = rho1 + ½ κ η² K_M``; ``inf`` when ``rho ≥ ½``.
+    """
+
+    centre: np.ndarray
+    eta: float
+    at_centre: float  #: Proposition 2 at the centre
+    first: float  #: max over the box's vertices of Proposition 2 for the first-order form ``D0 + Σ δ_j ∂_jD``
+    rho1: float  #: max over the vertices of ``‖Σ δ_j ∂_jR‖``
+    kappa: float  #: ``‖W L_a‖²``: the anchor frame's constants in this cell's frame
+    remainder_delta: float  #: ``½ κ η² K_Δ``
+    remainder_nominal: float  #: ``½ κ η² K_M``
+
+    @property
+    def rho(self) -> float:
+        return self.rho1 + self.remainder_nominal
+
+    @property
+    def bound(self) -> float:
+        if self.rho >= 0.5:
+            return math.inf
+        return (self.first + self.remainder_delta) / (1.0 - self.rho)
+
+
+class TubeProver:
+    """The pieces of the proof for one set and robot: the second-order constants (once), then cells.
+
+    Args:
+        parameter_set: The confidence set (:class:`~.confidence_set.ParameterSet`).
+        robot: The controller's model (its inertias are the set's ``controller_pi``).
+        anchor: The configuration whose whitening ``W_a = L(q_a)⁻¹`` the constants are computed in.
+
+    Attributes:
+        dependent: ``idx_q`` of the joints ``M`` depends on.
+        K_delta, K_nominal: ``Σ_m (Σ_j |m_j|)² sup_δβ ‖W_a X_m Wₐᵀ‖`` for ``X = ΔM`` and ``X = M̂``
+            (bounds on ``Σ_jl sup_q ‖W_a ∂_j∂_l X Wₐᵀ‖``).
+    """
+
+    def __init__(self, parameter_set, robot: Robot, anchor: np.ndarray):
+        self.forms = _MassForms(parameter_set, robot)
+        self.dependent = _dependent_joints(robot)
+        rows = self.forms.rows
+        self.c = parameter_set.offset[rows]
+        self.S = parameter_set._sqrt[rows]
+        self.chi = parameter_set.radius
+        self.anchor = np.array(anchor, dtype=float)
+        self.L_anchor = np.linalg.cholesky(self.forms.nominal(self.anchor))
+        n = self.forms.n
+        self.W_anchor = sla.solve_triangular(self.L_anchor, np.eye(n), lower=True)
+        self.K_delta, self.K_nominal = _second_order_constants(
+            self.forms, self.dependent, self.anchor, self.c, self.S, self.chi, self.W_anchor)
+        self.vertices = np.array(list(itertools.product((-1.0, 1.0), repeat=len(self.dependent))))
+        logger.debug("tube proof: second-order constants %.3g (ΔM), %.3g (M̂)", self.K_delta, self.K_nominal)
+
+    def whitening(self, q: np.ndarray) -> np.ndarray:
+        """``W = L(q)⁻¹``."""
+        L = np.linalg.cholesky(self.forms.nominal(q))
+        return sla.solve_triangular(L, np.eye(self.forms.n), lower=True)
+
+    def derivatives(self, q: np.ndarray) -> tuple[list, list]:
+        """Exact ``∂_j ΔM`` (``(n, n, p_r)`` each) and ``∂_j M̂`` at ``q`` for the dependent joints: from five angles
+        per joint, exact for a degree-2 trigonometric polynomial (``f'(0) = Σ_k w_k f(2πk/5)``)."""
+        dA, dM = [], []
+        for j in self.dependent:
+            a, m = 0.0, 0.0
+            for w, t in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):  # the weight at angle 0 is 0
+                qq = q.copy()
+                qq[j] += t
+                a = a + w * self.forms.delta(qq)
+                m = m + w * self.forms.nominal(qq)
+            dA.append(a)
+            dM.append(m)
+        return dA, dM
+
+    def cell(self, centre: np.ndarray, eta: float) -> CellBound:
+        """The bound over the box ``|q_j − centre_j| ≤ eta`` (dependent joints; the others do not matter)."""
+        n, c, S, chi = self.forms.n, self.c, self.S, self.chi
+        W = self.whitening(centre)
+        kappa = float(np.linalg.norm(W @ self.L_anchor, 2) ** 2)  # ‖W X Wᵀ‖ ≤ κ ‖W_a X Wₐᵀ‖
+        whiten = lambda A: np.einsum("ab,bip,ji->ajp", W, A, W).reshape(n * n, -1)  # noqa: E731
+        B0 = whiten(self.forms.delta(centre))
+        dA, dM = self.derivatives(centre)
+        Bj = np.array([eta * whiten(a) for a in dA])
+        Rj = np.array([eta * (W @ m @ W.T) for m in dM])
+        B0c, B0S = B0 @ c, B0 @ S
+        Bjc, BjS = Bj @ c, Bj @ S
+        # both norms are convex in the offset: their maxima over the box are at its vertices (all at once)
+        V = self.vertices
+        Cv = (B0c[None, :] + V @ Bjc).reshape(len(V), n, n)
+        Cv = 0.5 * (Cv + np.transpose(Cv, (0, 2, 1)))
+        ellipsoid = np.linalg.norm(B0S[None] + np.tensordot(V, BjS, 1), 2, axis=(1, 2))
+        first = float(np.max(np.abs(np.linalg.eigvalsh(Cv)).max(axis=1) + chi * ellipsoid))
+        rho1 = float(np.abs(np.linalg.eigvalsh(np.tensordot(V, Rj, 1))).max())
+        at_centre = _spectral(B0c, n) + chi * float(np.linalg.norm(B0S, 2))
+        # Taylor: ‖X(q_g + δ) − X(q_g) − ∇X·δ‖ ≤ ½ Σ_jl |δ_j||δ_l| sup‖∂_j∂_l X‖ ≤ ½ η² K (K from the coefficients)
+        half = 0.5 * kappa * eta**2
+        return CellBound(np.array(centre, dtype=float), float(eta), at_centre, first, rho1, kappa,
+                         half * self.K_delta, half * self.K_nominal)
+
+
+def _spectral(vec_form: np.ndarray, n: int) -> float:
+    """Spectral norm of the symmetric part of an ``n × n`` form given as a vector (``‖·‖`` of a symmetric form)."""
+    C = vec_form.reshape(n, n)
+    return float(np.abs(np.linalg.eigvalsh(0.5 * (C + C.T))).max())
+
+
+def prove_r0_over(parameter_set, robot: Robot, tube: ConfigurationTube, half_width: float = 0.05,
+                  max_splits: int = 2, split_tolerance: float = 0.25, max_cells: int = 6000) -> RegionProof:
+    """``r0`` proven at every configuration of ``tube`` for every plant in ``parameter_set``.
+
+    Args:
+        parameter_set: The confidence set (:class:`~.confidence_set.ParameterSet`).
+        robot: The controller's model (its inertias are the set's ``controller_pi``).
+        tube: The region.
+        half_width: ``η`` [rad] of the covering cells. Best first, the cell that sets ``r0`` is split in two
+            along every joint (``2^d`` cells of half the width) while its bound fails (``‖R − I‖ ≥ 0.5``) or
+            exceeds the largest per-configuration bound at any centre by more than ``split_tolerance``
+            (relative), at most ``max_splits`` times per cell and ``max_cells`` cell evaluations in all: the
+            proof spends its work where the bound is loose, and every leaf is proven.
+        max_splits: See ``half_width``.
+        split_tolerance: See ``half_width``.
+        max_cells: See ``half_width``.
+
+    Raises:
+        IdentificationError: a joint ``M`` depends on is not revolute, the expansion is too large, the cells
+            the robot needs are too many for ``max_cells`` or narrower than ``half_width``, or a cell stays too
+            large after ``max_splits`` splits.
+    """
+    start = time.perf_counter()
+    half_width = positive_number("half_width", half_width, "the cells' half-width [rad]")
+    max_cells = count("max_cells", max_cells, "cell evaluations the proof may spend", minimum=1)
+    yd, slack = tube.points()
+    Q = np.array([robot.q_from_coordinates(y) for y in yd])
+    prover = TubeProver(parameter_set, robot, Q[len(Q) // 2])
+    dep, d = prover.dependent, len(prover.dependent)
+    anchor = prover.anchor
+    # cover: boxes of half-width H = m η around reference samples chosen so that every sample is within
+    # η_c = H − w − η_s of one (then every tube point is within H of a chosen sample), each box split into
+    # m^d cells of half-width η
+    m_cells = max(1, int(math.ceil((tube.width + slack) / half_width - 1e-9)))
+    if m_cells * half_width - tube.width - slack < 0.25 * half_width:
+        m_cells += 1
+    cover = m_cells * half_width - tube.width - slack
+    chosen: list[np.ndarray] = []
+    for y in Q[:, dep]:
+        if not chosen or np.min(np.max(np.abs(np.array(chosen) - y), axis=1)) > cover:
+            chosen.append(y)
+    offsets = (2 * np.arange(m_cells) - (m_cells - 1)) * half_width
+    grid_offsets = np.array(list(itertools.product(offsets, repeat=d)))
+    # a cell must keep the second-order part of ‖R − I‖ (½ η² K) well below ½ for its bound to be finite
+    K_nom = prover.K_nominal
+    eta_max = math.sqrt(2.0 * RHO_REMAINDER / K_nom) if K_nom > 0 else math.inf
+    needed = len(chosen) * len(grid_offsets) * max(1.0, half_width / eta_max) ** d
+    if needed > max_cells:
+        raise IdentificationError(
+            f"the proof over the tube {tube.describe()} would need about {needed:.3g} cells (more than max_cells = "
+            f"{max_cells}): in the whitened frame M̂'s second derivatives are bounded by {K_nom:.3g}, so cells can be "
+            f"at most {eta_max:.2g} rad wide in the {d} joints M depends on (light links make the whitened mass "
+            f"matrix change fast); pass a narrower tube or a larger max_cells, or use the proof for every "
+            f"configuration")
+    if half_width > eta_max:
+        raise IdentificationError(
+            f"half_width = {half_width:g} rad is too wide for this robot: M̂'s whitened second derivatives "
+            f"({K_nom:.3g}) allow cells of at most {eta_max:.2g} rad; pass half_width ≤ {eta_max:.2g}")
+    # evaluate every cell; then, best first, split (2^d children of half the width) the cell that sets r0
+    # while its bound exceeds the largest centre value by more than split_tolerance (relative), it can be
+    # split (at most max_splits times) and the budget of max_cells evaluations allows
+    heap: list = []
+    largest_centre, finest, evaluated = 0.0, half_width, 0
+
+    def push(centre_dep: np.ndarray, eta: float, depth: int) -> None:
+        nonlocal largest_centre, evaluated
+        centre = anchor.copy()
+        centre[dep] = centre_dep
+        cell = prover.cell(centre, eta)
+        evaluated += 1
+        largest_centre = max(largest_centre, cell.at_centre)
+        heapq.heappush(heap, (-cell.bound, evaluated, centre, eta, depth))
+
+    for y in chosen:
+        for off in grid_offsets:
+            push(y + off, half_width, 0)
+    while True:
+        neg, _, centre, eta, depth = heap[0]
+        bound = -neg
+        if bound <= largest_centre * (1.0 + split_tolerance) and math.isfinite(bound):
+            break
+        if depth >= max_splits or evaluated + len(prover.vertices) > max_cells:
+            if not math.isfinite(bound):
+                raise IdentificationError(
+                    f"the tube proof's cell around q = {np.round(centre, 3).tolist()} is still too large after "
+                    f"{depth} splits (M̂ changes too fast across it); pass a smaller half_width or a larger max_cells")
+            break
+        heapq.heappop(heap)
+        finest = min(finest, eta / 2)
+        for v in prover.vertices:
+            push(centre[dep] + 0.5 * eta * v, eta / 2, depth + 1)
+    neg, _, worst, _, _ = heap[0]
+    r0 = -neg
+    seconds = time.perf_counter() - start
+    logger.info("r0 %.4g proven over %d cells (%d evaluated; largest centre value %.4g) in %.1f s", r0, len(heap),
+                evaluated, largest_centre, seconds)
+    return RegionProof(float(r0), tube, len(heap), float(finest), float(largest_centre), worst, seconds)

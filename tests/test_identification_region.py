@@ -1,0 +1,273 @@
+"""``r0`` proven over a tube around the reference (docs/identification.md, Proposition 4): every inequality of
+the proof evaluated at random points of its cells, and the result against an independent oracle (the mass
+matrix of plants on the ellipsoid's boundary, from Pinocchio's CRBA on a model carrying their parameters)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import pinrobust as pr
+from pinrobust.exceptions import IdentificationError, InvalidParameterError
+from pinrobust.identification import BaseParameters, ConfigurationTube, ParameterSet, prove_r0_over
+from pinrobust.identification.region import TubeProver
+
+#: Relative slack on inequalities evaluated in double precision (the bounds are sums of ~10⁴ terms).
+RTOL = 1e-9
+
+
+@pytest.fixture(scope="module")
+def base(ur5):
+    return BaseParameters.for_robot(ur5)
+
+
+@pytest.fixture(scope="module")
+def pset(ur5, base):
+    """A synthetic confidence set about the URDF's own parameters: the centre 0.5 % off, standard deviations
+    0.3 % of each base parameter (plus a floor), as an identification from a good log gives."""
+    rng = np.random.default_rng(5)
+    pi = base.layout.of(ur5)
+    beta = base.K @ pi
+    sd = 3e-3 * (np.abs(beta) + 1e-2)
+    A = rng.normal(size=(beta.size, beta.size)) * 0.1 + np.eye(beta.size)  # correlated, positive definite
+    cov = (A * sd[:, None]) @ (A * sd[:, None]).T
+    centre = beta + 5e-3 * np.abs(beta) * rng.choice((-1.0, 1.0), beta.size)
+    return ParameterSet(base, centre, cov, 0.95, pi)
+
+
+@pytest.fixture(scope="module")
+def tube(ur5):
+    ref = pr.Sinusoid(center=ur5.q0, amplitude=0.2, frequency=0.3)
+    return ConfigurationTube(ref, 0.5, width=0.03)
+
+
+@pytest.fixture(scope="module")
+def proof(pset, ur5, tube):
+    return prove_r0_over(pset, ur5, tube)
+
+
+def _tube_configurations(ur5, tube, rng, count):
+    """Random configurations of the tube, a third of them at its corners (|q_i − yd_i| = w on every joint)."""
+    out = []
+    for k in range(count):
+        yd = np.asarray(tube.reference(float(rng.uniform(0, tube.duration)))[0])
+        off = rng.choice((-1.0, 1.0), yd.size) if k % 3 == 0 else rng.uniform(-1, 1, yd.size)
+        out.append(ur5.q_from_coordinates(yd + tube.width * off))
+    return out
+
+
+def _plant_model(ur5, base, pset, delta_beta):
+    """A Pinocchio model whose base parameters are the controller's plus ``delta_beta`` (lifted by the
+    pseudo-inverse of K; any lift gives the same M by Lemma 1)."""
+    pi = base.layout.of(ur5) + np.linalg.pinv(base.K) @ delta_beta
+    model = ur5.model.copy()
+    for k in range(base.layout.bodies):
+        model.inertias[k + 1] = pin.Inertia.FromDynamicParameters(pi[base.layout.body(k)])
+    return model
+
+
+def _boundary_directions(pset, rng, count):
+    """Unit vectors ``u``: the ellipsoid's boundary is ``c + χ S u``."""
+    u = rng.normal(size=(count, pset.dimension))
+    return u / np.linalg.norm(u, axis=1, keepdims=True)
+
+
+def _whitened_error(ur5, model, q):
+    data, data_hat = model.createData(), ur5.model.createData()
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    Mh = pin.crba(ur5.model, data_hat, q)
+    Mh = np.triu(Mh) + np.triu(Mh, 1).T
+    Li = np.linalg.inv(np.linalg.cholesky(Mh))
+    return float(np.linalg.norm(Li @ (M - Mh) @ Li.T, 2))
+
+
+def test_the_proof_bounds_boundary_plants_everywhere_in_the_tube(ur5, base, pset, tube, proof):
+    """At 30 configurations of the tube (corners included), plants on the ellipsoid's boundary — random
+    directions and the one Proposition 2 is attained along — have ``‖L⁻¹ΔML⁻ᵀ‖ ≤ r0`` (oracle: CRBA of a
+    model carrying their parameters), and Proposition 2 itself stays below ``r0``. The proof costs little:
+    ``r0`` is within 25 % of the largest sampled Proposition 2 value (the split tolerance)."""
+    rng = np.random.default_rng(11)
+    c, S, chi = pset.offset, pset._sqrt, pset.radius
+    prover = TubeProver(pset, ur5, ur5.q0)
+    rows = prover.forms.rows
+    worst_plant, worst_prop2 = 0.0, 0.0
+    for q in _tube_configurations(ur5, tube, rng, 30):
+        prop2 = pset.r0_at(ur5, q)
+        assert prop2 <= proof.r0 * (1 + RTOL), f"Proposition 2 at q = {q} is {prop2:.6g} > proven r0 {proof.r0:.6g}"
+        worst_prop2 = max(worst_prop2, prop2)
+        W = prover.whitening(q)
+        GS = np.einsum("ab,bip,ji->ajp", W, prover.forms.delta(q), W).reshape(ur5.nv**2, -1) @ S[rows]
+        attaining = np.linalg.svd(GS)[2][0]  # the direction of the ellipsoid's largest whitened ΔM
+        for u in [attaining, -attaining, *_boundary_directions(pset, rng, 3)]:
+            r = _whitened_error(ur5, _plant_model(ur5, base, pset, c + chi * S @ u), q)
+            assert r <= proof.r0 * (1 + RTOL)
+            worst_plant = max(worst_plant, r)
+    assert proof.largest_centre <= proof.r0
+    assert proof.r0 <= 1.25 * max(worst_prop2, proof.largest_centre) * (1 + RTOL)
+    assert worst_plant > 0.5 * proof.r0, "the attaining plants should use a sizeable part of the bound"
+
+
+def test_every_inequality_of_a_cell_holds_at_random_points(ur5, base, pset, tube):
+    """For cells of half-width 0.05 rad about tube configurations, at random offsets δ in the box and for
+    plants on the ellipsoid's boundary: the exact derivatives against central differences; the Taylor
+    remainders of M̂ and ΔM below ½ κ η² K; ``‖R − I‖ ≤ rho``; ``‖W ΔM Wᵀ‖ ≤ first + remainder``; and the
+    cell's bound above ``‖L(q)⁻¹ΔM(q)L(q)⁻ᵀ‖``."""
+    rng = np.random.default_rng(3)
+    prover = TubeProver(pset, ur5, ur5.q0)
+    dep = prover.dependent
+    c, S, chi = pset.offset, pset._sqrt, pset.radius
+    rows = prover.forms.rows
+    eta = 0.05
+    for centre in _tube_configurations(ur5, tube, rng, 3):
+        cell = prover.cell(centre, eta)
+        assert cell.at_centre <= cell.first * (1 + RTOL)
+        W = prover.whitening(centre)
+        dA, dM = prover.derivatives(centre)
+        for j, idx in enumerate(dep):  # the five-angle rule is exact: central differences agree to O(h²)
+            h = 1e-5
+            qp, qm = centre.copy(), centre.copy()
+            qp[idx] += h
+            qm[idx] -= h
+            fd = (prover.forms.nominal(qp) - prover.forms.nominal(qm)) / (2 * h)
+            np.testing.assert_allclose(dM[j], fd, atol=1e-7 * np.abs(fd).max() + 1e-9)
+        for _ in range(4):
+            delta = rng.uniform(-eta, eta, len(dep))
+            q = centre.copy()
+            q[dep] += delta
+            u = _boundary_directions(pset, rng, 1)[0]
+            db = c[rows] + chi * S[rows] @ u
+            Mq, Mg = prover.forms.nominal(q), prover.forms.nominal(centre)
+            lin_M = Mg + sum(d * m for d, m in zip(delta, dM))
+            assert np.linalg.norm(W @ (Mq - lin_M) @ W.T, 2) <= cell.remainder_nominal * (1 + RTOL)
+            Dq = prover.forms.delta(q) @ db
+            Dg = prover.forms.delta(centre) @ db
+            lin_D = Dg + sum(d * (a @ db) for d, a in zip(delta, dA))
+            assert np.linalg.norm(W @ (Dq - lin_D) @ W.T, 2) <= cell.remainder_delta * (1 + RTOL)
+            assert np.linalg.norm(W @ Mq @ W.T - np.eye(ur5.nv), 2) <= cell.rho * (1 + RTOL)
+            assert np.linalg.norm(W @ Dq @ W.T, 2) <= (cell.first + cell.remainder_delta) * (1 + RTOL)
+            Li = np.linalg.inv(np.linalg.cholesky(Mq))
+            assert np.linalg.norm(Li @ Dq @ Li.T, 2) <= cell.bound * (1 + RTOL)
+            # the oracle: CRBA of a plant carrying these parameters gives the same ΔM as the regressor
+            full = pset.offset + chi * pset._sqrt @ u
+            assert math.isclose(_whitened_error(ur5, _plant_model(ur5, base, pset, full), q),
+                                float(np.linalg.norm(Li @ Dq @ Li.T, 2)), rel_tol=1e-6)
+
+
+def test_the_second_order_constant_bounds_the_hessian_anywhere(ur5, pset):
+    """``K_M ≥ Σ_jl ‖W_a ∂_j∂_l M̂ Wₐᵀ‖`` at random configurations of the whole torus (second differences,
+    h = 1e-3: their O(h²) error is far below the margin checked)."""
+    rng = np.random.default_rng(8)
+    prover = TubeProver(pset, ur5, ur5.q0)
+    dep, W = prover.dependent, prover.W_anchor
+    h = 1e-3
+    for _ in range(5):
+        q = ur5.q0.copy()
+        q[dep] = rng.uniform(-np.pi, np.pi, len(dep))
+        f = lambda x: W @ prover.forms.nominal(x) @ W.T  # noqa: E731
+        total = 0.0
+        for a in dep:
+            for b in dep:
+                e_a, e_b = np.zeros_like(q), np.zeros_like(q)
+                e_a[a], e_b[b] = h, h
+                H = (f(q + e_a + e_b) - f(q + e_a - e_b) - f(q - e_a + e_b) + f(q - e_a - e_b)) / (4 * h * h)
+                total += np.linalg.norm(H, 2)
+        assert total <= prover.K_nominal * 0.999
+
+
+def test_bounds_over_a_tube_are_proven_labelled_and_reused(ur5, pset, tube, proof):
+    """``bounds(region=)``: the tube proof's r0 (smaller than the proof for every configuration), proven, the tube
+    named in the description; the second call reuses the proof."""
+    unc = pset.bounds(ur5, region=tube)
+    assert unc.proven and unc.confidence == 0.95
+    assert unc.r0 == pytest.approx(proof.r0, rel=1e-12)
+    assert unc.r0 < pset.r0_global()[0]
+    assert "proven over the tube |q − yd(t)|∞ ≤ 0.03 rad for t ∈ [0, 0.5] s" in unc.description
+    assert "valid while the error stays inside the tube" in unc.description
+    assert pset.r0_over(ur5, tube) is pset.r0_over(ur5, tube)
+
+
+def test_the_tube_admits_a_guarantee_only_inside_it(ur5, pset, tube):
+    """``admits``: a start on the reference with matched velocity (bound = δ_H) is inside a tube wider than δ_H;
+    a start 0.05 rad off is not inside a 0.03 rad tube."""
+    unc = pset.bounds(ur5, region=tube)
+    law = pr.RobustTracking(ur5, sigma=-4.0, omega=4.0, theta=1e-3, uncertainty=unc)
+    on = pr.Guarantee.for_controller(law, np.zeros(ur5.nv), np.zeros(ur5.nv))
+    assert on.ultimate < tube.width and tube.admits(on)
+    off = pr.Guarantee.for_controller(law, np.full(ur5.nv, 0.05), np.zeros(ur5.nv))
+    assert not tube.admits(off)
+
+
+def test_bad_tubes_and_robots_say_what_is_wrong(ur5, pset, tube, tmp_path):
+    with pytest.raises(InvalidParameterError, match=r"width must be .*tube's half-width per joint \[rad\]"):
+        ConfigurationTube(tube.reference, 1.0, width=0.0)
+    with pytest.raises(InvalidParameterError, match=r"duration must be ≥ 0"):
+        ConfigurationTube(tube.reference, -1.0)
+    with pytest.raises(InvalidParameterError, match=r"region= .* or configurations= .*not both"):
+        pset.bounds(ur5, region=tube, configurations=[ur5.q0])
+    with pytest.raises(InvalidParameterError, match=r"region must be a pinrobust.identification.ConfigurationTube"):
+        pset.bounds(ur5, region=(0.1, 2.0))
+    with pytest.raises(IdentificationError, match=r"would need about .* cells \(more than max_cells = 5\)"):
+        prove_r0_over(pset, ur5, tube, max_cells=5)
+    with pytest.raises(IdentificationError, match=r"half_width = 3 rad is too wide for this robot"):
+        prove_r0_over(pset, ur5, tube, half_width=3.0, max_cells=10**9)
+
+
+PRISMATIC = """<robot name="slider">
+  <link name="base"/>
+  <link name="a"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>
+    <origin xyz="0.1 0 0"/></inertial></link>
+  <link name="b"><inertial><mass value="0.5"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>
+    <origin xyz="0.1 0 0"/></inertial></link>
+  <joint name="turn" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+  <joint name="slide" type="prismatic"><parent link="a"/><child link="b"/><origin xyz="0.2 0 0"/>
+    <axis xyz="1 0 0"/><limit lower="-0.2" upper="0.2" effort="10" velocity="1"/></joint>
+</robot>"""
+
+
+def test_a_prismatic_joint_is_refused_by_name(tmp_path):
+    path = tmp_path / "slider.urdf"
+    path.write_text(PRISMATIC)
+    robot = pr.load_robot(str(path))
+    base = BaseParameters.for_robot(robot)
+    pi = base.layout.of(robot)
+    beta = base.K @ pi
+    pset = ParameterSet(base, beta, np.diag((1e-3 * (np.abs(beta) + 1e-2)) ** 2), 0.9, pi)
+    tube = ConfigurationTube(pr.Setpoint(np.zeros(robot.nv)), 1.0, 0.05)
+    with pytest.raises(IdentificationError, match=r"needs revolute joints .* joint 'slide' is JointModelP"):
+        prove_r0_over(pset, robot, tube)
+
+
+def test_the_campaign_report_has_the_tube_rows_and_escapes_nothing_into_the_table():
+    """The campaign's Markdown: a proven tube row with its numbers, a refused one with a short reason (no '|' from
+    the error text breaks the table), and the tube's column in the tightening table."""
+    from pinrobust.studies.identification_campaign import report
+
+    def run(seed, tube):
+        sub = {"verdict": "held", "ultimate": 1e-3, "max_error": 5e-2, "bound": math.nan}
+        return {"seed": seed, "r0": 0.03, "r0_every_configuration": 0.09, "psi_margin": 2.0, "bound": 0.036,
+                "bound_proven": 0.094, "continuous": sub, "zoh": sub, "sampled_law": sub, "tube": tube}
+
+    cov = {"0.95": {"covered": 49, "trials": 50, "fraction": 0.98, "interval95": (0.89, 1.0)}}
+    robot = {"base_parameters": 48, "excitation": {"condition_number": 6.0}, "coverage": cov, "apriori_bound": 2.76,
+             "bound_median": 0.036, "tightening": 76.0, "seconds_median": 3.0, "seconds_max": 4.0}
+    proven = {"width": 0.1, "r0": 0.0359, "cells": 3159, "seconds": 20.0, "bound": 0.0367, "admitted": True,
+              "verdict": "held", "max_error": 1e-3, "ultimate": 7e-4}
+    refused = {"width": 0.1, "r0": math.nan, "bound": math.nan,
+               "refused": "the proof over the tube |q − yd(t)|∞ ≤ 0.1 rad would need about 1.6e+07 cells (...)"}
+    text = report({"trials": 50, "duration": 60.0, "rate": 1000.0,
+                   "robots": {"ur5": dict(robot, guarantee=[run(0, proven)]),
+                              "panda": dict(robot, guarantee=[run(0, refused)])}})
+    lines = text.splitlines()
+    assert "| ur5 | 0 | 0.1 | 0.0359 | 3159, 20 s | 0.0367 | yes | 0.001, 0.0007, held |" in lines
+    assert ("| panda | 0 | 0.1 | refused: too many cells for its light links (Proposition 4's limits) | — | — | — | — |"
+            in lines)
+    tightening = [line for line in lines if line.startswith("| ur5 | 2.76 |")][0]
+    assert "| 0.0367 | 75.2× |" in tightening
+    header = [line for line in lines if line.startswith("| robot | plant | tube width")][0]
+    for line in lines[lines.index(header) + 2:lines.index(header) + 4]:
+        assert line.count("|") == header.count("|"), line

@@ -122,7 +122,7 @@ def _cmd_identify(args: argparse.Namespace) -> int:
     run = run_identification(args.log, args.robot, lambda: prepare_out(args.out or fresh_out("identify")),
                              confidence=args.confidence, cutoff=args.cutoff, min_speed=args.min_speed,
                              topic=args.topic, drop_nan=args.drop_nan, disturbance=args.disturbance, rate=args.rate,
-                             note=lambda m: print(m, file=sys.stderr, flush=True))
+                             note=lambda m: print(m, file=sys.stderr, flush=True), tube_width=args.tube)
     print(json.dumps(run.to_json(), indent=2, allow_nan=False) if args.json else run.text())
     return 0
 
@@ -446,6 +446,9 @@ def _add_identification(sub) -> None:
                             "confidence quantile; conservative); default 0")
     ident.add_argument("--rate", type=_positive("rate"), default=1000.0,
                        help="control rate [Hz] of the guarantee (default 1000)")
+    ident.add_argument("--tube", type=_number("tube", lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0"), default=0.1,
+                       help="half-width [rad] of the tube around the reference to prove r0 over (about 20 s on "
+                            "the UR5); 0 skips it (default 0.1)")
     ident.add_argument("--json", action="store_true", help="print only the JSON (progress stays on stderr)")
     ident.set_defaults(func=_cmd_identify)
 

@@ -96,6 +96,13 @@ def test_identify_json_is_pure_and_carries_the_set_and_the_guarantee(runs):
         guar = pr.Guarantee(np.full(6, -4.0), np.full(6, 4.0), np.array(s["theta"]), s["gamma"], 1.0)
         assert guar.ultimate == pytest.approx(s["ultimate_bound"], rel=1e-12)
     assert ("ESTIMATED over the region" in ident["description"]) != ident["r0_proven"]
+    # r0 proven over the 0.1 rad tube around the reference (Proposition 4): proven, and below the proof for every
+    # configuration
+    tube = g["proven_over_tube"]
+    assert g["tube_refusal"] is None and tube["width"] == 0.1 and tube["r0_proven"]
+    assert "proven over the tube |q − yd(t)|∞ ≤ 0.1 rad for t ∈ [0, 3] s" in tube["description"]
+    assert tube["r0"] < g["proven_every_configuration"]["r0"]
+    assert tube["ultimate_bound"] < g["proven_every_configuration"]["ultimate_bound"]
 
 
 def test_true_plant_is_reported_inside_the_set(runs):
@@ -120,6 +127,8 @@ def test_summary_text_has_the_set_r0_and_both_guarantees(runs):
     assert f"{g['identified']['ultimate_bound']:10.4g} rad" in text and f"{g['apriori']['ultimate_bound']:10.4g} rad" in text
     assert f"ratio a-priori / identified: {g['ratio']:.3g}" in text
     assert "a-priori ×[0.8, 1.4]" in text
+    assert "identified, r0 proven over tube" in text and f"{g['proven_over_tube']['ultimate_bound']:10.4g} rad" in text
+    assert "(r0 proven over the tube: for runs started on the reference at its velocity" in text
 
 
 def test_identified_urdf_reloads_with_the_identified_masses_and_friction(runs):
@@ -150,6 +159,7 @@ def test_a_log_missing_a_joint_is_a_one_line_error_naming_it(runs, tmp_path):
     (["--disturbance", "noise"], "argument --disturbance: disturbance must be a number, got 'noise'"),
     (["--disturbance", "-1"], "argument --disturbance: disturbance must be ≥ 0 [N·m] or 'residual', got -1"),
     (["--rate", "0"], "argument --rate: rate must be > 0, got 0"),
+    (["--tube", "-0.1"], "argument --tube: tube must be ≥ 0, got -0.1"),
     (["--topic", "/joint_states"], "topic='/joint_states' applies to ROS 2 bags only"),
 ])
 def test_bad_identify_arguments_are_one_line_errors(runs, tmp_path, extra, message):

@@ -33,7 +33,7 @@ from typing import Callable, Optional, Sequence, Union
 
 import numpy as np
 
-from .._validation import positive_number, seed_value
+from .._validation import positive_number, real_number, seed_value
 from ..controllers import RobustTracking
 from ..exceptions import IdentificationError, InvalidParameterError, StiffnessWarning, UncertaintyTooLargeError
 from ..identification import (
@@ -497,6 +497,9 @@ class IdentificationRun:
         apriori: The guarantee of the a-priori set ``Uncertainty.from_scaling(robot, APRIORI_SCALE)``.
         proven: The guarantee with ``r0`` proven at every configuration (``Identification.bounds()`` without
             configurations), or None when that proof gives ``r0 ≥ 0.5`` (:attr:`proven_refusal` says why).
+        tube: The guarantee with ``r0`` proven over a tube around the reference (Proposition 4,
+            ``Identification.bounds(region=...)``), or None when not asked for or refused (:attr:`tube_refusal`).
+        tube_width: The tube's half-width [rad] (0: not asked for).
         true_plant: The true-plant check (simulated logs only; else None).
         files: The files written, by role.
         disturbance: The ``d`` given to the bounds [N·m] (after ``"residual"`` was resolved).
@@ -513,6 +516,9 @@ class IdentificationRun:
     proven_refusal: str = ""
     disturbance: float = 0.0
     elapsed: float = 0.0
+    tube: Optional[GuaranteeCheck] = None
+    tube_refusal: str = ""
+    tube_width: float = 0.0
 
     @property
     def ratio(self) -> float:
@@ -535,6 +541,8 @@ class IdentificationRun:
                 "ratio": self.ratio,
                 "proven_every_configuration": None if self.proven is None else self.proven.to_json(),
                 "proven_refusal": self.proven_refusal or None,
+                "proven_over_tube": None if self.tube is None else dict(self.tube.to_json(), width=self.tube_width),
+                "tube_refusal": self.tube_refusal or None,
                 "units": "rad (joint-space error norm)",
             },
             "true_plant_check": None if self.true_plant is None else self.true_plant.to_json(),
@@ -555,13 +563,20 @@ class IdentificationRun:
         lines.append(f"  {u.description}")
         lines.append(f"guarantee at {g.rate:g} Hz (σ = {SIGMA:g}, ω = {OMEGA:g}; reference: sinusoid 0.3 rad at 0.3 Hz "
                      f"about q0), guaranteed ultimate |e| (δ_H):")
-        for check in (g,) + ((self.proven,) if self.proven is not None else ()) + (a,):
+        for check in (g,) + tuple(c for c in (self.proven, self.tube) if c is not None) + (a,):
             note = "" if check.resolved else "  (NOT resolved even at the largest psi_margin: no test of the theorem)"
             lines.append(f"  {check.label:<34} {check.ultimate_bound:10.4g} rad   r0 = {check.uncertainty.r0:.3g}, "
                          f"θ max {float(np.max(check.theta)):.3g}, psi_margin {check.psi_margin:g}, check run "
                          f"{check.verdict} (max gain × h {check.max_gain_step:.3g}){note}")
         if self.proven is None:
             lines.append(f"  (no guarantee with r0 proven at every configuration: {self.proven_refusal})")
+        if self.tube is not None:
+            inside = self.tube.ultimate_bound < self.tube_width
+            lines.append(f"  (r0 proven over the tube: for runs started on the reference at its velocity, whose "
+                         f"guarantee δ_H {'<' if inside else '≥'} the tube's {self.tube_width:g} rad"
+                         f"{'' if inside else ' — NOT admitted: widen the tube'})")
+        elif self.tube_refusal:
+            lines.append(f"  (no guarantee with r0 proven over the tube: {self.tube_refusal})")
         lines.append(f"  ratio a-priori / identified: {self.ratio:.3g}"
                      + (f" (with r0 proven at every configuration: {a.ultimate_bound / self.proven.ultimate_bound:.3g})"
                         if self.proven is not None else ""))
@@ -598,6 +613,7 @@ def run_identification(
     disturbance: Union[float, str] = 0.0,
     rate: float = 1000.0,
     note: Note = None,
+    tube_width: float = 0.1,
 ) -> IdentificationRun:
     """Identify ``robot`` from the log at ``log_path``, derive the guarantee, compare, write the results to ``out``.
 
@@ -617,6 +633,8 @@ def run_identification(
         disturbance: ``d`` [N·m] for the bounds, or ``"residual"``.
         rate: Control rate of the guarantee [Hz].
         note: Where progress lines go (default: the log).
+        tube_width: Half-width [rad] of the tube around the reference to prove ``r0`` over (Proposition 4 of
+            docs/identification.md; about 20 s on the UR5); 0 skips it.
 
     Raises:
         IdentificationError: a confidence outside (0, 1); a malformed true-plant file beside the log;
@@ -628,6 +646,9 @@ def run_identification(
     start = time.perf_counter()
     confidence = check_confidence(confidence)
     rate = positive_number("rate", rate, "the control rate, [Hz]")
+    tube_width = real_number("tube_width", tube_width, "the tube's half-width [rad], 0 to skip")
+    if tube_width < 0:
+        raise InvalidParameterError(f"tube_width must be ≥ 0 [rad] (0 skips the proof over the tube), got {tube_width}")
     disturbance = _disturbance(disturbance)
     nominal = _load_robot(robot)
     log_path = Path(log_path)
@@ -650,6 +671,15 @@ def run_identification(
                                label="identified, r0 proven everywhere")
     except UncertaintyTooLargeError as err:
         refusal = str(err)
+    tube, tube_refusal = None, ""
+    if tube_width:
+        _note(note, f"r0 proven over the {tube_width:g} rad tube around the reference...")
+        try:
+            unc_tube = ident.bounds(disturbance=d, region=ident.tube_along(ref, REFERENCE_DURATION, tube_width))
+            tube = guarantee_for(ident.robot, unc_tube, ref, rate, PSI_MARGINS,
+                                 label="identified, r0 proven over tube")
+        except (IdentificationError, UncertaintyTooLargeError) as err:
+            tube_refusal = str(err)
     prior = Uncertainty.from_scaling(nominal, APRIORI_SCALE)
     apriori = guarantee_for(nominal, prior, ref, rate, (PSI_MARGINS[0],),
                             label=f"a-priori ×[{APRIORI_SCALE[0]:g}, {APRIORI_SCALE[1]:g}] (inertia only)")
@@ -674,7 +704,7 @@ def run_identification(
         raise IdentificationError(f"{files['urdf']} reloads with masses {got}, not the identified {want}; "
                                   f"expected write_urdf to round-trip the inertial parameters")
     run = IdentificationRun(log_path, ident, identified, apriori, check, files, disturbance=d, proven=proven,
-                            proven_refusal=refusal)
+                            proven_refusal=refusal, tube=tube, tube_refusal=tube_refusal, tube_width=float(tube_width))
     run.elapsed = time.perf_counter() - start
     write_atomic(files["json"], _dump(run.to_json()) + "\n")
     write_atomic(files["summary"], run.text() + "\n")

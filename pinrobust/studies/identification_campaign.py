@@ -30,6 +30,8 @@ import numpy as np
 import scipy.stats as stats
 
 from ..controllers import RobustTracking, SampledRobustTracking
+from ..exceptions import IdentificationError
+from ..guarantee import Guarantee
 from ..identification import BaseParameters, SensorNoise, design_excitation, identify, simulate_log
 from ..robot import Robot, add_payload, load_robot
 from ..simulation import simulate
@@ -83,6 +85,7 @@ def identified_guarantee(ident, plant: TruePlant, ref, rate: float, duration: fl
     if out["r0_every_configuration"] < 0.5:  # the guarantee with nothing sampled: r0 proven at every configuration
         out["bound_proven"] = guarantee_for(ident.robot, ident.bounds(), ref, rate, label="proven").ultimate_bound
     robot = ident.robot
+    out["tube"] = _tube_guarantee(ident, plant, ref, rate, duration)
     q0 = robot.q_from_coordinates(robot.coordinates_from_q(robot.q0) + CHECK_OFFSET)
     runs = {
         "continuous": (RobustTracking(robot, SIGMA, OMEGA, check.theta, unc), dict(dt=1.0 / rate)),
@@ -97,6 +100,32 @@ def identified_guarantee(ident, plant: TruePlant, ref, rate: float, duration: fl
         out[name] = {"verdict": res.verdict, "ultimate": res.ultimate_error, "max_error": res.max_error,
                      "bound": res.ultimate_bound, "assumptions_held": res.assumptions_held}
     return out
+
+
+#: Half-width [rad] of the tube around the reference that the campaign proves r0 over (Proposition 4).
+TUBE_WIDTH = 0.1
+
+
+def _tube_guarantee(ident, plant: TruePlant, ref, rate: float, duration: float) -> dict:
+    """r0 proven over the tube of :data:`TUBE_WIDTH` around the reference, the guarantee with it, whether a start on
+    the reference (at its velocity) is admitted by the tube, and that run on the true plant; or why the proof was
+    refused (``refused``)."""
+    tube = ident.tube_along(ref, duration, TUBE_WIDTH)
+    try:
+        unc = ident.bounds(region=tube)
+    except IdentificationError as err:
+        return {"width": TUBE_WIDTH, "r0": math.nan, "bound": math.nan, "refused": str(err)}
+    proof = ident.parameter_set.r0_over(ident.robot, tube)
+    check = guarantee_for(ident.robot, unc, ref, rate, label="tube")
+    robot = ident.robot
+    law = RobustTracking(robot, SIGMA, OMEGA, check.theta, unc)
+    yd, vd, _ = ref(0.0)
+    admitted = tube.admits(Guarantee.for_controller(law, np.zeros(robot.nv), np.zeros(robot.nv)))
+    res = simulate(plant, law, ref, q0=robot.q_from_coordinates(yd), v0=vd, duration=duration, dt=1.0 / rate,
+                   disturbance=ident.feedforward_disturbance, warn=False)
+    return {"width": TUBE_WIDTH, "r0": unc.r0, "cells": proof.cells, "seconds": proof.seconds, "bound": check.ultimate_bound,
+            "admitted": admitted, "verdict": res.verdict, "max_error": res.max_error, "ultimate": res.ultimate_error,
+            "assumptions_held": res.assumptions_held}
 
 
 def _value(x: float) -> str:
@@ -208,19 +237,42 @@ def report(results: dict) -> str:
                 f"| {name} | {g['seed']} | {g['r0']:.3g} | {g['r0_every_configuration']:.3g} | {g['psi_margin']:g} | "
                 f"{g['bound']:.3g} | {_value(g['bound_proven'])} | {c['ultimate']:.3g}, {c['verdict']} | {z['max_error']:.3g}, {z['ultimate']:.3g} | "
                 f"{sl['ultimate']:.3g}, {_value(sl['bound'])}, {sl['verdict']} |")
+    lines += ["", f"## r0 proven over the tube around the reference (Proposition 4), at {results['rate']:g} Hz", "",
+              "| robot | plant | tube width [rad] | r0 (tube, proven) | cells, proof time | guaranteed | "
+              "start on the reference admitted | run from the reference: max, ultimate, verdict |",
+              "|---|---|---|---|---|---|---|---|"]
+    for name, r in results["robots"].items():
+        for g in r["guarantee"]:
+            t = g.get("tube")
+            if t is None:
+                continue
+            if "refused" in t:
+                reason = ("too many cells for its light links (Proposition 4's limits)" if "would need about" in t["refused"]
+                          else t["refused"].replace("|", "\\|"))
+                lines.append(f"| {name} | {g['seed']} | {t['width']:g} | refused: {reason} | — | — | — | — |")
+                continue
+            lines.append(f"| {name} | {g['seed']} | {t['width']:g} | {t['r0']:.3g} | {t['cells']}, {t['seconds']:.0f} s | "
+                         f"{t['bound']:.3g} | {'yes' if t['admitted'] else 'no'} | {t['max_error']:.3g}, "
+                         f"{t['ultimate']:.3g}, {t['verdict']} |")
     lines += ["", "## Tightening and time", "",
               "| robot | a-priori ×[0.8, 1.4] bound | identified bound (median) | ratio | identified, r0 proven "
-              "everywhere (median) | ratio | identification time (median, max) |",
-              "|---|---|---|---|---|---|---|"]
+              "everywhere (median) | ratio | identified, r0 proven over the tube (median) | ratio | "
+              "identification time (median, max) |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for name, r in results["robots"].items():
         proven = [g["bound_proven"] for g in r["guarantee"]]
         med = float(np.median(proven)) if proven else math.nan
+        tubes = [g["tube"]["bound"] for g in r["guarantee"] if "tube" in g and math.isfinite(g["tube"]["bound"])]
+        med_tube = float(np.median(tubes)) if tubes else math.nan
         lines.append(f"| {name} | {r['apriori_bound']:.3g} | {r['bound_median']:.3g} | {r['tightening']:.1f}× | "
-                     f"{_value(med)} | {r['apriori_bound'] / med:.1f}× | "
+                     f"{_value(med)} | {r['apriori_bound'] / med:.1f}× | {_value(med_tube)} | "
+                     f"{_value(r['apriori_bound'] / med_tube)}{'×' if tubes else ''} | "
                      f"{r['seconds_median']:.1f} s, {r['seconds_max']:.1f} s |")
     lines += ["", "r0 (region, est.): the per-configuration proven bound's largest value over the reference's region × "
               "1.2; r0 (every configuration): proven for every configuration by groups of one or two bodies "
-              "(docs/identification.md, Proposition 3). The monitor confirmed "
+              "(docs/identification.md, Proposition 3); r0 (tube): proven at every configuration within the tube's width of "
+              "the reference, joint by joint (Proposition 4), valid for runs whose guarantee stays inside the tube (a "
+              "start on the reference at its velocity: the guarantee is then its ultimate bound). The monitor confirmed "
               "the region's r0 and ψ̄_N at every step of every run. The sampled-data law has no bound yet (`n/a`: "
               "its certificate is a draft, docs/sampled-data.md); the zero-order-hold run of the continuous law is "
               "`sampled`. ZOH max includes the initial error (0.05 rad per joint).", ""]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import abc
 import math
+from typing import Optional
 
 import numba as nb
 import numpy as np
@@ -49,6 +50,12 @@ class Reference(abc.ABC):
     @abc.abstractmethod
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(yd, ẏd, ÿd)`` at time ``t`` [s], three new arrays of shape ``(size,)``."""
+
+    def acceleration_bound(self) -> Optional[np.ndarray]:
+        """A bound on ``|ÿd_i(t)|`` for all ``t``, per component (shape ``(size,)``), or None when the reference
+        does not know one (the default). Used where a proof covers the reference between its samples
+        (:class:`pinrobust.identification.ConfigurationTube`)."""
+        return None
 
     def sample_into(self, t: float, out: np.ndarray) -> None:
         """Write ``(yd, ẏd, ÿd)`` at time ``t`` [s] into the rows of ``out`` (shape ``(3, size)``).
@@ -106,6 +113,10 @@ class Sinusoid(Reference):
     def sample_into(self, t: float, out: np.ndarray) -> None:
         _sinusoid_into(_time(t), self._kc, self._ka, self._kw, self._kp, out)
 
+    def acceleration_bound(self) -> np.ndarray:
+        """``|amplitude| (2π frequency)²``."""
+        return np.abs(self.amplitude) * self._w**2
+
     def __call__(self, t: float):
         t = _time(t)
         arg = self._w * t + self.phase
@@ -137,6 +148,9 @@ class Setpoint(Reference):
     def __call__(self, t: float):
         _time(t)
         return self.value.copy(), self._zero.copy(), self._zero.copy()
+
+    def acceleration_bound(self) -> np.ndarray:
+        return self._zero.copy()
 
     def __repr__(self) -> str:
         return f"Setpoint({self.value.tolist()})"
@@ -183,6 +197,10 @@ class Circle(Reference):
         self._om = 2.0 * math.pi * self.frequency
         _check_derivatives("Circle", lambda: np.abs(self.center) + self.radius * self._om**2)
 
+    def acceleration_bound(self) -> np.ndarray:
+        """``radius ω² √(u_i² + w_i²)`` (the largest ``|cos φ u_i + sin φ w_i|``)."""
+        return self.radius * self._om**2 * np.hypot(self.u, self.w)
+
     def __call__(self, t: float):
         a = self._om * _time(t) + self.phase
         c, s = math.cos(a), math.sin(a)
@@ -223,6 +241,10 @@ class Quintic(Reference):
             raise InvalidParameterError(f"duration must be > 0 [s], got {duration!r}")
         self.duration, self.t0 = duration, real_number("t0", t0, "the start time, [s]")
         _check_derivatives("Quintic", lambda: np.abs(self.goal - self.start) * 60.0 / duration**2 + np.abs(self.start))
+
+    def acceleration_bound(self) -> np.ndarray:
+        """``|goal − start| · 10/√3 / T²`` (the largest ``|s''|`` of the quintic, at ``τ = (3 − √3)/6``)."""
+        return np.abs(self.goal - self.start) * (10.0 / math.sqrt(3.0)) / self.duration**2
 
     def __call__(self, t: float):
         t = _time(t)

@@ -271,3 +271,59 @@ def test_the_campaign_report_has_the_tube_rows_and_escapes_nothing_into_the_tabl
     header = [line for line in lines if line.startswith("| robot | plant | tube width")][0]
     for line in lines[lines.index(header) + 2:lines.index(header) + 4]:
         assert line.count("|") == header.count("|"), line
+
+
+def test_the_cells_cover_the_tube_and_split_cells_are_replaced(ur5, pset, tube, proof):
+    """Every one of 3000 tube configurations (a third at the corners) lies in a leaf cell: unsplit, and with every
+    cell forced to split once (split_tolerance 0, so the best-first loop replaces parents by children)."""
+    rng = np.random.default_rng(21)
+    points = _tube_configurations(ur5, tube, rng, 3000)
+    assert all(proof.covers(q) for q in points)
+    split = prove_r0_over(pset, ur5, tube, split_tolerance=0.0, max_splits=1, max_cells=10**5)
+    assert split.cells > proof.cells and split.half_width == proof.half_width / 2
+    assert all(split.covers(q) for q in points)
+    assert split.r0 <= proof.r0 * (1 + RTOL)  # finer cells give a bound at least as tight
+
+
+class _NoBound(pr.Sinusoid):
+    def acceleration_bound(self):
+        return None
+
+
+def test_a_reference_without_an_acceleration_bound_is_labelled_and_a_nan_one_refused(ur5):
+    ref = _NoBound(center=ur5.q0, amplitude=0.2, frequency=0.3)
+    tube = ConfigurationTube(ref, 0.5, width=0.03)
+    assert tube.assumed_between_samples
+    assert "the reference has no acceleration bound: between its 200 samples it is assumed" in tube.describe()
+    proven = ConfigurationTube(pr.Sinusoid(center=ur5.q0, amplitude=0.2, frequency=0.3), 0.5, width=0.03)
+    assert not proven.assumed_between_samples and "assumed" not in proven.describe()
+
+    class Broken(pr.Sinusoid):
+        def __call__(self, t):
+            y, v, a = super().__call__(t)
+            return (y * np.nan if t > 0.2 else y), v, a
+
+    with pytest.raises(InvalidParameterError, match=r"the reference is not finite at t = 0\.2\d* s .* finite reference"):
+        ConfigurationTube(Broken(center=ur5.q0, amplitude=0.2), 0.5).points()
+
+
+ONE_JOINT = """<robot name="one">
+  <link name="base"/>
+  <link name="a"><inertial><mass value="1"/><inertia ixx="0.01" iyy="0.02" izz="0.03" ixy="0" ixz="0" iyz="0"/>
+    <origin xyz="0.1 0 0"/></inertial></link>
+  <joint name="turn" type="revolute"><parent link="base"/><child link="a"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+</robot>"""
+
+
+def test_a_robot_whose_mass_matrix_is_constant_gets_proposition_2(tmp_path):
+    """One joint on the base: M does not depend on q, so the proof over any tube is Proposition 2 at one point."""
+    path = tmp_path / "one.urdf"
+    path.write_text(ONE_JOINT)
+    robot = pr.load_robot(str(path))
+    base = BaseParameters.for_robot(robot)
+    pi = base.layout.of(robot)
+    beta = base.K @ pi
+    pset = ParameterSet(base, beta * 1.01, np.diag((1e-2 * (np.abs(beta) + 1e-2)) ** 2), 0.9, pi)
+    proof = prove_r0_over(pset, robot, ConfigurationTube(pr.Setpoint(np.zeros(1)), 1.0, 0.05))
+    assert proof.cells == 1 and proof.r0 == pytest.approx(pset.r0_at(robot, np.array([2.0])), rel=1e-12)

@@ -123,3 +123,18 @@ def test_references_whose_derivatives_overflow_are_refused():
         pr.Sinusoid(Z6, 0.0, 1e160)
     with pytest.raises(pr.exceptions.InvalidParameterError, match=r"Quintic: these parameters make the reference"):
         pr.Quintic(Z6, Z6 + 1, duration=1e-300)
+
+
+@pytest.mark.parametrize("ref", [
+    pr.Sinusoid(center=[0.1, -0.2], amplitude=[0.3, 0.5], frequency=[0.3, 1.1], phase=[0.0, 1.0]),
+    pr.Quintic([0.0, 1.0], [0.5, -1.0], duration=0.7, t0=0.1),
+    pr.Circle([0.4, 0.0, 0.3], 0.1, frequency=0.5, u=[1.0, 1.0, 0.0], w=[-1.0, 1.0, 1.0]),
+    pr.Setpoint([0.2, 0.3]),
+], ids=["sinusoid", "quintic", "circle", "setpoint"])
+def test_acceleration_bounds_hold_and_are_tight(ref):
+    """``acceleration_bound()`` ≥ |ÿd_i(t)| on a fine grid, and within 1 % of the grid's maximum (0 for a setpoint)."""
+    bound = ref.acceleration_bound()
+    assert bound.shape == (ref.size,)
+    acc = np.array([np.abs(ref(float(t))[2]) for t in np.linspace(0.0, 4.0, 20001)])
+    assert np.all(acc <= bound * (1 + 1e-12) + 1e-15)
+    assert np.all(acc.max(axis=0) >= 0.99 * bound - 1e-15)

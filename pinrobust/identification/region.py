@@ -27,7 +27,7 @@ import itertools
 import logging
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
@@ -84,28 +84,59 @@ class ConfigurationTube:
         object.__setattr__(self, "samples", count("samples", samples, "reference samples", minimum=2))
 
     def points(self) -> tuple[np.ndarray, float]:
-        """Reference samples ``(K, size)`` and the slack ``η_s`` [rad] every ``yd(t)`` is within of one."""
+        """Reference samples ``(K, size)`` and the slack ``η_s`` [rad] every ``yd(t)``, ``t ∈ [0, T]``, is within of one.
+
+        With the reference's :meth:`~pinrobust.references.Reference.acceleration_bound` ``ā`` the slack is
+        proven: ``|yd(t) − yd(t_k)| ≤ |ẏd(t_k)| τ + ½ ā τ²`` for ``|t − t_k| ≤ τ = Δt/2``. Without one it is
+        ``Δt`` times the largest sampled speed (twice the distance to the nearer sample at that speed): an
+        assumption about the reference, which :attr:`assumed_between_samples` reports.
+
+        Raises:
+            InvalidParameterError: a sample of the reference is not finite.
+        """
         ts = np.linspace(0.0, self.duration, self.samples)
-        yd, speed = [], 0.0
+        yd, vd = [], []
         for t in ts:
             y, v, _ = self.reference(float(t))
-            yd.append(np.asarray(y, dtype=float))
-            speed = max(speed, float(np.max(np.abs(v))))
-        step = ts[1] - ts[0] if self.samples > 1 else 0.0
-        return np.array(yd), speed * step
+            y, v = np.asarray(y, dtype=float), np.asarray(v, dtype=float)
+            if not (np.all(np.isfinite(y)) and np.all(np.isfinite(v))):
+                raise InvalidParameterError(
+                    f"the reference is not finite at t = {t:.6g} s (yd = {y.tolist()}, ẏd = {v.tolist()}); a tube "
+                    f"needs a finite reference on [0, {self.duration:g}] s")
+            yd.append(y)
+            vd.append(np.abs(v))
+        step = ts[1] - ts[0]
+        tau = 0.5 * step
+        bound = self.reference.acceleration_bound()
+        if bound is None:
+            return np.array(yd), float(np.max(vd)) * step
+        return np.array(yd), float(np.max(np.array(vd) * tau + 0.5 * np.asarray(bound, dtype=float) * tau**2))
+
+    @property
+    def assumed_between_samples(self) -> bool:
+        """True when the reference gives no acceleration bound, so the cover between samples is assumed."""
+        return self.reference.acceleration_bound() is None
 
     def admits(self, guarantee) -> bool:
-        """A Theorem 2.1 :class:`~pinrobust.Guarantee` keeps every joint strictly inside the tube.
+        """A Theorem 2.1 :class:`~pinrobust.Guarantee` keeps every joint strictly inside the tube on ``[t0, T]``.
 
         Its bounds decrease with time, so their values at ``t0`` are their suprema: ``|e_i(t)| ≤
-        min(|e(t)| bound (2.24), θ_i |v(t)| (Remark 3.2))`` at ``t0`` must be ``< w``.
+        min(|e(t)| bound (2.24), θ_i |v(t)| (Remark 3.2))`` at ``t0`` must be ``< w``, and ``t0`` must lie in
+        ``[0, T]``. The guarantee must be that of a law built on this tube's ``r0`` (``bounds(region=tube)``)
+        and this reference: a Guarantee does not record either, so that is the caller's part.
         """
+        if not 0.0 <= guarantee.t0 <= self.duration:
+            return False
         t0 = np.array([guarantee.t0])
         per_joint = np.minimum(guarantee.bound(t0)[0], guarantee.component_bounds(t0)[0])
         return bool(np.all(per_joint < self.width))
 
     def describe(self) -> str:
-        return f"|q − yd(t)|∞ ≤ {self.width:g} rad for t ∈ [0, {self.duration:g}] s"
+        text = f"|q − yd(t)|∞ ≤ {self.width:g} rad for t ∈ [0, {self.duration:g}] s"
+        if self.assumed_between_samples:
+            text += (f" (the reference has no acceleration bound: between its {self.samples} samples it is assumed "
+                     f"to move at most the sample spacing times its largest sampled speed)")
+        return text
 
 
 @dataclass(frozen=True)
@@ -121,6 +152,9 @@ class RegionProof:
             ``r0`` would be with no proof between centres; ``r0 − largest_centre`` is what the proof costs.
         worst: The centre of the cell that sets ``r0``.
         seconds: Time the proof took.
+        joints: ``idx_q`` of the joints the cells are boxes in (the others do not change ``M``).
+        centres: The cells' centres in those joints, ``(cells, len(joints))``.
+        half_widths: Their half-widths [rad], ``(cells,)``.
     """
 
     r0: float
@@ -130,6 +164,17 @@ class RegionProof:
     largest_centre: float
     worst: np.ndarray
     seconds: float
+    joints: tuple = ()
+    centres: np.ndarray = field(default_factory=lambda: np.empty((0, 0)), repr=False, compare=False)
+    half_widths: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False, compare=False)
+
+    def covers(self, q: np.ndarray) -> bool:
+        """``q`` lies in one of the proof's cells."""
+        if not self.joints:
+            return True
+        x = np.asarray(q, dtype=float)[list(self.joints)]
+        inside = np.all(np.abs(self.centres - x) <= self.half_widths[:, None] * (1 + 1e-12), axis=1)
+        return bool(np.any(inside))
 
     def describe(self) -> str:
         return (f"r0 = {self.r0:.3g} proven over the tube {self.tube.describe()} ({self.cells} cells of half-width "
@@ -171,6 +216,10 @@ def _dependent_joints(robot: Robot) -> list[int]:
     out = []
     for j in range(1, model.njoints):
         if model.parents[j] == 0:
+            if model.joints[j].nv != 1:  # a rotation's Euler-rate coordinates do change M
+                raise IdentificationError(
+                    f"the proof over a tube needs one-degree-of-freedom joints; root joint {model.names[j]!r} is "
+                    f"{model.joints[j].shortname()}")
             continue
         if not _revolute(model.joints[j]):
             raise IdentificationError(
@@ -220,10 +269,15 @@ def _second_order_constants(forms: _MassForms, dep: list[int], anchor: np.ndarra
     # the m_d = 0 terms once, the others twice: Re(·) of the doubled half is the full (real) sum
     full = np.real((weight * np.exp(1j * (m @ qr[dep]))) @ Fm)
     direct = (W @ forms.nominal(qr) @ W.T).ravel()
-    if not np.allclose(full, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max()):
+    B = np.einsum("ab,bip,ji->ajp", W, forms.delta(qr), W).reshape(n * n, -1)
+    direct_delta = np.concatenate([B @ c, (B @ S).ravel()])
+    full_delta = np.real((weight * np.exp(1j * (m @ qr[dep]))) @ F)
+    if not (np.allclose(full, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max())
+            and np.allclose(full_delta, direct_delta, rtol=1e-8, atol=1e-10 * max(np.abs(direct_delta).max(), 1e-300))):
         raise IdentificationError(
             "M(q) is not a degree-2 trigonometric polynomial of the joint angles on this robot (Fourier check "
-            f"failed by {np.abs(full - direct).max():.3g}); the proof over a tube does not apply")
+            f"failed by {max(np.abs(full - direct).max(), np.abs(full_delta - direct_delta).max()):.3g}); the proof over a "
+            "tube does not apply")
     p = S.shape[1]
     nd = np.empty(len(m))
     for k in range(len(m)):
@@ -329,7 +383,8 @@ class TubeProver:
         Cv = 0.5 * (Cv + np.transpose(Cv, (0, 2, 1)))
         ellipsoid = np.linalg.norm(B0S[None] + np.tensordot(V, BjS, 1), 2, axis=(1, 2))
         first = float(np.max(np.abs(np.linalg.eigvalsh(Cv)).max(axis=1) + chi * ellipsoid))
-        rho1 = float(np.abs(np.linalg.eigvalsh(np.tensordot(V, Rj, 1))).max())
+        Mg = W @ self.forms.nominal(centre) @ W.T - np.eye(n)  # ‖R(q_g) − I‖: rounding only (~1e-15), counted
+        rho1 = float(np.abs(np.linalg.eigvalsh(np.tensordot(V, Rj, 1) + 0.5 * (Mg + Mg.T))).max())
         at_centre = _spectral(B0c, n) + chi * float(np.linalg.norm(B0S, 2))
         # Taylor: ‖X(q_g + δ) − X(q_g) − ∇X·δ‖ ≤ ½ Σ_jl |δ_j||δ_l| sup‖∂_j∂_l X‖ ≤ ½ η² K (K from the coefficients)
         half = 0.5 * kappa * eta**2
@@ -370,6 +425,9 @@ def prove_r0_over(parameter_set, robot: Robot, tube: ConfigurationTube, half_wid
     max_cells = count("max_cells", max_cells, "cell evaluations the proof may spend", minimum=1)
     yd, slack = tube.points()
     Q = np.array([robot.q_from_coordinates(y) for y in yd])
+    if not _dependent_joints(robot):  # only root joints: M̂ and ΔM do not depend on q, Proposition 2 is exact
+        r0 = parameter_set.r0_at(robot, Q[0])
+        return RegionProof(float(r0), tube, 1, 0.0, float(r0), Q[0].copy(), time.perf_counter() - start)
     prover = TubeProver(parameter_set, robot, Q[len(Q) // 2])
     dep, d = prover.dependent, len(prover.dependent)
     anchor = prover.anchor
@@ -436,7 +494,10 @@ def prove_r0_over(parameter_set, robot: Robot, tube: ConfigurationTube, half_wid
             push(centre[dep] + 0.5 * eta * v, eta / 2, depth + 1)
     neg, _, worst, _, _ = heap[0]
     r0 = -neg
+    centres = np.array([entry[2][dep] for entry in heap])
+    half_widths = np.array([entry[3] for entry in heap])
     seconds = time.perf_counter() - start
     logger.info("r0 %.4g proven over %d cells (%d evaluated; largest centre value %.4g) in %.1f s", r0, len(heap),
                 evaluated, largest_centre, seconds)
-    return RegionProof(float(r0), tube, len(heap), float(finest), float(largest_centre), worst, seconds)
+    return RegionProof(float(r0), tube, len(heap), float(finest), float(largest_centre), worst, seconds, tuple(dep),
+                       centres, half_widths)

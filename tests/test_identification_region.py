@@ -229,14 +229,19 @@ PRISMATIC = """<robot name="slider">
 </robot>"""
 
 
-def test_a_prismatic_joint_is_refused_by_name(tmp_path):
-    path = tmp_path / "slider.urdf"
-    path.write_text(PRISMATIC)
+def _urdf_robot_and_set(tmp_path, name: str, text: str, offset: float, sd: float):
+    """A robot from URDF text and a diagonal set about its own parameters (centre × (1 + offset), relative sd)."""
+    path = tmp_path / f"{name}.urdf"
+    path.write_text(text)
     robot = pr.load_robot(str(path))
     base = BaseParameters.for_robot(robot)
     pi = base.layout.of(robot)
     beta = base.K @ pi
-    pset = ParameterSet(base, beta, np.diag((1e-3 * (np.abs(beta) + 1e-2)) ** 2), 0.9, pi)
+    return robot, ParameterSet(base, beta * (1 + offset), np.diag((sd * (np.abs(beta) + 1e-2)) ** 2), 0.9, pi)
+
+
+def test_a_prismatic_joint_is_refused_by_name(tmp_path):
+    robot, pset = _urdf_robot_and_set(tmp_path, "slider", PRISMATIC, 0.0, 1e-3)
     tube = ConfigurationTube(pr.Setpoint(np.zeros(robot.nv)), 1.0, 0.05)
     with pytest.raises(IdentificationError, match=r"needs revolute joints .* joint 'slide' is JointModelP"):
         prove_r0_over(pset, robot, tube)
@@ -318,12 +323,6 @@ ONE_JOINT = """<robot name="one">
 
 def test_a_robot_whose_mass_matrix_is_constant_gets_proposition_2(tmp_path):
     """One joint on the base: M does not depend on q, so the proof over any tube is Proposition 2 at one point."""
-    path = tmp_path / "one.urdf"
-    path.write_text(ONE_JOINT)
-    robot = pr.load_robot(str(path))
-    base = BaseParameters.for_robot(robot)
-    pi = base.layout.of(robot)
-    beta = base.K @ pi
-    pset = ParameterSet(base, beta * 1.01, np.diag((1e-2 * (np.abs(beta) + 1e-2)) ** 2), 0.9, pi)
+    robot, pset = _urdf_robot_and_set(tmp_path, "one", ONE_JOINT, 0.01, 1e-2)
     proof = prove_r0_over(pset, robot, ConfigurationTube(pr.Setpoint(np.zeros(1)), 1.0, 0.05))
     assert proof.cells == 1 and proof.r0 == pytest.approx(pset.r0_at(robot, np.array([2.0])), rel=1e-12)

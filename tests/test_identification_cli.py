@@ -129,6 +129,8 @@ def test_summary_text_has_the_set_r0_and_both_guarantees(runs):
     assert "a-priori ×[0.8, 1.4]" in text
     assert "identified, r0 proven over tube" in text and f"{g['proven_over_tube']['ultimate_bound']:10.4g} rad" in text
     assert "(r0 proven over the tube: for runs started on the reference at its velocity" in text
+    tube_ratio = g["apriori"]["ultimate_bound"] / g["proven_over_tube"]["ultimate_bound"]
+    assert f"with r0 proven over the tube: {tube_ratio:.3g})" in text
 
 
 def test_identified_urdf_reloads_with_the_identified_masses_and_friction(runs):

@@ -577,9 +577,9 @@ class IdentificationRun:
                          f"{'' if inside else ' — NOT admitted: widen the tube'})")
         elif self.tube_refusal:
             lines.append(f"  (no guarantee with r0 proven over the tube: {self.tube_refusal})")
-        lines.append(f"  ratio a-priori / identified: {self.ratio:.3g}"
-                     + (f" (with r0 proven at every configuration: {a.ultimate_bound / self.proven.ultimate_bound:.3g})"
-                        if self.proven is not None else ""))
+        ratios = [f"with r0 proven {how}: {a.ultimate_bound / c.ultimate_bound:.3g}"
+                  for how, c in (("at every configuration", self.proven), ("over the tube", self.tube)) if c is not None]
+        lines.append(f"  ratio a-priori / identified: {self.ratio:.3g}" + (f" ({'; '.join(ratios)})" if ratios else ""))
         t = self.true_plant
         if t is not None:
             lines.append(f"true-plant check (simulated logs only, from {t.source}): the true plant's base parameters "

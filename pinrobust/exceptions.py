@@ -18,6 +18,13 @@ class PinrobustError(Exception):
     """Base class of every exception raised by pinrobust."""
 
 
+class _KeyErrorMessage(KeyError):
+    """A ``KeyError`` whose ``str()`` is its message (``KeyError`` itself shows the ``repr()`` of its argument)."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
 class InvalidParameterError(PinrobustError, ValueError):
     """A design or configuration parameter is out of its admissible range."""
 
@@ -51,7 +58,7 @@ class RobotLoadError(PinrobustError, ValueError):
     """A robot description could not be loaded."""
 
 
-class UnknownRobotError(RobotLoadError, KeyError):
+class UnknownRobotError(RobotLoadError, _KeyErrorMessage):
     """The requested robot name is neither a shipped URDF nor an example-robot-data robot."""
 
     def __init__(self, name: str, known: Iterable[str]):
@@ -64,9 +71,6 @@ class UnknownRobotError(RobotLoadError, KeyError):
             f"pinrobust's urdf/ folder or an example-robot-data name.{hint} "
             f"Run `pinrobust robots` to list loadable robots."
         )
-
-    def __str__(self) -> str:  # KeyError would otherwise repr() the message
-        return str(self.args[0])
 
 
 class URDFError(RobotLoadError):
@@ -81,7 +85,7 @@ class UnsupportedJointError(RobotLoadError):
     """The model has a joint type the joint-space law does not handle."""
 
 
-class JointNotFoundError(RobotLoadError, KeyError):
+class JointNotFoundError(RobotLoadError, _KeyErrorMessage):
     """A joint name (e.g. in ``locked_joints``) is not in the model."""
 
     def __init__(self, joint: str, names: Iterable[str], kind: str = "joint", plural: str = "joints"):
@@ -91,11 +95,8 @@ class JointNotFoundError(RobotLoadError, KeyError):
         hint = f"; close names: {close}" if close else ""
         super().__init__(f"{kind} {joint!r} is not in the model ({plural}: {list(self.names)}){hint}")
 
-    def __str__(self) -> str:
-        return str(self.args[0])
 
-
-class FrameNotFoundError(PinrobustError, KeyError):
+class FrameNotFoundError(PinrobustError, _KeyErrorMessage):
     """A frame name is not in the model."""
 
     def __init__(self, frame: str, names: Iterable[str]):
@@ -104,9 +105,6 @@ class FrameNotFoundError(PinrobustError, KeyError):
         close = difflib.get_close_matches(frame, names, n=5, cutoff=0.4)
         hint = f"; close names: {close}" if close else f"; frames: {names}"
         super().__init__(f"frame {frame!r} is not in the model{hint}")
-
-    def __str__(self) -> str:
-        return str(self.args[0])
 
 
 class SingularErrorJacobianError(PinrobustError, ArithmeticError):
@@ -244,7 +242,7 @@ class LogError(IdentificationError):
     """
 
 
-class LogJointError(LogError, KeyError):
+class LogJointError(LogError, _KeyErrorMessage):
     """Joints asked of a log (a robot's joints) are not in it.
 
     Attributes:
@@ -271,9 +269,6 @@ class LogJointError(LogError, KeyError):
             f"it has {list(self.present)}. Expected every joint asked for (the robot's): log them, or lock "
             f"the missing ones in the model (load_robot(..., locked_joints=[...]))"
         )
-
-    def __str__(self) -> str:  # KeyError would otherwise repr() the message
-        return str(self.args[0])
 
 
 class LogFormatError(LogError):

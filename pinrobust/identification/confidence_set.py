@@ -40,6 +40,7 @@ import scipy.stats as stats
 from ..exceptions import IdentificationError, InvalidParameterError, UncertaintyTooLargeError
 from ..phi import as_phi
 from ..robot import Robot
+from ..robot.checks import full_mass_matrix
 from ..uncertainty import TruePlant, Uncertainty
 from ..uncertainty.bounds import check_r0
 from .consistency import least_norm_lift
@@ -397,9 +398,8 @@ class ParameterSet:
 
 
 def _mass_matrix(robot: Robot, data, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``M̂(q)`` (CRBA fills its upper triangle; mirrored here) and its lower Cholesky factor ``L``."""
-    M = pin.crba(robot.model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
+    """``M̂(q)`` and its lower Cholesky factor ``L``."""
+    M = full_mass_matrix(robot.model, data, q)
     return M, np.linalg.cholesky(M)
 
 

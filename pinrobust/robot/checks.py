@@ -75,6 +75,12 @@ def _listing(problems: dict) -> str:
     return "; ".join(f"{name} ({what})" for name, what in problems.items())
 
 
+def full_mass_matrix(model: pin.Model, data: pin.Data, q: np.ndarray) -> np.ndarray:
+    """``M(q)`` [kg·m², kg], both triangles: ``pin.crba`` fills the upper one only, this mirrors it."""
+    M = pin.crba(model, data, q)
+    return np.triu(M) + np.triu(M, 1).T
+
+
 def check_inertias(model: pin.Model, name: str, q: Optional[np.ndarray] = None) -> None:
     """Refuse a model whose inertial parameters are not physical, naming the bodies.
 
@@ -128,8 +134,7 @@ def check_inertias(model: pin.Model, name: str, q: Optional[np.ndarray] = None) 
             f"massless), so M̂(q) is singular and no torque law can be computed; expected every joint to move "
             f"some mass: lock them, e.g. load_robot({name!r}, locked_joints={massless})")
     q = pin.neutral(model) if q is None else np.asarray(q, dtype=float)
-    M = pin.crba(model, model.createData(), q)
-    M = np.triu(M) + np.triu(M, 1).T
+    M = full_mass_matrix(model, model.createData(), q)
     lam = float(np.linalg.eigvalsh(M)[0]) if np.all(np.isfinite(M)) else math.nan
     if not lam > 0:
         raise InertiaError(

@@ -72,6 +72,7 @@ import pinocchio as pin
 
 from ..exceptions import InvalidParameterError, RobotLoadError
 from ..robot import Robot
+from ..robot.checks import full_mass_matrix
 from ..uncertainty import COULOMB_SMOOTHING, TruePlant
 from .arguments import Disturbance, _CheckedDisturbance, _Run
 
@@ -400,8 +401,7 @@ class MujocoPlant:
             else:
                 q = robot.q_from_coordinates(rng.uniform(-np.pi, np.pi, robot.nv))
             v = rng.normal(0.0, 1.0, robot.nv)
-            m_pin = pin.crba(model, data, q)
-            m_pin = np.triu(m_pin) + np.triu(m_pin, 1).T
+            m_pin = full_mass_matrix(model, data, q)
             b_pin = pin.rnea(model, data, q, v, np.zeros(robot.nv))
             diffs.append(("M", q, v, np.abs(self.mass_matrix(q) - m_pin), m_pin))
             diffs.append(("bias", q, v, np.abs(self.bias(q, v) - b_pin), b_pin))

@@ -36,6 +36,7 @@ import scipy.linalg as sla
 from .._validation import count, positive_number, real_number
 from ..exceptions import IdentificationError, InvalidParameterError
 from ..robot import Robot
+from ..robot.checks import full_mass_matrix
 
 __all__ = ["ConfigurationTube", "RegionProof", "TubeProver", "CellBound", "prove_r0_over"]
 
@@ -66,8 +67,8 @@ class ConfigurationTube:
         duration: The time span ``[0, T]`` [s] it covers.
         width: ``w`` [rad], per joint.
         samples: Reference samples used to cover the tube (default: one per 5 ms, at least 200). Between
-            two samples the reference is taken to move at most ``Δt`` times its largest sampled speed
-            (twice the distance to the nearer sample): give more samples for a reference with sharp turns.
+            samples the cover is proven from the reference's ``acceleration_bound()``; a reference without
+            one is assumed to move at most the spacing times its largest sampled speed (:meth:`points`).
     """
 
     reference: object
@@ -204,8 +205,18 @@ class _MassForms:
         return out
 
     def nominal(self, q: np.ndarray) -> np.ndarray:
-        M = pin.crba(self.model, self.data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        return full_mass_matrix(self.model, self.data, q)
+
+
+def _whiten(W: np.ndarray, A: np.ndarray) -> np.ndarray:
+    """``vec(W A(δβ) Wᵀ)`` as an ``(n², p)`` map, for ``A`` an ``(n, n, p)`` tensor (``δβ ↦ A(δβ)``)."""
+    n = W.shape[0]
+    return np.einsum("ab,bip,ji->ajp", W, A, W).reshape(n * n, -1)
+
+
+def _inverse_factor(M: np.ndarray) -> np.ndarray:
+    """``W = L⁻¹`` for ``M = L Lᵀ`` (lower Cholesky)."""
+    return sla.solve_triangular(np.linalg.cholesky(M), np.eye(M.shape[0]), lower=True)
 
 
 def _dependent_joints(robot: Robot) -> list[int]:
@@ -245,15 +256,17 @@ def _second_order_constants(forms: _MassForms, dep: list[int], anchor: np.ndarra
             f"the proof over a tube expands M over {NODES}^{d} configurations ({d} joints M depends on) with "
             f"{width} numbers each: more than this machine's budget of {EXPANSION_BUDGET:.0e}; use "
             f"bounds(configurations=...) (estimated) or the proof for every configuration")
-    nodes = NODE_ANGLES
+    def sample(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(the ellipsoid's data ``[B c, vec(B S)]`` of ``B = vec(W ΔM Wᵀ)``, ``vec(W M̂ Wᵀ)``) at ``q``."""
+        B = _whiten(W, forms.delta(q))
+        return np.concatenate([B @ c, (B @ S).ravel()]), (W @ forms.nominal(q) @ W.T).ravel()
+
     grid = np.empty((NODES,) * d + (width,))
     grid_m = np.empty((NODES,) * d + (n * n,))
     q = anchor.copy()
     for idx in itertools.product(range(NODES), repeat=d):
-        q[dep] = nodes[list(idx)]
-        B = np.einsum("ab,bip,ji->ajp", W, forms.delta(q), W).reshape(n * n, -1)
-        grid[idx] = np.concatenate([B @ c, (B @ S).ravel()])
-        grid_m[idx] = (W @ forms.nominal(q) @ W.T).ravel()
+        q[dep] = NODE_ANGLES[list(idx)]
+        grid[idx], grid_m[idx] = sample(q)
     # real FFT over the angles: the last axis keeps m_d ∈ {0, 1, 2}; m and −m have equal norms (conjugates)
     F = np.fft.rfftn(grid, axes=range(d)) / NODES**d
     Fm = np.fft.rfftn(grid_m, axes=range(d)) / NODES**d
@@ -262,27 +275,22 @@ def _second_order_constants(forms: _MassForms, dep: list[int], anchor: np.ndarra
     weight = np.where(m[:, -1] == 0, 1.0, 2.0)
     F = F.reshape(len(m), width)
     Fm = Fm.reshape(len(m), n * n)
-    # exactness: rebuild M̂ at a random configuration from the coefficients
+    # exactness: rebuild both at a random configuration from the coefficients; the m_d = 0 terms count once,
+    # the others twice: Re(·) of the doubled half is the full (real) sum
     rng = np.random.default_rng(12345)
     qr = anchor.copy()
     qr[dep] = rng.uniform(-np.pi, np.pi, d)
-    # the m_d = 0 terms once, the others twice: Re(·) of the doubled half is the full (real) sum
-    full = np.real((weight * np.exp(1j * (m @ qr[dep]))) @ Fm)
-    direct = (W @ forms.nominal(qr) @ W.T).ravel()
-    B = np.einsum("ab,bip,ji->ajp", W, forms.delta(qr), W).reshape(n * n, -1)
-    direct_delta = np.concatenate([B @ c, (B @ S).ravel()])
-    full_delta = np.real((weight * np.exp(1j * (m @ qr[dep]))) @ F)
+    phase = weight * np.exp(1j * (m @ qr[dep]))
+    direct_delta, direct = sample(qr)
+    full_delta, full = np.real(phase @ F), np.real(phase @ Fm)
     if not (np.allclose(full, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max())
             and np.allclose(full_delta, direct_delta, rtol=1e-8, atol=1e-10 * max(np.abs(direct_delta).max(), 1e-300))):
         raise IdentificationError(
             "M(q) is not a degree-2 trigonometric polynomial of the joint angles on this robot (Fourier check "
             f"failed by {max(np.abs(full - direct).max(), np.abs(full_delta - direct_delta).max()):.3g}); the proof over a "
             "tube does not apply")
-    p = S.shape[1]
-    nd = np.empty(len(m))
-    for k in range(len(m)):
-        C = F[k, : n * n].reshape(n, n)
-        nd[k] = np.linalg.norm(C, 2) + chi * np.linalg.norm(F[k, n * n:].reshape(n * n, p), 2)
+    nd = (np.linalg.norm(F[:, : n * n].reshape(len(m), n, n), 2, axis=(1, 2))
+          + chi * np.linalg.norm(F[:, n * n:].reshape(len(m), n * n, S.shape[1]), 2, axis=(1, 2)))
     nm = np.linalg.norm(Fm.reshape(len(m), n, n), 2, axis=(1, 2))
     absm = np.abs(m).sum(axis=1)  # Σ_{j,l} |m_j||m_l| = (Σ_j |m_j|)²
     return float(np.sum(weight * nd * absm**2)), float(np.sum(weight * nm * absm**2))
@@ -347,8 +355,7 @@ class TubeProver:
 
     def whitening(self, q: np.ndarray) -> np.ndarray:
         """``W = L(q)⁻¹``."""
-        L = np.linalg.cholesky(self.forms.nominal(q))
-        return sla.solve_triangular(L, np.eye(self.forms.n), lower=True)
+        return _inverse_factor(self.forms.nominal(q))
 
     def derivatives(self, q: np.ndarray) -> tuple[list, list]:
         """Exact ``∂_j ΔM`` (``(n, n, p_r)`` each) and ``∂_j M̂`` at ``q`` for the dependent joints: from five angles
@@ -368,12 +375,12 @@ class TubeProver:
     def cell(self, centre: np.ndarray, eta: float) -> CellBound:
         """The bound over the box ``|q_j − centre_j| ≤ eta`` (dependent joints; the others do not matter)."""
         n, c, S, chi = self.forms.n, self.c, self.S, self.chi
-        W = self.whitening(centre)
+        M = self.forms.nominal(centre)
+        W = _inverse_factor(M)
         kappa = float(np.linalg.norm(W @ self.L_anchor, 2) ** 2)  # ‖W X Wᵀ‖ ≤ κ ‖W_a X Wₐᵀ‖
-        whiten = lambda A: np.einsum("ab,bip,ji->ajp", W, A, W).reshape(n * n, -1)  # noqa: E731
-        B0 = whiten(self.forms.delta(centre))
+        B0 = _whiten(W, self.forms.delta(centre))
         dA, dM = self.derivatives(centre)
-        Bj = np.array([eta * whiten(a) for a in dA])
+        Bj = np.array([eta * _whiten(W, a) for a in dA])
         Rj = np.array([eta * (W @ m @ W.T) for m in dM])
         B0c, B0S = B0 @ c, B0 @ S
         Bjc, BjS = Bj @ c, Bj @ S
@@ -383,7 +390,7 @@ class TubeProver:
         Cv = 0.5 * (Cv + np.transpose(Cv, (0, 2, 1)))
         ellipsoid = np.linalg.norm(B0S[None] + np.tensordot(V, BjS, 1), 2, axis=(1, 2))
         first = float(np.max(np.abs(np.linalg.eigvalsh(Cv)).max(axis=1) + chi * ellipsoid))
-        Mg = W @ self.forms.nominal(centre) @ W.T - np.eye(n)  # ‖R(q_g) − I‖: rounding only (~1e-15), counted
+        Mg = W @ M @ W.T - np.eye(n)  # ‖R(q_g) − I‖: rounding only (~1e-15), counted
         rho1 = float(np.abs(np.linalg.eigvalsh(np.tensordot(V, Rj, 1) + 0.5 * (Mg + Mg.T))).max())
         at_centre = _spectral(B0c, n) + chi * float(np.linalg.norm(B0S, 2))
         # Taylor: ‖X(q_g + δ) − X(q_g) − ∇X·δ‖ ≤ ½ Σ_jl |δ_j||δ_l| sup‖∂_j∂_l X‖ ≤ ½ η² K (K from the coefficients)

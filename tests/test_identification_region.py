@@ -13,7 +13,7 @@ import pytest
 import pinrobust as pr
 from pinrobust.exceptions import IdentificationError, InvalidParameterError
 from pinrobust.identification import BaseParameters, ConfigurationTube, ParameterSet, prove_r0_over
-from pinrobust.identification.region import TubeProver
+from pinrobust.identification.region import TubeProver, _inverse_factor, _MassForms
 
 #: Relative slack on inequalities evaluated in double precision (the bounds are sums of ~10⁴ terms).
 RTOL = 1e-9
@@ -113,9 +113,9 @@ def test_the_proof_bounds_boundary_plants_everywhere_in_the_tube(ur5, base, pset
 
 def test_every_inequality_of_a_cell_holds_at_random_points(ur5, base, pset, tube):
     """For cells of half-width 0.05 rad about tube configurations, at random offsets δ in the box and for
-    plants on the ellipsoid's boundary: the exact derivatives against central differences; the Taylor
-    remainders of M̂ and ΔM below ½ κ η² K; ``‖R − I‖ ≤ rho``; ``‖W ΔM Wᵀ‖ ≤ first + remainder``; and the
-    cell's bound above ``‖L(q)⁻¹ΔM(q)L(q)⁻ᵀ‖``."""
+    plants on the ellipsoid's boundary: the exact first and second derivatives against central differences;
+    the Taylor remainders of ΔM below ½ κ η² K_Δ and of M̂ below the Hessian term plus κ η³ K_M / 6;
+    ``‖R − I‖ ≤ rho``; ``‖W ΔM Wᵀ‖ ≤ first + remainder``; and the cell's bound above ``‖L(q)⁻¹ΔM(q)L(q)⁻ᵀ‖``."""
     rng = np.random.default_rng(3)
     prover = TubeProver(pset, ur5, ur5.q0)
     dep = prover.dependent
@@ -127,13 +127,24 @@ def test_every_inequality_of_a_cell_holds_at_random_points(ur5, base, pset, tube
         assert cell.at_centre <= cell.first * (1 + RTOL)
         W = prover.whitening(centre)
         dA, dM = prover.derivatives(centre)
-        for j, idx in enumerate(dep):  # the five-angle rule is exact: central differences agree to O(h²)
+        H = prover.hessian(centre)
+        # the five-angle rules are exact: central differences agree to O(h²) (h = 1e-5 for the first derivative,
+        # 1e-4 for the second, where rounding ~ ε‖M‖/h² is 1e-8 of the entries)
+        for j, idx in enumerate(dep):
             h = 1e-5
             qp, qm = centre.copy(), centre.copy()
             qp[idx] += h
             qm[idx] -= h
             fd = (prover.forms.nominal(qp) - prover.forms.nominal(qm)) / (2 * h)
             np.testing.assert_allclose(dM[j], fd, atol=1e-7 * np.abs(fd).max() + 1e-9)
+            for l, jdx in enumerate(dep):
+                h = 1e-4
+                e_j, e_l = np.zeros_like(centre), np.zeros_like(centre)
+                e_j[idx], e_l[jdx] = h, h
+                f = prover.forms.nominal
+                fd2 = (f(centre + e_j + e_l) - f(centre + e_j - e_l) - f(centre - e_j + e_l)
+                       + f(centre - e_j - e_l)) / (4 * h * h)
+                np.testing.assert_allclose(H[j, l], fd2, atol=1e-5 * np.abs(H).max())
         for _ in range(4):
             delta = rng.uniform(-eta, eta, len(dep))
             q = centre.copy()
@@ -142,6 +153,9 @@ def test_every_inequality_of_a_cell_holds_at_random_points(ur5, base, pset, tube
             db = c[rows] + chi * S[rows] @ u
             Mq, Mg = prover.forms.nominal(q), prover.forms.nominal(centre)
             lin_M = Mg + sum(d * m for d, m in zip(delta, dM))
+            quad_M = lin_M + 0.5 * np.einsum("j,l,jlab->ab", delta, delta, H)
+            assert np.linalg.norm(W @ (quad_M - lin_M) @ W.T, 2) <= cell.second_nominal * (1 + RTOL)
+            assert np.linalg.norm(W @ (Mq - quad_M) @ W.T, 2) <= cell.third_nominal * (1 + RTOL)
             assert np.linalg.norm(W @ (Mq - lin_M) @ W.T, 2) <= cell.remainder_nominal * (1 + RTOL)
             Dq = prover.forms.delta(q) @ db
             Dg = prover.forms.delta(centre) @ db
@@ -157,25 +171,36 @@ def test_every_inequality_of_a_cell_holds_at_random_points(ur5, base, pset, tube
                                 float(np.linalg.norm(Li @ Dq @ Li.T, 2)), rel_tol=1e-6)
 
 
-def test_the_second_order_constant_bounds_the_hessian_anywhere(ur5, pset):
-    """``K_M ≥ Σ_jl ‖W_a ∂_j∂_l M̂ Wₐᵀ‖`` at random configurations of the whole torus (second differences,
-    h = 1e-3: their O(h²) error is far below the margin checked)."""
+def test_the_expansion_constants_bound_the_derivatives_anywhere(ur5, pset):
+    """At random configurations of the whole torus: ``K_M ≥ Σ_jkl ‖W_a ∂_j∂_k∂_l M̂ Wₐᵀ‖`` (third differences,
+    h = 1e-3) and, for plants on the ellipsoid's boundary, ``K_Δ ≥ Σ_jl ‖W_a ∂_j∂_l ΔM Wₐᵀ‖`` (second differences);
+    the O(h²) errors of the differences are far below the margin checked."""
     rng = np.random.default_rng(8)
     prover = TubeProver(pset, ur5, ur5.q0)
     dep, W = prover.dependent, prover.W_anchor
+    rows = prover.forms.rows
     h = 1e-3
-    for _ in range(5):
+    for _ in range(3):
         q = ur5.q0.copy()
         q[dep] = rng.uniform(-np.pi, np.pi, len(dep))
+        u = _boundary_directions(pset, rng, 1)[0]
+        db = pset.offset[rows] + pset.radius * pset._sqrt[rows] @ u
         f = lambda x: W @ prover.forms.nominal(x) @ W.T  # noqa: E731
-        total = 0.0
+        g = lambda x: W @ (prover.forms.delta(x) @ db) @ W.T  # noqa: E731
+        steps = {a: np.where(np.arange(q.size) == a, h, 0.0) for a in dep}
+        third, second = 0.0, 0.0
         for a in dep:
             for b in dep:
-                e_a, e_b = np.zeros_like(q), np.zeros_like(q)
-                e_a[a], e_b[b] = h, h
-                H = (f(q + e_a + e_b) - f(q + e_a - e_b) - f(q - e_a + e_b) + f(q - e_a - e_b)) / (4 * h * h)
-                total += np.linalg.norm(H, 2)
-        assert total <= prover.K_nominal * 0.999
+                ea, eb = steps[a], steps[b]
+                second += np.linalg.norm((g(q + ea + eb) - g(q + ea - eb) - g(q - ea + eb) + g(q - ea - eb))
+                                         / (4 * h * h), 2)
+                for k in dep:
+                    ek = steps[k]
+                    T = sum(sa * sb * sk * f(q + sa * ea + sb * eb + sk * ek)
+                            for sa in (1, -1) for sb in (1, -1) for sk in (1, -1)) / (8 * h**3)
+                    third += np.linalg.norm(T, 2)
+        assert third <= prover.K_nominal * 0.999
+        assert second <= prover.K_delta * 0.999
 
 
 def test_bounds_over_a_tube_are_proven_labelled_and_reused(ur5, pset, tube, proof):
@@ -210,7 +235,8 @@ def test_bad_tubes_and_robots_say_what_is_wrong(ur5, pset, tube, tmp_path):
         pset.bounds(ur5, region=tube, configurations=[ur5.q0])
     with pytest.raises(InvalidParameterError, match=r"region must be a pinrobust.identification.ConfigurationTube"):
         pset.bounds(ur5, region=(0.1, 2.0))
-    with pytest.raises(IdentificationError, match=r"would need about .* cells \(more than max_cells = 5\)"):
+    with pytest.raises(IdentificationError, match=r"would need at least \d+ cells of half-width 0\.05 rad in the 5 "
+                                                  r"joints M depends on \(more than max_cells = 5\); pass a narrower tube"):
         prove_r0_over(pset, ur5, tube, max_cells=5)
     with pytest.raises(IdentificationError, match=r"half_width = 3 rad is too wide for this robot"):
         prove_r0_over(pset, ur5, tube, half_width=3.0, max_cells=10**9)
@@ -263,7 +289,7 @@ def test_the_campaign_report_has_the_tube_rows_and_escapes_nothing_into_the_tabl
     proven = {"width": 0.1, "r0": 0.0359, "cells": 3159, "seconds": 20.0, "bound": 0.0367, "admitted": True,
               "verdict": "held", "max_error": 1e-3, "ultimate": 7e-4}
     refused = {"width": 0.1, "r0": math.nan, "bound": math.nan,
-               "refused": "the proof over the tube |q − yd(t)|∞ ≤ 0.1 rad would need about 1.6e+07 cells (...)"}
+               "refused": "the proof over the tube |q − yd(t)|∞ ≤ 0.1 rad would need 38431 cells of half-width 0.025 rad (...)"}
     text = report({"trials": 50, "duration": 60.0, "rate": 1000.0,
                    "robots": {"ur5": dict(robot, guarantee=[run(0, proven)]),
                               "panda": dict(robot, guarantee=[run(0, refused)])}})
@@ -279,13 +305,14 @@ def test_the_campaign_report_has_the_tube_rows_and_escapes_nothing_into_the_tabl
 
 
 def test_the_cells_cover_the_tube_and_split_cells_are_replaced(ur5, pset, tube, proof):
-    """Every one of 3000 tube configurations (a third at the corners) lies in a leaf cell: unsplit, and with every
-    cell forced to split once (split_tolerance 0, so the best-first loop replaces parents by children)."""
+    """Every one of 3000 tube configurations (a third at the corners) lies in a leaf cell: unsplit, and with cells
+    forced to split (split_tolerance 0, each joint halved at most once: the best-first loop replaces parents by
+    their two halves until no cell can be split)."""
     rng = np.random.default_rng(21)
     points = _tube_configurations(ur5, tube, rng, 3000)
     assert all(proof.covers(q) for q in points)
     split = prove_r0_over(pset, ur5, tube, split_tolerance=0.0, max_splits=1, max_cells=10**5)
-    assert split.cells > proof.cells and split.half_width == proof.half_width / 2
+    assert split.cells > proof.cells and split.half_width < proof.half_width
     assert all(split.covers(q) for q in points)
     assert split.r0 <= proof.r0 * (1 + RTOL)  # finer cells give a bound at least as tight
 
@@ -326,3 +353,36 @@ def test_a_robot_whose_mass_matrix_is_constant_gets_proposition_2(tmp_path):
     robot, pset = _urdf_robot_and_set(tmp_path, "one", ONE_JOINT, 0.01, 1e-2)
     proof = prove_r0_over(pset, robot, ConfigurationTube(pr.Setpoint(np.zeros(1)), 1.0, 0.05))
     assert proof.cells == 1 and proof.r0 == pytest.approx(pset.r0_at(robot, np.array([2.0])), rel=1e-12)
+
+
+def test_a_light_wrist_is_proven_over_a_narrow_tube():
+    """The Panda (6 joints M depends on, a light wrist whose whitened mass matrix changes fast): the proof over a
+    0.02 rad tube is finite, within the split tolerance of its largest centre value, well below the proof for every
+    configuration, and above the whitened error of plants on the ellipsoid's boundary (their M from CRBA of a model
+    carrying their parameters, the one Proposition 2 is attained along among them) at random tube points, corners
+    included."""
+    panda = pr.load_robot("panda", locked_joints=("panda_finger_joint1", "panda_finger_joint2"))
+    base = BaseParameters.for_robot(panda)
+    rng = np.random.default_rng(2)
+    pi = base.layout.of(panda)
+    beta = base.K @ pi
+    sd = 1e-3 * (np.abs(beta) + 1e-3)
+    pset = ParameterSet(base, beta + sd * rng.choice((-1.0, 1.0), beta.size), np.diag(sd**2), 0.95, pi)
+    tube = ConfigurationTube(pr.Sinusoid(center=panda.q0, amplitude=0.1, frequency=0.5), 0.4, width=0.02)
+    proof = prove_r0_over(pset, panda, tube)
+    assert math.isfinite(proof.r0) and proof.largest_centre <= proof.r0 <= 1.25 * proof.largest_centre * (1 + RTOL)
+    assert proof.r0 < 0.5 * pset.r0_global()[0]
+    c, S, chi = pset.offset, pset._sqrt, pset.radius
+    forms = _MassForms(pset, panda)  # the tube proof's ΔM and M̂, without its expansion
+    rows = forms.rows
+    worst = 0.0
+    for q in _tube_configurations(panda, tube, rng, 6):
+        assert proof.covers(q)
+        W = _inverse_factor(forms.nominal(q))
+        GS = np.einsum("ab,bip,ji->ajp", W, forms.delta(q), W).reshape(panda.nv**2, -1) @ S[rows]
+        attaining = np.linalg.svd(GS)[2][0]
+        for u in [attaining, -attaining, *_boundary_directions(pset, rng, 2)]:
+            r = _whitened_error(panda, _plant_model(panda, base, pset, c + chi * S @ u), q)
+            assert r <= proof.r0 * (1 + RTOL)
+            worst = max(worst, r)
+    assert worst > 0.5 * proof.r0, "the attaining plants should use a sizeable part of the bound"

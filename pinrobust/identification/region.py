@@ -5,15 +5,17 @@ Proposition 2 (:meth:`ParameterSet.r0_at <.confidence_set.ParameterSet.r0_at>`) 
 ``‖L⁻¹ΔM(q)L⁻ᵀ‖`` over the confidence ellipsoid at one configuration. Here that bound is extended,
 with a proof, to every configuration of a **tube** ``𝒬 = {q : |q − yd(t)|∞ ≤ w for some t ∈ [0, T]}``:
 
-* ``𝒬`` is covered by boxes (cells) of half-width ``η`` in the joints ``M`` depends on (a root
-  joint's angle rotates the whole subtree rigidly, so ``M`` does not depend on it);
-* in a cell with centre ``q_g``, whitened by ``W = L(q_g)⁻¹``, the form ``D(q) = W ΔM(q) Wᵀ`` and
-  ``R(q) = W M̂(q) Wᵀ`` are expanded to first order; the first-order part is convex in the offset, so its
-  largest norm over the box is at a vertex, where Proposition 2 bounds it over the ellipsoid;
-* the second-order remainder is bounded for every ``q``: ``M`` is a trigonometric polynomial of degree
-  ≤ 2 in each revolute angle, so its Fourier coefficients are exact from a ``5^d`` grid and bound every
-  second derivative;
-* ``‖L(q)⁻¹ΔM(q)L(q)⁻ᵀ‖ = ‖R^{-1/2} D R^{-1/2}‖ ≤ ‖D‖ / (1 − ‖R − I‖)``.
+* ``𝒬`` is covered by the cells (boxes of half-width ``η``) of a lattice in the joints ``M`` depends on
+  (a root joint's angle rotates the whole subtree rigidly, so ``M`` does not depend on it): every cell
+  that meets the box of half-width ``w`` (plus the reference's motion between samples) about a sample;
+* in a cell with centre ``q_g``, whitened by ``W = L(q_g)⁻¹``, the form ``D(q) = W ΔM(q) Wᵀ`` is expanded
+  to first order and ``R(q) = W M̂(q) Wᵀ`` to second order, with exact derivatives at ``q_g``; the
+  first-order parts are convex in the offset, so their largest norms over the box are at its vertices,
+  where Proposition 2 bounds them over the ellipsoid;
+* the remainders are bounded for every ``q``: ``M`` is a trigonometric polynomial of degree ≤ 2 in each
+  revolute angle, so its Fourier coefficients are exact from a ``5^d`` grid and bound every second
+  (``ΔM``) and third (``M̂``) derivative;
+* ``‖L⁻¹ΔM(q)L⁻ᵀ‖ = ‖R^{-1/2} D R^{-1/2}‖ ≤ ‖D‖ / (1 − ‖R − I‖)``.
 
 A guarantee computed with this ``r0`` holds for a run whose error bound stays inside the tube
 (:meth:`ConfigurationTube.admits`): the first exit would need ``|e_i| = w`` while the theorem, valid
@@ -50,12 +52,15 @@ NODES = 2 * DEGREE + 1
 #: Largest ``5^d · n² · (1 + p)`` the exact expansion may hold (doubles): 7 dependent joints would need 5× more
 #: than the Panda's 6.
 EXPANSION_BUDGET = 6e8
-#: Largest second-order part ``½ η² K`` of the bound on ``‖R − I‖`` a cell's half-width ``η`` may give.
-RHO_REMAINDER = 0.2
+#: Largest third-order part ``η³ K_M / 6`` of the bound on ``‖R − I‖`` (in the anchor's frame) the lattice's
+#: half-width ``η`` may give: beyond it every cell's bound is infinite unless its frame shrinks the constants.
+RHO_REMAINDER = 0.5
 #: The angles of the exact expansion, and the weights that give ``f'(0)`` from ``f`` at them for a degree-2
 #: trigonometric polynomial: ``f'(0) = b1 + 2 b2 = (2/5) Σ_k (sin θ_k + 2 sin 2θ_k) f(θ_k)``.
 NODE_ANGLES = 2 * np.pi * np.arange(NODES) / NODES
 DERIVATIVE_WEIGHTS = (2.0 / NODES) * (np.sin(NODE_ANGLES) + 2.0 * np.sin(2.0 * NODE_ANGLES))
+#: ... and ``f''(0) = −a1 − 4 a2 = −(2/5) Σ_k (cos θ_k + 4 cos 2θ_k) f(θ_k)``.
+SECOND_DERIVATIVE_WEIGHTS = -(2.0 / NODES) * (np.cos(NODE_ANGLES) + 4.0 * np.cos(2.0 * NODE_ANGLES))
 
 
 @dataclass(frozen=True)
@@ -148,14 +153,15 @@ class RegionProof:
         r0: The proven bound, the largest over the cells.
         tube: The region.
         cells: How many cells cover it.
-        half_width: Their half-width ``η`` [rad] (finer where a cell was split).
+        half_width: The lattice's half-width ``η`` [rad], halved for each split of the finest cell (cells at the
+            tube's edge are clipped to it, so they may be narrower in some joints).
         largest_centre: The largest per-configuration bound (Proposition 2) at a cell's centre: what
             ``r0`` would be with no proof between centres; ``r0 − largest_centre`` is what the proof costs.
         worst: The centre of the cell that sets ``r0``.
         seconds: Time the proof took.
         joints: ``idx_q`` of the joints the cells are boxes in (the others do not change ``M``).
         centres: The cells' centres in those joints, ``(cells, len(joints))``.
-        half_widths: Their half-widths [rad], ``(cells,)``.
+        half_widths: Their half-widths [rad] per joint, ``(cells, len(joints))``.
     """
 
     r0: float
@@ -167,14 +173,14 @@ class RegionProof:
     seconds: float
     joints: tuple = ()
     centres: np.ndarray = field(default_factory=lambda: np.empty((0, 0)), repr=False, compare=False)
-    half_widths: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False, compare=False)
+    half_widths: np.ndarray = field(default_factory=lambda: np.empty((0, 0)), repr=False, compare=False)
 
     def covers(self, q: np.ndarray) -> bool:
         """``q`` lies in one of the proof's cells."""
         if not self.joints:
             return True
         x = np.asarray(q, dtype=float)[list(self.joints)]
-        inside = np.all(np.abs(self.centres - x) <= self.half_widths[:, None] * (1 + 1e-12), axis=1)
+        inside = np.all(np.abs(self.centres - x) <= self.half_widths * (1 + 1e-12), axis=1)
         return bool(np.any(inside))
 
     def describe(self) -> str:
@@ -241,13 +247,15 @@ def _dependent_joints(robot: Robot) -> list[int]:
     return out
 
 
-def _second_order_constants(forms: _MassForms, dep: list[int], anchor: np.ndarray, c: np.ndarray, S: np.ndarray,
-                            chi: float, W: np.ndarray) -> tuple[float, float]:
-    """``Σ_{j,l} sup_q ‖W ∂_j∂_l X(q) Wᵀ‖`` for ``X = ΔM`` (over the ellipsoid) and ``X = M̂``, for every ``q``.
+def _expansion_constants(forms: _MassForms, dep: list[int], anchor: np.ndarray, c: np.ndarray, S: np.ndarray,
+                         chi: float, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Bounds valid at every ``q``, per pair and triple of dependent joints: ``K_Δ[j, l] ≥ sup ‖W ∂_j∂_l ΔM(q) Wᵀ‖``
+    over the ellipsoid, ``(d, d)``, and ``K_M[j, k, l] ≥ sup ‖W ∂_j∂_k∂_l M̂(q) Wᵀ‖``, ``(d, d, d)``.
 
     On the grid of ``5`` angles per dependent joint the samples determine the Fourier coefficients
-    ``X_m`` (``m ∈ {−2..2}^d``) exactly; ``‖∂_j∂_l X‖ ≤ Σ_m |m_j m_l| ‖W X_m Wᵀ‖`` and for ``ΔM``
-    ``sup_δβ ‖W X_m(δβ) Wᵀ‖ ≤ ‖W X_m(c) Wᵀ‖ + χ ‖G_m S‖₂``. Exactness is checked at a random angle.
+    ``X_m`` (``m ∈ {−2..2}^d``) exactly; ``‖∂_j∂_l X‖ ≤ Σ_m |m_j m_l| ‖W X_m Wᵀ‖`` (likewise for three
+    joints), and for ``ΔM`` ``sup_δβ ‖W X_m(δβ) Wᵀ‖ ≤ ‖W X_m(c) Wᵀ‖ + χ ‖G_m S‖₂``. Exactness is checked at a
+    random angle.
     """
     d, n = len(dep), forms.n
     width = n * n * (1 + S.shape[1])
@@ -292,25 +300,34 @@ def _second_order_constants(forms: _MassForms, dep: list[int], anchor: np.ndarra
     nd = (np.linalg.norm(F[:, : n * n].reshape(len(m), n, n), 2, axis=(1, 2))
           + chi * np.linalg.norm(F[:, n * n:].reshape(len(m), n * n, S.shape[1]), 2, axis=(1, 2)))
     nm = np.linalg.norm(Fm.reshape(len(m), n, n), 2, axis=(1, 2))
-    absm = np.abs(m).sum(axis=1)  # Σ_{j,l} |m_j||m_l| = (Σ_j |m_j|)²
-    return float(np.sum(weight * nd * absm**2)), float(np.sum(weight * nm * absm**2))
+    a = np.abs(m).astype(float)
+    return (np.einsum("m,mj,ml->jl", weight * nd, a, a), np.einsum("m,mj,mk,ml->jkl", weight * nm, a, a, a))
 
 
 @dataclass(frozen=True)
 class CellBound:
-    """The parts of one cell's bound (half-width ``eta`` [rad] about ``centre``), each an inequality of the proof.
+    """The parts of one cell's bound (half-widths ``η_j`` [rad] about ``centre``), each an inequality of the proof.
 
-    ``bound = (first + ½ κ η² K_Δ) / (1 − rho)`` with ``rho = rho1 + ½ κ η² K_M``; ``inf`` when ``rho ≥ ½``.
+    ``bound = (first + ½ κ Σ_jl η_j η_l K_Δ[j, l]) / (1 − rho)`` with
+    ``rho = rho1 + ½ Σ_jl η_j η_l ‖W ∂_j∂_l M̂(q_g) Wᵀ‖ + (κ/6) Σ_jkl η_j η_k η_l K_M[j, k, l]``; ``inf`` when ``rho ≥ ½``.
     """
 
     centre: np.ndarray
-    eta: float
+    eta: float  #: the largest half-width ``max_j η_j``
     at_centre: float  #: Proposition 2 at the centre
     first: float  #: max over the box's vertices of Proposition 2 for the first-order form ``D0 + Σ δ_j ∂_jD``
     rho1: float  #: max over the vertices of ``‖Σ δ_j ∂_jR‖``
     kappa: float  #: ``‖W L_a‖²``: the anchor frame's constants in this cell's frame
-    remainder_delta: float  #: ``½ κ η² K_Δ``
-    remainder_nominal: float  #: ``½ κ η² K_M``
+    remainder_delta: float  #: ``½ κ Σ_jl η_j η_l K_Δ[j, l]``
+    second_nominal: float  #: ``½ η² Σ_jl ‖W ∂_j∂_l M̂(q_g) Wᵀ‖``: the exact Hessian at the centre
+    third_nominal: float  #: ``(κ/6) Σ_jkl η_j η_k η_l K_M[j, k, l]``
+    widths: np.ndarray = field(default_factory=lambda: np.empty(0))  #: the half-widths ``η_j`` [rad]
+    share: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)  #: each joint's part of the excess (split guide)
+
+    @property
+    def remainder_nominal(self) -> float:
+        """Bound on ``‖W [M̂(q) − M̂(q_g) − Σ_j δ_j ∂_jM̂(q_g)] Wᵀ‖`` in the cell."""
+        return self.second_nominal + self.third_nominal
 
     @property
     def rho(self) -> float:
@@ -324,7 +341,7 @@ class CellBound:
 
 
 class TubeProver:
-    """The pieces of the proof for one set and robot: the second-order constants (once), then cells.
+    """The pieces of the proof for one set and robot: the expansion constants (once), then cells.
 
     Args:
         parameter_set: The confidence set (:class:`~.confidence_set.ParameterSet`).
@@ -333,8 +350,9 @@ class TubeProver:
 
     Attributes:
         dependent: ``idx_q`` of the joints ``M`` depends on.
-        K_delta, K_nominal: ``Σ_m (Σ_j |m_j|)² sup_δβ ‖W_a X_m Wₐᵀ‖`` for ``X = ΔM`` and ``X = M̂``
-            (bounds on ``Σ_jl sup_q ‖W_a ∂_j∂_l X Wₐᵀ‖``).
+        K_delta_pairs: ``K_Δ[j, l] = Σ_m |m_j m_l| sup_δβ ‖W_a ΔM_m Wₐᵀ‖ ≥ sup_q ‖W_a ∂_j∂_l ΔM Wₐᵀ‖``, ``(d, d)``.
+        K_nominal_triples: ``K_M[j, k, l] = Σ_m |m_j m_k m_l| ‖W_a M̂_m Wₐᵀ‖ ≥ sup_q ‖W_a ∂_j∂_k∂_l M̂ Wₐᵀ‖``.
+        K_delta, K_nominal: Their sums (the constants for a cube, ``η_j = η``).
     """
 
     def __init__(self, parameter_set, robot: Robot, anchor: np.ndarray):
@@ -348,10 +366,18 @@ class TubeProver:
         self.L_anchor = np.linalg.cholesky(self.forms.nominal(self.anchor))
         n = self.forms.n
         self.W_anchor = sla.solve_triangular(self.L_anchor, np.eye(n), lower=True)
-        self.K_delta, self.K_nominal = _second_order_constants(
+        self.K_delta_pairs, self.K_nominal_triples = _expansion_constants(
             self.forms, self.dependent, self.anchor, self.c, self.S, self.chi, self.W_anchor)
+        self.K_delta = float(self.K_delta_pairs.sum())
+        self.K_nominal = float(self.K_nominal_triples.sum())
         self.vertices = np.array(list(itertools.product((-1.0, 1.0), repeat=len(self.dependent))))
-        logger.debug("tube proof: second-order constants %.3g (ΔM), %.3g (M̂)", self.K_delta, self.K_nominal)
+        # vec(X) of a symmetric X by its upper triangle, off-diagonal entries × √2: the same Frobenius norms with
+        # n(n+1)/2 rows instead of n² (the ellipsoid's norms are then 3× cheaper)
+        upper = np.triu_indices(n)
+        self._upper = upper[0] * n + upper[1]
+        self._upper_weight = np.where(upper[0] == upper[1], 1.0, math.sqrt(2.0))[:, None]
+        logger.debug("tube proof: expansion constants %.3g (ΔM, second order), %.3g (M̂, third order)",
+                     self.K_delta, self.K_nominal)
 
     def whitening(self, q: np.ndarray) -> np.ndarray:
         """``W = L(q)⁻¹``."""
@@ -372,37 +398,122 @@ class TubeProver:
             dM.append(m)
         return dA, dM
 
-    def cell(self, centre: np.ndarray, eta: float) -> CellBound:
-        """The bound over the box ``|q_j − centre_j| ≤ eta`` (dependent joints; the others do not matter)."""
+    def hessian(self, q: np.ndarray) -> np.ndarray:
+        """Exact ``∂_j∂_l M̂(q)``, ``(d, d, n, n)`` for the dependent joints: the rules of :meth:`derivatives` and
+        ``f''(0) = Σ_k w''_k f(2πk/5)`` along each angle (exact: ``M̂`` has degree 2 in each angle separately)."""
+        dep, n = self.dependent, self.forms.n
+        out = np.empty((len(dep), len(dep), n, n))
+        for a, j in enumerate(dep):
+            h = 0.0
+            for w, t in zip(SECOND_DERIVATIVE_WEIGHTS, NODE_ANGLES):
+                qq = q.copy()
+                qq[j] += t
+                h = h + w * self.forms.nominal(qq)
+            out[a, a] = h
+            for b in range(a + 1, len(dep)):
+                h = 0.0
+                for wj, tj in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):
+                    for wl, tl in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):
+                        qq = q.copy()
+                        qq[j] += tj
+                        qq[dep[b]] += tl
+                        h = h + (wj * wl) * self.forms.nominal(qq)
+                out[a, b] = out[b, a] = h
+        return out
+
+    def cell(self, centre: np.ndarray, eta) -> CellBound:
+        """The bound over the box ``|q_j − centre_j| ≤ η_j`` (dependent joints; the others do not matter); ``eta`` is one
+        half-width [rad] for every joint or one per dependent joint."""
         n, c, S, chi = self.forms.n, self.c, self.S, self.chi
+        widths = np.broadcast_to(np.asarray(eta, dtype=float), (len(self.dependent),))
+        eta = float(widths.max())
         M = self.forms.nominal(centre)
         W = _inverse_factor(M)
         kappa = float(np.linalg.norm(W @ self.L_anchor, 2) ** 2)  # ‖W X Wᵀ‖ ≤ κ ‖W_a X Wₐᵀ‖
         B0 = _whiten(W, self.forms.delta(centre))
         dA, dM = self.derivatives(centre)
-        Bj = np.array([eta * _whiten(W, a) for a in dA])
-        Rj = np.array([eta * (W @ m @ W.T) for m in dM])
-        B0c, B0S = B0 @ c, B0 @ S
-        Bjc, BjS = Bj @ c, Bj @ S
+        Bj = np.array([e * _whiten(W, a) for e, a in zip(widths, dA)])
+        Rj = np.array([e * (W @ m @ W.T) for e, m in zip(widths, dM)])
+        B0c, B0S = B0 @ c, (B0[self._upper] @ S) * self._upper_weight
+        Bjc, BjS = Bj @ c, (Bj[:, self._upper] @ S) * self._upper_weight
         # both norms are convex in the offset: their maxima over the box are at its vertices (all at once)
         V = self.vertices
         Cv = (B0c[None, :] + V @ Bjc).reshape(len(V), n, n)
         Cv = 0.5 * (Cv + np.transpose(Cv, (0, 2, 1)))
-        ellipsoid = np.linalg.norm(B0S[None] + np.tensordot(V, BjS, 1), 2, axis=(1, 2))
+        ellipsoid = _largest_singular_values(B0S[None] + np.tensordot(V, BjS, 1))
         first = float(np.max(np.abs(np.linalg.eigvalsh(Cv)).max(axis=1) + chi * ellipsoid))
         Mg = W @ M @ W.T - np.eye(n)  # ‖R(q_g) − I‖: rounding only (~1e-15), counted
         rho1 = float(np.abs(np.linalg.eigvalsh(np.tensordot(V, Rj, 1) + 0.5 * (Mg + Mg.T))).max())
         at_centre = _spectral(B0c, n) + chi * float(np.linalg.norm(B0S, 2))
-        # Taylor: ‖X(q_g + δ) − X(q_g) − ∇X·δ‖ ≤ ½ Σ_jl |δ_j||δ_l| sup‖∂_j∂_l X‖ ≤ ½ η² K (K from the coefficients)
-        half = 0.5 * kappa * eta**2
+        # Taylor, ΔM: ‖X(q_g + δ) − X(q_g) − ∇X·δ‖ ≤ ½ Σ_jl |δ_j||δ_l| sup‖∂_j∂_l X‖ ≤ ½ Σ_jl η_j η_l K_Δ[j, l];
+        # M̂: the second-order term with the exact Hessian at q_g, the third-order remainder
+        # (1/6) Σ_jkl η_j η_k η_l K_M[j, k, l]; both K from the coefficients, moved to this frame by κ
+        H = np.linalg.norm(np.einsum("ab,jlbc,dc->jlad", W, self.hessian(centre), W), 2, axis=(2, 3))
+        second = 0.5 * float(widths @ H @ widths)
+        remainder_delta = 0.5 * kappa * float(widths @ self.K_delta_pairs @ widths)
+        third = kappa * float(np.einsum("jkl,j,k,l->", self.K_nominal_triples, widths, widths, widths)) / 6.0
+        # which joint to split: each joint's share of the bound's growth from the centre (first-order parts of
+        # ‖D‖ and ‖R − I‖, and its terms of the remainders), a heuristic: any split gives a valid cover
+        share = (np.array([_spectral(b, n) for b in Bjc]) + chi * np.linalg.norm(BjS, 2, axis=(1, 2))
+                 + kappa * widths * (self.K_delta_pairs @ widths)
+                 + at_centre * (np.linalg.norm(Rj, 2, axis=(1, 2)) + widths * (H @ widths)
+                                + kappa * widths * np.einsum("jkl,k,l->j", self.K_nominal_triples, widths, widths) / 2))
         return CellBound(np.array(centre, dtype=float), float(eta), at_centre, first, rho1, kappa,
-                         half * self.K_delta, half * self.K_nominal)
+                         remainder_delta, second, third, widths.copy(), share)
+
+
+def _largest_singular_values(A: np.ndarray) -> np.ndarray:
+    """``‖A_k‖₂`` for a stack ``(K, a, b)``: the square root of the largest eigenvalue of the smaller Gram matrix
+    (twice as fast as the batched SVD ``np.linalg.norm(A, 2, axis=(1, 2))``, the same to rounding)."""
+    G = A @ np.transpose(A, (0, 2, 1)) if A.shape[1] <= A.shape[2] else np.transpose(A, (0, 2, 1)) @ A
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, -1], 0.0))
 
 
 def _spectral(vec_form: np.ndarray, n: int) -> float:
     """Spectral norm of the symmetric part of an ``n × n`` form given as a vector (``‖·‖`` of a symmetric form)."""
     C = vec_form.reshape(n, n)
     return float(np.abs(np.linalg.eigvalsh(0.5 * (C + C.T))).max())
+
+
+def _lattice_ranges(samples: np.ndarray, radius: float, origin: np.ndarray, eta: float) -> tuple[np.ndarray, np.ndarray]:
+    """The index ranges ``[lo, hi]`` (per joint, ``(R, 2d)``) of the cells of the lattice ``origin + 2η k`` (``k``
+    integer, half-width ``η``) that meet the box of half-width ``radius`` about each of ``samples`` (``(K, d)``),
+    without repeats, and which range each sample has."""
+    lo = np.ceil((samples - radius - origin - eta) / (2 * eta)).astype(np.int64)
+    hi = np.floor((samples + radius - origin + eta) / (2 * eta)).astype(np.int64)
+    ranges, group = np.unique(np.concatenate([lo, hi], axis=1), axis=0, return_inverse=True)
+    return ranges, group.ravel()
+
+
+def _lattice_cover(samples: np.ndarray, radius: float, origin: np.ndarray, eta: float) -> tuple[np.ndarray, np.ndarray]:
+    """Boxes covering the union of the boxes of half-width ``radius`` about ``samples`` (``(K, d)``): each cell of the
+    lattice ``origin + 2η k`` (``k`` integer, half-width ``η``) that meets one, clipped to the bounding box of the
+    sample boxes it meets. Returns their centres and half-widths, ``(cells, d)`` each.
+
+    A point of the union lies in some sample box and in a lattice cell, which meets that box: so it lies in the
+    cell's clipped box."""
+    ranges, group = _lattice_ranges(samples, radius, origin, eta)
+    d = samples.shape[1]
+    box: dict = {}  # lattice index -> [lower, upper] of the sample boxes that meet its cell
+    for g, row in enumerate(ranges):  # samples with the same cells: one pass for all of them
+        members = samples[group == g]
+        low, high = members.min(axis=0) - radius, members.max(axis=0) + radius
+        for k in itertools.product(*(range(int(row[j]), int(row[d + j]) + 1) for j in range(d))):
+            if k in box:
+                np.minimum(box[k][0], low, out=box[k][0])
+                np.maximum(box[k][1], high, out=box[k][1])
+            else:
+                box[k] = [low.copy(), high.copy()]
+    keys = sorted(box)
+    centre = origin + 2 * eta * np.array(keys, dtype=float).reshape(-1, d)
+    low = np.maximum(centre - eta, np.array([box[k][0] for k in keys]).reshape(-1, d))
+    high = np.minimum(centre + eta, np.array([box[k][1] for k in keys]).reshape(-1, d))
+    return 0.5 * (low + high), 0.5 * (high - low)
+
+
+def _widest(prover: "TubeProver") -> float:
+    """The half-width at which ``η³ K_M / 6 = RHO_REMAINDER`` (``K_M`` summed over the joints)."""
+    return (6.0 * RHO_REMAINDER / prover.K_nominal) ** (1.0 / 3.0) if prover.K_nominal > 0 else math.inf
 
 
 def prove_r0_over(parameter_set, robot: Robot, tube: ConfigurationTube, half_width: float = 0.05,
@@ -413,98 +524,100 @@ def prove_r0_over(parameter_set, robot: Robot, tube: ConfigurationTube, half_wid
         parameter_set: The confidence set (:class:`~.confidence_set.ParameterSet`).
         robot: The controller's model (its inertias are the set's ``controller_pi``).
         tube: The region.
-        half_width: ``η`` [rad] of the covering cells. Best first, the cell that sets ``r0`` is split in two
-            along every joint (``2^d`` cells of half the width) while its bound fails (``‖R − I‖ ≥ 0.5``) or
-            exceeds the largest per-configuration bound at any centre by more than ``split_tolerance``
-            (relative), at most ``max_splits`` times per cell and ``max_cells`` cell evaluations in all: the
-            proof spends its work where the bound is loose, and every leaf is proven.
+        half_width: ``η`` [rad] of the lattice of covering cells. Best first, the cell that sets ``r0`` is split
+            in two across the joint with the largest share of its bound's excess while that bound fails
+            (``‖R − I‖ ≥ 0.5``) or exceeds the largest per-configuration bound at any centre by more than
+            ``split_tolerance`` (relative), each joint of a cell at most ``max_splits`` times, within
+            ``max_cells`` cell evaluations in all: the proof spends its work where the bound is loose (on the
+            Panda's wrist), and every leaf is proven.
         max_splits: See ``half_width``.
         split_tolerance: See ``half_width``.
         max_cells: See ``half_width``.
 
     Raises:
         IdentificationError: a joint ``M`` depends on is not revolute, the expansion is too large, the cells
-            the robot needs are too many for ``max_cells`` or narrower than ``half_width``, or a cell stays too
-            large after ``max_splits`` splits.
+            the tube needs are more than ``max_cells``, ``half_width`` is too wide for the robot, or a cell stays
+            too large after ``max_splits`` splits.
     """
     start = time.perf_counter()
-    half_width = positive_number("half_width", half_width, "the cells' half-width [rad]")
     max_cells = count("max_cells", max_cells, "cell evaluations the proof may spend", minimum=1)
     yd, slack = tube.points()
     Q = np.array([robot.q_from_coordinates(y) for y in yd])
     if not _dependent_joints(robot):  # only root joints: M̂ and ΔM do not depend on q, Proposition 2 is exact
         r0 = parameter_set.r0_at(robot, Q[0])
         return RegionProof(float(r0), tube, 1, 0.0, float(r0), Q[0].copy(), time.perf_counter() - start)
+    half_width = positive_number("half_width", half_width, "the cells' half-width [rad]")
     prover = TubeProver(parameter_set, robot, Q[len(Q) // 2])
     dep, d = prover.dependent, len(prover.dependent)
     anchor = prover.anchor
-    # cover: boxes of half-width H = m η around reference samples chosen so that every sample is within
-    # η_c = H − w − η_s of one (then every tube point is within H of a chosen sample), each box split into
-    # m^d cells of half-width η
-    m_cells = max(1, int(math.ceil((tube.width + slack) / half_width - 1e-9)))
-    if m_cells * half_width - tube.width - slack < 0.25 * half_width:
-        m_cells += 1
-    cover = m_cells * half_width - tube.width - slack
-    chosen: list[np.ndarray] = []
-    for y in Q[:, dep]:
-        if not chosen or np.min(np.max(np.abs(np.array(chosen) - y), axis=1)) > cover:
-            chosen.append(y)
-    offsets = (2 * np.arange(m_cells) - (m_cells - 1)) * half_width
-    grid_offsets = np.array(list(itertools.product(offsets, repeat=d)))
-    # a cell must keep the second-order part of ‖R − I‖ (½ η² K) well below ½ for its bound to be finite
-    K_nom = prover.K_nominal
-    eta_max = math.sqrt(2.0 * RHO_REMAINDER / K_nom) if K_nom > 0 else math.inf
-    needed = len(chosen) * len(grid_offsets) * max(1.0, half_width / eta_max) ** d
-    if needed > max_cells:
+    widest = _widest(prover)
+    if half_width > widest:
         raise IdentificationError(
-            f"the proof over the tube {tube.describe()} would need about {needed:.3g} cells (more than max_cells = "
-            f"{max_cells}): in the whitened frame M̂'s second derivatives are bounded by {K_nom:.3g}, so cells can be "
-            f"at most {eta_max:.2g} rad wide in the {d} joints M depends on (light links make the whitened mass "
-            f"matrix change fast); pass a narrower tube or a larger max_cells, or use the proof for every "
-            f"configuration")
-    if half_width > eta_max:
+            f"half_width = {half_width:g} rad is too wide for this robot: M̂'s whitened third derivatives "
+            f"({prover.K_nominal:.3g}) allow cells of at most {widest:.2g} rad; pass half_width ≤ {widest:.2g}")
+    # cover: every tube point is within w + η_s of a reference sample; the lattice cells meeting those boxes (counted
+    # first from the largest single box, so that a tube far too wide is refused before its cells are listed)
+    ranges, _ = _lattice_ranges(Q[:, dep], tube.width + slack, anchor[dep], half_width)
+    one_box = int(np.max(np.prod(ranges[:, d:] - ranges[:, :d] + 1, axis=1)))
+    centres_dep, widths_dep = (None, None) if one_box > max_cells else _lattice_cover(
+        Q[:, dep], tube.width + slack, anchor[dep], half_width)
+    if one_box > max_cells or len(centres_dep) > max_cells:
+        needed = f"at least {one_box}" if centres_dep is None else str(len(centres_dep))
         raise IdentificationError(
-            f"half_width = {half_width:g} rad is too wide for this robot: M̂'s whitened second derivatives "
-            f"({K_nom:.3g}) allow cells of at most {eta_max:.2g} rad; pass half_width ≤ {eta_max:.2g}")
-    # evaluate every cell; then, best first, split (2^d children of half the width) the cell that sets r0
-    # while its bound exceeds the largest centre value by more than split_tolerance (relative), it can be
-    # split (at most max_splits times) and the budget of max_cells evaluations allows
+            f"the proof over the tube {tube.describe()} would need {needed} cells of half-width "
+            f"{half_width:.2g} rad in the {d} joints M depends on (more than max_cells = {max_cells}); pass a "
+            f"narrower tube (the guarantee must stay inside it: ConfigurationTube.admits) or a larger max_cells, "
+            f"or use the proof for every configuration")
+    # evaluate every cell; then, best first, split the cell that sets r0 in two across the joint with the largest
+    # share of its bound's excess, while that bound exceeds the largest centre value by more than split_tolerance
+    # (relative), the joint has been halved fewer than max_splits times and the budget of max_cells allows
     heap: list = []
     largest_centre, finest, evaluated = 0.0, half_width, 0
 
-    def push(centre_dep: np.ndarray, eta: float, depth: int) -> None:
+    def push(centre_dep: np.ndarray, widths: np.ndarray, halvings: np.ndarray) -> None:
         nonlocal largest_centre, evaluated
         centre = anchor.copy()
         centre[dep] = centre_dep
-        cell = prover.cell(centre, eta)
+        cell = prover.cell(centre, widths)
         evaluated += 1
         largest_centre = max(largest_centre, cell.at_centre)
-        heapq.heappush(heap, (-cell.bound, evaluated, centre, eta, depth))
+        heapq.heappush(heap, (-cell.bound, evaluated, cell, halvings))
 
-    for y in chosen:
-        for off in grid_offsets:
-            push(y + off, half_width, 0)
+    for y, widths in zip(centres_dep, widths_dep):
+        push(y, widths, np.zeros(d, dtype=int))
     while True:
-        neg, _, centre, eta, depth = heap[0]
+        neg, _, cell, halvings = heap[0]
         bound = -neg
         if bound <= largest_centre * (1.0 + split_tolerance) and math.isfinite(bound):
             break
-        if depth >= max_splits or evaluated + len(prover.vertices) > max_cells:
+        open_joints = np.flatnonzero(halvings < max_splits)
+        if open_joints.size == 0 or evaluated + 2 > max_cells:
             if not math.isfinite(bound):
                 raise IdentificationError(
-                    f"the tube proof's cell around q = {np.round(centre, 3).tolist()} is still too large after "
-                    f"{depth} splits (M̂ changes too fast across it); pass a smaller half_width or a larger max_cells")
+                    f"the tube proof's cell around q = {np.round(cell.centre, 3).tolist()} is still too large after "
+                    f"{int(halvings.max())} halvings per joint (M̂ changes too fast across it); pass a smaller "
+                    f"half_width or a larger max_cells")
             break
         heapq.heappop(heap)
-        finest = min(finest, eta / 2)
-        for v in prover.vertices:
-            push(centre[dep] + 0.5 * eta * v, eta / 2, depth + 1)
-    neg, _, worst, _, _ = heap[0]
+        if evaluated % 1000 < 2:
+            logger.debug("tube proof: %d cells evaluated, bound %.4g (largest centre value %.4g)", evaluated, bound,
+                         largest_centre)
+        j = int(open_joints[np.argmax(cell.share[open_joints])])
+        widths = cell.widths.copy()
+        widths[j] *= 0.5
+        more = halvings.copy()
+        more[j] += 1
+        finest = min(finest, float(widths[j]))
+        for sign in (-1.0, 1.0):  # the two halves tile the parent
+            child = cell.centre[dep].copy()
+            child[j] += sign * widths[j]
+            push(child, widths, more)
+    neg, _, worst, _ = heap[0]
     r0 = -neg
-    centres = np.array([entry[2][dep] for entry in heap])
-    half_widths = np.array([entry[3] for entry in heap])
+    centres = np.array([entry[2].centre[dep] for entry in heap])
+    half_widths = np.array([entry[2].widths for entry in heap])
     seconds = time.perf_counter() - start
     logger.info("r0 %.4g proven over %d cells (%d evaluated; largest centre value %.4g) in %.1f s", r0, len(heap),
                 evaluated, largest_centre, seconds)
-    return RegionProof(float(r0), tube, len(heap), float(finest), float(largest_centre), worst, seconds, tuple(dep),
+    return RegionProof(float(r0), tube, len(heap), float(finest), float(largest_centre), worst.centre, seconds, tuple(dep),
                        centres, half_widths)

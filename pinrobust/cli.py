@@ -448,7 +448,7 @@ def _add_identification(sub) -> None:
                        help="control rate [Hz] of the guarantee (default 1000)")
     ident.add_argument("--tube", type=_number("tube", lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0"), default=0.1,
                        help="half-width [rad] of the tube around the reference to prove r0 over (about 30 s on "
-                            "the UR5; a light-wristed arm needs a narrower one, e.g. 0.04 on the Panda, about 75 s); "
+                            "the UR5; a light-wristed arm needs a narrower one, e.g. 0.04 on the Panda, about 2 minutes); "
                             "0 skips it (default 0.1)")
     ident.add_argument("--json", action="store_true", help="print only the JSON (progress stays on stderr)")
     ident.set_defaults(func=_cmd_identify)

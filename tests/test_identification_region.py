@@ -240,6 +240,8 @@ def test_bad_tubes_and_robots_say_what_is_wrong(ur5, pset, tube, tmp_path):
         prove_r0_over(pset, ur5, tube, max_cells=5)
     with pytest.raises(IdentificationError, match=r"half_width = 3 rad is too wide for this robot"):
         prove_r0_over(pset, ur5, tube, half_width=3.0, max_cells=10**9)
+    with pytest.raises(InvalidParameterError, match=r"a cell's half-widths must be ≥ 0 \[rad\], got \[0\.05, -0\.001"):
+        TubeProver(pset, ur5, ur5.q0).cell(ur5.q0, np.array([0.05, -1e-3, 0.05, 0.05, 0.05]))
 
 
 PRISMATIC = """<robot name="slider">

@@ -319,7 +319,7 @@ class CellBound:
     rho1: float  #: max over the vertices of ``‖Σ δ_j ∂_jR‖``
     kappa: float  #: ``‖W L_a‖²``: the anchor frame's constants in this cell's frame
     remainder_delta: float  #: ``½ κ Σ_jl η_j η_l K_Δ[j, l]``
-    second_nominal: float  #: ``½ η² Σ_jl ‖W ∂_j∂_l M̂(q_g) Wᵀ‖``: the exact Hessian at the centre
+    second_nominal: float  #: ``½ Σ_jl η_j η_l ‖W ∂_j∂_l M̂(q_g) Wᵀ‖``: the exact Hessian at the centre
     third_nominal: float  #: ``(κ/6) Σ_jkl η_j η_k η_l K_M[j, k, l]``
     widths: np.ndarray = field(default_factory=lambda: np.empty(0))  #: the half-widths ``η_j`` [rad]
     share: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)  #: each joint's part of the excess (split guide)
@@ -426,6 +426,8 @@ class TubeProver:
         half-width [rad] for every joint or one per dependent joint."""
         n, c, S, chi = self.forms.n, self.c, self.S, self.chi
         widths = np.broadcast_to(np.asarray(eta, dtype=float), (len(self.dependent),))
+        if not np.all(widths >= 0):
+            raise InvalidParameterError(f"a cell's half-widths must be ≥ 0 [rad], got {widths.tolist()}")
         eta = float(widths.max())
         M = self.forms.nominal(centre)
         W = _inverse_factor(M)
@@ -508,7 +510,7 @@ def _lattice_cover(samples: np.ndarray, radius: float, origin: np.ndarray, eta: 
     centre = origin + 2 * eta * np.array(keys, dtype=float).reshape(-1, d)
     low = np.maximum(centre - eta, np.array([box[k][0] for k in keys]).reshape(-1, d))
     high = np.minimum(centre + eta, np.array([box[k][1] for k in keys]).reshape(-1, d))
-    return 0.5 * (low + high), 0.5 * (high - low)
+    return 0.5 * (low + high), 0.5 * np.maximum(high - low, 0.0)  # ≥ 0 against rounding where a box only touches
 
 
 def _widest(prover: "TubeProver") -> float:
@@ -517,7 +519,7 @@ def _widest(prover: "TubeProver") -> float:
 
 
 def prove_r0_over(parameter_set, robot: Robot, tube: ConfigurationTube, half_width: float = 0.05,
-                  max_splits: int = 2, split_tolerance: float = 0.25, max_cells: int = 6000) -> RegionProof:
+                  max_splits: int = 2, split_tolerance: float = 0.25, max_cells: int = 12000) -> RegionProof:
     """``r0`` proven at every configuration of ``tube`` for every plant in ``parameter_set``.
 
     Args:

@@ -74,9 +74,11 @@ def draw_true_plant(robot: Robot, seed: int) -> TruePlant:
     return TruePlant(loaded, viscous=sampled.viscous, coulomb=sampled.coulomb, seed=seed)
 
 
-def identified_guarantee(ident, plant: TruePlant, ref, rate: float, duration: float = 3.0) -> dict:
+def identified_guarantee(ident, plant: TruePlant, ref, rate: float, duration: float = 3.0,
+                         tube_width: float = 0.1) -> dict:
     """The identified law's guarantee at ``rate`` (:func:`~pinrobust.studies.identification.guarantee_for`, which
-    knows nothing of the plant) and its runs on the true plant: continuous, zero-order hold, the sampled-data law."""
+    knows nothing of the plant) and its runs on the true plant: continuous, zero-order hold, the sampled-data law;
+    and the guarantee with ``r0`` proven over the tube of ``tube_width`` [rad] around the reference."""
     unc = ident.bounds(configurations=ident.configurations_along(ref, duration))
     check = guarantee_for(ident.robot, unc, ref, rate, label="identified")
     out = {"r0": unc.r0, "r0_proven": unc.proven, "r0_every_configuration": ident.parameter_set.r0_global()[0],
@@ -85,7 +87,7 @@ def identified_guarantee(ident, plant: TruePlant, ref, rate: float, duration: fl
     if out["r0_every_configuration"] < 0.5:  # the guarantee with nothing sampled: r0 proven at every configuration
         out["bound_proven"] = guarantee_for(ident.robot, ident.bounds(), ref, rate, label="proven").ultimate_bound
     robot = ident.robot
-    out["tube"] = _tube_guarantee(ident, plant, ref, rate, duration)
+    out["tube"] = _tube_guarantee(ident, plant, ref, rate, duration, tube_width)
     q0 = robot.q_from_coordinates(robot.coordinates_from_q(robot.q0) + CHECK_OFFSET)
     runs = {
         "continuous": (RobustTracking(robot, SIGMA, OMEGA, check.theta, unc), dict(dt=1.0 / rate)),
@@ -102,19 +104,21 @@ def identified_guarantee(ident, plant: TruePlant, ref, rate: float, duration: fl
     return out
 
 
-#: Half-width [rad] of the tube around the reference that the campaign proves r0 over (Proposition 4).
-TUBE_WIDTH = 0.1
+#: Half-width [rad] of the tube around each robot's reference that the campaign proves r0 over (Proposition 4): wide
+#: enough to admit the guarantee (UR5 ≤ 0.05 rad, Panda ≤ 0.035), narrow enough for the proof's cells: the Panda's
+#: light wrist needs cells ~4× finer, which in its 6 joints M depends on costs ~10× more cells per unit of width.
+TUBE_WIDTHS = {"ur5": 0.1, "panda": 0.04}
 
 
-def _tube_guarantee(ident, plant: TruePlant, ref, rate: float, duration: float) -> dict:
-    """r0 proven over the tube of :data:`TUBE_WIDTH` around the reference, the guarantee with it, whether a start on
+def _tube_guarantee(ident, plant: TruePlant, ref, rate: float, duration: float, width: float) -> dict:
+    """r0 proven over the tube of ``width`` [rad] around the reference, the guarantee with it, whether a start on
     the reference (at its velocity) is admitted by the tube, and that run on the true plant; or why the proof was
     refused (``refused``)."""
-    tube = ident.tube_along(ref, duration, TUBE_WIDTH)
+    tube = ident.tube_along(ref, duration, width)
     try:
         unc = ident.bounds(region=tube)
     except IdentificationError as err:
-        return {"width": TUBE_WIDTH, "r0": math.nan, "bound": math.nan, "refused": str(err)}
+        return {"width": width, "r0": math.nan, "bound": math.nan, "refused": str(err)}
     proof = ident.parameter_set.r0_over(ident.robot, tube)
     check = guarantee_for(ident.robot, unc, ref, rate, label="tube")
     robot = ident.robot
@@ -123,7 +127,7 @@ def _tube_guarantee(ident, plant: TruePlant, ref, rate: float, duration: float) 
     admitted = tube.admits(Guarantee.for_controller(law, np.zeros(robot.nv), np.zeros(robot.nv)))
     res = simulate(plant, law, ref, q0=robot.q_from_coordinates(yd), v0=vd, duration=duration, dt=1.0 / rate,
                    disturbance=ident.feedforward_disturbance, warn=False)
-    return {"width": TUBE_WIDTH, "r0": unc.r0, "cells": proof.cells, "seconds": proof.seconds, "bound": check.ultimate_bound,
+    return {"width": width, "r0": unc.r0, "cells": proof.cells, "seconds": proof.seconds, "bound": check.ultimate_bound,
             "admitted": admitted, "verdict": res.verdict, "max_error": res.max_error, "ultimate": res.ultimate_error,
             "assumptions_held": res.assumptions_held}
 
@@ -170,7 +174,7 @@ def run_identification_campaign(
             rows.append({"seed": trial, "d2": d2, "seconds": seconds, "condition_number": ident.estimate.condition_number,
                          "correlation_factor": ident.estimate.correlation_factor, "misfit": ident.fit.misfit})
             if trial < guarantee_trials:
-                g = identified_guarantee(ident, plant, ref, rate)
+                g = identified_guarantee(ident, plant, ref, rate, tube_width=TUBE_WIDTHS.get(name, 0.1))
                 g["seed"] = trial
                 runs.append(g)
             done += 1
@@ -247,7 +251,7 @@ def report(results: dict) -> str:
             if t is None:
                 continue
             if "refused" in t:
-                reason = ("too many cells for its light links (Proposition 4's limits)" if "would need about" in t["refused"]
+                reason = ("too many cells for its light links (Proposition 4's limits)" if "would need" in t["refused"]
                           else t["refused"].replace("|", "\\|"))
                 lines.append(f"| {name} | {g['seed']} | {t['width']:g} | refused: {reason} | — | — | — | — |")
                 continue

@@ -105,11 +105,16 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def _identification_robot(args: argparse.Namespace):
+    """``--robot`` as given (a name or URDF path), or loaded with ``--lock``'s joints locked (e.g. a gripper's)."""
+    return load_robot(args.robot, locked_joints=args.lock) if args.lock else args.robot
+
+
 def _cmd_excite(args: argparse.Namespace) -> int:
     from .studies.identification import run_excitation
 
     out = prepare_out(args.out or fresh_out("excite"))
-    run = run_excitation(args.robot, out, duration=args.duration, harmonics=args.harmonics,
+    run = run_excitation(_identification_robot(args), out, duration=args.duration, harmonics=args.harmonics,
                          base_frequency=args.base_frequency, seed=args.seed, simulate_plant=args.simulate,
                          plant_seed=args.plant_seed, note=lambda m: print(m, file=sys.stderr, flush=True))
     print(json.dumps(run.to_json(), indent=2, allow_nan=False) if args.json else run.text())
@@ -119,7 +124,7 @@ def _cmd_excite(args: argparse.Namespace) -> int:
 def _cmd_identify(args: argparse.Namespace) -> int:
     from .studies.identification import run_identification
 
-    run = run_identification(args.log, args.robot, lambda: prepare_out(args.out or fresh_out("identify")),
+    run = run_identification(args.log, _identification_robot(args), lambda: prepare_out(args.out or fresh_out("identify")),
                              confidence=args.confidence, cutoff=args.cutoff, min_speed=args.min_speed,
                              topic=args.topic, drop_nan=args.drop_nan, disturbance=args.disturbance, rate=args.rate,
                              note=lambda m: print(m, file=sys.stderr, flush=True), tube_width=args.tube)
@@ -410,6 +415,9 @@ def _add_identification(sub) -> None:
     excite = sub.add_parser("excite", help="design an excitation trajectory for identification (and, with "
                                            "--simulate, a simulated log of a perturbed plant)")
     excite.add_argument("--robot", required=True, help="robot name or URDF path")
+    excite.add_argument("--lock", nargs="*", metavar="JOINT",
+                        help="joints to lock at the neutral posture, e.g. a gripper's (--robot panda --lock "
+                             "panda_finger_joint1 panda_finger_joint2); pass the same to identify")
     excite.add_argument("--out", help="output folder (excitation.npz; with --simulate log.csv, true_plant.urdf, "
                                       "true_plant.json; default: a new ./pinrobust-excite-<date>-<time>)")
     excite.add_argument("--duration", type=_positive("duration"), default=60.0,
@@ -431,6 +439,8 @@ def _add_identification(sub) -> None:
                                             "guarantee it gives, vs the a-priori ×[0.8, 1.4] set")
     ident.add_argument("log", help="joint log: .csv, .npz, or a ROS 2 bag (folder, .mcap or .db3)")
     ident.add_argument("--robot", required=True, help="nominal robot name or URDF path (the log's joints)")
+    ident.add_argument("--lock", nargs="*", metavar="JOINT",
+                       help="joints to lock at the neutral posture (the log need not have them), as for excite")
     ident.add_argument("--out", help="output folder (identified.urdf, identification.json, summary.txt; "
                                      "default: a new ./pinrobust-identify-<date>-<time>)")
     ident.add_argument("--confidence", type=_finite("confidence"), default=0.95,

@@ -216,6 +216,26 @@ def test_identify_text_output_and_its_options_on_a_two_link_arm(tmp_path):
     assert 0 < data["guarantee"]["identified"]["ultimate_bound"] < data["guarantee"]["apriori"]["ultimate_bound"]
 
 
+def test_lock_reaches_excite_and_identify_and_the_identified_urdf_is_the_locked_arm(tmp_path):
+    """``--lock`` (a gripper's fingers on a real arm; here the UR5's last wrist joint): the design, the log and the
+    identification have the other joints only, identified.urdf reloads as the locked arm (the locked joint fixed),
+    and identify without ``--lock`` names the joint the log lacks."""
+    code, out, err = _run(["excite", "--robot", "ur5", "--lock", "wrist_3_joint", "--duration", "10",
+                           "--base-frequency", "0.1", "--harmonics", "3", "--simulate", "--out", str(tmp_path / "sim")])
+    assert code == 0, err
+    log = tmp_path / "sim" / "log.csv"
+    header = log.read_text().splitlines()[0]
+    assert "q_wrist_2_joint" in header and "wrist_3_joint" not in header
+    code, out, err = _run(["identify", str(log), "--robot", "ur5", "--lock", "wrist_3_joint", "--tube", "0",
+                           "--out", str(tmp_path / "id"), "--json"])
+    assert code == 0, err
+    back = pr.load_robot(tmp_path / "id" / "identified.urdf")
+    assert back.joint_names == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
+                                "wrist_2_joint"]
+    line = _one_line_error(*_run(["identify", str(log), "--robot", "ur5", "--tube", "0", "--out", str(tmp_path / "x")]))
+    assert "wrist_3_joint" in line
+
+
 def test_a_broken_true_plant_beside_the_log_is_refused_before_the_work(tmp_path):
     (tmp_path / "log.csv").write_text("t\n")  # never read: the side files are checked first
     (tmp_path / "true_plant.json").write_text("{not json")

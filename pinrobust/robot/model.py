@@ -34,6 +34,7 @@ class Robot:
         urdf_path: The URDF the model was built from, or ``None``.
         q0: A reference configuration of size ``nq`` (the SRDF's posture when there is one).
         locked_joints: Names of joints removed by locking them at ``q0``.
+        locked_positions: Their configuration coordinates at the lock, one tuple per locked joint.
         package_dirs: Folders searched for ``package://`` mesh paths.
         payloads: Payloads added with :func:`pinrobust.add_payload`
             (:class:`pinrobust.robot.payload.Payload`); their inertia is part of the model.
@@ -46,6 +47,7 @@ class Robot:
     urdf_path: Optional[Path] = None
     q0: np.ndarray = field(default_factory=lambda: np.zeros(0))
     locked_joints: tuple[str, ...] = ()
+    locked_positions: tuple[tuple[float, ...], ...] = ()
     package_dirs: tuple[str, ...] = ()
     payloads: tuple = ()
 
@@ -144,6 +146,9 @@ class Robot:
             original = model.joints[model.getJointId(reduced.names[j])]
             parts.append(np.asarray(self.q0)[original.idx_q : original.idx_q + original.nq])
         q0 = np.concatenate(parts) if parts else np.zeros(0)
+        locked_positions = tuple(
+            tuple(float(x) for x in np.asarray(self.q0)[model.joints[i].idx_q : model.joints[i].idx_q + model.joints[i].nq])
+            for i in ids)
         return Robot(
             name=self.name,
             model=reduced,
@@ -152,6 +157,7 @@ class Robot:
             urdf_path=self.urdf_path,
             q0=q0,
             locked_joints=tuple(locked_joints),
+            locked_positions=locked_positions,
             package_dirs=self.package_dirs,
         )
 
@@ -255,6 +261,7 @@ class Robot:
             urdf_path=self.urdf_path,
             q0=np.array(self.q0),
             locked_joints=self.locked_joints,
+            locked_positions=self.locked_positions,
             package_dirs=self.package_dirs,
             payloads=self.payloads,
         )

@@ -116,7 +116,8 @@ def _cmd_excite(args: argparse.Namespace) -> int:
     out = prepare_out(args.out or fresh_out("excite"))
     run = run_excitation(_identification_robot(args), out, duration=args.duration, harmonics=args.harmonics,
                          base_frequency=args.base_frequency, seed=args.seed, simulate_plant=args.simulate,
-                         plant_seed=args.plant_seed, note=lambda m: print(m, file=sys.stderr, flush=True))
+                         plant_seed=args.plant_seed, note=lambda m: print(m, file=sys.stderr, flush=True),
+                         effort_noise_fraction=args.effort_noise)
     print(json.dumps(run.to_json(), indent=2, allow_nan=False) if args.json else run.text())
     return 0
 
@@ -430,6 +431,10 @@ def _add_identification(sub) -> None:
     excite.add_argument("--simulate", action="store_true",
                         help="also log a perturbed plant (masses, inertias ×[0.8, 1.2], CoM ±1 cm, friction) "
                              "following it at 1000 Hz with realistic sensor noise, and write that plant")
+    excite.add_argument("--effort-noise", type=_number("effort-noise", lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0"),
+                        default=0.002, help="std of the simulated effort noise, a fraction of each joint's effort "
+                                            "limit (default 0.002: torque from motor currents; 0.0005 for joint "
+                                            "torque sensors, e.g. the Panda)")
     excite.add_argument("--plant-seed", type=_count("plant-seed", 0), default=0,
                         help="seed of the simulated plant and its sensor noise (default 0)")
     excite.add_argument("--json", action="store_true", help="print the design as JSON (progress stays on stderr)")

@@ -219,10 +219,13 @@ def test_identify_text_output_and_its_options_on_a_two_link_arm(tmp_path):
 def test_lock_reaches_excite_and_identify_and_the_identified_urdf_is_the_locked_arm(tmp_path):
     """``--lock`` (a gripper's fingers on a real arm; here the UR5's last wrist joint): the design, the log and the
     identification have the other joints only, identified.urdf reloads as the locked arm (the locked joint fixed),
-    and identify without ``--lock`` names the joint the log lacks."""
+    and identify without ``--lock`` names the joint the log lacks; ``--effort-noise`` sets the simulated log's
+    effort noise (a torque-sensor arm's 0.05 %), and a negative one is refused."""
     code, out, err = _run(["excite", "--robot", "ur5", "--lock", "wrist_3_joint", "--duration", "10",
-                           "--base-frequency", "0.1", "--harmonics", "3", "--simulate", "--out", str(tmp_path / "sim")])
+                           "--base-frequency", "0.1", "--harmonics", "3", "--simulate", "--effort-noise", "0.0005",
+                           "--out", str(tmp_path / "sim")])
     assert code == 0, err
+    assert "effort noise 0.05 % of each joint's limit" in out
     log = tmp_path / "sim" / "log.csv"
     header = log.read_text().splitlines()[0]
     assert "q_wrist_2_joint" in header and "wrist_3_joint" not in header
@@ -234,6 +237,8 @@ def test_lock_reaches_excite_and_identify_and_the_identified_urdf_is_the_locked_
                                 "wrist_2_joint"]
     line = _one_line_error(*_run(["identify", str(log), "--robot", "ur5", "--tube", "0", "--out", str(tmp_path / "x")]))
     assert "wrist_3_joint" in line
+    line = _one_line_error(*_run(["excite", "--robot", "ur5", "--effort-noise", "-1", "--out", str(tmp_path / "y")]))
+    assert "argument --effort-noise: effort-noise must be ≥ 0, got -1" in line and not (tmp_path / "y").exists()
 
 
 def test_a_broken_true_plant_beside_the_log_is_refused_before_the_work(tmp_path):

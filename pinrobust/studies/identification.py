@@ -205,6 +205,7 @@ class ExcitationRun:
         rate: Sample rate of the simulated log [Hz].
         samples: Samples in the simulated log (None without ``simulate``).
         elapsed: Wall time [s].
+        effort_noise_fraction: Std of the simulated effort noise, as a fraction of each joint's effort limit.
     """
 
     robot: Robot
@@ -215,6 +216,7 @@ class ExcitationRun:
     rate: float = 1000.0
     samples: Optional[int] = None
     elapsed: float = 0.0
+    effort_noise_fraction: float = 0.002
 
     def to_json(self) -> dict:
         """The design's numbers and the files written (strict JSON)."""
@@ -240,7 +242,7 @@ class ExcitationRun:
                 "plant_seed": self.plant_seed,
                 "rate": self.rate,
                 "samples": self.samples,
-                "sensor_noise": "SensorNoise() defaults",
+                "sensor_noise": f"SensorNoise(effort_noise_fraction={self.effort_noise_fraction:g})",
                 "masses": _masses(self.plant.robot),
                 "viscous": self.plant.viscous,
                 "coulomb": self.plant.coulomb,
@@ -253,7 +255,8 @@ class ExcitationRun:
         if self.plant is not None:
             lines.append(f"simulated log: {self.plant.name} (seed {self.plant_seed}: masses and inertias ×[0.8, 1.2], "
                          f"centres of mass ±1 cm, viscous [0.5, 2] N·m·s/rad, Coulomb [0.5, 3] N·m), "
-                         f"{self.design.duration:g} s at {self.rate:g} Hz, default sensor noise")
+                         f"{self.design.duration:g} s at {self.rate:g} Hz, effort noise {100 * self.effort_noise_fraction:g} % of "
+                         f"each joint's limit, other sensor noise at its defaults")
         for role, path in self.files.items():
             lines.append(f"wrote {path}  ({_ROLES[role]})")
         return "\n".join(lines)
@@ -283,6 +286,7 @@ def run_excitation(
     plant_seed: int = 0,
     rate: float = 1000.0,
     note: Note = None,
+    effort_noise_fraction: float = 0.002,
 ) -> ExcitationRun:
     """Design an excitation for ``robot`` and write it to ``out`` (an existing, writable folder).
 
@@ -298,6 +302,8 @@ def run_excitation(
         plant_seed: Seed of that plant (the sensor noise uses it too).
         rate: Sample rate of the simulated log [Hz].
         note: Where progress lines go (default: the log).
+        effort_noise_fraction: Std of the simulated log's effort noise as a fraction of each joint's effort
+            limit (default 0.002: torque estimated from motor currents; 0.0005 for joint torque sensors).
 
     Raises:
         InvalidParameterError: a parameter outside its range (from
@@ -308,6 +314,11 @@ def run_excitation(
     out = Path(out)
     plant_seed = seed_value("plant_seed", plant_seed)
     rate = positive_number("rate", rate, "the sample rate of the simulated log, [Hz]")
+    effort_noise_fraction = real_number("effort_noise_fraction", effort_noise_fraction,
+                                        "the effort noise as a fraction of each joint's effort limit")
+    if not effort_noise_fraction >= 0:
+        raise InvalidParameterError(f"effort_noise_fraction must be ≥ 0 (a fraction of each joint's effort limit, e.g. "
+                                    f"0.002), got {effort_noise_fraction}")
     _note(note, f"designing an excitation for {nominal.name} ({harmonics} harmonics of {base_frequency:g} Hz, "
                 f"{duration:g} s requested)...")
     design = design_excitation(nominal, duration=duration, harmonics=harmonics, base_frequency=base_frequency,
@@ -324,7 +335,8 @@ def run_excitation(
     if simulate_plant:
         plant = simulated_plant_set(nominal).sample(plant_seed)
         _note(note, f"simulating {design.duration:g} s of log at {rate:g} Hz on {plant.name}...")
-        log = simulate_log(plant, tr, design.duration, rate, SensorNoise(), plant_seed)
+        log = simulate_log(plant, tr, design.duration, rate, SensorNoise(effort_noise_fraction=effort_noise_fraction),
+                           plant_seed)
         files["log"] = log.save(out / LOG_FILE)
         samples = log.n_samples
         files["true_plant_urdf"] = plant.write_urdf(out / TRUE_URDF)
@@ -343,7 +355,7 @@ def run_excitation(
         write_atomic(out / TRUE_JSON, _dump(meta) + "\n")
         files["true_plant_json"] = out / TRUE_JSON
     return ExcitationRun(nominal, design, files, plant, plant_seed if simulate_plant else None, rate, samples,
-                         time.perf_counter() - start)
+                         time.perf_counter() - start, effort_noise_fraction)
 
 
 # ---------------------------------------------------------------------------------------------------------------------

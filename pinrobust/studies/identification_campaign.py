@@ -3,7 +3,8 @@
 :func:`run_identification_campaign` (``bench/identification.py``) draws true plants the nominal model
 does not know — masses and inertias × [0.8, 1.2], centre-of-mass offsets up to 1 cm, a payload of
 0.2–1 kg up to 3 cm off the flange, viscous and Coulomb friction — logs a designed excitation on each
-with the default sensor noise (:class:`~pinrobust.identification.SensorNoise`), identifies, and
+with the sensor noise of :class:`~pinrobust.identification.SensorNoise` (its effort noise per robot:
+:data:`CAMPAIGN_ROBOTS`), identifies, and
 measures:
 
 * **coverage**: the fraction of trials whose true base parameters lie in the set, at confidence

@@ -313,7 +313,7 @@ class CellBound:
     """
 
     centre: np.ndarray
-    eta: float  #: the largest half-width ``max_j η_j``
+    widths: np.ndarray  #: the half-widths ``η_j`` [rad]
     at_centre: float  #: Proposition 2 at the centre
     first: float  #: max over the box's vertices of Proposition 2 for the first-order form ``D0 + Σ δ_j ∂_jD``
     rho1: float  #: max over the vertices of ``‖Σ δ_j ∂_jR‖``
@@ -321,8 +321,12 @@ class CellBound:
     remainder_delta: float  #: ``½ κ Σ_jl η_j η_l K_Δ[j, l]``
     second_nominal: float  #: ``½ Σ_jl η_j η_l ‖W ∂_j∂_l M̂(q_g) Wᵀ‖``: the exact Hessian at the centre
     third_nominal: float  #: ``(κ/6) Σ_jkl η_j η_k η_l K_M[j, k, l]``
-    widths: np.ndarray = field(default_factory=lambda: np.empty(0))  #: the half-widths ``η_j`` [rad]
     share: np.ndarray = field(default_factory=lambda: np.empty(0), repr=False)  #: each joint's part of the excess (split guide)
+
+    @property
+    def eta(self) -> float:
+        """The largest half-width ``max_j η_j`` [rad]."""
+        return float(np.max(self.widths))
 
     @property
     def remainder_nominal(self) -> float:
@@ -428,7 +432,6 @@ class TubeProver:
         widths = np.broadcast_to(np.asarray(eta, dtype=float), (len(self.dependent),))
         if not np.all(widths >= 0):
             raise InvalidParameterError(f"a cell's half-widths must be ≥ 0 [rad], got {widths.tolist()}")
-        eta = float(widths.max())
         M = self.forms.nominal(centre)
         W = _inverse_factor(M)
         kappa = float(np.linalg.norm(W @ self.L_anchor, 2) ** 2)  # ‖W X Wᵀ‖ ≤ κ ‖W_a X Wₐᵀ‖
@@ -460,8 +463,8 @@ class TubeProver:
                  + kappa * widths * (self.K_delta_pairs @ widths)
                  + at_centre * (np.linalg.norm(Rj, 2, axis=(1, 2)) + widths * (H @ widths)
                                 + kappa * widths * np.einsum("jkl,k,l->j", self.K_nominal_triples, widths, widths) / 2))
-        return CellBound(np.array(centre, dtype=float), float(eta), at_centre, first, rho1, kappa,
-                         remainder_delta, second, third, widths.copy(), share)
+        return CellBound(np.array(centre, dtype=float), widths.copy(), at_centre, first, rho1, kappa,
+                         remainder_delta, second, third, share)
 
 
 def _largest_singular_values(A: np.ndarray) -> np.ndarray:
@@ -487,14 +490,15 @@ def _lattice_ranges(samples: np.ndarray, radius: float, origin: np.ndarray, eta:
     return ranges, group.ravel()
 
 
-def _lattice_cover(samples: np.ndarray, radius: float, origin: np.ndarray, eta: float) -> tuple[np.ndarray, np.ndarray]:
+def _lattice_cover(samples: np.ndarray, radius: float, origin: np.ndarray, eta: float,
+                   ranges: np.ndarray, group: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Boxes covering the union of the boxes of half-width ``radius`` about ``samples`` (``(K, d)``): each cell of the
     lattice ``origin + 2η k`` (``k`` integer, half-width ``η``) that meets one, clipped to the bounding box of the
-    sample boxes it meets. Returns their centres and half-widths, ``(cells, d)`` each.
+    sample boxes it meets. ``ranges`` and ``group`` are :func:`_lattice_ranges` of the same arguments. Returns the
+    boxes' centres and half-widths, ``(cells, d)`` each.
 
     A point of the union lies in some sample box and in a lattice cell, which meets that box: so it lies in the
     cell's clipped box."""
-    ranges, group = _lattice_ranges(samples, radius, origin, eta)
     d = samples.shape[1]
     box: dict = {}  # lattice index -> [lower, upper] of the sample boxes that meet its cell
     for g, row in enumerate(ranges):  # samples with the same cells: one pass for all of them
@@ -559,10 +563,10 @@ def prove_r0_over(parameter_set, robot: Robot, tube: ConfigurationTube, half_wid
             f"({prover.K_nominal:.3g}) allow cells of at most {widest:.2g} rad; pass half_width ≤ {widest:.2g}")
     # cover: every tube point is within w + η_s of a reference sample; the lattice cells meeting those boxes (counted
     # first from the largest single box, so that a tube far too wide is refused before its cells are listed)
-    ranges, _ = _lattice_ranges(Q[:, dep], tube.width + slack, anchor[dep], half_width)
+    lattice = (Q[:, dep], tube.width + slack, anchor[dep], half_width)
+    ranges, group = _lattice_ranges(*lattice)
     one_box = int(np.max(np.prod(ranges[:, d:] - ranges[:, :d] + 1, axis=1)))
-    centres_dep, widths_dep = (None, None) if one_box > max_cells else _lattice_cover(
-        Q[:, dep], tube.width + slack, anchor[dep], half_width)
+    centres_dep, widths_dep = (None, None) if one_box > max_cells else _lattice_cover(*lattice, ranges, group)
     if one_box > max_cells or len(centres_dep) > max_cells:
         needed = f"at least {one_box}" if centres_dep is None else str(len(centres_dep))
         raise IdentificationError(

@@ -166,6 +166,10 @@ def _positive(kind: str):
     return _number(kind, lambda x: bool(np.isfinite(x) and x > 0), "> 0")
 
 
+def _nonnegative(kind: str):
+    return _number(kind, lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0")
+
+
 def _finite(kind: str):
     return _number(kind, lambda x: bool(np.isfinite(x)), "finite")
 
@@ -431,7 +435,7 @@ def _add_identification(sub) -> None:
     excite.add_argument("--simulate", action="store_true",
                         help="also log a perturbed plant (masses, inertias ×[0.8, 1.2], CoM ±1 cm, friction) "
                              "following it at 1000 Hz with realistic sensor noise, and write that plant")
-    excite.add_argument("--effort-noise", type=_number("effort-noise", lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0"),
+    excite.add_argument("--effort-noise", type=_nonnegative("effort-noise"),
                         default=0.002, help="std of the simulated effort noise, a fraction of each joint's effort "
                                             "limit (default 0.002: torque from motor currents; 0.0005 for joint "
                                             "torque sensors, e.g. the Panda)")
@@ -452,7 +456,7 @@ def _add_identification(sub) -> None:
                        help="probability that the set holds the true parameters, in (0, 1) (default 0.95)")
     ident.add_argument("--cutoff", type=_positive("cutoff"), default=10.0,
                        help="low-pass cut-off of q, q̇ [Hz] (default 10)")
-    ident.add_argument("--min-speed", type=_number("min-speed", lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0"),
+    ident.add_argument("--min-speed", type=_nonnegative("min-speed"),
                        default=0.05, help="drop joint equations with |q̇| below this [rad/s] (default 0.05)")
     ident.add_argument("--topic", help="the bag's sensor_msgs/JointState topic (default: its only one)")
     ident.add_argument("--drop-nan", action="store_true", help="drop samples with NaN entries instead of refusing")
@@ -461,7 +465,7 @@ def _add_identification(sub) -> None:
                             "confidence quantile; conservative); default 0")
     ident.add_argument("--rate", type=_positive("rate"), default=1000.0,
                        help="control rate [Hz] of the guarantee (default 1000)")
-    ident.add_argument("--tube", type=_number("tube", lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0"), default=0.1,
+    ident.add_argument("--tube", type=_nonnegative("tube"), default=0.1,
                        help="half-width [rad] of the tube around the reference to prove r0 over (about 30 s on "
                             "the UR5; a light-wristed arm needs a narrower one, e.g. 0.04 on the Panda, about 2 minutes); "
                             "0 skips it (default 0.1)")

@@ -216,7 +216,7 @@ class ExcitationRun:
     rate: float = 1000.0
     samples: Optional[int] = None
     elapsed: float = 0.0
-    effort_noise_fraction: float = 0.002
+    effort_noise_fraction: float = SensorNoise.effort_noise_fraction
 
     def to_json(self) -> dict:
         """The design's numbers and the files written (strict JSON)."""
@@ -286,7 +286,7 @@ def run_excitation(
     plant_seed: int = 0,
     rate: float = 1000.0,
     note: Note = None,
-    effort_noise_fraction: float = 0.002,
+    effort_noise_fraction: float = SensorNoise.effort_noise_fraction,
 ) -> ExcitationRun:
     """Design an excitation for ``robot`` and write it to ``out`` (an existing, writable folder).
 

@@ -141,14 +141,15 @@ class Robot:
             reduced_geoms = []
         visual = reduced_geoms.pop(0) if self.visual_model is not None else None
         collision = reduced_geoms.pop(0) if self.collision_model is not None else None
-        parts = []
-        for j in range(1, reduced.njoints):
-            original = model.joints[model.getJointId(reduced.names[j])]
-            parts.append(np.asarray(self.q0)[original.idx_q : original.idx_q + original.nq])
+        full_q0 = np.asarray(self.q0)
+
+        def coordinates(joint_id: int) -> np.ndarray:
+            joint = model.joints[joint_id]
+            return full_q0[joint.idx_q : joint.idx_q + joint.nq]
+
+        parts = [coordinates(model.getJointId(reduced.names[j])) for j in range(1, reduced.njoints)]
         q0 = np.concatenate(parts) if parts else np.zeros(0)
-        locked_positions = tuple(
-            tuple(float(x) for x in np.asarray(self.q0)[model.joints[i].idx_q : model.joints[i].idx_q + model.joints[i].nq])
-            for i in ids)
+        locked_positions = tuple(tuple(float(x) for x in coordinates(i)) for i in ids)
         return Robot(
             name=self.name,
             model=reduced,

@@ -421,7 +421,7 @@ def _add_identification(sub) -> None:
                                            "--simulate, a simulated log of a perturbed plant)")
     excite.add_argument("--robot", required=True, help="robot name or URDF path")
     excite.add_argument("--lock", nargs="*", metavar="JOINT",
-                        help="joints to lock at the neutral posture, e.g. a gripper's (--robot panda --lock "
+                        help="joints to lock at the robot's reference posture q0, e.g. a gripper's (--robot panda --lock "
                              "panda_finger_joint1 panda_finger_joint2); pass the same to identify")
     excite.add_argument("--out", help="output folder (excitation.npz; with --simulate log.csv, true_plant.urdf, "
                                       "true_plant.json; default: a new ./pinrobust-excite-<date>-<time>)")
@@ -449,7 +449,8 @@ def _add_identification(sub) -> None:
     ident.add_argument("log", help="joint log: .csv, .npz, or a ROS 2 bag (folder, .mcap or .db3)")
     ident.add_argument("--robot", required=True, help="nominal robot name or URDF path (the log's joints)")
     ident.add_argument("--lock", nargs="*", metavar="JOINT",
-                       help="joints to lock at the neutral posture (the log need not have them), as for excite")
+                       help="joints to lock at the robot's reference posture q0 (the log need not have them), as "
+                            "for excite")
     ident.add_argument("--out", help="output folder (identified.urdf, identification.json, summary.txt; "
                                      "default: a new ./pinrobust-identify-<date>-<time>)")
     ident.add_argument("--confidence", type=_finite("confidence"), default=0.95,

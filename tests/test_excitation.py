@@ -275,7 +275,9 @@ def test_duration_is_rounded_down_to_whole_periods(robots, caplog):
         (dict(acceleration_limit=[1.0, 0.0]), r"acceleration_limit must be > 0 \[rad/s²\] per joint, got \[1.0, 0.0\]"),
         (dict(position_margin=-0.1), r"position_margin must be ≥ 0"),
         (dict(position_margin=3.2), r"position_margin = 3.2 leaves no range for joint1 \(limits \[-3.1416, 3.1416\]\); "
-                                    r"expected a margin below half the range, 3.1416"),
+                                    r"expected a margin below half the range, 3.1416, or the joint locked if it "
+                                    r"is not part of the arm \(load_robot\(\.\.\., locked_joints=\['joint1'\]\); "
+                                    r"CLI: --lock joint1\)"),
         (dict(center=[3.1, 0.0]), r"center\[0\] = 3.1 for joint1 is not strictly inside its allowed range "
                                   r"\[-3.0416, 3.0416\]"),
         (dict(effort_fraction=0.05), r"effort_fraction = 0.05 allows 10 N·m at joint1, but holding the robot "

@@ -831,7 +831,8 @@ def design_excitation(
             raise InvalidParameterError(
                 f"position_margin = {margin[j]:g} leaves no range for {names[j]} "
                 f"(limits [{lower[j]:g}, {upper[j]:g}]); "
-                f"expected a margin below half the range, {0.5 * (upper[j] - lower[j]):g}")
+                f"expected a margin below half the range, {0.5 * (upper[j] - lower[j]):g}, or the joint locked if "
+                f"it is not part of the arm (load_robot(..., locked_joints=[{names[j]!r}]); CLI: --lock {names[j]})")
         if not lo_allowed[j] < c[j] < hi_allowed[j]:
             raise InvalidParameterError(
                 f"center[{j}] = {c[j]:g} for {names[j]} is not strictly inside its allowed range "

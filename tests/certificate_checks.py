@@ -20,6 +20,7 @@ controller's last step).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -27,6 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 import pinrobust as pr
+from pinrobust.sampled_certificate import TubeConstants, certify_sampled
 
 #: Default relative slack of an inequality check ``lhs ≤ rhs (1 + slack) + atol``. The run is RK4 at
 #: dt = 1e-4 s, whose local error is ~1e-12 of the state; the draft's near-equalities (I4, I13, I12♯,
@@ -110,6 +112,55 @@ def _trap_weights(n: int, dt: float) -> np.ndarray:
     return w
 
 
+def _box_checks(rep: Report, cert, tag: str, Xs, Xis, t, e, ed, P: int, K: int, sig: float, local: bool) -> None:
+    """I18–I21 and C1–C6 for one set of comparison constants (``cert``, a :class:`SampledCertificate`); ``local``:
+    its values were replaced by §8's run-local ones, so the conditions are recomputed from them."""
+    m_i = cert.constants.m
+    ez, hb = cert.values["ez"], cert.period * cert.values["beta"]
+    # ---- I18/I19: the comparison trajectory from the initial state dominates the run ----
+    comp = cert.comparison(Xs[0], Xis[0], e[0], K)
+    for k in range(K):
+        rep.ineq(f"I18{tag} |x_k| <= X_k (comparison)", Xs[k], comp["X"][k], k)
+        rep.ineq(f"I18{tag} |L_k^T e_k| <= Xi_k (comparison)", Xis[k], comp["Xi"][k], k)
+        S = np.sqrt(m_i) * comp["Y"][k]
+        bmax = np.maximum(comp["b"][k], comp["b"][k + 1])
+        ep = np.abs(e[P * k:P * k + P + 1])
+        ii = np.unravel_index(np.argmax(ep / bmax), ep.shape)
+        rep.ineq(f"I18{tag} |e_i(t)| <= b_i(t)", ep[ii], bmax[ii[1]], k)
+        rep.ineq(f"I19{tag} |e(t)| <= B_e(t)", np.linalg.norm(ep, axis=1).max(), np.linalg.norm(bmax), k)
+        rep.ineq(f"I19{tag} |e'(t)| <= B_edot(t)", np.linalg.norm(ed[P * k:P * k + P + 1], axis=1).max(),
+                 np.linalg.norm(S + abs(sig) * bmax), k)
+    # ---- I20/I21 and the conditions C1–C6 (strict sign conditions: lhs ≤ 0 is ratio 0, a violation inf) ----
+    Xinf, Xiinf = cert.X_inf, cert.Xi_inf
+    TX, TXi = cert.T(Xinf, Xiinf)
+    rep.ident(f"I20{tag} T(X_inf, Xi_inf) = (X_inf, Xi_inf)",
+              max(abs(TX - Xinf) / Xinf, abs(TXi - Xiinf) / Xiinf), 1e-12)
+    v = cert.values
+    conds = dict(cert.conditions)
+    if local:  # C2 and A4 do not depend on the replaced values
+        conds["C1 ρ̄ < 1"] = (v["rho_bar"], 1.0)
+        conds["C3 m̄ ≥ 0"] = (-v["m_bar"], 0.0)
+        conds["C4 g e^{−z} < 1"] = (v["g"] * ez, 1.0)
+        conds["C5 den > 0"] = (-v["den"], 0.0)
+        conds["C6 saturated steps do not push out of the box"] = (
+            (ez - v["lam_u"]) * Xinf, hb * (v["psi_plus_hat"] + v["m_bar"] * cert.constants.psi_check - v["dpsi_hat"]))
+    conds["C6(1%) at X_inf(eps=0.01) (review finding 1)"] = (
+        (ez - v["lam_u"]) * 1.01 * Xinf,
+        hb * (1.01 * v["psi_plus_hat"] + v["m_bar"] * cert.constants.psi_check - v["dpsi_hat"]))
+    for label, (lhs, rhs) in conds.items():
+        first, rest = label.split(" ", 1)
+        if rhs == 0.0:
+            rep.ineq(f"{first}{tag} {rest}", max(lhs, 0.0), 0.0, slack=0.0, atol=0.0)
+        else:
+            rep.ineq(f"{first}{tag} {rest}", lhs, rhs, slack=0.0, atol=0.0)
+    if Xs[0] <= Xinf and Xis[0] <= Xiinf:  # (I21) needs a start inside B∞
+        env = np.exp(sig * t)[:, None] * np.abs(e[0]) + (1 - np.exp(sig * t))[:, None] * cert.ultimate
+        with np.errstate(divide="ignore", invalid="ignore"):  # env = 0 only where e = 0 (t = 0, on-reference start)
+            ratio = np.where(env[:P * K + 1] > 0, np.abs(e[:P * K + 1]) / env[:P * K + 1], 0.0)
+        j, i = np.unravel_index(np.argmax(ratio), ratio.shape)
+        rep.ineq(f"I21{tag} |e_i(t)| <= e^st|e_i(0)| + (1-e^st) b_i,inf", abs(e[j, i]), env[j, i], j // P)
+
+
 def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res, sigma: float, omega: float,
              h: float, disturbance=None, law_phi=None) -> Report:
     """Evaluate E1–E3, I1–I21 (and §0's law, C1–C6) along ``res``; see the module docstring.
@@ -161,19 +212,22 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     s = ed - sig * e
     Lc = np.linalg.cholesky(Mh)
     evh = np.linalg.eigvalsh(Mh)
-    nLt, nLit = np.array([law_phi.inv_norm(M) for M in Mh]), 1 / np.sqrt(evh[:, 0])
+    nLt = np.array([law_phi.inv_norm(M) for M in Mh])
     assert np.all(nLt >= np.sqrt(evh[:, -1]) * (1 - 1e-12)), "the law's ‖L_k‖ must bound √λ_max(M̂_k) from above"
     Minv_d = np.array([np.diag(np.linalg.inv(M)) for M in Mh])
-    # ∂N̂/∂q, ∂N̂/∂q̇ (RNEA derivatives at q̈ = 0) and ‖∂M̂/∂q · q̇/|q̇|‖ (central differences, ε = 1e-6)
-    lNq = lNv = lM = 0.0
+    # whitened tube quantities at every sub-step (A5): the rate of M̂ along the motion in its own metric,
+    # ‖L⁻¹ (∂M̂/∂q · q̇) L⁻ᵀ‖ (central differences, ε = 1e-6: error ~1e-10 of |M̂|), and the whitened RNEA
+    # derivatives ‖L⁻¹ ∂N̂/∂q‖, ‖L⁻¹ ∂N̂/∂q̇ L⁻ᵀ‖ (at q̈ = 0)
+    Linv = np.linalg.inv(Lc)
+    rateW = np.zeros(T)
+    lNq_t, lNv_t = np.zeros(T), np.zeros(T)
     for j in range(T):
         dq_, dv_, _ = pin.computeRNEADerivatives(mn, dn, q[j], v[j], a0)
-        lNq, lNv = max(lNq, _spec(dq_)), max(lNv, _spec(dv_))
-        nv_ = np.linalg.norm(v[j])
-        if nv_ > 0:
-            w = v[j] / nv_
-            dM = (_sym(pin.crba(mn, dn, q[j] + 1e-6 * w)) - _sym(pin.crba(mn, dn, q[j] - 1e-6 * w))) / 2e-6
-            lM = max(lM, _spec(dM))
+        lNq_t[j], lNv_t[j] = _spec(Linv[j] @ dq_), _spec(Linv[j] @ dv_ @ Linv[j].T)
+        dM = (_sym(pin.crba(mn, dn, q[j] + 1e-6 * v[j])) - _sym(pin.crba(mn, dn, q[j] - 1e-6 * v[j]))) / 2e-6
+        rateW[j] = _spec(Linv[j] @ dM @ Linv[j].T)
+    speed = np.linalg.norm(v, axis=1)
+    lW = float(np.max(np.divide(rateW, speed, out=np.zeros(T), where=speed > 0)))
 
     # ---- true accelerations under the held torque of each period (left limit at t_{k+1}) ----
     qdd = np.zeros((K, P + 1, n))
@@ -187,48 +241,24 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         js = slice(P * k, P * k + P + 1)
         Udot[k] = yddd[js] + (sig ** 2 + om ** 2) * ed[js] - 2 * sig * (ydd[js] - qdd[k])
 
-    # ---- run-maximum stand-ins for the tube constants of A5 (G5: NOT sups over 𝒯) ----
-    ell, ellp = nLt.max(), nLit.max()
-    m_i = Minv_d.max(0)
-    Vbar = np.linalg.norm(v, axis=1).max()
-    Abar = np.linalg.norm(ydd, axis=1).max()
-    Jbar = np.linalg.norm(yddd, axis=1).max()
-    Ebar = np.linalg.norm(e, axis=1).max()
-    Edbar = np.linalg.norm(ed, axis=1).max()
-    psiNhat = psiN.max()
-    Lpsi = (np.abs(np.diff(psiN)) / dt).max()  # stands in for ℓ_ψq V̄ + ℓ_ψv Q̄ + ℓ_ψt
-    Uhat = Abar + (sig ** 2 + om ** 2) * Ebar + 2 * abs(sig) * Edbar
-    rho_bar = ellp ** 2 * lM * h * Vbar  # (C1)
-    mu_lo, mu_hi = (1 - r0) * (1 - rho_bar), (1 + r0) * (1 + rho_bar)
-    pm, pp = 1 / mu_hi, 1 / mu_lo
-    kap_hat = pp - 1
-    lam_u = max(abs(ez - beta * pm), abs(ez - beta * pp))
-    g = math.sqrt(1 + rho_bar)
-    mbar = pm / gam - 1
-    chat = (k0 * ell * Uhat + psiNhat) / gam
-    c2den = 1 - ellp ** 2 * lNv * h / (1 - r0)
-    Qbar = (ellp * (ell * Uhat + chat) / mu_lo + ellp * psiNhat + ellp ** 2 * lNq * h * Vbar / (1 - r0)) / c2den
-    Uhatp = Jbar + (sig ** 2 + om ** 2) * Edbar + 2 * abs(sig) * (Abar + Qbar)
-    nu = h * (ell * Uhatp + ellp * (lNq * Vbar + lNv * Qbar) / ((1 - r0) * math.sqrt(1 - rho_bar)))
-    psihat_p = kap_hat * ell * Uhat + psiNhat / math.sqrt(1 - rho_bar) + nu
-    dpsihat = ((kap_hat - k0) * ell * Uhat + psiNhat * ((1 - rho_bar) ** -0.5 - 1)
-               + h * Lpsi / math.sqrt(1 - rho_bar) + nu)
-    m_crude = max(1.0, pp - ez)
-
-    # ψ_k at the samples (for ψ̌ = min over the run)
-    psi_k = np.array([k0 * nLt[P * k] * np.linalg.norm(U[P * k]) + psiN[P * k] for k in range(K)])
-    psi_check = psi_k.min()
-
-    def H(X, Xi):
-        return max(lam_u * X + h * beta * (om ** 2 * Xi + psihat_p),
-                   ez * X + h * beta * (om ** 2 * Xi + dpsihat - mbar * psi_check))
-
-    def Ymap(X, Xi):
-        return max(X, H(X, Xi) / (1 - q2))
-
-    def Tmap(X, Xi):
-        Y = Ymap(X, Xi)
-        return g * (H(X, Xi) + q2 * Y), g * (ez * Xi + h * beta * Y)
+    # ---- run-maximum stand-ins for the tube constants of A5 (G5: NOT sups over 𝒯), and the a-priori §2 chain
+    # computed from them by the library (pinrobust.sampled_certificate): its conditions C1–C6 are asserted ----
+    arg = ref._w[None, :] * t[:, None] + ref.phase[None, :]
+    psi_k = np.array([k0 * nLt[P * k] * np.linalg.norm(U[P * k]) + psiN[P * k] for k in range(K)])  # ψ_k at the samples
+    tube = TubeConstants(
+        E_bar=np.linalg.norm(e, axis=1).max(), Ed_bar=np.linalg.norm(ed, axis=1).max(),
+        V_d=np.linalg.norm(ref.amplitude * ref._w * np.cos(arg), axis=1).max(),
+        A=np.linalg.norm(ydd, axis=1).max(), J=np.linalg.norm(yddd, axis=1).max(),
+        ell=nLt.max(), m=Minv_d.max(0), ell_W=lW, ell_Nq=lNq_t.max(), ell_Nv=lNv_t.max(),
+        psi_N_hat=psiN.max(), psi_check=psi_k.min(),
+        # the rate of ψ_N along the run stands in for ℓ_ψq V̄ + g ℓ_ψv Q̄_w + ℓ_ψt
+        ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), source="run maxima")
+    cert = certify_sampled(tube, r0, sig, om, h)
+    cv = cert.values
+    m_i, Vbar = tube.m, tube.V_bar
+    rho_bar, g, kap_hat = cv["rho_bar"], cv["g"], cv["kappa_hat"]
+    Qw, Udw, psihat_p, dpsihat = cv["Q_w"], cv["U_dot_w"], cv["psi_plus_hat"], cv["dpsi_hat"]
+    m_crude = max(1.0, cv["p_plus"] - ez)
 
     wS, wT = _simpson_weights(P, dt), _trap_weights(P, dt)
     theta = dt * np.arange(P + 1)
@@ -240,7 +270,7 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         js = range(j0, j1 + 1)
         M0, L0 = Mh[j0], Lc[j0]
         Li = np.linalg.inv(L0)
-        nL, nLi = nLt[j0], nLit[j0]
+        nL = nLt[j0]
         xt = s[j0:j1 + 1] @ L0  # rows: L0ᵀ s(t)
         xi = e[j0:j1 + 1] @ L0
         nxt, nxi = np.linalg.norm(xt, axis=1), np.linalg.norm(xi, axis=1)
@@ -263,12 +293,13 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         rho_j = np.abs(evR - 1).max(1)
         rho = rho_j.max()
         mum, mup = evB[:, 0].min(), evB[:, -1].max()
-        # I2
+        # I2′: ‖Ṙ‖ ≤ λ_max(R)‖L⁻¹Ṁ̂L⁻ᵀ‖ and Grönwall (the integral by the trapezoidal rule: its error,
+        # ~dt² × the rate's curvature, is ~1e-9 relative here, far inside SLACK)
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * dt * (rateW[j0:j1] + rateW[j0 + 1:j1 + 1]))])
         for i, j in enumerate(js):
             tau = i * dt
-            mid = nLi ** 2 * _spec(Mh[j] - M0)
-            rep.ineq("I2a rho(t) <= |L_k^-1|^2 |M^(t)-M^_k|", rho_j[i], mid, k)
-            rep.ineq("I2b ... <= l'^2 l_M Vbar tau", mid, ellp ** 2 * lM * Vbar * tau, k)
+            rep.ineq("I2a rho(t) <= exp(int |L^-1 M^' L^-T|) - 1", rho_j[i], math.expm1(cum[i]), k)
+            rep.ineq("I2b ... <= exp(l_W Vbar tau) - 1", math.expm1(cum[i]), math.expm1(lW * Vbar * tau), k)
         rep.ineq("I2c rho_k <= rho_bar (C1)", rho, rho_bar, k)
         # I1
         rep.ineq("I1a (1-r0)(1-rho_k) <= mu_k^-", (1 - r0) * (1 - rho), mum, k)
@@ -309,25 +340,25 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         nr = np.linalg.norm(r, axis=1)
         rbar = nr.max()
         xibar = nxi.max()
-        # I5–I8 (local form: actual inter-sample differences; then the a-priori form with run constants)
-        nLinv_t = nLit[j0:j1 + 1]
-        dUn = np.linalg.norm(U[j0:j1 + 1] - U0, axis=1)
-        dNh = np.linalg.norm(Nh[j0:j1 + 1] - Nh[j0], axis=1)
+        # I5′–I8′ (local form: actual inter-sample differences; then the a-priori form with run constants)
+        pkp_ = 1 / mum  # p_k⁺ ≥ ‖B⁻¹‖
+        dNw = np.linalg.norm((Nh[j0:j1 + 1] - Nh[j0]) @ Li.T, axis=1)  # |L_k⁻¹(N̂(t) − N̂_k)|
         kap = max(1 / mum - 1, 1 - 1 / mup)
+        rUn, rVn = np.linalg.norm(rU, axis=1), np.linalg.norm(rV, axis=1)
+        qddw = np.linalg.norm(qdd[k] @ L0, axis=1)  # |L_kᵀ q̈|
+        Udotw = np.linalg.norm(Udot[k] @ L0, axis=1)  # |L_kᵀ U̇|
         for i in range(P + 1):
             tau = i * dt
-            rep.ineq("I5a |r_U| <= |L_k||U(t)-U_k|", np.linalg.norm(rU[i]), nL * dUn[i], k)
-            rep.ineq("I5b |L_k||U(t)-U_k| <= l U' tau", nL * dUn[i], ell * Uhatp * tau, k)
+            rep.ineq("I5 |r_U| <= U'_w tau", rUn[i], Udw * tau, k)
             rep.ineq("I6a |r_M| <= kappa_k |L_k||U_k|", np.linalg.norm(rM[i]), kap * nL * np.linalg.norm(U0), k)
             rep.ineq("I7 |r_N| <= psi_N(t)/sqrt(1-rho_k)", np.linalg.norm(rN[i]), psiN[j0 + i] / math.sqrt(1 - rho), k)
-            v8 = nLinv_t[i] * dNh[i] / ((1 - r0) * math.sqrt(1 - rho))
-            rep.ineq("I8a |r_V| <= |L(t)^-1||N^(t)-N^_k|/((1-r0)sqrt(1-rho_k))", np.linalg.norm(rV[i]), v8, k)
-            rep.ineq("I8b ... <= l'(l_Nq V + l_Nv Q) tau/((1-r0)sqrt(1-rho_bar))", v8,
-                     ellp * (lNq * Vbar + lNv * Qbar) * tau / ((1 - r0) * math.sqrt(1 - rho_bar)), k)
-            rep.ineq("I9b |qdd| <= Qbar", np.linalg.norm(qdd[k, i]), Qbar, k)
-            rep.ineq("I9b |U'| <= U'hat", np.linalg.norm(Udot[k, i]), Uhatp, k)
+            rep.ineq("I8a |r_V| <= p_k^+ |L_k^-1(N^(t)-N^_k)|", rVn[i], pkp_ * dNw[i], k)
+            rep.ineq("I8b |L_k^-1(N^(t)-N^_k)| <= (g l_Nq V + (1+rho) l_Nv Q_w) tau", dNw[i],
+                     (g * tube.ell_Nq * Vbar + (1 + rho_bar) * tube.ell_Nv * Qw) * tau, k)
+            rep.ineq("I9b |L_k^T qdd| <= Q_w", qddw[i], Qw, k)
+            rep.ineq("I9b |L_k^T U'| <= U'_w", Udotw[i], Udw, k)
         rep.ineq("I6b kappa_k <= kappa_hat", kap, kap_hat, k)
-        nu_k = nL * dUn.max() + nLinv_t.max() * dNh.max() / ((1 - r0) * math.sqrt(1 - rho))
+        nu_k = rUn.max() + pkp_ * dNw.max()
         psi_plus = kap * nL * np.linalg.norm(U0) + psiN[j0:j1 + 1].max() / math.sqrt(1 - rho) + nu_k
         rep.ineq("I9a rbar_k <= psi+_k", rbar, psi_plus, k)
         # the same with the a-priori κ̂(ρ_k) = 1/((1−r0)(1−ρ_k)) − 1 in place of the measured κ_k: what a
@@ -385,21 +416,22 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
                 lhs16 = np.abs(e[j0 + i])
                 ii = int(np.argmax(lhs16 - rhs16))
                 rep.ineq("I16 |e_i(t)| <= e^-|s|tau|e_i(t_k)| + phi(tau) sup|s_i|", lhs16[ii], rhs16[ii], k)
-    # ---- the comparison constants, as §8 computes them: ρ̄ = max ρ_k, ψ̂⁺ = max ψ⁺_k (with κ̂(ρ_k) and
-    # the local inter-sample variation in place of ν), Δψ̂ = max(ψ⁺_k − ψ_k), ψ̌ = min ψ_k. The a-priori
-    # formulas of §2 with run-maximum constants (above) are valid but far looser (Q̄ ~ 10³ gives ν ~ ψ)
-    # and fail C4–C6 on the demo; they are reported in Report.constants, not asserted.
+    # ---- the comparison constants, as §8 computes them ("local"): ρ̄ = max ρ_k, ψ̂⁺ = max ψ⁺_k (with κ̂(ρ_k) and
+    # the local inter-sample variation in place of ν), Δψ̂ = max(ψ⁺_k − ψ_k), ψ̌ = min ψ_k; beside them the
+    # a-priori chain of §2 ("apriori", the library's certify_sampled from the run-maximum tube constants).
+    # Both are asserted: the comparison map, the box and C1–C6 of each.
     A_ = {key: np.array([p_[key] for p_ in per]) for key in per[0]}
-    c_apriori = dict(rho_bar=rho_bar, lam_u=lam_u, g=g, mbar=mbar, kap_hat=kap_hat, Qbar=Qbar, Uhatp=Uhatp, nu=nu,
-                     psihat_p=psihat_p, dpsihat=dpsihat)
-    rho_bar = A_["rho"].max()
-    mu_lo, mu_hi = (1 - r0) * (1 - rho_bar), (1 + r0) * (1 + rho_bar)
-    pm, pp = 1 / mu_hi, 1 / mu_lo
+    rho_l = A_["rho"].max()
+    pm, pp = 1 / ((1 + r0) * (1 + rho_l)), 1 / ((1 - r0) * (1 - rho_l))
     lam_u = max(abs(ez - beta * pm), abs(ez - beta * pp))
-    g = math.sqrt(1 + rho_bar)
-    mbar = pm / gam - 1
-    psihat_p = A_["psi_plus_hat"].max()
-    dpsihat = (A_["psi_plus_hat"] - A_["psi"]).max()
+    g_l = math.sqrt(1 + rho_l)
+    psi_l = A_["psi_plus_hat"].max()
+    den_l = 1 - g_l * lam_u - g_l * q2 * (1 + g_l / (1 - g_l * ez))
+    X_l = g_l * h * beta * psi_l / den_l
+    local = dataclasses.replace(cert, values={
+        **cv, "rho_bar": rho_l, "p_minus": pm, "p_plus": pp, "lam_u": lam_u, "g": g_l, "m_bar": pm / gam - 1,
+        "psi_plus_hat": psi_l, "dpsi_hat": (A_["psi_plus_hat"] - A_["psi"]).max(), "den": den_l,
+        "X_inf": X_l, "Xi_inf": g_l * h * beta * X_l / (1 - g_l * ez)})
     # I11 (Lemma 5's closed forms with the global p^±, λ_u)
     for k, p_ in enumerate(per):
         X, Gam, c0 = p_["X"], p_["Gam"], p_["c0"]
@@ -409,61 +441,12 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
             rep.ineq("I11 sat: Gamma_k <= max(lam_u X, e^-z X - beta p^- c_k h)", Gam,
                      max(lam_u * X, ez * X - beta * pm * c0 * h), k)
         # Lemma 7 / I17 in local form: from (|x_k|, |L_kᵀe_k|) to the next sample
-        Tx, Txi = Tmap(X, p_["xik"])
-        rep.ineq("I17a |x_k+1| <= T_1(|x_k|, |xi_k|)", p_["x1"], Tx, k)
-        rep.ineq("I17b |L_k+1^T e_k+1| <= T_2(|x_k|, |xi_k|)", p_["xi1"], Txi, k)
-        rep.ineq("I17c sup|xt| <= Y(|x_k|, |xi_k|)", p_["Ysup"], Ymap(X, p_["xik"]), k)
-    Xs, Xis = A_["X"], A_["xik"]
-
-    # ---- I18/I19: the comparison trajectory from the initial state dominates the run ----
-    X, Xi = Xs[0], Xis[0]
-    b = np.abs(e[0]).copy()
-    for k in range(K):
-        rep.ineq("I18 |x_k| <= X_k (comparison)", Xs[k], X, k)
-        rep.ineq("I18 |L_k^T e_k| <= Xi_k (comparison)", Xis[k], Xi, k)
-        Y = Ymap(X, Xi)
-        S = np.sqrt(m_i) * Y
-        bn = ez * b + h * beta * S
-        bmax = np.maximum(b, bn)
-        ep = np.abs(e[P * k:P * k + P + 1])
-        ii = np.unravel_index(np.argmax(ep / bmax), ep.shape)
-        rep.ineq("I18 |e_i(t)| <= b_i(t)", ep[ii], bmax[ii[1]], k)
-        rep.ineq("I19 |e(t)| <= B_e(t)", np.linalg.norm(ep, axis=1).max(), np.linalg.norm(bmax), k)
-        rep.ineq("I19 |e'(t)| <= B_edot(t)", np.linalg.norm(ed[P * k:P * k + P + 1], axis=1).max(),
-                 np.linalg.norm(S + abs(sig) * bmax), k)
-        X, Xi = Tmap(X, Xi)
-        b = bn
-
-    # ---- I20/I21 and the conditions C1–C6 ----
-    den = 1 - g * lam_u - g * q2 * (1 + g / (1 - g * ez))
-    Xinf = g * h * beta * psihat_p / den
-    Xiinf = g * h * beta * Xinf / (1 - g * ez)
-    TX, TXi = Tmap(Xinf, Xiinf)
-    rep.ident("I20 T(X_inf, Xi_inf) = (X_inf, Xi_inf)", max(abs(TX - Xinf) / Xinf, abs(TXi - Xiinf) / Xiinf), 1e-12)
-    for label, lhs, rhs in (
-        ("C1 rho_bar < 1 (a-priori l'^2 l_M h Vbar)", c_apriori["rho_bar"], 1.0),
-        ("C2 l'^2 l_Nv h/(1-r0) < 1", ellp ** 2 * lNv * h / (1 - r0), 1.0),
-        ("C3 m_bar >= 0", -mbar, 0.0),
-        ("C4 g e^-z < 1", g * ez, 1.0),
-        ("C5 den > 0", -den, 0.0),
-        ("C6 (e^-z - lam_u) X_inf <= h beta (psi+ + m_bar psi_check - dpsi)", (ez - lam_u) * Xinf,
-         h * beta * (psihat_p + mbar * psi_check - dpsihat)),
-        ("C6(1%) at X_inf(eps=0.01) (review finding 1)", (ez - lam_u) * 1.01 * Xinf,
-         h * beta * (1.01 * psihat_p + mbar * psi_check - dpsihat)),
-    ):
-        if rhs == 0.0:  # strict sign conditions: record lhs ≤ 0 as ratio 0, violations as inf
-            rep.ineq(label, max(lhs, 0.0), 0.0, slack=0.0, atol=0.0)
-        else:
-            rep.ineq(label, lhs, rhs, slack=0.0, atol=0.0)
-    if Xs[0] <= Xinf and Xis[0] <= Xiinf:  # (I21) needs a start inside B∞
-        binf = np.sqrt(m_i) * Xinf / abs(sig)
-        env = np.exp(sig * t)[:, None] * np.abs(e[0]) + (1 - np.exp(sig * t))[:, None] * binf
-        with np.errstate(divide="ignore", invalid="ignore"):  # env = 0 only where e = 0 (t = 0, on-reference start)
-            ratio = np.where(env[:P * K + 1] > 0, np.abs(e[:P * K + 1]) / env[:P * K + 1], 0.0)
-        j, i = np.unravel_index(np.argmax(ratio), ratio.shape)
-        rep.ineq("I21 |e_i(t)| <= e^st|e_i(0)| + (1-e^st) b_i,inf", abs(e[j, i]), env[j, i], j // P)
-    rep.constants = dict(apriori=c_apriori, ell=ell, ellp=ellp, lM=lM, Vbar=Vbar, lNq=lNq, lNv=lNv,
-                         rho_bar=rho_bar, lam_u=lam_u, g=g, mbar=mbar, Uhat=Uhat,
-                         psihat_p=psihat_p, dpsihat=dpsihat, psi_check=psi_check,
-                         den=den, Xinf=Xinf, Xiinf=Xiinf)
+        for tag, c_ in (("", local), (" apriori", cert)):
+            Tx, Txi = c_.T(X, p_["xik"])
+            rep.ineq(f"I17a{tag} |x_k+1| <= T_1(|x_k|, |xi_k|)", p_["x1"], Tx, k)
+            rep.ineq(f"I17b{tag} |L_k+1^T e_k+1| <= T_2(|x_k|, |xi_k|)", p_["xi1"], Txi, k)
+            rep.ineq(f"I17c{tag} sup|xt| <= Y(|x_k|, |xi_k|)", p_["Ysup"], c_.Y(X, p_["xik"]), k)
+    for tag, c_ in (("", local), (" apriori", cert)):
+        _box_checks(rep, c_, tag, A_["X"], A_["xik"], t, e, ed, P, K, sig, local=(c_ is local))
+    rep.certificate, rep.local = cert, local
     return rep

@@ -1,0 +1,281 @@
+"""The discrete-time error certificate of the sampled-data law, as formulas (docs/sampled-data-certificate-draft.md).
+
+The draft certificate bounds the tracking error of :class:`~pinrobust.SampledRobustTracking` (joint space,
+Φ = Cholesky, one ``σ < 0`` and one ``ω > 0`` for all joints, thin layer) under zero-order hold at period
+``h``. Its inputs are **tube constants**: bounds over the tube ``𝒯 = {|yd(t) − q| ≤ Ē, |ẏd(t) − q̇| ≤ Ē_d}``
+on the nominal model and on ψ (assumption A5, :class:`TubeConstants`). From them :func:`certify_sampled`
+computes the derived constants of §2, the conditions C1–C6, the invariant box ``(X∞, Ξ∞)`` of Theorem 2 and the
+per-joint ultimate bounds ``b_i∞ = √m_i X∞ / |σ|`` [rad]; :meth:`SampledCertificate.comparison` iterates the
+comparison map ``T`` of Lemma 7 (the transient, I17–I18).
+
+**Not a theorem yet** (gap G5 of the draft): nothing here proves that the constants it is given are sups over
+𝒯. :attr:`TubeConstants.source` says where they came from; a certificate computed from constants measured
+along a run (``source="run maxima"``) checks the proof's algebra, not a guarantee, and the simulator does not
+report ``held`` from it.
+
+The whitened constants (``ℓ_W``, ``ℓ_Nq``, ``ℓ_Nv``, ``ℓ_ψv``, all measured in the metric of ``M̂``) replace the
+draft's first Euclidean ones (``ℓ'² ℓ_M`` etc.): ``‖L⁻¹XL⁻ᵀ‖ ≤ ℓ'²‖X‖`` shows they are never larger, and on
+the UR5 they are one to two orders smaller, which is what lets C4 and C6 hold with a-priori constants.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._validation import float_array, nonnegative_number, positive_number
+from .exceptions import InvalidParameterError
+
+__all__ = ["TubeConstants", "SampledCertificate", "certify_sampled"]
+
+logger = logging.getLogger(__name__)
+
+
+#: What each scalar tube constant bounds (for error messages); those in _POSITIVE must be > 0, the rest ≥ 0.
+_MEANINGS = {
+    "E_bar": "the tube's radius in q, Ē [rad]",
+    "Ed_bar": "the tube's radius in q̇, Ē_d [rad/s]",
+    "V_d": "a bound on |ẏd| [rad/s]",
+    "A": "a bound on |ÿd| [rad/s²]",
+    "J": "a bound on the reference's jerk [rad/s³]",
+    "ell": "an upper bound on ‖L‖ = √λ_max(M̂) over the tube",
+    "ell_W": "the whitened rate of M̂, sup ‖L⁻¹(∂M̂/∂q·w)L⁻ᵀ‖/|w| [1/rad]",
+    "ell_Nq": "sup ‖L⁻¹ ∂N̂/∂q‖ over the tube",
+    "ell_Nv": "sup ‖L⁻¹ ∂N̂/∂q̇ L⁻ᵀ‖ over the tube [1/s]",
+    "psi_N_hat": "sup of ψ_N = ψ̄_N/(1 − r0) over the tube",
+    "psi_check": "inf of ψ over the tube (the saturated steps' margin needs it > 0)",
+    "ell_psi_q": "a Lipschitz constant of ψ_N in q",
+    "ell_psi_v": "a Lipschitz constant of ψ_N in q̇, whitened",
+    "ell_psi_t": "a Lipschitz constant of ψ_N in t",
+}
+_POSITIVE = {"E_bar", "Ed_bar", "ell", "psi_check"}
+
+
+@dataclass(frozen=True)
+class TubeConstants:
+    """Bounds over the tube 𝒯 (A3, A5 of the draft certificate). Units: rad, s, N·m, kg·m².
+
+    Attributes:
+        E_bar: Ē [rad]: the tube's radius in ``q`` (``|yd(t) − q| ≤ Ē``).
+        Ed_bar: Ē_d [rad/s]: its radius in ``q̇``.
+        V_d: ``≥ |ẏd(t)|`` [rad/s];  A: ``≥ |ÿd(t)|`` [rad/s²];  J: ``≥ |yd⃛(t)|`` [rad/s³] (all t).
+        ell: ``ℓ ≥ ‖L(q)‖`` as the law evaluates it (its ``‖Φ⁻¹‖``, an upper bound on ``√λ_max(M̂)``) [√(kg·m²)].
+        m: ``m_i ≥ (M̂(q)⁻¹)_ii`` per joint [1/(kg·m²)].
+        ell_W: ``ℓ_W ≥ ‖L⁻¹ (∂M̂/∂q · w) L⁻ᵀ‖ / |w|`` [s/rad · 1/s = 1/rad]: the whitened rate of ``M̂``.
+        ell_Nq: ``ℓ_Nq ≥ ‖L⁻¹ ∂N̂/∂q‖`` [√(kg·m²)/s²]: whitened, from a q-step to a force.
+        ell_Nv: ``ℓ_Nv ≥ ‖L⁻¹ ∂N̂/∂q̇ L⁻ᵀ‖`` [1/s].
+        psi_N_hat: ``ψ̂_N ≥ ψ_N = ψ̄_N / (1 − r0)`` (sup over 𝒯).
+        psi_check: ``ψ̌ ≤ ψ = κ0‖L‖|U| + ψ_N`` (inf over 𝒯, > 0).
+        ell_psi_q, ell_psi_v, ell_psi_t: Lipschitz constants of ψ_N (each vertex function) in ``q``, in ``q̇``
+            whitened (``|L⁻¹ ∇_q̇ ψ_N|``) and in ``t``.
+        source: Where the numbers come from: ``"proven"`` (sups over 𝒯) or e.g. ``"run maxima"``.
+    """
+
+    E_bar: float
+    Ed_bar: float
+    V_d: float
+    A: float
+    J: float
+    ell: float
+    m: np.ndarray
+    ell_W: float
+    ell_Nq: float
+    ell_Nv: float
+    psi_N_hat: float
+    psi_check: float
+    ell_psi_q: float = 0.0
+    ell_psi_v: float = 0.0
+    ell_psi_t: float = 0.0
+    source: str = "proven"
+
+    def __post_init__(self) -> None:
+        for name, meaning in _MEANINGS.items():
+            check = positive_number if name in _POSITIVE else nonnegative_number
+            object.__setattr__(self, name, check(name, getattr(self, name), meaning))
+        m = float_array("m", self.m)
+        if m.ndim != 1 or m.size == 0 or not np.all(np.isfinite(m)) or np.any(m <= 0):
+            raise InvalidParameterError(
+                f"m must be a vector of positive bounds on (M̂⁻¹)_ii [1/(kg·m²)], one per joint, got {m.tolist()}")
+        object.__setattr__(self, "m", m)
+
+    @property
+    def V_bar(self) -> float:
+        """``V̄ = V_d + Ē_d ≥ |q̇|`` on 𝒯 [rad/s]."""
+        return self.V_d + self.Ed_bar
+
+
+@dataclass(frozen=True)
+class SampledCertificate:
+    """§2's constants, the conditions C1–C6 and Theorem 2's box for one design ``(σ, ω, h)`` and tube constants.
+
+    ``conditions`` maps each label to ``(lhs, rhs)``: the condition is ``lhs < rhs`` (C1, C2, C4, C5, A4),
+    ``lhs ≤ rhs`` (C3, C6). :attr:`holds` is True when all hold; :attr:`failed` names those that do not.
+    """
+
+    constants: TubeConstants
+    r0: float
+    sigma: float
+    omega: float
+    period: float
+    values: dict = field(default_factory=dict)  #: every derived constant of §2, by its name in the draft
+    conditions: dict = field(default_factory=dict)
+
+    @property
+    def failed(self) -> list[str]:
+        return [k for k, (lhs, rhs) in self.conditions.items()
+                if not (lhs <= rhs if k.startswith(("C3", "C6")) else lhs < rhs)]
+
+    @property
+    def holds(self) -> bool:
+        return not self.failed
+
+    @property
+    def X_inf(self) -> float:
+        """``X∞`` (I20): the ultimate bound on ``|x_k| = |L_kᵀ s_k|``."""
+        return self.values.get("X_inf", math.inf)
+
+    @property
+    def Xi_inf(self) -> float:
+        """``Ξ∞`` (I20): the ultimate bound on ``|L_kᵀ e_k|``."""
+        return self.values.get("Xi_inf", math.inf)
+
+    @property
+    def ultimate(self) -> np.ndarray:
+        """``b_i∞ = √m_i X∞ / |σ|`` [rad] per joint (I21)."""
+        return np.sqrt(self.constants.m) * self.X_inf / abs(self.sigma)
+
+    def H(self, X: float, Xi: float) -> float:
+        """Lemma 7's bound on ``|x̃(t_{k+1})|`` from ``(|x_k|, |L_kᵀe_k|)`` (both branches of Lemma 5)."""
+        v = self.values
+        hb, w2 = self.period * v["beta"], self.omega ** 2
+        return max(v["lam_u"] * X + hb * (w2 * Xi + v["psi_plus_hat"]),
+                   v["ez"] * X + hb * (w2 * Xi + v["dpsi_hat"] - v["m_bar"] * self.constants.psi_check))
+
+    def Y(self, X: float, Xi: float) -> float:
+        """(I14♯): the bound on ``sup |x̃|`` over the period."""
+        return max(X, self.H(X, Xi) / (1.0 - self.values["q2"]))
+
+    def T(self, X: float, Xi: float) -> tuple[float, float]:
+        """The comparison map of Lemma 7: bounds on ``(|x_{k+1}|, |L_{k+1}ᵀe_{k+1}|)``."""
+        v = self.values
+        Y = self.Y(X, Xi)
+        return (v["g"] * (self.H(X, Xi) + v["q2"] * Y),
+                v["g"] * (v["ez"] * Xi + self.period * v["beta"] * Y))
+
+    def comparison(self, X0: float, Xi0: float, e0, steps: int) -> dict:
+        """Iterate ``T`` from ``(|x_0|, |L_0ᵀe_0|)`` and the per-joint bound ``b_i`` (I17–I18) for ``steps`` periods.
+
+        Returns arrays ``X`` (steps + 1), ``Xi``, ``Y`` (steps, one per period) and ``b`` (steps + 1, m): ``b_i(t_k)``;
+        between samples ``|e_i(t)| ≤ max(b_i(t_k), b_i(t_{k+1}))``. Valid while the state stays in 𝒯 (Theorem 1).
+        """
+        v = self.values
+        sq = np.sqrt(self.constants.m)
+        X, Xi = float(X0), float(Xi0)
+        b = np.abs(float_array("e0", e0)).astype(float)
+        Xs, Xis, Ys, bs = [X], [Xi], [], [b.copy()]
+        for _ in range(int(steps)):
+            Y = self.Y(X, Xi)
+            b = v["ez"] * b + self.period * v["beta"] * sq * Y
+            X, Xi = self.T(X, Xi)
+            Xs.append(X)
+            Xis.append(Xi)
+            Ys.append(Y)
+            bs.append(b.copy())
+        return dict(X=np.array(Xs), Xi=np.array(Xis), Y=np.array(Ys), b=np.array(bs))
+
+    def eps_max(self) -> float:
+        """The largest ``ε`` for which C6(ε) holds (``inf`` when C6 implies it for every ε ≥ 0; Theorem 2)."""
+        v = self.values
+        lhs, rhs = self.conditions["C6 saturated steps do not push out of the box"]
+        S6 = rhs - lhs
+        if S6 < 0:
+            return -math.inf
+        delta = v["den"] - v["g"] * (v["ez"] - v["lam_u"])
+        if delta >= 0:
+            return math.inf
+        return S6 * v["den"] / (self.period * v["beta"] * v["psi_plus_hat"] * abs(delta))
+
+    def describe(self) -> str:
+        b = self.ultimate
+        head = (f"sampled-data certificate (h = {self.period:g} s, σ = {self.sigma:g}, ω = {self.omega:g}, "
+                f"r0 = {self.r0:g}; tube constants: {self.constants.source}): ")
+        if not self.holds:
+            return head + "does not apply: " + ", ".join(self.failed)
+        return head + f"X∞ = {self.X_inf:.3g}, ultimate |e_i| ≤ {np.array2string(b, precision=3)} rad"
+
+
+def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: float, period: float) -> SampledCertificate:
+    """The draft certificate's §2 constants and conditions for the design ``(σ, ω, h)`` (see the module docstring).
+
+    Args:
+        constants: Bounds over the tube (:class:`TubeConstants`).
+        r0: The declared ``r0`` (``0 < r0 < ½``).
+        sigma: ``σ < 0`` [1/s], the same for every joint.
+        omega: ``ω > 0`` [rad/s], the same for every joint.
+        period: ``h > 0`` [s].
+
+    Raises:
+        InvalidParameterError: ``r0`` outside ``(0, ½)``, ``σ ≥ 0``, ``ω ≤ 0`` or ``h ≤ 0``.
+    """
+    r0 = positive_number("r0", r0, "the declared relative inertia error", upper=None)
+    if r0 >= 0.5:
+        raise InvalidParameterError(f"r0 must be < 0.5 (the robust term's contraction needs it), got {r0}")
+    sigma = float(sigma)
+    if not (sigma < 0 and math.isfinite(sigma)):
+        raise InvalidParameterError(f"sigma must be a finite number < 0 [1/s], got {sigma}")
+    omega = positive_number("omega", omega, "the error poles' imaginary part [rad/s]")
+    h = positive_number("period", period, "the control period h [s]")
+    c = constants
+    gam = (1 - 2 * r0) / (1 - r0)
+    k0 = r0 / (1 - r0)
+    z = abs(sigma) * h
+    ez = math.exp(-z)
+    beta = (1 - ez) / z
+    q2 = (h * beta * omega) ** 2
+    Vbar = c.V_bar
+    Uhat = c.A + (sigma ** 2 + omega ** 2) * c.E_bar + 2 * abs(sigma) * c.Ed_bar
+    # (I2′): ‖Ṙ‖ ≤ λ_max(R) ℓ_W |q̇| and Grönwall: 1 + ρ_k(τ) ≤ e^{ℓ_W V̄ τ}
+    rho = math.expm1(c.ell_W * Vbar * h)
+    out = dict(gamma=gam, kappa0=k0, z=z, ez=ez, beta=beta, q2=q2, V_bar=Vbar, U_hat=Uhat, rho_bar=rho)
+    conds = {"A4 h ω β < 1": (h * omega * beta, 1.0), "C1 ρ̄ < 1": (rho, 1.0)}
+    if rho >= 1:
+        return SampledCertificate(c, r0, sigma, omega, h, out, conds)
+    mu_lo, mu_hi = (1 - r0) * (1 - rho), (1 + r0) * (1 + rho)
+    pm, pp = 1 / mu_hi, 1 / mu_lo
+    kap = pp - 1
+    lam_u = max(abs(ez - beta * pm), abs(ez - beta * pp))
+    g = math.sqrt(1 + rho)
+    mbar = pm / gam - 1
+    chat = (k0 * c.ell * Uhat + c.psi_N_hat) / gam
+    sr = math.sqrt(1 - rho)
+    # (I9b′): ess sup |L_kᵀ q̈| ≤ Q̄_w, from L_kᵀq̈ = B⁻¹L_kᵀw_k − r_N − r_V
+    c2 = 1 - pp * (1 + rho) * c.ell_Nv * h
+    conds["C2 1 − p⁺(1+ρ̄) ℓ_Nv h > 0"] = (-c2, 0.0)
+    out.update(mu_lo=mu_lo, mu_hi=mu_hi, p_minus=pm, p_plus=pp, kappa_hat=kap, lam_u=lam_u, g=g, m_bar=mbar,
+               c_hat=chat)
+    if c2 <= 0:
+        return SampledCertificate(c, r0, sigma, omega, h, out, conds)
+    Qw = (pp * (c.ell * Uhat + chat) + c.psi_N_hat / sr + pp * h * g * c.ell_Nq * Vbar) / c2
+    # (I5′): |L_kᵀ U̇| ≤ Û′_w a.e.;  (I8′): |r_V(t)| ≤ p⁺ τ (g ℓ_Nq V̄ + (1+ρ̄) ℓ_Nv Q̄_w)
+    Udw = c.ell * (c.J + (sigma ** 2 + omega ** 2) * c.Ed_bar + 2 * abs(sigma) * c.A) + 2 * abs(sigma) * Qw
+    nu = h * (Udw + pp * (g * c.ell_Nq * Vbar + (1 + rho) * c.ell_Nv * Qw))
+    psi_plus = kap * c.ell * Uhat + c.psi_N_hat / sr + nu
+    dpsi = ((kap - k0) * c.ell * Uhat + c.psi_N_hat * (1 / sr - 1)
+            + h * (c.ell_psi_q * Vbar + g * c.ell_psi_v * Qw + c.ell_psi_t) / sr + nu)
+    den = 1 - g * lam_u - g * q2 * (1 + g / (1 - g * ez)) if g * ez < 1 else -math.inf
+    out.update(Q_w=Qw, U_dot_w=Udw, nu=nu, psi_plus_hat=psi_plus, dpsi_hat=dpsi, den=den)
+    conds["C3 m̄ ≥ 0"] = (-mbar, 0.0)
+    conds["C4 g e^{−z} < 1"] = (g * ez, 1.0)
+    conds["C5 den > 0"] = (-den, 0.0)
+    if den > 0:
+        X_inf = g * h * beta * psi_plus / den
+        Xi_inf = g * h * beta * X_inf / (1 - g * ez)
+        out.update(X_inf=X_inf, Xi_inf=Xi_inf)
+        conds["C6 saturated steps do not push out of the box"] = (
+            (ez - lam_u) * X_inf, h * beta * (psi_plus + mbar * c.psi_check - dpsi))
+    cert = SampledCertificate(c, r0, sigma, omega, h, out, conds)
+    logger.debug("%s", cert.describe() if den > 0 else "sampled-data certificate: C5 fails")
+    return cert

@@ -46,7 +46,7 @@ _MEANINGS = {
     "ell_Nq": "sup ‖L⁻¹ ∂N̂/∂q‖ over the tube",
     "ell_Nv": "sup ‖L⁻¹ ∂N̂/∂q̇ L⁻ᵀ‖ over the tube [1/s]",
     "psi_N_hat": "sup of ψ_N = ψ̄_N/(1 − r0) over the tube",
-    "psi_check": "inf of ψ over the tube (the saturated steps' margin needs it > 0)",
+    "psi_check": "inf of ψ over the tube, which the saturated steps' margin needs",
     "ell_psi_q": "a Lipschitz constant of ψ_N in q",
     "ell_psi_v": "a Lipschitz constant of ψ_N in q̇, whitened",
     "ell_psi_t": "a Lipschitz constant of ψ_N in t",

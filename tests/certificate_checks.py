@@ -117,6 +117,11 @@ def _box_checks(rep: Report, cert, tag: str, Xs, Xis, t, e, ed, P: int, K: int, 
     its values were replaced by §8's run-local ones, so the conditions are recomputed from them."""
     m_i = cert.constants.m
     ez, hb = cert.values["ez"], cert.period * cert.values["beta"]
+    if not cert.holds:  # no box (C4 or C5 fails): record the conditions, which then fail the test
+        for label, (lhs, rhs) in cert.conditions.items():
+            first, rest = label.split(" ", 1)
+            rep.ineq(f"{first}{tag} {rest}", lhs, rhs, slack=0.0, atol=0.0)
+        return
     # ---- I18/I19: the comparison trajectory from the initial state dominates the run ----
     comp = cert.comparison(Xs[0], Xis[0], e[0], K)
     for k in range(K):
@@ -216,18 +221,23 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     assert np.all(nLt >= np.sqrt(evh[:, -1]) * (1 - 1e-12)), "the law's ‖L_k‖ must bound √λ_max(M̂_k) from above"
     Minv_d = np.array([np.diag(np.linalg.inv(M)) for M in Mh])
     # whitened tube quantities at every sub-step (A5): the rate of M̂ along the motion in its own metric,
-    # ‖L⁻¹ (∂M̂/∂q · q̇) L⁻ᵀ‖ (central differences, ε = 1e-6: error ~1e-10 of |M̂|), and the whitened RNEA
-    # derivatives ‖L⁻¹ ∂N̂/∂q‖, ‖L⁻¹ ∂N̂/∂q̇ L⁻ᵀ‖ (at q̈ = 0)
+    # ‖L⁻¹ (∂M̂/∂q · q̇) L⁻ᵀ‖, and A5's sup over all directions w, bounded by ‖[L⁻¹∂_jM̂L⁻ᵀ]_j‖ (the n × n²
+    # concatenation, as pinrobust.sampled_tube proves it; a rate along the run's own q̇ alone would make I2b a
+    # tautology); central differences, ε = 1e-6 (error ~1e-10 of |M̂|). And the whitened RNEA derivatives
+    # ‖L⁻¹ ∂N̂/∂q‖, ‖L⁻¹ ∂N̂/∂q̇ L⁻ᵀ‖ (at q̈ = 0).
     Linv = np.linalg.inv(Lc)
-    rateW = np.zeros(T)
+    rateW, supW = np.zeros(T), np.zeros(T)
     lNq_t, lNv_t = np.zeros(T), np.zeros(T)
+    unit = np.eye(n)
     for j in range(T):
         dq_, dv_, _ = pin.computeRNEADerivatives(mn, dn, q[j], v[j], a0)
         lNq_t[j], lNv_t[j] = _spec(Linv[j] @ dq_), _spec(Linv[j] @ dv_ @ Linv[j].T)
-        dM = (_sym(pin.crba(mn, dn, q[j] + 1e-6 * v[j])) - _sym(pin.crba(mn, dn, q[j] - 1e-6 * v[j]))) / 2e-6
-        rateW[j] = _spec(Linv[j] @ dM @ Linv[j].T)
-    speed = np.linalg.norm(v, axis=1)
-    lW = float(np.max(np.divide(rateW, speed, out=np.zeros(T), where=speed > 0)))
+        dMj = np.array([(_sym(pin.crba(mn, dn, q[j] + 1e-6 * w)) - _sym(pin.crba(mn, dn, q[j] - 1e-6 * w))) / 2e-6
+                        for w in unit])
+        Aj = np.einsum("ab,jbc,dc->jad", Linv[j], dMj, Linv[j])
+        rateW[j] = _spec(np.tensordot(v[j], Aj, 1))
+        supW[j] = _spec(np.transpose(Aj, (1, 0, 2)).reshape(n, n * n))
+    lW = float(supW.max())
 
     # ---- true accelerations under the held torque of each period (left limit at t_{k+1}) ----
     qdd = np.zeros((K, P + 1, n))

@@ -247,61 +247,148 @@ def _dependent_joints(robot: Robot) -> list[int]:
     return out
 
 
+def _fourier(sample, dep: list[int], anchor: np.ndarray, width: int, what: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Exact Fourier coefficients of a degree-2 trigonometric polynomial in the angles ``dep`` (the other joints at
+    ``anchor``): ``sample(q)`` is a vector of ``width`` numbers. Returns the frequencies ``m`` (``(K, d)``, the half
+    ``m_d ≥ 0`` of the spectrum), their weights (1 for ``m_d = 0``, else 2: ``m`` and ``−m`` are conjugates, of equal
+    norms) and the coefficients ``(K, width)``. Exactness is checked at a random angle.
+
+    Raises:
+        IdentificationError: the budget is exceeded, or ``sample`` is not of degree ≤ 2 (the check fails).
+    """
+    d = len(dep)
+    if NODES**d * width > EXPANSION_BUDGET:
+        raise IdentificationError(
+            f"the proof over a tube expands {what} over {NODES}^{d} configurations ({d} joints M depends on) with "
+            f"{width} numbers each: more than this machine's budget of {EXPANSION_BUDGET:.0e}; use "
+            f"bounds(configurations=...) (estimated) or the proof for every configuration")
+    grid = np.empty((NODES,) * d + (width,))
+    q = anchor.copy()
+    for idx in itertools.product(range(NODES), repeat=d):
+        q[dep] = NODE_ANGLES[list(idx)]
+        grid[idx] = sample(q)
+    # real FFT over the angles: the last axis keeps m_d ∈ {0, 1, 2}
+    F = np.fft.rfftn(grid, axes=range(d)) / NODES**d
+    freq = np.array([0, 1, 2, -2, -1])
+    m = np.array(list(itertools.product(*([freq] * (d - 1) + [np.array([0, 1, 2])]))))
+    weight = np.where(m[:, -1] == 0, 1.0, 2.0)
+    F = F.reshape(len(m), width)
+    # exactness: rebuild at a random configuration from the coefficients; the m_d = 0 terms count once, the others
+    # twice: Re(·) of the doubled half is the full (real) sum
+    rng = np.random.default_rng(12345)
+    qr = anchor.copy()
+    qr[dep] = rng.uniform(-np.pi, np.pi, d)
+    direct, full = sample(qr), np.real((weight * np.exp(1j * (m @ qr[dep]))) @ F)
+    if not np.allclose(full, direct, rtol=1e-8, atol=1e-10 * max(np.abs(direct).max(), 1e-300)):
+        raise IdentificationError(
+            f"{what} is not a degree-2 trigonometric polynomial of the joint angles on this robot (Fourier check "
+            f"failed by {np.abs(full - direct).max():.3g}); the proof over a tube does not apply")
+    return m, weight, F
+
+
+def nominal_triples(nominal, dep: list[int], anchor: np.ndarray, W: np.ndarray) -> np.ndarray:
+    """``K_M[j, k, l] = Σ_m |m_j m_k m_l| ‖W M̂_m Wᵀ‖ ≥ sup_q ‖W ∂_j∂_k∂_l M̂(q) Wᵀ‖`` for the joints ``dep``, ``(d, d, d)``,
+    from the exact Fourier coefficients ``M̂_m`` of ``nominal(q)`` (the full ``n × n`` mass matrix)."""
+    n = W.shape[0]
+    m, weight, Fm = _fourier(lambda q: (W @ nominal(q) @ W.T).ravel(), dep, anchor, n * n, "M̂(q)")
+    nm = np.linalg.norm(Fm.reshape(len(m), n, n), 2, axis=(1, 2))
+    a = np.abs(m).astype(float)
+    return np.einsum("m,mj,mk,ml->jkl", weight * nm, a, a, a)
+
+
+def nominal_derivatives(nominal, q: np.ndarray, dep: list[int]) -> list[np.ndarray]:
+    """Exact ``∂_j M̂(q)`` for the joints ``dep``: five angles per joint, exact for a degree-2 trigonometric
+    polynomial (``f'(0) = Σ_k w_k f(2πk/5)``)."""
+    out = []
+    for j in dep:
+        acc = 0.0
+        for w, t in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):  # the weight at angle 0 is 0
+            qq = q.copy()
+            qq[j] += t
+            acc = acc + w * nominal(qq)
+        out.append(acc)
+    return out
+
+
+def nominal_hessian(nominal, q: np.ndarray, dep: list[int]) -> np.ndarray:
+    """Exact ``∂_j∂_l M̂(q)``, ``(d, d, n, n)`` for the joints ``dep``: the rule of :func:`nominal_derivatives` and
+    ``f''(0) = Σ_k w''_k f(2πk/5)`` along each angle (exact: ``M̂`` has degree 2 in each angle separately)."""
+    n = nominal(q).shape[0]
+    out = np.empty((len(dep), len(dep), n, n))
+    for a, j in enumerate(dep):
+        h = 0.0
+        for w, t in zip(SECOND_DERIVATIVE_WEIGHTS, NODE_ANGLES):
+            qq = q.copy()
+            qq[j] += t
+            h = h + w * nominal(qq)
+        out[a, a] = h
+        for b in range(a + 1, len(dep)):
+            h = 0.0
+            for wj, tj in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):
+                for wl, tl in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):
+                    qq = q.copy()
+                    qq[j] += tj
+                    qq[dep[b]] += tl
+                    h = h + (wj * wl) * nominal(qq)
+            out[a, b] = out[b, a] = h
+    return out
+
+
 def _expansion_constants(forms: _MassForms, dep: list[int], anchor: np.ndarray, c: np.ndarray, S: np.ndarray,
                          chi: float, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Bounds valid at every ``q``, per pair and triple of dependent joints: ``K_Δ[j, l] ≥ sup ‖W ∂_j∂_l ΔM(q) Wᵀ‖``
     over the ellipsoid, ``(d, d)``, and ``K_M[j, k, l] ≥ sup ‖W ∂_j∂_k∂_l M̂(q) Wᵀ‖``, ``(d, d, d)``.
 
     On the grid of ``5`` angles per dependent joint the samples determine the Fourier coefficients
-    ``X_m`` (``m ∈ {−2..2}^d``) exactly; ``‖∂_j∂_l X‖ ≤ Σ_m |m_j m_l| ‖W X_m Wᵀ‖`` (likewise for three
-    joints), and for ``ΔM`` ``sup_δβ ‖W X_m(δβ) Wᵀ‖ ≤ ‖W X_m(c) Wᵀ‖ + χ ‖G_m S‖₂``. Exactness is checked at a
-    random angle.
+    ``X_m`` (``m ∈ {−2..2}^d``) exactly (:func:`_fourier`); ``‖∂_j∂_l X‖ ≤ Σ_m |m_j m_l| ‖W X_m Wᵀ‖`` (likewise for
+    three joints, :func:`nominal_triples`), and for ``ΔM`` ``sup_δβ ‖W X_m(δβ) Wᵀ‖ ≤ ‖W X_m(c) Wᵀ‖ + χ ‖G_m S‖₂``.
     """
-    d, n = len(dep), forms.n
-    width = n * n * (1 + S.shape[1])
-    if NODES**d * width > EXPANSION_BUDGET:
-        raise IdentificationError(
-            f"the proof over a tube expands M over {NODES}^{d} configurations ({d} joints M depends on) with "
-            f"{width} numbers each: more than this machine's budget of {EXPANSION_BUDGET:.0e}; use "
-            f"bounds(configurations=...) (estimated) or the proof for every configuration")
-    def sample(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(the ellipsoid's data ``[B c, vec(B S)]`` of ``B = vec(W ΔM Wᵀ)``, ``vec(W M̂ Wᵀ)``) at ``q``."""
-        B = _whiten(W, forms.delta(q))
-        return np.concatenate([B @ c, (B @ S).ravel()]), (W @ forms.nominal(q) @ W.T).ravel()
+    n = forms.n
 
-    grid = np.empty((NODES,) * d + (width,))
-    grid_m = np.empty((NODES,) * d + (n * n,))
-    q = anchor.copy()
-    for idx in itertools.product(range(NODES), repeat=d):
-        q[dep] = NODE_ANGLES[list(idx)]
-        grid[idx], grid_m[idx] = sample(q)
-    # real FFT over the angles: the last axis keeps m_d ∈ {0, 1, 2}; m and −m have equal norms (conjugates)
-    F = np.fft.rfftn(grid, axes=range(d)) / NODES**d
-    Fm = np.fft.rfftn(grid_m, axes=range(d)) / NODES**d
-    freq = np.array([0, 1, 2, -2, -1])
-    m = np.array(list(itertools.product(*([freq] * (d - 1) + [np.array([0, 1, 2])]))))
-    weight = np.where(m[:, -1] == 0, 1.0, 2.0)
-    F = F.reshape(len(m), width)
-    Fm = Fm.reshape(len(m), n * n)
-    # exactness: rebuild both at a random configuration from the coefficients; the m_d = 0 terms count once,
-    # the others twice: Re(·) of the doubled half is the full (real) sum
-    rng = np.random.default_rng(12345)
-    qr = anchor.copy()
-    qr[dep] = rng.uniform(-np.pi, np.pi, d)
-    phase = weight * np.exp(1j * (m @ qr[dep]))
-    direct_delta, direct = sample(qr)
-    full_delta, full = np.real(phase @ F), np.real(phase @ Fm)
-    if not (np.allclose(full, direct, rtol=1e-8, atol=1e-10 * np.abs(direct).max())
-            and np.allclose(full_delta, direct_delta, rtol=1e-8, atol=1e-10 * max(np.abs(direct_delta).max(), 1e-300))):
-        raise IdentificationError(
-            "M(q) is not a degree-2 trigonometric polynomial of the joint angles on this robot (Fourier check "
-            f"failed by {max(np.abs(full - direct).max(), np.abs(full_delta - direct_delta).max()):.3g}); the proof over a "
-            "tube does not apply")
+    def sample(q: np.ndarray) -> np.ndarray:
+        """The ellipsoid's data ``[B c, vec(B S)]`` of ``B = vec(W ΔM Wᵀ)`` at ``q``."""
+        B = _whiten(W, forms.delta(q))
+        return np.concatenate([B @ c, (B @ S).ravel()])
+
+    m, weight, F = _fourier(sample, dep, anchor, n * n * (1 + S.shape[1]), "M(q)")
     nd = (np.linalg.norm(F[:, : n * n].reshape(len(m), n, n), 2, axis=(1, 2))
           + chi * np.linalg.norm(F[:, n * n:].reshape(len(m), n * n, S.shape[1]), 2, axis=(1, 2)))
-    nm = np.linalg.norm(Fm.reshape(len(m), n, n), 2, axis=(1, 2))
     a = np.abs(m).astype(float)
-    return (np.einsum("m,mj,ml->jl", weight * nd, a, a), np.einsum("m,mj,mk,ml->jkl", weight * nm, a, a, a))
+    return np.einsum("m,mj,ml->jl", weight * nd, a, a), nominal_triples(forms.nominal, dep, anchor, W)
+
+
+@dataclass(frozen=True)
+class FrameDrift:
+    """How far ``R(q) = W M̂(q) Wᵀ`` (``W = L(q_g)⁻¹``) moves from ``I`` over a box about ``q_g``: ``‖R(q) − I‖ ≤ rho``.
+
+    ``rho = rho1 + second + third``: the first-order part's largest norm over the box (at a vertex: it is convex in
+    the offset; with ``R(q_g) − I``, rounding only), the exact Hessian's quadratic term, and the third-order
+    remainder from the torus-wide constants ``K_M`` moved to this frame by ``κ = ‖W L_a‖²``.
+    """
+
+    rho1: float
+    second: float
+    third: float
+    first_terms: np.ndarray  #: ``η_j W ∂_jM̂(q_g) Wᵀ``, ``(d, n, n)``
+    hessian_norms: np.ndarray  #: ``‖W ∂_j∂_l M̂(q_g) Wᵀ‖``, ``(d, d)``
+
+    @property
+    def rho(self) -> float:
+        return self.rho1 + self.second + self.third
+
+
+def frame_drift(W: np.ndarray, M: np.ndarray, dM: list, hessian: np.ndarray, widths: np.ndarray, vertices: np.ndarray,
+                kappa: float, K_M: np.ndarray) -> FrameDrift:
+    """:class:`FrameDrift` of the box with half-widths ``widths`` about ``q_g`` (``M = M̂(q_g)``, ``dM``, ``hessian``
+    its exact derivatives there, ``vertices`` the sign patterns ``{±1}^d``)."""
+    n = M.shape[0]
+    Rj = np.array([e * (W @ m @ W.T) for e, m in zip(widths, dM)])
+    Mg = W @ M @ W.T - np.eye(n)  # ‖R(q_g) − I‖: rounding only (~1e-15), counted
+    rho1 = float(np.abs(np.linalg.eigvalsh(np.tensordot(vertices, Rj, 1) + 0.5 * (Mg + Mg.T))).max())
+    H = np.linalg.norm(np.einsum("ab,jlbc,dc->jlad", W, hessian, W), 2, axis=(2, 3))
+    second = 0.5 * float(widths @ H @ widths)
+    third = kappa * float(np.einsum("jkl,j,k,l->", K_M, widths, widths, widths)) / 6.0
+    return FrameDrift(rho1, second, third, Rj, H)
 
 
 @dataclass(frozen=True)
@@ -390,40 +477,19 @@ class TubeProver:
     def derivatives(self, q: np.ndarray) -> tuple[list, list]:
         """Exact ``∂_j ΔM`` (``(n, n, p_r)`` each) and ``∂_j M̂`` at ``q`` for the dependent joints: from five angles
         per joint, exact for a degree-2 trigonometric polynomial (``f'(0) = Σ_k w_k f(2πk/5)``)."""
-        dA, dM = [], []
+        dA = []
         for j in self.dependent:
-            a, m = 0.0, 0.0
+            a = 0.0
             for w, t in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):  # the weight at angle 0 is 0
                 qq = q.copy()
                 qq[j] += t
                 a = a + w * self.forms.delta(qq)
-                m = m + w * self.forms.nominal(qq)
             dA.append(a)
-            dM.append(m)
-        return dA, dM
+        return dA, nominal_derivatives(self.forms.nominal, q, self.dependent)
 
     def hessian(self, q: np.ndarray) -> np.ndarray:
-        """Exact ``∂_j∂_l M̂(q)``, ``(d, d, n, n)`` for the dependent joints: the rules of :meth:`derivatives` and
-        ``f''(0) = Σ_k w''_k f(2πk/5)`` along each angle (exact: ``M̂`` has degree 2 in each angle separately)."""
-        dep, n = self.dependent, self.forms.n
-        out = np.empty((len(dep), len(dep), n, n))
-        for a, j in enumerate(dep):
-            h = 0.0
-            for w, t in zip(SECOND_DERIVATIVE_WEIGHTS, NODE_ANGLES):
-                qq = q.copy()
-                qq[j] += t
-                h = h + w * self.forms.nominal(qq)
-            out[a, a] = h
-            for b in range(a + 1, len(dep)):
-                h = 0.0
-                for wj, tj in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):
-                    for wl, tl in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):
-                        qq = q.copy()
-                        qq[j] += tj
-                        qq[dep[b]] += tl
-                        h = h + (wj * wl) * self.forms.nominal(qq)
-                out[a, b] = out[b, a] = h
-        return out
+        """Exact ``∂_j∂_l M̂(q)``, ``(d, d, n, n)`` for the dependent joints (:func:`nominal_hessian`)."""
+        return nominal_hessian(self.forms.nominal, q, self.dependent)
 
     def cell(self, centre: np.ndarray, eta) -> CellBound:
         """The bound over the box ``|q_j − centre_j| ≤ η_j`` (dependent joints; the others do not matter); ``eta`` is one
@@ -438,7 +504,8 @@ class TubeProver:
         B0 = _whiten(W, self.forms.delta(centre))
         dA, dM = self.derivatives(centre)
         Bj = np.array([e * _whiten(W, a) for e, a in zip(widths, dA)])
-        Rj = np.array([e * (W @ m @ W.T) for e, m in zip(widths, dM)])
+        drift = frame_drift(W, M, dM, self.hessian(centre), widths, self.vertices, kappa, self.K_nominal_triples)
+        Rj, H = drift.first_terms, drift.hessian_norms
         B0c, B0S = B0 @ c, (B0[self._upper] @ S) * self._upper_weight
         Bjc, BjS = Bj @ c, (Bj[:, self._upper] @ S) * self._upper_weight
         # both norms are convex in the offset: their maxima over the box are at its vertices (all at once)
@@ -447,24 +514,19 @@ class TubeProver:
         Cv = 0.5 * (Cv + np.transpose(Cv, (0, 2, 1)))
         ellipsoid = _largest_singular_values(B0S[None] + np.tensordot(V, BjS, 1))
         first = float(np.max(np.abs(np.linalg.eigvalsh(Cv)).max(axis=1) + chi * ellipsoid))
-        Mg = W @ M @ W.T - np.eye(n)  # ‖R(q_g) − I‖: rounding only (~1e-15), counted
-        rho1 = float(np.abs(np.linalg.eigvalsh(np.tensordot(V, Rj, 1) + 0.5 * (Mg + Mg.T))).max())
         at_centre = _spectral(B0c, n) + chi * float(np.linalg.norm(B0S, 2))
         # Taylor, ΔM: ‖X(q_g + δ) − X(q_g) − ∇X·δ‖ ≤ ½ Σ_jl |δ_j||δ_l| sup‖∂_j∂_l X‖ ≤ ½ Σ_jl η_j η_l K_Δ[j, l];
         # M̂: the second-order term with the exact Hessian at q_g, the third-order remainder
         # (1/6) Σ_jkl η_j η_k η_l K_M[j, k, l]; both K from the coefficients, moved to this frame by κ
-        H = np.linalg.norm(np.einsum("ab,jlbc,dc->jlad", W, self.hessian(centre), W), 2, axis=(2, 3))
-        second = 0.5 * float(widths @ H @ widths)
         remainder_delta = 0.5 * kappa * float(widths @ self.K_delta_pairs @ widths)
-        third = kappa * float(np.einsum("jkl,j,k,l->", self.K_nominal_triples, widths, widths, widths)) / 6.0
         # which joint to split: each joint's share of the bound's growth from the centre (first-order parts of
         # ‖D‖ and ‖R − I‖, and its terms of the remainders), a heuristic: any split gives a valid cover
         share = (np.array([_spectral(b, n) for b in Bjc]) + chi * np.linalg.norm(BjS, 2, axis=(1, 2))
                  + kappa * widths * (self.K_delta_pairs @ widths)
                  + at_centre * (np.linalg.norm(Rj, 2, axis=(1, 2)) + widths * (H @ widths)
                                 + kappa * widths * np.einsum("jkl,k,l->j", self.K_nominal_triples, widths, widths) / 2))
-        return CellBound(np.array(centre, dtype=float), widths.copy(), at_centre, first, rho1, kappa,
-                         remainder_delta, second, third, share)
+        return CellBound(np.array(centre, dtype=float), widths.copy(), at_centre, first, drift.rho1, kappa,
+                         remainder_delta, drift.second, drift.third, share)
 
 
 def _largest_singular_values(A: np.ndarray) -> np.ndarray:

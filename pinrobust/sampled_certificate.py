@@ -46,12 +46,12 @@ _MEANINGS = {
     "ell_Nq": "sup ‖L⁻¹ ∂N̂/∂q‖ over the tube",
     "ell_Nv": "sup ‖L⁻¹ ∂N̂/∂q̇ L⁻ᵀ‖ over the tube [1/s]",
     "psi_N_hat": "sup of ψ_N = ψ̄_N/(1 − r0) over the tube",
-    "psi_check": "inf of ψ over the tube, which the saturated steps' margin needs",
+    "psi_N_check": "inf of ψ_N = ψ̄_N/(1 − r0) over the tube, which the saturated steps' margin needs",
     "ell_psi_q": "a Lipschitz constant of ψ_N in q",
     "ell_psi_v": "a Lipschitz constant of ψ_N in q̇, whitened",
     "ell_psi_t": "a Lipschitz constant of ψ_N in t",
 }
-_POSITIVE = {"E_bar", "Ed_bar", "ell", "psi_check"}
+_POSITIVE = {"E_bar", "Ed_bar", "ell", "psi_N_check"}
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ class TubeConstants:
         ell_Nq: ``ℓ_Nq ≥ ‖L⁻¹ ∂N̂/∂q‖`` [√(kg·m²)/s²]: whitened, from a q-step to a force.
         ell_Nv: ``ℓ_Nv ≥ ‖L⁻¹ ∂N̂/∂q̇ L⁻ᵀ‖`` [1/s].
         psi_N_hat: ``ψ̂_N ≥ ψ_N = ψ̄_N / (1 − r0)`` (sup over 𝒯).
-        psi_check: ``ψ̌ ≤ ψ = κ0‖L‖|U| + ψ_N`` (inf over 𝒯, > 0).
+        psi_N_check: ``ψ̌_N ≤ ψ_N`` (inf over 𝒯, > 0).
         ell_psi_q, ell_psi_v, ell_psi_t: Lipschitz constants of ψ_N (each vertex function) in ``q``, in ``q̇``
             whitened (``|L⁻¹ ∇_q̇ ψ_N|``) and in ``t``.
         source: Where the numbers come from: ``"proven"`` (sups over 𝒯) or e.g. ``"run maxima"``.
@@ -85,7 +85,7 @@ class TubeConstants:
     ell_Nq: float
     ell_Nv: float
     psi_N_hat: float
-    psi_check: float
+    psi_N_check: float
     ell_psi_q: float = 0.0
     ell_psi_v: float = 0.0
     ell_psi_t: float = 0.0
@@ -148,11 +148,12 @@ class SampledCertificate:
         return np.sqrt(self.constants.m) * self.X_inf / abs(self.sigma)
 
     def H(self, X: float, Xi: float) -> float:
-        """Lemma 7's bound on ``|x̃(t_{k+1})|`` from ``(|x_k|, |L_kᵀe_k|)`` (both branches of Lemma 5)."""
+        """Lemma 7's bound on ``|x̃(t_{k+1})|`` from ``(|x_k|, |L_kᵀe_k|)``: the unsaturated branch (Lemma 5 with the
+        forcing (I9), whose model-error part grows with the state) and the saturated one (its margin m̄′ψ̌_N)."""
         v = self.values
         hb, w2 = self.period * v["beta"], self.omega ** 2
-        return max(v["lam_u"] * X + hb * (w2 * Xi + v["psi_plus_hat"]),
-                   v["ez"] * X + hb * (w2 * Xi + v["dpsi_hat"] - v["m_bar"] * self.constants.psi_check))
+        return max(v["lam_prime"] * X + hb * ((w2 + v["a_xi"]) * Xi + v["psi0_plus"]),
+                   v["ez"] * X + hb * (w2 * Xi + v["dpsi"] - v["m_prime"] * self.constants.psi_N_check))
 
     def Y(self, X: float, Xi: float) -> float:
         """(I14♯): the bound on ``sup |x̃|`` over the period."""
@@ -187,16 +188,17 @@ class SampledCertificate:
         return dict(X=np.array(Xs), Xi=np.array(Xis), Y=np.array(Ys), b=np.array(bs))
 
     def eps_max(self) -> float:
-        """The largest ``ε`` for which C6(ε) holds (``inf`` when C6 implies it for every ε ≥ 0; Theorem 2)."""
+        """The largest ``ε`` for which C6(ε) holds (``inf`` when C6 implies it for every ε ≥ 0; Theorem 2).
+
+        ``B∞(ε) = (1 + ε)(X∞, Ξ∞)`` is the box of ``ψ̂₀⁺ → (1 + ε)ψ̂₀⁺``; C6 at it has the slack
+        ``S6 + ε [hβ(ψ̂₀⁺ + a_Ξ Ξ∞) − (e^{−z} − λ′) X∞]``."""
         v = self.values
         lhs, rhs = self.conditions["C6 saturated steps do not push out of the box"]
         S6 = rhs - lhs
         if S6 < 0:
             return -math.inf
-        delta = v["den"] - v["g"] * (v["ez"] - v["lam_u"])
-        if delta >= 0:
-            return math.inf
-        return S6 * v["den"] / (self.period * v["beta"] * v["psi_plus_hat"] * abs(delta))
+        rate = self.period * v["beta"] * (v["psi0_plus"] + v["a_xi"] * self.Xi_inf) - (v["ez"] - v["lam_prime"]) * self.X_inf
+        return math.inf if rate >= 0 else S6 / -rate
 
     def describe(self) -> str:
         b = self.ultimate
@@ -248,34 +250,39 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     kap = pp - 1
     lam_u = max(abs(ez - beta * pm), abs(ez - beta * pp))
     g = math.sqrt(1 + rho)
-    mbar = pm / gam - 1
     chat = (k0 * c.ell * Uhat + c.psi_N_hat) / gam
     sr = math.sqrt(1 - rho)
-    # (I9b′): ess sup |L_kᵀ q̈| ≤ Q̄_w, from L_kᵀq̈ = B⁻¹L_kᵀw_k − r_N − r_V
+    # (I9b): ess sup |L_kᵀ q̈| ≤ Q̄_w, from L_kᵀq̈ = B⁻¹L_kᵀw_k − r_N − r_V
     c2 = 1 - pp * (1 + rho) * c.ell_Nv * h
     conds["C2 1 − p⁺(1+ρ̄) ℓ_Nv h > 0"] = (-c2, 0.0)
-    out.update(mu_lo=mu_lo, mu_hi=mu_hi, p_minus=pm, p_plus=pp, kappa_hat=kap, lam_u=lam_u, g=g, m_bar=mbar,
-               c_hat=chat)
+    out.update(mu_lo=mu_lo, mu_hi=mu_hi, p_minus=pm, p_plus=pp, kappa_hat=kap, lam_u=lam_u, g=g, c_hat=chat)
     if c2 <= 0:
         return SampledCertificate(c, r0, sigma, omega, h, out, conds)
     Qw = (pp * (c.ell * Uhat + chat) + c.psi_N_hat / sr + pp * h * g * c.ell_Nq * Vbar) / c2
-    # (I5′): |L_kᵀ U̇| ≤ Û′_w a.e.;  (I8′): |r_V(t)| ≤ p⁺ τ (g ℓ_Nq V̄ + (1+ρ̄) ℓ_Nv Q̄_w)
+    # (I5): |L_kᵀ U̇| ≤ Û′_w a.e.;  (I8): |r_V(t)| ≤ p⁺ τ (g ℓ_Nq V̄ + (1+ρ̄) ℓ_Nv Q̄_w)
     Udw = c.ell * (c.J + (sigma ** 2 + omega ** 2) * c.Ed_bar + 2 * abs(sigma) * c.A) + 2 * abs(sigma) * Qw
     nu = h * (Udw + pp * (g * c.ell_Nq * Vbar + (1 + rho) * c.ell_Nv * Qw))
-    psi_plus = kap * c.ell * Uhat + c.psi_N_hat / sr + nu
-    dpsi = ((kap - k0) * c.ell * Uhat + c.psi_N_hat * (1 / sr - 1)
-            + h * (c.ell_psi_q * Vbar + g * c.ell_psi_v * Qw + c.ell_psi_t) / sr + nu)
-    den = 1 - g * lam_u - g * q2 * (1 + g / (1 - g * ez)) if g * ez < 1 else -math.inf
-    out.update(Q_w=Qw, U_dot_w=Udw, nu=nu, psi_plus_hat=psi_plus, dpsi_hat=dpsi, den=den)
-    conds["C3 m̄ ≥ 0"] = (-mbar, 0.0)
+    # (I9): r̄_k ≤ ψ̂₀⁺ + 2|σ|κ̂ |x_k| + |ω² − σ²| κ̂ |L_kᵀe_k|, from L_kᵀU_k = L_kᵀÿd + (ω² − σ²)L_kᵀe_k − 2σ x_k
+    psi0 = kap * c.ell * c.A + c.psi_N_hat / sr + nu
+    lam_p = lam_u + h * beta * 2 * abs(sigma) * kap
+    a_xi = abs(omega ** 2 - sigma ** 2) * kap
+    # saturated steps: ψ⁺_k − p⁻c_k ≤ Δψ̂ − m̄′ψ_N,k when κ̂ ≤ p⁻κ0/γ (the U-parts pair off)
+    m_p = pm / gam - 1 / sr
+    dpsi = h * (c.ell_psi_q * Vbar + g * c.ell_psi_v * Qw + c.ell_psi_t) / sr + nu
+    den = (1 - g * lam_p - g * q2 - g * g * (h * beta) ** 2 * (omega ** 2 + a_xi) / (1 - g * ez)
+           if g * ez < 1 else -math.inf)
+    out.update(Q_w=Qw, U_dot_w=Udw, nu=nu, psi0_plus=psi0, lam_prime=lam_p, a_xi=a_xi, m_prime=m_p, dpsi=dpsi,
+               den=den)
+    conds["C3 m̄′ = p⁻/γ − (1 − ρ̄)^{−½} ≥ 0"] = (-m_p, 0.0)
+    conds["C3b κ̂ ≤ p⁻κ0/γ"] = (kap, pm * k0 / gam)
     conds["C4 g e^{−z} < 1"] = (g * ez, 1.0)
     conds["C5 den > 0"] = (-den, 0.0)
     if den > 0:
-        X_inf = g * h * beta * psi_plus / den
+        X_inf = g * h * beta * psi0 / den
         Xi_inf = g * h * beta * X_inf / (1 - g * ez)
         out.update(X_inf=X_inf, Xi_inf=Xi_inf)
         conds["C6 saturated steps do not push out of the box"] = (
-            (ez - lam_u) * X_inf, h * beta * (psi_plus + mbar * c.psi_check - dpsi))
+            (ez - lam_p) * X_inf, h * beta * (psi0 + a_xi * Xi_inf + m_p * c.psi_N_check - dpsi))
     cert = SampledCertificate(c, r0, sigma, omega, h, out, conds)
     logger.debug("%s", cert.describe() if den > 0 else "sampled-data certificate: C5 fails")
     return cert

@@ -20,7 +20,6 @@ controller's last step).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -112,58 +111,37 @@ def _trap_weights(n: int, dt: float) -> np.ndarray:
     return w
 
 
-def _box_checks(rep: Report, cert, tag: str, Xs, Xis, t, e, ed, P: int, K: int, sig: float, local: bool) -> None:
-    """I18–I21 and C1–C6 for one set of comparison constants (``cert``, a :class:`SampledCertificate`); ``local``:
-    its values were replaced by §8's run-local ones, so the conditions are recomputed from them."""
+def _box_checks(rep: Report, cert, Xs, Xis, t, e, ed, P: int, K: int, sig: float) -> None:
+    """I18–I21 and C1–C6 of the certificate ``cert`` (a :class:`SampledCertificate`) along the run."""
     m_i = cert.constants.m
-    ez, hb = cert.values["ez"], cert.period * cert.values["beta"]
-    if not cert.holds:  # no box (C4 or C5 fails): record the conditions, which then fail the test
-        for label, (lhs, rhs) in cert.conditions.items():
-            first, rest = label.split(" ", 1)
-            rep.ineq(f"{first}{tag} {rest}", lhs, rhs, slack=0.0, atol=0.0)
+    for label, (lhs, rhs) in cert.conditions.items():  # strict sign conditions: lhs ≤ 0 is ratio 0, a violation inf
+        rep.ineq(label, max(lhs, 0.0) if rhs == 0.0 else lhs, rhs, slack=0.0, atol=0.0)
+    if not cert.holds:  # no box (C4 or C5 fails): the failed conditions above fail the test
         return
     # ---- I18/I19: the comparison trajectory from the initial state dominates the run ----
     comp = cert.comparison(Xs[0], Xis[0], e[0], K)
     for k in range(K):
-        rep.ineq(f"I18{tag} |x_k| <= X_k (comparison)", Xs[k], comp["X"][k], k)
-        rep.ineq(f"I18{tag} |L_k^T e_k| <= Xi_k (comparison)", Xis[k], comp["Xi"][k], k)
+        rep.ineq("I18 |x_k| <= X_k (comparison)", Xs[k], comp["X"][k], k)
+        rep.ineq("I18 |L_k^T e_k| <= Xi_k (comparison)", Xis[k], comp["Xi"][k], k)
         S = np.sqrt(m_i) * comp["Y"][k]
         bmax = np.maximum(comp["b"][k], comp["b"][k + 1])
         ep = np.abs(e[P * k:P * k + P + 1])
         ii = np.unravel_index(np.argmax(ep / bmax), ep.shape)
-        rep.ineq(f"I18{tag} |e_i(t)| <= b_i(t)", ep[ii], bmax[ii[1]], k)
-        rep.ineq(f"I19{tag} |e(t)| <= B_e(t)", np.linalg.norm(ep, axis=1).max(), np.linalg.norm(bmax), k)
-        rep.ineq(f"I19{tag} |e'(t)| <= B_edot(t)", np.linalg.norm(ed[P * k:P * k + P + 1], axis=1).max(),
+        rep.ineq("I18 |e_i(t)| <= b_i(t)", ep[ii], bmax[ii[1]], k)
+        rep.ineq("I19 |e(t)| <= B_e(t)", np.linalg.norm(ep, axis=1).max(), np.linalg.norm(bmax), k)
+        rep.ineq("I19 |e'(t)| <= B_edot(t)", np.linalg.norm(ed[P * k:P * k + P + 1], axis=1).max(),
                  np.linalg.norm(S + abs(sig) * bmax), k)
-    # ---- I20/I21 and the conditions C1–C6 (strict sign conditions: lhs ≤ 0 is ratio 0, a violation inf) ----
+    # ---- I20/I21, and C6 at the 1 % larger box B∞(0.01) (Theorem 2; review finding 1) ----
     Xinf, Xiinf = cert.X_inf, cert.Xi_inf
     TX, TXi = cert.T(Xinf, Xiinf)
-    rep.ident(f"I20{tag} T(X_inf, Xi_inf) = (X_inf, Xi_inf)",
-              max(abs(TX - Xinf) / Xinf, abs(TXi - Xiinf) / Xiinf), 1e-12)
-    v = cert.values
-    conds = dict(cert.conditions)
-    if local:  # C2 and A4 do not depend on the replaced values
-        conds["C1 ρ̄ < 1"] = (v["rho_bar"], 1.0)
-        conds["C3 m̄ ≥ 0"] = (-v["m_bar"], 0.0)
-        conds["C4 g e^{−z} < 1"] = (v["g"] * ez, 1.0)
-        conds["C5 den > 0"] = (-v["den"], 0.0)
-        conds["C6 saturated steps do not push out of the box"] = (
-            (ez - v["lam_u"]) * Xinf, hb * (v["psi_plus_hat"] + v["m_bar"] * cert.constants.psi_check - v["dpsi_hat"]))
-    conds["C6(1%) at X_inf(eps=0.01) (review finding 1)"] = (
-        (ez - v["lam_u"]) * 1.01 * Xinf,
-        hb * (1.01 * v["psi_plus_hat"] + v["m_bar"] * cert.constants.psi_check - v["dpsi_hat"]))
-    for label, (lhs, rhs) in conds.items():
-        first, rest = label.split(" ", 1)
-        if rhs == 0.0:
-            rep.ineq(f"{first}{tag} {rest}", max(lhs, 0.0), 0.0, slack=0.0, atol=0.0)
-        else:
-            rep.ineq(f"{first}{tag} {rest}", lhs, rhs, slack=0.0, atol=0.0)
+    rep.ident("I20 T(X_inf, Xi_inf) = (X_inf, Xi_inf)", max(abs(TX - Xinf) / Xinf, abs(TXi - Xiinf) / Xiinf), 1e-12)
+    rep.ineq("C6(1%) eps_max >= 0.01", 0.01, cert.eps_max(), slack=0.0, atol=0.0)
     if Xs[0] <= Xinf and Xis[0] <= Xiinf:  # (I21) needs a start inside B∞
         env = np.exp(sig * t)[:, None] * np.abs(e[0]) + (1 - np.exp(sig * t))[:, None] * cert.ultimate
         with np.errstate(divide="ignore", invalid="ignore"):  # env = 0 only where e = 0 (t = 0, on-reference start)
             ratio = np.where(env[:P * K + 1] > 0, np.abs(e[:P * K + 1]) / env[:P * K + 1], 0.0)
         j, i = np.unravel_index(np.argmax(ratio), ratio.shape)
-        rep.ineq(f"I21{tag} |e_i(t)| <= e^st|e_i(0)| + (1-e^st) b_i,inf", abs(e[j, i]), env[j, i], j // P)
+        rep.ineq("I21 |e_i(t)| <= e^st|e_i(0)| + (1-e^st) b_i,inf", abs(e[j, i]), env[j, i], j // P)
 
 
 def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res, sigma: float, omega: float,
@@ -260,14 +238,14 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         V_d=np.linalg.norm(ref.amplitude * ref._w * np.cos(arg), axis=1).max(),
         A=np.linalg.norm(ydd, axis=1).max(), J=np.linalg.norm(yddd, axis=1).max(),
         ell=nLt.max(), m=Minv_d.max(0), ell_W=lW, ell_Nq=lNq_t.max(), ell_Nv=lNv_t.max(),
-        psi_N_hat=psiN.max(), psi_check=psi_k.min(),
+        psi_N_hat=psiN.max(), psi_N_check=psiN.min(),
         # the rate of ψ_N along the run stands in for ℓ_ψq V̄ + g ℓ_ψv Q̄_w + ℓ_ψt
         ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), source="run maxima")
     cert = certify_sampled(tube, r0, sig, om, h)
     cv = cert.values
     m_i, Vbar = tube.m, tube.V_bar
-    rho_bar, g, kap_hat = cv["rho_bar"], cv["g"], cv["kappa_hat"]
-    Qw, Udw, psihat_p, dpsihat = cv["Q_w"], cv["U_dot_w"], cv["psi_plus_hat"], cv["dpsi_hat"]
+    rho_bar, g, kap_hat, pm = cv["rho_bar"], cv["g"], cv["kappa_hat"], cv["p_minus"]
+    Qw, Udw, lam_u = cv["Q_w"], cv["U_dot_w"], cv["lam_u"]
     m_crude = max(1.0, cv["p_plus"] - ez)
 
     wS, wT = _simpson_weights(P, dt), _trap_weights(P, dt)
@@ -373,10 +351,15 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         rep.ineq("I9a rbar_k <= psi+_k", rbar, psi_plus, k)
         # the same with the a-priori κ̂(ρ_k) = 1/((1−r0)(1−ρ_k)) − 1 in place of the measured κ_k: what a
         # certificate can use (G7); its max over the run is the ψ̂⁺ of the comparison below (as in §8)
-        kap_hat_k = 1 / ((1 - r0) * (1 - rho)) - 1
-        psi_plus_hat = psi_plus + (kap_hat_k - kap) * nL * np.linalg.norm(U0)
-        rep.ineq("I9c psi+_k <= psi^+hat", psi_plus, psihat_p, k)
-        rep.ineq("I9d psi+_k - psi_k <= dpsi_hat", psi_plus - psi0, dpsihat, k)
+        # the model-error part in the frozen frame: L_kᵀU_k = L_kᵀÿd + (ω² − σ²)ξ_k − 2σ x_k
+        LU = np.linalg.norm(L0.T @ U0)
+        rep.ineq("I9e |L_k^T U_k| <= l A + |w^2-s^2||xi_k| + 2|s||x_k|", LU,
+                 nL * np.linalg.norm(ydd[j0]) + abs(om ** 2 - sig ** 2) * xik + 2 * abs(sig) * X, k)
+        rep.ineq("I9c rbar_k <= psi0+ + 2|s|kappa_hat|x_k| + |w^2-s^2|kappa_hat|xi_k|", rbar,
+                 cv["psi0_plus"] + 2 * abs(sig) * kap_hat * X + cv["a_xi"] * xik, k)
+        if sat:  # the saturated pairing: ψ⁺_k − p⁻c_k ≤ Δψ̂ − m̄′ψ_N,k (the U-parts cancel: C3b)
+            rep.ineq("I9d psi+_k - p^- c_k <= dpsi - m' psi_N,k", psi_plus - pm * c0 + cv["m_prime"] * psiN[j0],
+                     cv["dpsi"], k)
         # E3 at τ = h: Simpson over the sub-steps; tolerance 2|Simpson − trapezoid| + rounding
         Binv = np.linalg.inv(B)
         Pk_S = np.einsum("j,jab->ab", wS * kern, Binv) / (h * beta)
@@ -400,7 +383,7 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         F = h * beta * (om ** 2 * xibar + rbar)
         rep.ineq("I11# |xt(t_k+1)| <= Gamma_k + h beta F", nxt[-1], Gam + F, k)
         per.append(dict(X=X, xik=xik, x1=np.linalg.norm(x1), xi1=np.linalg.norm(xi1), Ysup=Ysup, Gam=Gam, c0=c0,
-                        sat=sat, rho=rho, psi=psi0, psi_plus_hat=psi_plus_hat, F=F, xt1=nxt[-1]))
+                        sat=sat, rho=rho, F=F, xt1=nxt[-1]))
         # I12♯ (τ > 0 only: at τ = 0 it is trivially an equality, review finding 9), I12, I13
         for i in range(1, P + 1):
             tau = i * dt
@@ -426,23 +409,9 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
                 lhs16 = np.abs(e[j0 + i])
                 ii = int(np.argmax(lhs16 - rhs16))
                 rep.ineq("I16 |e_i(t)| <= e^-|s|tau|e_i(t_k)| + phi(tau) sup|s_i|", lhs16[ii], rhs16[ii], k)
-    # ---- the comparison constants, as §8 computes them ("local"): ρ̄ = max ρ_k, ψ̂⁺ = max ψ⁺_k (with κ̂(ρ_k) and
-    # the local inter-sample variation in place of ν), Δψ̂ = max(ψ⁺_k − ψ_k), ψ̌ = min ψ_k; beside them the
-    # a-priori chain of §2 ("apriori", the library's certify_sampled from the run-maximum tube constants).
-    # Both are asserted: the comparison map, the box and C1–C6 of each.
+    # ---- the a-priori comparison (§5) along the run: Lemma 5's closed forms (I11), one step of T (I17),
+    # the trajectory from the initial state (I18, I19), the box and C1–C6 (I20, I21) ----
     A_ = {key: np.array([p_[key] for p_ in per]) for key in per[0]}
-    rho_l = A_["rho"].max()
-    pm, pp = 1 / ((1 + r0) * (1 + rho_l)), 1 / ((1 - r0) * (1 - rho_l))
-    lam_u = max(abs(ez - beta * pm), abs(ez - beta * pp))
-    g_l = math.sqrt(1 + rho_l)
-    psi_l = A_["psi_plus_hat"].max()
-    den_l = 1 - g_l * lam_u - g_l * q2 * (1 + g_l / (1 - g_l * ez))
-    X_l = g_l * h * beta * psi_l / den_l
-    local = dataclasses.replace(cert, values={
-        **cv, "rho_bar": rho_l, "p_minus": pm, "p_plus": pp, "lam_u": lam_u, "g": g_l, "m_bar": pm / gam - 1,
-        "psi_plus_hat": psi_l, "dpsi_hat": (A_["psi_plus_hat"] - A_["psi"]).max(), "den": den_l,
-        "X_inf": X_l, "Xi_inf": g_l * h * beta * X_l / (1 - g_l * ez)})
-    # I11 (Lemma 5's closed forms with the global p^±, λ_u)
     for k, p_ in enumerate(per):
         X, Gam, c0 = p_["X"], p_["Gam"], p_["c0"]
         if not p_["sat"]:
@@ -450,13 +419,10 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         else:
             rep.ineq("I11 sat: Gamma_k <= max(lam_u X, e^-z X - beta p^- c_k h)", Gam,
                      max(lam_u * X, ez * X - beta * pm * c0 * h), k)
-        # Lemma 7 / I17 in local form: from (|x_k|, |L_kᵀe_k|) to the next sample
-        for tag, c_ in (("", local), (" apriori", cert)):
-            Tx, Txi = c_.T(X, p_["xik"])
-            rep.ineq(f"I17a{tag} |x_k+1| <= T_1(|x_k|, |xi_k|)", p_["x1"], Tx, k)
-            rep.ineq(f"I17b{tag} |L_k+1^T e_k+1| <= T_2(|x_k|, |xi_k|)", p_["xi1"], Txi, k)
-            rep.ineq(f"I17c{tag} sup|xt| <= Y(|x_k|, |xi_k|)", p_["Ysup"], c_.Y(X, p_["xik"]), k)
-    for tag, c_ in (("", local), (" apriori", cert)):
-        _box_checks(rep, c_, tag, A_["X"], A_["xik"], t, e, ed, P, K, sig, local=(c_ is local))
-    rep.certificate, rep.local = cert, local
+        Tx, Txi = cert.T(X, p_["xik"])
+        rep.ineq("I17a |x_k+1| <= T_1(|x_k|, |xi_k|)", p_["x1"], Tx, k)
+        rep.ineq("I17b |L_k+1^T e_k+1| <= T_2(|x_k|, |xi_k|)", p_["xi1"], Txi, k)
+        rep.ineq("I17c sup|xt| <= Y(|x_k|, |xi_k|)", p_["Ysup"], cert.Y(X, p_["xik"]), k)
+    _box_checks(rep, cert, A_["X"], A_["xik"], t, e, ed, P, K, sig)
+    rep.certificate = cert
     return rep

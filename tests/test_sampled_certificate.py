@@ -29,14 +29,10 @@ SCALE = (0.8, 1.4)
 #: Every label a case must produce (I11's saturated branch and I21 only where they apply).
 ALWAYS = [
     "§0 u_k", "E1 ", "E2 r(", "E2 xt'", "E3 ", "E3' ", "I1a", "I1b", "I2a", "I2b", "I2c", "I3a", "I3b", "I4a",
-    "I4b", "I5 ", "I6a", "I6b", "I7 ", "I8a", "I8b", "I9a", "I9b |L_k^T qdd|", "I9b |L_k^T U'|", "I9c", "I9d",
+    "I4b", "I5 ", "I6a", "I6b", "I7 ", "I8a", "I8b", "I9a", "I9b |L_k^T qdd|", "I9b |L_k^T U'|", "I9c", "I9e",
     "I10", "I11#", "I11 unsat", "I12#", "I12 ", "I13a", "I13b", "I14#", "I14 ", "I15a", "I15b", "I16",
-    "I17a", "I17b", "I17c", "I18 |x_k|", "I18 |L_k", "I18 |e_i", "I19 |e(t)|", "I19 |e'", "I20", "C1", "C2",
-    "C3", "C4", "C5", "C6 ", "C6(1%)",
-    # the a-priori chain of §2 (pinrobust.sampled_certificate) from the run-maximum tube constants
-    "I17a apriori", "I17b apriori", "I17c apriori", "I18 apriori |x_k|", "I18 apriori |e_i", "I19 apriori",
-    "I20 apriori", "A4 apriori", "C1 apriori", "C2 apriori", "C3 apriori", "C4 apriori", "C5 apriori",
-    "C6 apriori", "C6(1%) apriori",
+    "I17a", "I17b", "I17c", "I18 |x_k|", "I18 |L_k", "I18 |e_i", "I19 |e(t)|", "I19 |e'", "I20", "A4", "C1", "C2",
+    "C3 ", "C3b", "C4", "C5", "C6 ", "C6(1%)",
 ]
 
 
@@ -90,8 +86,9 @@ def test_every_labelled_step_holds_along_the_run(setting, name):
     labels = list(rep.items)
     for prefix in ALWAYS:
         assert any(lab.startswith(prefix) for lab in labels), f"{name}: {prefix!r} was not evaluated"
-    if start == "rest":  # the saturated branch of I11 was exercised
+    if start == "rest":  # the saturated branch of I11 and its pairing (I9d) were exercised
         assert rep.saturated > 0 and any(lab.startswith("I11 sat") for lab in labels)
+        assert any(lab.startswith("I9d") for lab in labels)
     else:  # x_0 = 0 ∈ B∞: the ultimate bound (I21) applies from t = 0
         assert any(lab.startswith("I21") for lab in labels)
     failed = rep.failures()
@@ -138,26 +135,40 @@ def test_tampered_torque_record_is_detected(setting):
 
 def _constants(**kw):
     base = dict(E_bar=0.01, Ed_bar=0.05, V_d=1.4, A=2.6, J=4.9, ell=2.15, m=[0.29, 1.0, 6.3, 7.5, 4.2, 63.0],
-                ell_W=0.7, ell_Nq=17.0, ell_Nv=0.53, psi_N_hat=21.8, psi_check=21.8, ell_psi_t=1.6,
+                ell_W=0.7, ell_Nq=17.0, ell_Nv=0.53, psi_N_hat=21.8, psi_N_check=21.8, ell_psi_t=1.6,
                 source="test")
     base.update(kw)
     return TubeConstants(**base)
 
 
 def test_certificate_formulas_reduce_to_the_leading_order_bound():
-    """As h, ρ̄ → 0 the box is X∞ ≈ h ψ̂⁺ / (γ(1 − |σ|h/2) − h ω²/|σ|) (the draft's §5 leading order): checked at
-    h = 1e-5 s with ℓ_W = 0 (ρ̄ = 0), where the neglected terms (β = 1 − |σ|h/2 + …, q2) are O(|σ|h) = 4e-5
-    relative, so 1e-4 is the tolerance."""
+    """As h, ρ̄ → 0 the box is X∞ ≈ h ψ̂₀⁺ / (γ(1 − |σ|h/2) − 2|σ|h κ0 − h ω²/|σ|) at σ = −ω (§5's leading order):
+    checked at h = 1e-5 s with ℓ_W = 0 (ρ̄ = 0), where the neglected terms (β = 1 − |σ|h/2 + …, q2) are
+    O(|σ|h) = 4e-5 relative, so 1e-4 is the tolerance."""
     h, r0 = 1e-5, 0.4
     c = certify_sampled(_constants(ell_W=0.0), r0, -4.0, 4.0, h)
     assert c.holds, c.failed
-    gam = (1 - 2 * r0) / (1 - r0)
-    lead = h * c.values["psi_plus_hat"] / (gam * (1 - 4 * h / 2) - h * 16 / 4)
+    gam, k0 = (1 - 2 * r0) / (1 - r0), r0 / (1 - r0)
+    lead = h * c.values["psi0_plus"] / (gam * (1 - 4 * h / 2) - 2 * 4 * h * k0 - h * 16 / 4)
     assert c.X_inf == pytest.approx(lead, rel=1e-4)
     assert np.allclose(c.ultimate, np.sqrt(c.constants.m) * c.X_inf / 4.0)
     # the fixed point of T is the box's corner (I20)
     TX, TXi = c.T(c.X_inf, c.Xi_inf)
     assert TX == pytest.approx(c.X_inf, rel=1e-12) and TXi == pytest.approx(c.Xi_inf, rel=1e-12)
+
+
+def test_the_box_does_not_grow_with_the_tube_through_the_feedback():
+    """The model-error part of the forcing is bounded through the state (|L_kᵀU_k| ≤ ℓA + |ω² − σ²||L_kᵀe_k| +
+    2|σ||x_k|), not through the tube's Û: a tube 10× wider moves X∞ only through the O(h) terms (ν) and the
+    frame drift ρ̄ (V̄ grows with Ē_d)."""
+    small = certify_sampled(_constants(), 0.4, -4.0, 4.0, 1e-3)
+    wide = certify_sampled(_constants(E_bar=0.2, Ed_bar=1.5), 0.4, -4.0, 4.0, 1e-3)
+    assert small.holds and wide.holds
+    assert wide.X_inf < 1.2 * small.X_inf
+    # a bound through Û would have added κ̂ℓ(Û_wide − Û_small) ≈ 24 to the forcing; the O(h) terms add < 1/5 of it
+    dU = wide.values["U_hat"] - small.values["U_hat"]
+    grew = wide.values["psi0_plus"] - small.values["psi0_plus"]
+    assert 0 < grew < 0.2 * small.values["kappa_hat"] * small.constants.ell * dU
 
 
 def test_certificate_names_the_condition_that_fails():
@@ -172,14 +183,14 @@ def test_certificate_names_the_condition_that_fails():
 
 
 def test_c6_eps_limit_is_where_c6_becomes_an_equality():
-    """Theorem 2: at σ = −ω the C6 slack shrinks linearly with the box; eps_max is where it reaches 0."""
+    """Theorem 2: the C6 slack is linear in the box's scale; eps_max is where it reaches 0 (when it shrinks)."""
     c = certify_sampled(_constants(), 0.4, -4.0, 4.0, 1e-3)
     v, hb = c.values, 1e-3 * c.values["beta"]
     eps = c.eps_max()
     assert 0 < eps < np.inf
-    slack = hb * ((1 + eps) * v["psi_plus_hat"] + v["m_bar"] * c.constants.psi_check - v["dpsi_hat"]) \
-        - (v["ez"] - v["lam_u"]) * (1 + eps) * c.X_inf
-    assert abs(slack) < 1e-9 * hb * v["psi_plus_hat"] * (1 + eps)
+    slack = hb * ((1 + eps) * (v["psi0_plus"] + v["a_xi"] * c.Xi_inf) + v["m_prime"] * c.constants.psi_N_check
+                  - v["dpsi"]) - (v["ez"] - v["lam_prime"]) * (1 + eps) * c.X_inf
+    assert abs(slack) < 1e-9 * hb * v["psi0_plus"] * (1 + eps)
 
 
 @pytest.mark.parametrize("kw, args, message", [
@@ -188,7 +199,7 @@ def test_c6_eps_limit_is_where_c6_becomes_an_equality():
     ({}, (0.4, -4.0, 4.0, 0.0), "period"),
     ({"m": [1.0, 0.0]}, (0.4, -4.0, 4.0, 1e-3), "m must be a vector of positive bounds"),
     ({"ell_W": -1.0}, (0.4, -4.0, 4.0, 1e-3), "ell_W"),
-    ({"psi_check": 0.0}, (0.4, -4.0, 4.0, 1e-3), "psi_check"),
+    ({"psi_N_check": 0.0}, (0.4, -4.0, 4.0, 1e-3), "psi_N_check"),
 ])
 def test_certificate_refuses_bad_input(kw, args, message):
     with pytest.raises(pr.exceptions.InvalidParameterError, match=message):

@@ -147,6 +147,23 @@ class SampledCertificate:
         """``b_i∞ = √m_i X∞ / |σ|`` [rad] per joint (I21)."""
         return np.sqrt(self.constants.m) * self.X_inf / abs(self.sigma)
 
+    def admits(self, e0, X0: float, Xi0: float) -> bool:
+        """Theorem 2 applies from this initial state: ``(|x_0|, |L_0ᵀe_0|) = (X0, Xi0)`` lies in the box ``B∞`` and
+        the tube condition (TC∞) holds strictly, ``(Σ ē_i²)^½ < Ē`` and ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d`` with
+        ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
+        if not self.holds or X0 > self.X_inf or Xi0 > self.Xi_inf:
+            return False
+        e_bar = np.maximum(np.abs(float_array("e0", e0)), self.ultimate)
+        c = self.constants
+        return bool(np.linalg.norm(e_bar) < c.E_bar
+                    and np.linalg.norm(np.sqrt(c.m) * self.X_inf + abs(self.sigma) * e_bar) < c.Ed_bar)
+
+    def bound(self, t, e0) -> np.ndarray:
+        """(I21): ``|e_i(t)| ≤ e^{σt}|e_i(0)| + (1 − e^{σt}) b_i∞`` [rad], shape ``(len(t), m)``, for a state it
+        :meth:`admits`."""
+        decay = np.exp(self.sigma * np.atleast_1d(np.asarray(t, dtype=float)))[:, None]
+        return decay * np.abs(float_array("e0", e0))[None, :] + (1.0 - decay) * self.ultimate[None, :]
+
     def H(self, X: float, Xi: float) -> float:
         """Lemma 7's bound on ``|x̃(t_{k+1})|`` from ``(|x_k|, |L_kᵀe_k|)``: the unsaturated branch (Lemma 5 with the
         forcing (I9), whose model-error part grows with the state) and the saturated one (its margin m̄′ψ̌_N)."""
@@ -193,6 +210,8 @@ class SampledCertificate:
         ``B∞(ε) = (1 + ε)(X∞, Ξ∞)`` is the box of ``ψ̂₀⁺ → (1 + ε)ψ̂₀⁺``; C6 at it has the slack
         ``S6 + ε [hβ(ψ̂₀⁺ + a_Ξ Ξ∞) − (e^{−z} − λ′) X∞]``."""
         v = self.values
+        if "C6 saturated steps do not push out of the box" not in self.conditions:  # no box: C4 or C5 fails
+            return math.nan
         lhs, rhs = self.conditions["C6 saturated steps do not push out of the box"]
         S6 = rhs - lhs
         if S6 < 0:

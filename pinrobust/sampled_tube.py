@@ -17,8 +17,23 @@ machinery of Proposition 4 (:mod:`pinrobust.identification.region`):
   ``δ``: its largest value over the box is at a vertex. Hence
   ``ℓ_W ≤ (max_vertices ‖[A_j + Σ_l δ_l B_jl]_j‖ + |(‖E_j‖)_j|) / (1 − ρ)`` on the cell.
 
-``ℓ`` bounds ``√λ_max(M̂)``: a law whose ``‖Φ⁻¹‖`` is that value exactly (``Cholesky("exact")``) is covered; the
+``ℓ`` bounds ``√λ_max(M̂)``: a law whose ``‖Φ⁻¹‖`` is that value exactly (``phi_norm="exact"``) is covered; the
 default certified bound (``Cholesky()``) can exceed it by up to ~1 %, which the caller must add.
+
+:func:`tube_constants` adds the bias terms, for a scaling set (:meth:`~pinrobust.Uncertainty.from_scaling`: body
+``k`` contributes ``N_k(q, q̇) = G_k(q) + C_k(q)[q̇, q̇]`` and ``ΔN = Σ_k δ_k N_k``, ``δ`` in a box) and velocities
+``|q̇| ≤ V̄``. ``G_k`` and ``C_k`` are trigonometric polynomials of degree ≤ 2 in each angle, so their exact Fourier
+coefficients (from ``5^d`` regressor evaluations, whitened by the anchor's ``W_a``) bound every derivative at every
+``q``; moved to a cell's frame by ``‖W_g L_a‖ = √κ`` and to ``L(q)`` by ``1/√(1 − ρ)``:
+
+* ``ψ̂_N``: per cell, ``ψ̄_N ≤ (max over the vertices of δ's box and of the cell of |Σ_k δ_k W_g(G_k(q_g) +
+  Σ_l Δ_l ∂_lG_k(q_g))| + Σ_k |δ_k|(½ √κ Σ_lm η_l η_m K^G_k[l, m] + V̄² √κ K^C_k)) / √(1 − ρ)`` (first order exact
+  at the centre, the second-order remainder and the whole velocity part from the coefficients); both parts are
+  convex in ``(δ, Δ)``, so the vertices give the maximum;
+* ``ψ̌_N``: at the vertex ``δ*`` that is largest at the centre, the same terms subtracted, over ``√(1 + ρ)``;
+* ``ℓ_Nq``, ``ℓ_Nv``, ``ℓ_ψq``, ``ℓ_ψv`` (they enter the certificate multiplied by ``h``): torus-wide sums of the
+  coefficients, ``|∇_q ψ̄_N| ≤ ‖L⁻¹∂_qΔN‖ + ½ ψ̄_N ℓ_W`` (the derivative of ``|L⁻¹x| = (xᵀM̂⁻¹x)^½``) and
+  ``|L⁻¹∇_q̇ψ̄_N| ≤ ‖L⁻¹ ∂_q̇ΔN L⁻ᵀ‖``; ``ψ̄_N`` is a maximum of such vertex functions, so Lipschitz with the largest.
 """
 
 from __future__ import annotations
@@ -30,15 +45,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ._validation import positive_number
-from .exceptions import IdentificationError
-from .identification.region import (ConfigurationTube, _dependent_joints, _inverse_factor,
-                                    _lattice_cover, _lattice_ranges, frame_drift, nominal_derivatives,
-                                    nominal_hessian, nominal_triples)
+from ._validation import nonnegative_number, positive_number
+from .exceptions import IdentificationError, InvalidParameterError
+from .identification.region import (DERIVATIVE_WEIGHTS, NODE_ANGLES, ConfigurationTube, _dependent_joints, _fourier,
+                                    _inverse_factor, _lattice_cover, _lattice_ranges, frame_drift,
+                                    nominal_derivatives, nominal_hessian, nominal_triples)
+from .references import Sinusoid
+from .sampled_certificate import TubeConstants
+from .uncertainty import Uncertainty
+from .uncertainty.psi_bounds import ScalingPsiBound
 from .robot import Robot
 from .robot.checks import full_mass_matrix
 
-__all__ = ["MassTubeBounds", "MassCell", "mass_bounds_over"]
+__all__ = ["MassTubeBounds", "MassCell", "mass_bounds_over", "tube_constants"]
 
 logger = logging.getLogger(__name__)
 
@@ -83,6 +102,7 @@ class MassCell:
     centre: np.ndarray
     widths: np.ndarray  #: half-widths ``η_j`` [rad] of the dependent joints
     W: np.ndarray  #: ``L(q_g)⁻¹``
+    kappa: float  #: ``‖W L_a‖²``: the anchor frame's constants in this cell's frame
     rho: float  #: ``‖W M̂(q) Wᵀ − I‖ ≤ rho`` on the cell
     lam_max: float  #: ``≥ λ_max(M̂(q))``
     minv: np.ndarray  #: ``≥ (M̂(q)⁻¹)_ii``
@@ -111,10 +131,77 @@ def _cell(nominal, dep: list[int], centre: np.ndarray, widths: np.ndarray, verti
     E = 0.5 * kappa * np.einsum("jlm,l,m->j", K_M, widths, widths)
     if rho >= RHO_LIMIT:
         inf = math.inf
-        return MassCell(centre, widths, W, rho, inf, np.full(n, inf), A, B, E, top, inf)
-    return MassCell(centre, widths, W, rho, float(np.linalg.eigvalsh(M)[-1]) * (1.0 + rho),
+        return MassCell(centre, widths, W, kappa, rho, inf, np.full(n, inf), A, B, E, top, inf)
+    return MassCell(centre, widths, W, kappa, rho, float(np.linalg.eigvalsh(M)[-1]) * (1.0 + rho),
                     np.diag(np.linalg.inv(M)) / (1.0 - rho), A, B, E, top,
                     (top + float(np.linalg.norm(E))) / (1.0 - rho))
+
+
+def _cover(robot: Robot, tube: ConfigurationTube, half_width: float, max_cells: int, ball: bool = False):
+    """The lattice cells covering ``tube`` in the joints ``M̂`` depends on: ``(dep, anchor, centres, widths)``.
+
+    ``ball``: cover only ``|q − yd(t)|₂ ≤ w`` (the certificate's tube) instead of the box ``|q_i − yd_i(t)| ≤ w``:
+    of the box's cells, those within ``w`` plus the samples' spacing (a 2-norm bound, ``√n`` times the per-joint
+    one) of a sample, in the 2-norm distance from the sample to the cell's box."""
+    yd, slack = tube.points()
+    Q = np.array([robot.q_from_coordinates(y) for y in yd])
+    dep = _dependent_joints(robot)
+    anchor = Q[len(Q) // 2].copy()
+    if not dep:
+        return dep, anchor, np.zeros((1, 0)), np.zeros((1, 0))
+    d = len(dep)
+    lattice = (Q[:, dep], tube.width + slack, anchor[dep], half_width)
+    ranges, group = _lattice_ranges(*lattice)
+    one_box = int(np.max(np.prod(ranges[:, d:] - ranges[:, :d] + 1, axis=1)))
+    needed = f"at least {one_box}"
+    if one_box <= max_cells:
+        centres, widths = _lattice_cover(*lattice, ranges, group)
+        needed = str(len(centres))
+    if ball and one_box <= max_cells:
+        radius = tube.width + slack * math.sqrt(robot.nv)
+        keep = np.zeros(len(centres), dtype=bool)
+        P = Q[:, dep]
+        for i in range(0, len(centres), 1000):
+            lo, hi = centres[i:i + 1000] - widths[i:i + 1000], centres[i:i + 1000] + widths[i:i + 1000]
+            gap = np.maximum(0.0, np.maximum(lo[:, None, :] - P[None], P[None] - hi[:, None, :]))
+            keep[i:i + 1000] = np.linalg.norm(gap, axis=2).min(axis=1) <= radius
+        centres, widths = centres[keep], widths[keep]
+        needed = str(len(centres))
+    if one_box > max_cells or len(centres) > max_cells:
+        raise IdentificationError(
+            f"the bounds over the tube {tube.describe()} would need {needed} cells of half-width {half_width:.2g} rad "
+            f"(more than max_cells = {max_cells}): pass a narrower tube or a wider half_width")
+    return dep, anchor, centres, widths
+
+
+def _cells(robot: Robot, tube: ConfigurationTube, half_width: float, max_cells: int, ball: bool = False):
+    """Yield every :class:`MassCell` of the cover (and the shared data), refusing a cell that is too wide."""
+    model, data = robot.model, robot.model.createData()
+
+    def nominal(q: np.ndarray) -> np.ndarray:
+        return full_mass_matrix(model, data, q)
+
+    dep, anchor, centres, widths = _cover(robot, tube, half_width, max_cells, ball)
+    d = len(dep)
+    L_a = np.linalg.cholesky(nominal(anchor))
+    if not d:  # M̂ does not depend on q: one exact "cell"
+        M = nominal(anchor)
+        n = robot.nv
+        yield (MassCell(anchor, np.zeros(0), _inverse_factor(M), 1.0, 0.0, float(np.linalg.eigvalsh(M)[-1]),
+                        np.diag(np.linalg.inv(M)).copy(), np.zeros((0, n, n)), np.zeros((0, 0, n, n)), np.zeros(0),
+                        0.0, 0.0), dep, anchor, L_a, np.zeros((1, 0)))
+        return
+    K_M = nominal_triples(nominal, dep, anchor, _inverse_factor(nominal(anchor)))
+    vertices = np.array(np.meshgrid(*([[-1.0, 1.0]] * d), indexing="ij")).reshape(d, -1).T
+    for c_dep, w in zip(centres, widths):
+        centre = anchor.copy()
+        centre[dep] = c_dep
+        cell = _cell(nominal, dep, centre, w, vertices, L_a, K_M)
+        if not math.isfinite(cell.lam_max):
+            raise IdentificationError(
+                f"the cell of half-width {half_width:g} rad around q = {np.round(centre, 3).tolist()} is too wide for "
+                f"M̂'s variation (‖L⁻¹M̂L⁻ᵀ − I‖ bound {cell.rho:.3g} ≥ {RHO_LIMIT}); pass a smaller half_width")
+        yield cell, dep, anchor, L_a, vertices
 
 
 def mass_bounds_over(robot: Robot, tube: ConfigurationTube, half_width: float = 0.05,
@@ -133,48 +220,217 @@ def mass_bounds_over(robot: Robot, tube: ConfigurationTube, half_width: float = 
     """
     start = time.perf_counter()
     half_width = positive_number("half_width", half_width, "the cells' half-width [rad]")
-    model, data = robot.model, robot.model.createData()
-
-    def nominal(q: np.ndarray) -> np.ndarray:
-        return full_mass_matrix(model, data, q)
-
-    yd, slack = tube.points()
-    Q = np.array([robot.q_from_coordinates(y) for y in yd])
-    dep = _dependent_joints(robot)
-    if not dep:  # M̂ does not depend on q
-        M = nominal(Q[0])
-        return MassTubeBounds(float(math.sqrt(np.linalg.eigvalsh(M)[-1])), np.diag(np.linalg.inv(M)).copy(), 0.0, 0.0,
-                              1, half_width, tube, time.perf_counter() - start)
-    d = len(dep)
-    anchor = Q[len(Q) // 2].copy()
-    L_a = np.linalg.cholesky(nominal(anchor))
-    K_M = nominal_triples(nominal, dep, anchor, _inverse_factor(nominal(anchor)))
-    lattice = (Q[:, dep], tube.width + slack, anchor[dep], half_width)
-    ranges, group = _lattice_ranges(*lattice)
-    one_box = int(np.max(np.prod(ranges[:, d:] - ranges[:, :d] + 1, axis=1)))
-    if one_box > max_cells:
-        raise IdentificationError(
-            f"the M̂ bounds over the tube {tube.describe()} would need at least {one_box} cells of half-width "
-            f"{half_width:.2g} rad (more than max_cells = {max_cells}): pass a narrower tube or a wider half_width")
-    centres, widths = _lattice_cover(*lattice, ranges, group)
-    if len(centres) > max_cells:
-        raise IdentificationError(
-            f"the M̂ bounds over the tube {tube.describe()} would need {len(centres)} cells of half-width "
-            f"{half_width:.2g} rad (more than max_cells = {max_cells}): pass a narrower tube or a wider half_width")
-    vertices = np.array(np.meshgrid(*([[-1.0, 1.0]] * d), indexing="ij")).reshape(d, -1).T
-    lam, minv, ell_W, rho_max = 0.0, np.zeros(robot.nv), 0.0, 0.0
-    for c_dep, w in zip(centres, widths):
-        centre = anchor.copy()
-        centre[dep] = c_dep
-        cell = _cell(nominal, dep, centre, w, vertices, L_a, K_M)
-        if not math.isfinite(cell.lam_max):
-            raise IdentificationError(
-                f"the cell of half-width {half_width:g} rad around q = {np.round(centre, 3).tolist()} is too wide for "
-                f"M̂'s variation (‖L⁻¹M̂L⁻ᵀ − I‖ bound {cell.rho:.3g} ≥ {RHO_LIMIT}); pass a smaller half_width")
+    lam, minv, ell_W, rho_max, count = 0.0, np.zeros(robot.nv), 0.0, 0.0, 0
+    for cell, *_ in _cells(robot, tube, half_width, max_cells):
         lam, ell_W, rho_max = max(lam, cell.lam_max), max(ell_W, cell.ell_W), max(rho_max, cell.rho)
         np.maximum(minv, cell.minv, out=minv)
-    out = MassTubeBounds(float(math.sqrt(lam)), minv, float(ell_W), float(rho_max), len(centres), half_width, tube,
+        count += 1
+    out = MassTubeBounds(float(math.sqrt(lam)), minv, float(ell_W), float(rho_max), count, half_width, tube,
                          time.perf_counter() - start)
     logger.info("%s in %.1f s", out.describe(), out.seconds)
     return out
 
+
+
+class _BiasExpansion:
+    """Exact Fourier data of the parts' bias torques ``N_k(q, q̇) = G_k(q) + C_k(q)[q̇, q̇]`` (whitened by ``W_a``) and
+    the torus-wide constants the module docstring lists."""
+
+    def __init__(self, robot: Robot, bound: ScalingPsiBound, dep: list[int], anchor: np.ndarray, W_a: np.ndarray):
+        n, K = robot.nv, len(bound.parts)
+        self.bound, self.n, self.K, self.dep = bound, n, K, dep
+        unit = np.eye(n)
+        pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+        zero = np.zeros(n)
+
+        def parts(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            """``G_k(q)`` ``(n, K)`` and ``C_k(q)`` ``(n, n, n, K)`` (symmetric in the middle axes) by polarisation."""
+            G = bound.per_part_bias(q, zero)
+            C = np.empty((n, n, n, K))
+            P = [bound.per_part_bias(q, unit[i]) - G for i in range(n)]
+            for i in range(n):
+                C[:, i, i] = P[i]
+            for i, j in pairs:
+                C[:, i, j] = C[:, j, i] = 0.5 * (bound.per_part_bias(q, unit[i] + unit[j]) - G - P[i] - P[j])
+            return G, C
+
+        self.parts = parts
+
+        def sample(q: np.ndarray) -> np.ndarray:
+            G, C = parts(q)
+            return np.concatenate([(W_a @ G).ravel(), np.einsum("ab,bijk->aijk", W_a, C).ravel()])
+
+        m, weight, F = _fourier(sample, dep, anchor, n * K + n ** 3 * K, "the bias torque N(q, q̇)")
+        FG = F[:, : n * K].reshape(len(m), n, K)  # W_a G_{k,m}
+        FC = F[:, n * K:].reshape(len(m), n, n, n, K)  # W_a C_{k,m}
+        a = np.abs(m).astype(float)
+        gn = np.linalg.norm(FG, axis=1)  # (m, K): |W_a G_{k,m}|
+        # ‖C‖ as an n × n² map (|C[v, v]| ≤ ‖C‖ |v|²)
+        cn = np.linalg.norm(FC.reshape(len(m), n, n * n, K).transpose(0, 3, 1, 2), 2, axis=(2, 3))  # (m, K)
+        # X_j = W_a C[:, j, :] W_aᵀ (∂_q̇ of C[q̇, q̇] is 2 Σ_j q̇_j C[:, j, :]): C is symmetric in its velocity slots,
+        # so W_a on the first one gives CW[m, a, c, j, k] = X_j[a, c]; the concatenation's norm ignores column order
+        CW = np.einsum("mabik,cb->macik", FC, W_a)
+        cc = np.linalg.norm(CW.transpose(0, 4, 1, 2, 3).reshape(len(m), K, n, n * n), 2, axis=(2, 3))  # (m, K)
+        ccs = np.linalg.norm(CW.sum(axis=4).reshape(len(m), n, n * n), 2, axis=(1, 2))  # (m,): of N̂ = Σ_k N_k
+        cns = np.linalg.norm(FC.sum(axis=4).reshape(len(m), n, n * n), 2, axis=(1, 2))
+        gns = np.linalg.norm(FG.sum(axis=2), axis=1)
+        w = weight
+        # second derivatives of G (per part and of the sum), first derivatives of C, over every q
+        self.K_G = np.einsum("m,mk,ml,mj->klj", w, gn, a, a)  # ≥ sup |W_a ∂_l∂_j G_k|, (K, d, d)
+        self.K_G_sum = np.einsum("m,m,ml,mj->lj", w, gns, a, a)
+        self.K_C1 = np.einsum("m,mk,ml->kl", w, cn, a)  # ≥ sup ‖W_a ∂_l C_k‖, (K, d)
+        self.K_C1_sum = np.einsum("m,m,ml->l", w, cns, a)
+        self.K_CC1 = np.einsum("m,mk,ml->kl", w, cc, a)  # ≥ sup ‖∂_l [W_a C_k[:, j, :] W_aᵀ]_j‖
+        self.K_CC1_sum = np.einsum("m,m,ml->l", w, ccs, a)
+
+    def centre(self, q: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """At ``q``, whitened by ``W``: ``G_k`` ``(n, K)``, ``∂_lG_k`` ``(d, n, K)`` (exact: five angles per joint)
+        and ``C_k`` ``(n, n, n, K)``."""
+        zero = np.zeros(self.n)
+        G, C = self.parts(q)
+        dG = []
+        for j in self.dep:
+            acc = 0.0
+            for w, t in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):
+                qq = q.copy()
+                qq[j] += t
+                acc = acc + w * self.bound.per_part_bias(qq, zero)
+            dG.append(W @ acc)
+        return W @ G, np.array(dG).reshape(len(self.dep), self.n, self.K), np.einsum("ab,bijk->aijk", W, C)
+
+
+def _concat_norm(WC: np.ndarray, W: np.ndarray) -> float:
+    """``‖[W C[:, j, :] Wᵀ]_j‖`` for ``WC = W C`` (output whitened), ``(n, n, n)``."""
+    n = WC.shape[0]
+    return float(np.linalg.norm(np.einsum("aij,cj->aci", WC, W).reshape(n, n * n), 2))
+
+
+def _box_vertices(K: int, box: np.ndarray) -> np.ndarray:
+    """The ``2^K`` vertices of ``δ``'s box ``(2, K)``."""
+    return np.array(np.meshgrid(*[box[:, k] for k in range(K)], indexing="ij")).reshape(K, -1).T
+
+
+def _reference_bounds(reference) -> tuple[float, float, float]:
+    """``(V_d, A, J)``: sups of ``|ẏd|``, ``|ÿd|``, ``|yd⃛|`` over all t (a :class:`~pinrobust.Sinusoid`: per joint
+    ``|a_i| w_i^k``, so the norms of those vectors bound them)."""
+    if not isinstance(reference, Sinusoid):
+        raise NotImplementedError(
+            f"proven tube constants need the reference's derivative bounds; only Sinusoid provides them so far "
+            f"(got {type(reference).__name__})")
+    a, w = np.abs(np.asarray(reference.amplitude, dtype=float)), np.asarray(reference._w, dtype=float)
+    a, w = np.broadcast_arrays(a, w)
+    return tuple(float(np.linalg.norm(a * w ** k)) for k in (1, 2, 3))
+
+
+def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: float, E_bar: float, Ed_bar: float,
+                   half_width: float = 0.05, max_cells: int = 20000) -> TubeConstants:
+    """Every tube constant of the sampled-data certificate, proven over ``𝒯 = {|yd(t) − q| ≤ Ē, |ẏd(t) − q̇| ≤ Ē_d}``
+    for ``t ∈ [0, duration]`` (see the module docstring; ``source="proven"``).
+
+    The configurations are covered by the box tube ``|q_i − yd_i(t)| ≤ Ē`` (which contains the ball), the
+    velocities by ``|q̇| ≤ V̄ = V_d + Ē_d``. A periodic reference is covered for all t by one period.
+
+    Args:
+        robot: The nominal model.
+        uncertainty: A scaling set (:meth:`~pinrobust.Uncertainty.from_scaling`) whose ψ̄_N is exact.
+        reference: A :class:`~pinrobust.Sinusoid` (its derivative bounds are known in closed form).
+        duration: The time span [s].
+        E_bar: Ē [rad].
+        Ed_bar: Ē_d [rad/s].
+        half_width: The cells' half-width [rad].
+        max_cells: The most cells the cover may have.
+
+    Raises:
+        NotImplementedError: another kind of uncertainty or reference, a ψ̄_N that is an upper bound rather than
+            the exact maximum, or a root joint whose angle changes gravity's torques (not covered yet).
+        IdentificationError: as :func:`mass_bounds_over`.
+    """
+    start = time.perf_counter()
+    E_bar = positive_number("E_bar", E_bar, "the tube's radius in q [rad]")
+    Ed_bar = nonnegative_number("Ed_bar", Ed_bar, "the tube's radius in q̇ [rad/s]")
+    half_width = positive_number("half_width", half_width, "the cells' half-width [rad]")
+    bound = uncertainty.psi_n_bar
+    if not isinstance(bound, ScalingPsiBound) or not bound.exact:
+        raise NotImplementedError(
+            "proven tube constants need ψ̄_N from Uncertainty.from_scaling, computed exactly (every subtree within "
+            f"exact_parts); got {type(bound).__name__}")
+    if uncertainty.phi.name != "cholesky":
+        raise InvalidParameterError(f"the sampled-data certificate is for Φ = Cholesky, got {uncertainty.phi.name!r}")
+    V_d, A, J = _reference_bounds(reference)
+    Vbar = V_d + Ed_bar
+    tube = ConfigurationTube(reference, duration, width=E_bar)
+    r0 = uncertainty.r0
+    box = bound._box
+    deltas = _box_vertices(len(bound.parts), box)  # (2^K, K)
+    dmax = np.max(np.abs(box), axis=0)  # max |δ_k|
+    lam, minv, ell_W, cells = 0.0, np.zeros(robot.nv), 0.0, 0
+    psi_hi, psi_lo, ell_Nq, ell_Nv, lpq, lpv = 0.0, math.inf, 0.0, 0.0, 0.0, 0.0
+    expansion = None
+    for cell, dep, anchor, L_a, vertices in _cells(robot, tube, half_width, max_cells, ball=True):
+        if expansion is None:
+            _gravity_free_roots(robot, bound, dep, anchor)
+            expansion = _BiasExpansion(robot, bound, dep, anchor, np.linalg.inv(L_a))
+        ex = expansion
+        lam, ell_W = max(lam, cell.lam_max), max(ell_W, cell.ell_W)
+        np.maximum(minv, cell.minv, out=minv)
+        cells += 1
+        eta, sk, kap, rho = cell.widths, math.sqrt(cell.kappa), cell.kappa, cell.rho
+        G0, dG, C0 = ex.centre(cell.centre, cell.W)
+        # ψ̄_N over the cell × {|q̇| ≤ V̄}: G to first order exactly (+ the second-order remainder), C at the centre
+        # (+ its first-order remainder), both whitened by W_g
+        Cn = np.array([np.linalg.norm(C0[..., k].reshape(robot.nv, -1), 2) for k in range(ex.K)])
+        rem = (0.5 * sk * np.einsum("klj,l,j->k", ex.K_G, eta, eta)
+               + Vbar ** 2 * (Cn + sk * ex.K_C1 @ eta))  # (K,)
+        first = G0[None] + np.einsum("vl,lak->vak", vertices * eta, dG)  # (2^d, n, K)
+        vals = np.linalg.norm(np.einsum("vak,dk->dva", first, deltas), axis=2)  # (2^K, 2^d)
+        upper = float((vals + (np.abs(deltas) @ rem)[:, None]).max()) / math.sqrt(1.0 - rho)
+        psi_hi = max(psi_hi, upper)
+        # lower bound: ψ̄_N ≥ |L⁻¹ Σ_k δ_k N_k| for every vertex δ; its value at the centre minus its first-order
+        # change (largest at a vertex of the cell), the second-order remainder and the velocity part (the parts'
+        # C summed with their δ before the norm), best over δ
+        lin = np.linalg.norm(np.einsum("vl,lak,dk->dva", vertices * eta, dG, deltas), axis=2).max(axis=1)
+        Cd = np.einsum("aijk,dk->daij", C0, deltas).reshape(len(deltas), robot.nv, -1)
+        vel = Vbar ** 2 * (np.linalg.norm(Cd, 2, axis=(1, 2)) + sk * (np.abs(deltas) @ (ex.K_C1 @ eta)))
+        second = 0.5 * sk * (np.abs(deltas) @ np.einsum("klj,l,j->k", ex.K_G, eta, eta))
+        lower = float((np.linalg.norm(deltas @ G0.T, axis=1) - lin - second - vel).max()) / math.sqrt(1.0 + rho)
+        psi_lo = min(psi_lo, lower)
+        # the O(h) constants: centre values plus remainders, in L(q)'s frame (1/√(1 − ρ) per whitened side)
+        dGs = dG.sum(axis=2)  # (d, n): ∂_l of Σ_k G_k
+        Gq = np.linalg.norm(dGs.T, 2) + np.linalg.norm(sk * ex.K_G_sum @ eta)  # ‖W_g ∂_q Ĝ‖ over the cell
+        Cq = sk * float(ex.K_C1_sum.sum())  # ‖W_g ∂_q Ĉ‖ (torus-wide: enters times V̄² h)
+        ell_Nq = max(ell_Nq, (Gq + Vbar ** 2 * Cq) / math.sqrt(1.0 - rho))
+        Cs = C0.sum(axis=3)
+        ell_Nv = max(ell_Nv, 2.0 * Vbar * (_concat_norm(Cs, cell.W) + kap * float(ex.K_CC1_sum @ eta)) / (1.0 - rho))
+        gq_k = np.array([np.linalg.norm(dG[..., k].T, 2) for k in range(ex.K)]) + np.linalg.norm(
+            sk * np.einsum("klj,j->kl", ex.K_G, eta), axis=1) + Vbar ** 2 * sk * ex.K_C1.sum(axis=1)
+        lpq = max(lpq, float(dmax @ gq_k) / math.sqrt(1.0 - rho) + 0.5 * upper * cell.ell_W)
+        cc_k = np.array([_concat_norm(C0[..., k], cell.W) for k in range(ex.K)]) + kap * ex.K_CC1 @ eta
+        lpv = max(lpv, 2.0 * Vbar * float(dmax @ cc_k) / (1.0 - rho))
+    psiN_hat, psiN_check = psi_hi / (1 - r0), max(psi_lo, 0.0) / (1 - r0)
+    ell_psi_q, ell_psi_v = lpq / (1 - r0), lpv / (1 - r0)
+    if psiN_check <= 0:
+        raise IdentificationError(
+            f"ψ_N's lower bound over the tube is not positive ({psi_lo:.3g}): the saturated steps' margin needs ψ̌_N > 0; "
+            f"pass a smaller half_width")
+    out = TubeConstants(E_bar=E_bar, Ed_bar=Ed_bar, V_d=V_d, A=A, J=J, ell=math.sqrt(lam), m=minv, ell_W=ell_W,
+                        ell_Nq=ell_Nq, ell_Nv=ell_Nv, psi_N_hat=psiN_hat, psi_N_check=psiN_check, ell_psi_q=ell_psi_q,
+                        ell_psi_v=ell_psi_v, ell_psi_t=0.0, source=f"proven ({cells} cells, {time.perf_counter() - start:.0f} s)")
+    logger.info("tube constants proven over %s: %s", tube.describe(), out)
+    return out
+
+
+def _gravity_free_roots(robot: Robot, bound: ScalingPsiBound, dep: list[int], anchor: np.ndarray) -> None:
+    """Refuse a root joint whose angle changes the bias torques (its axis not along gravity): the cells cover only
+    the joints ``M̂`` depends on."""
+    rng = np.random.default_rng(7)
+    zero = np.zeros(robot.nv)
+    for j in range(robot.nv):
+        if j in dep:
+            continue
+        q = anchor.copy()
+        q[dep] = anchor[dep] + rng.uniform(-1, 1, len(dep))
+        base = bound.per_part_bias(q, zero)
+        q[j] += 1.0
+        if not np.allclose(bound.per_part_bias(q, zero), base, rtol=1e-9, atol=1e-9 * max(1.0, np.abs(base).max())):
+            raise NotImplementedError(
+                f"joint {j} (a root joint) changes the gravity torques: proven tube constants do not cover it yet")

@@ -19,14 +19,17 @@ Joint space (``D1E0 = −I``, Φ = Cholesky) this is ``L⁻¹K2_k = proj_{|·| �
 The arithmetic is ``_sampled_tail`` in :mod:`pinrobust._kernel`; the step is one CRBA
 (for Φ ≠ I), the kernel and one RNEA, like the continuous law's.
 
-**No theorem covers it yet**: the discrete-time certificate of spec §9.2 is not
-written, so :func:`pinrobust.simulate` reports no bound for it (verdict ``n/a``). The
-finite-θ implicit mode (``(I + hĜ)⁻¹`` and its scalar root) is not implemented.
+A **draft** discrete-time certificate covers it (docs/sampled-data-certificate-draft.md): :meth:`certify`
+proves its constants over a tube and :func:`pinrobust.simulate` checks ZOH runs against it (without
+one, the verdict is ``n/a``). The finite-θ implicit mode (``(I + hĜ)⁻¹`` and its scalar root) is not
+implemented.
 """
 
 from __future__ import annotations
 
 from typing import Optional
+
+import numpy as np
 
 from .. import _kernel as K
 from .._validation import positive_number
@@ -86,6 +89,51 @@ class SampledRobustTracking(RobustLaw):
         super().__init__(robot, sigma, omega, phi, error, phi_norm, cond_limit, q_weights)
         self._sc[K.S_PERIOD] = self.period
         self._use_uncertainty(uncertainty)
+        self.certificate = None  #: the :class:`~pinrobust.sampled_certificate.SampledCertificate` of :meth:`certify`
+
+    def certify(self, reference, duration: float, E_bar: float, Ed_bar: float, half_width: float = 0.05,
+                max_cells: int = 20000):
+        """Prove the draft discrete-time certificate for this law, its period and ``reference`` (docs/sampled-data.md).
+
+        Proves every tube constant over ``𝒯 = {|yd(t) − q| ≤ Ē, |ẏd(t) − q̇| ≤ Ē_d}``, ``t ∈ [0, duration]``
+        (:func:`pinrobust.sampled_tube.tube_constants`), computes the certificate
+        (:func:`pinrobust.sampled_certificate.certify_sampled`) and keeps it as :attr:`certificate`, which
+        :func:`pinrobust.simulate` then checks ZOH runs at this period against (verdict ``held``/``violated``
+        when the run's initial state is admitted, see :meth:`~pinrobust.sampled_certificate.SampledCertificate.admits`).
+
+        Args:
+            reference: A :class:`~pinrobust.Sinusoid` (its derivative bounds are known in closed form).
+            duration: The time span [s] the tube covers (one period covers a periodic reference for all t).
+            E_bar: Ē [rad]. Ed_bar: Ē_d [rad/s]: the tube must contain the bound it certifies (TC∞).
+            half_width: The proof's cells [rad]. max_cells: The most cells it may use.
+
+        Returns:
+            The certificate (check :attr:`~pinrobust.sampled_certificate.SampledCertificate.holds`).
+
+        Raises:
+            InvalidParameterError: a design the certificate does not cover: not joint space, Φ other than Cholesky
+                with the exact norm (``phi_norm="exact"``), or σ, ω that differ between joints.
+            NotImplementedError: an uncertainty or reference the tube proof does not handle yet.
+        """
+        from ..error_functions import JointSpaceError
+        from ..exceptions import InvalidParameterError
+        from ..sampled_certificate import certify_sampled
+        from ..sampled_tube import tube_constants
+
+        problems = []
+        if not isinstance(self.error, JointSpaceError):
+            problems.append(f"a joint-space error (got {type(self.error).__name__})")
+        if self.phi.name != "cholesky" or self.phi.norm != "exact":
+            problems.append(f"Φ = Cholesky with phi_norm='exact' (got {self.phi!r})")
+        if np.ptp(self.sigma) > 0 or np.ptp(self.omega) > 0:
+            problems.append(f"one σ and one ω for all joints (got sigma={self.sigma.tolist()}, omega={self.omega.tolist()})")
+        if problems:
+            raise InvalidParameterError("the sampled-data certificate covers only " + "; ".join(problems))
+        constants = tube_constants(self.robot, self.uncertainty, reference, duration, E_bar, Ed_bar,
+                                   half_width=half_width, max_cells=max_cells)
+        self.certificate = certify_sampled(constants, self.uncertainty.r0, float(self.sigma[0]), float(self.omega[0]),
+                                           self.period)
+        return self.certificate
 
     @property
     def control_rate(self) -> float:

@@ -165,6 +165,9 @@ class SimulationResult:
             the plant is the controller's model); ``None`` when not known.
         plant_engine: Whose forward dynamics integrated the plant (``"pinocchio"`` or
             ``"mujoco"``).
+        certificate: The sampled law's :class:`~pinrobust.sampled_certificate.SampledCertificate` when it
+            covers the run (a ZOH run at its period whose start it admits), or ``None``: then ``bound`` is
+            ``|b(t)|`` and ``component_bound`` the per-joint ``b_i(t)`` of (I21).
     """
 
     t: np.ndarray
@@ -198,6 +201,7 @@ class SimulationResult:
     error_function: Optional[object] = None
     exact_bound_applies: Optional[bool] = None
     plant_engine: str = "pinocchio"
+    certificate: Optional[object] = None
 
     @property
     def joint_space(self) -> bool:
@@ -242,7 +246,9 @@ class SimulationResult:
 
     @property
     def ultimate_bound(self) -> float:
-        """The guaranteed ultimate error ``δ_E + δ_H`` (``nan`` without a guarantee)."""
+        """The guaranteed ultimate error ``δ_E + δ_H`` (``|b∞|`` of a sampled-law certificate; ``nan`` without one)."""
+        if self.certificate is not None:
+            return float(np.linalg.norm(self.certificate.ultimate))
         return self.guarantee.ultimate if self.guarantee is not None else math.nan
 
     @property
@@ -257,14 +263,21 @@ class SimulationResult:
         """``|e(t)| ≤ (2.24)`` at every recorded step (within :data:`BOUND_RTOL`); False when nothing was recorded."""
         if not self.steps or not np.all(np.isfinite(self.bound)):
             return False
-        return bool(np.all(self.error_norm <= self.bound * (1.0 + BOUND_RTOL)))
+        held = bool(np.all(self.error_norm <= self.bound * (1.0 + BOUND_RTOL)))
+        if self.certificate is not None:  # the certificate's statement is per joint (I21)
+            held = held and self.component_bound_held
+        return held
 
     @property
     def max_component_ratio(self) -> float:
-        """``max_{t,i} |e_i(t)| / (θ_i |v(t)|-bound)`` (Remark 3.2; ≤ 1 when held)."""
+        """``max_{t,i} |e_i(t)| / (θ_i |v(t)|-bound)`` (Remark 3.2; the certificate's ``b_i(t)`` for the sampled law;
+        ≤ 1 when held)."""
         if not self.steps or not np.all(np.isfinite(self.component_bound)):
             return math.nan
-        return float(np.max(np.abs(self.e) / self.component_bound))
+        e = np.abs(self.e)
+        # a zero bound (the certificate's at t = 0 from the reference) is met only by a zero error
+        ratio = np.divide(e, self.component_bound, out=np.where(e > 0, math.inf, 0.0), where=self.component_bound > 0)
+        return float(np.max(ratio))
 
     @property
     def component_bound_held(self) -> bool:
@@ -323,7 +336,8 @@ class SimulationResult:
     def verdict(self) -> str:
         """Theorem 2.1 check in one word, by :func:`theorem_verdict` (meanings in :data:`VERDICTS`)."""
         return theorem_verdict(
-            guaranteed=self.guarantee is not None,
+            certified=self.certificate is not None,
+            guaranteed=self.guarantee is not None or self.certificate is not None,
             sampled=self.mode != "continuous",
             stopped=self.stopped is not None,
             gain_evaluated=self.gain_evaluated,

@@ -34,6 +34,7 @@ from ..controllers import SAFE_GAIN_STEP, RobustLaw, RobustTracking, TrackingCon
 from ..error_functions import JointSpaceError
 from ..exceptions import PinrobustError, StiffnessWarning
 from ..guarantee import Guarantee, modal_norm
+from ..robot.checks import full_mass_matrix
 from ..references import Reference
 from ..robot import Robot
 from ..uncertainty import AssumptionMonitor, TruePlant
@@ -111,7 +112,7 @@ def _run_steps(
     return k_done, stopped, stop_error
 
 
-def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: bool) -> dict:
+def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: bool, h=None) -> dict:
     """The guarantee along the recorded times ``rec["t"]`` [s], from the modal norm of the first recorded error.
 
     Returns the :class:`SimulationResult` fields ``guarantee`` (``None`` without
@@ -135,7 +136,34 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
         comp = np.full((len(tt), m), np.nan)
     exact = Guarantee(controller.sigma, controller.omega, theta, 1.0, float(v_start)).exact_bound(tt)
     r0 = controller.uncertainty.r0 if isinstance(controller, RobustLaw) else math.nan
-    return {"guarantee": guarantee, "bound": bound, "component_bound": comp, "exact_bound": exact, "r0": r0}
+    certificate = _certificate(controller, rec, h)
+    if certificate is not None:
+        comp = certificate.bound(tt, rec["e"][0])
+        bound = np.linalg.norm(comp, axis=1)
+    return {"guarantee": guarantee, "bound": bound, "component_bound": comp, "exact_bound": exact, "r0": r0,
+            "certificate": certificate}
+
+
+def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float):
+    """The sampled law's certificate when it covers this run: a ZOH run at its period (``h``, ``None`` for a
+    continuous run) whose start ``(|L_0ᵀs_0|, |L_0ᵀe_0|, e_0)`` it admits; else ``None`` (logged: why not)."""
+    cert = getattr(controller, "certificate", None)
+    if cert is None or not len(rec["t"]):
+        return None
+    if h is None or abs(h - cert.period) > 1e-12 * cert.period:
+        logger.warning("the sampled law's certificate is for a %g s ZOH loop; this run's control period is %s: "
+                       "no bound", cert.period, h)
+        return None
+    if not cert.holds:
+        logger.warning("the sampled law's certificate does not apply (%s): no bound", ", ".join(cert.failed))
+        return None
+    L = np.linalg.cholesky(full_mass_matrix(controller.robot.model, controller.robot.model.createData(), rec["q"][0]))
+    e0, s0 = rec["e"][0], rec["e_dot"][0] - controller.sigma * rec["e"][0]
+    if not cert.admits(e0, float(np.linalg.norm(L.T @ s0)), float(np.linalg.norm(L.T @ e0))):
+        logger.warning("the sampled law's certificate does not admit this run's initial state (outside its box, or "
+                       "the tube condition TC∞ fails: |e(0)| or the bound too large for the tube): no bound")
+        return None
+    return cert
 
 
 def _warn_unresolved(result: SimulationResult, h: float) -> None:
@@ -256,7 +284,7 @@ def simulate(
                                              record_terms, bool(run.gain_every and robust), progress)
     rec = recorder.arrays(k_done, run.dt)
     result = SimulationResult(
-        **rec, **_bounds(controller, rec, robust), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
+        **rec, **_bounds(controller, rec, robust, None if run.continuous else run.h), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
         controller=repr(controller), plant=run.plant.name, stopped=stopped, stop_error=stop_error, plant_engine=engine,
         error_function=controller.error,
         exact_bound_applies=exact_bound_applies(controller, run.plant, run.disturbance is not None,

@@ -11,8 +11,8 @@ __all__ = ["theorem_verdict", "VERDICTS"]
 
 #: Every word :func:`theorem_verdict` can return, with what it means.
 VERDICTS = {
-    "held": "a continuous-mode run that reached its end, resolved the law (gain × h evaluated and safe), "
-            "had its declared bounds confirmed by the monitor, and stayed within (2.24) at every step",
+    "held": "the run reached its end, resolved the law (gain × h evaluated and safe; continuous mode), had its "
+            "declared bounds confirmed by the monitor, and stayed within (2.24) (the sampled law: its certificate)",
     "violated": "a resolved continuous-mode run whose declared bounds the monitor confirmed, and whose "
                 "|e(t)| exceeded (2.24) (reported even when the run stopped later: the violation is real)",
     "stopped": "the run stopped before its end (divergence, a singular D1E0, a non-finite reference...): "
@@ -21,7 +21,8 @@ VERDICTS = {
                  "so nothing says the run tested the theorem",
     "unresolved": "the step did not resolve the boundary layer (gain × h > SAFE_GAIN_STEP): the error is a "
                   "numerical artefact, not a test of the theorem (docs/guarantee.md, stiffness)",
-    "n/a": "no guarantee: the controller has none, or the monitor found the declared bounds false for this plant",
+    "n/a": "no guarantee: the controller has none (the sampled law without a certificate that admits the run's "
+           "start), or the monitor found the declared bounds false for this plant",
     "sampled": "zero-order hold: the continuous theorem does not cover the sampled loop (docs/sampled-data.md)",
 }
 
@@ -36,6 +37,7 @@ def theorem_verdict(
     monitored: bool,
     assumptions_held: bool,
     bound_held: bool,
+    certified: bool = False,
 ) -> str:
     """The one rule that turns a run's checks into its Theorem 2.1 verdict (see :data:`VERDICTS`).
 
@@ -43,9 +45,22 @@ def theorem_verdict(
     stiffness check ran and passed, the monitor ran and confirmed the declared bounds,
     and ``|e(t)| ≤ (2.24)`` at every recorded step. A violation on a resolved,
     confirmed run is reported as ``violated`` even if the run stopped afterwards.
+
+    ``certified``: the guarantee is the sampled law's discrete-time certificate for this ZOH loop, so
+    sampling does not void it and there is no boundary layer to resolve.
     """
     if not guaranteed:
         return "n/a"
+    if certified:
+        if monitored and assumptions_held and not bound_held:
+            return "violated"
+        if stopped:
+            return "stopped"
+        if not monitored:
+            return "unchecked"
+        if not assumptions_held:
+            return "n/a"
+        return "held"
     if sampled:
         return "sampled"
     if gain_evaluated and resolved and monitored and assumptions_held and not bound_held:

@@ -1,0 +1,93 @@
+"""ZOH runs of the sampled law checked against its proven certificate (SampledRobustTracking.certify): the verdict
+becomes ``held``/``violated`` only when the certificate covers the run, on the demo plant, a vertex plant and
+adversaries of the full declared size; ``n/a`` when it does not (a start outside its box)."""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+
+import numpy as np
+import pytest
+
+import pinrobust as pr
+from pinrobust.exceptions import InvalidParameterError
+from pinrobust.uncertainty.adversaries import AlongError, JointTargeted
+
+H = 2e-4  # 5 kHz: the rate where the demo's certificate closes its tube condition (docs/sampled-data.md)
+SIGMA, OMEGA = -4.0, 4.0
+
+
+@pytest.fixture(scope="module")
+def setting(ur5):
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
+    law = pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc, phi_norm="exact")
+    cert = law.certify(ref, 1 / 0.3, 0.05, 0.4)
+    return law, unc, ref, cert
+
+
+def _run(setting, plant, duration=1.0, disturbance=None, start="ref"):
+    law, unc, ref, _ = setting
+    v0 = ref(0.0)[1] if start == "ref" else None
+    return pr.simulate(plant, law, ref, v0=v0, dt=1e-4, mode="zoh", control_rate=1 / H, duration=duration,
+                       disturbance=disturbance)
+
+
+def test_the_certificate_closes_at_5_khz(setting, ur5):
+    _, _, _, cert = setting
+    assert cert.holds, cert.failed
+    assert cert.constants.source.startswith("proven")
+    assert cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
+    assert np.all(cert.ultimate < 0.05) and cert.ultimate[-1] == cert.ultimate.max()  # the light wrist sets it
+
+
+@pytest.mark.parametrize("case", ["demo", "vertex1.4", "joint5", "alongerror"])
+def test_runs_are_held_within_the_certificate(setting, ur5, case):
+    law, unc, ref, cert = setting
+    plant, dist = ur5, None
+    if case == "demo":
+        plant = pr.perturb_inertia(ur5, (0.8, 1.4), seed=0)
+    elif case == "vertex1.4":
+        plant = pr.perturb_inertia(ur5, scale=1.4)
+    elif case == "joint5":
+        dist = JointTargeted(ur5, ref, unc.psi_n_bar_at, joint=5, sigma=SIGMA)
+    else:
+        dist = AlongError(ur5, ref, unc.psi_n_bar_at, sigma=SIGMA)
+    res = _run(setting, plant, disturbance=dist)
+    assert res.certificate is cert
+    assert res.verdict == "held", (res, res.max_component_ratio)
+    assert res.max_component_ratio <= 1.0
+    assert res.ultimate_bound == pytest.approx(float(np.linalg.norm(cert.ultimate)))
+    print(f"\n[{case}] worst |e_i|/b_i(t) = {res.max_component_ratio:.3g}, max |e_6| = {np.abs(res.e[:, 5]).max():.3g} "
+          f"rad (b_6∞ = {cert.ultimate[5]:.3g})")
+
+
+def test_a_start_outside_the_box_gets_no_verdict(setting, ur5, caplog):
+    """(Another rate cannot happen: simulate refuses a ZOH rate other than the sampled law's period.)"""
+    plant = pr.perturb_inertia(ur5, (0.8, 1.4), seed=0)
+    with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
+        rest = _run(setting, plant, duration=0.05, start="rest")  # ė(0) = ẏd(0): |x_0| far outside B∞
+    assert rest.certificate is None and rest.verdict == "n/a"
+    assert "does not admit this run's initial state" in caplog.text
+
+
+def test_a_run_outside_the_bound_is_violated(setting, ur5):
+    """The verdict can fail: a certificate whose box is 100× too small (its values tampered) is violated by the
+    same run that the true one holds."""
+    law, unc, ref, cert = setting
+    small = dataclasses.replace(cert, values={**cert.values, "X_inf": cert.X_inf / 100, "Xi_inf": cert.Xi_inf / 100})
+    law.certificate = small
+    try:
+        res = _run(setting, pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), duration=0.5)
+    finally:
+        law.certificate = cert
+    assert res.certificate is small and res.verdict == "violated"
+
+
+def test_certify_refuses_a_design_it_does_not_cover(setting, ur5):
+    _, unc, ref, _ = setting
+    with pytest.raises(InvalidParameterError, match=r"phi_norm='exact'"):
+        pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc).certify(ref, 1.0, 0.05, 0.4)
+    with pytest.raises(InvalidParameterError, match="one σ and one ω for all joints"):
+        pr.SampledRobustTracking(ur5, H, [-4.0] * 5 + [-8.0], OMEGA, unc, phi_norm="exact").certify(ref, 1.0, 0.05, 0.4)

@@ -85,13 +85,14 @@ def bound_style(res: SimulationResult) -> Optional[BoundStyle]:
     (``sampled``, ``unresolved``, ``unchecked``, ``stopped``, ``n/a``) → grey dashed, not
     certified, with the reason.
     """
-    if res.guarantee is None or not res.steps or not np.all(np.isfinite(res.bound)):
+    if (res.guarantee is None and res.certificate is None) or not res.steps or not np.all(np.isfinite(res.bound)):
         return None
     verdict = res.verdict
+    name = "sampled-data certificate (I21)" if res.certificate is not None else "bound (2.24)"
     if verdict == "held":
-        return BoundStyle(_CERTIFIED, "--", "bound (2.24), certified: below it at every step (verdict: held)", True)
+        return BoundStyle(_CERTIFIED, "--", f"{name}, certified: below it at every step (verdict: held)", True)
     if verdict == "violated":
-        return BoundStyle(_EXCEEDED, "--", "bound (2.24): EXCEEDED (verdict: violated)", False)
+        return BoundStyle(_EXCEEDED, "--", f"{name}: EXCEEDED (verdict: violated)", False)
     reason = _NOT_CERTIFIED.get(verdict, "bound (2.24), not certified")
     return BoundStyle(_UNCERTIFIED, "--", f"{reason} (verdict: {verdict})", False)
 

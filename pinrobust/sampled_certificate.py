@@ -62,7 +62,8 @@ class TubeConstants:
         E_bar: Ē [rad]: the tube's radius in ``q`` (``|yd(t) − q| ≤ Ē``).
         Ed_bar: Ē_d [rad/s]: its radius in ``q̇``.
         V_d: ``≥ |ẏd(t)|`` [rad/s];  A: ``≥ |ÿd(t)|`` [rad/s²];  J: ``≥ |yd⃛(t)|`` [rad/s³] (all t).
-        ell: ``ℓ ≥ ‖L(q)‖`` as the law evaluates it (its ``‖Φ⁻¹‖``, an upper bound on ``√λ_max(M̂)``) [√(kg·m²)].
+        ell: ``ℓ ≥ ‖L(q)‖`` as the law evaluates it (its ``‖Φ⁻¹‖``, ``≥ √λ_max(M̂)``) [√(kg·m²)]: a bound on
+            ``√λ_max(M̂)`` covers a law with ``phi_norm="exact"`` only.
         m: ``m_i ≥ (M̂(q)⁻¹)_ii`` per joint [1/(kg·m²)].
         ell_W: ``ℓ_W ≥ ‖L⁻¹ (∂M̂/∂q · w) L⁻ᵀ‖ / |w|`` [s/rad · 1/s = 1/rad]: the whitened rate of ``M̂``.
         ell_Nq: ``ℓ_Nq ≥ ‖L⁻¹ ∂N̂/∂q‖`` [√(kg·m²)/s²]: whitened, from a q-step to a force.

@@ -10,8 +10,8 @@ machinery of Proposition 4 (:mod:`pinrobust.identification.region`):
 * in a cell with centre ``q_g`` and ``W = L(q_g)⁻¹``, ``‖W M̂(q) Wᵀ − I‖ ≤ ρ`` (:func:`~pinrobust.identification.
   region.frame_drift`: exact derivatives at ``q_g`` and a third-order remainder from ``M̂``'s exact Fourier
   coefficients), so ``(1 − ρ) M̂_g ⪯ M̂(q) ⪯ (1 + ρ) M̂_g`` there, which gives
-  ``λ_max(M̂(q)) ≤ (1 + ρ) λ_max(M̂_g)``, ``(M̂(q)⁻¹)_ii ≤ (M̂_g⁻¹)_ii / (1 − ρ)`` and, for symmetric ``X``,
-  ``‖L(q)⁻¹ X L(q)⁻ᵀ‖ ≤ ‖W X Wᵀ‖ / (1 − ρ)``;
+  ``λ_max(M̂(q)) ≤ (1 + ρ) λ_max(M̂_g)``, ``(M̂(q)⁻¹)_ii ≤ (M̂_g⁻¹)_ii / (1 − ρ)`` and, for any ``X``,
+  ``‖L(q)⁻¹ X L(q)⁻ᵀ‖ ≤ ‖W X Wᵀ‖ / (1 − ρ)`` (with ``S = W L(q)``, ``S Sᵀ = W M̂(q) Wᵀ ⪰ (1 − ρ)I``);
 * ``W ∂_jM̂(q) Wᵀ = A_j + Σ_l δ_l B_jl + E_j`` (``A_j``, ``B_jl`` exact at ``q_g``; ``‖E_j‖ ≤ ½ κ Σ_lm η_l η_m K_M[j, l, m]``),
   and ``sup_{|w| = 1} ‖Σ_j w_j C_j‖ ≤ ‖[C_1 … C_d]‖`` (the ``n × nd`` concatenation), which is convex in the offset
   ``δ``: its largest value over the box is at a vertex. Hence
@@ -27,10 +27,13 @@ coefficients (from ``5^d`` regressor evaluations, whitened by the anchor's ``W_a
 ``q``; moved to a cell's frame by ``‖W_g L_a‖ = √κ`` and to ``L(q)`` by ``1/√(1 − ρ)``:
 
 * ``ψ̂_N``: per cell, ``ψ̄_N ≤ (max over the vertices of δ's box and of the cell of |Σ_k δ_k W_g(G_k(q_g) +
-  Σ_l Δ_l ∂_lG_k(q_g))| + Σ_k |δ_k|(½ √κ Σ_lm η_l η_m K^G_k[l, m] + V̄² √κ K^C_k)) / √(1 − ρ)`` (first order exact
-  at the centre, the second-order remainder and the whole velocity part from the coefficients); both parts are
-  convex in ``(δ, Δ)``, so the vertices give the maximum;
-* ``ψ̌_N``: at the vertex ``δ*`` that is largest at the centre, the same terms subtracted, over ``√(1 + ρ)``;
+  Σ_l Δ_l ∂_lG_k(q_g))| + Σ_k |δ_k|(½ √κ Σ_lm η_l η_m K^G_k[l, m] + V̄² (‖W_g C_k(q_g)‖ + √κ Σ_l η_l K^C1_k[l])))
+  / √(1 − ρ)`` (gravity to first order exact at the centre with the second-order remainder from the coefficients;
+  the velocity part at the centre plus its first-order remainder). ψ̄_N is a maximum over δ's vertices, and for
+  each the bound is a norm of an affine function of the offset Δ: its vertices give the maximum;
+* ``ψ̌_N``: for every vertex δ, ``ψ̄_N ≥ |L⁻¹Σ_k δ_k N_k|``: its centre value minus the first-order change (a vertex
+  maximum), the second-order remainder and the velocity part (``‖W_g Σ_k δ_k C_k(q_g)‖`` plus the remainder), over
+  ``√(1 + ρ)``, the best δ;
 * ``ℓ_Nq``, ``ℓ_Nv``, ``ℓ_ψq``, ``ℓ_ψv`` (they enter the certificate multiplied by ``h``): torus-wide sums of the
   coefficients, ``|∇_q ψ̄_N| ≤ ‖L⁻¹∂_qΔN‖ + ½ ψ̄_N ℓ_W`` (the derivative of ``|L⁻¹x| = (xᵀM̂⁻¹x)^½``) and
   ``|L⁻¹∇_q̇ψ̄_N| ≤ ‖L⁻¹ ∂_q̇ΔN L⁻ᵀ‖``; ``ψ̄_N`` is a maximum of such vertex functions, so Lipschitz with the largest.
@@ -327,8 +330,11 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
     """Every tube constant of the sampled-data certificate, proven over ``𝒯 = {|yd(t) − q| ≤ Ē, |ẏd(t) − q̇| ≤ Ē_d}``
     for ``t ∈ [0, duration]`` (see the module docstring; ``source="proven"``).
 
-    The configurations are covered by the box tube ``|q_i − yd_i(t)| ≤ Ē`` (which contains the ball), the
-    velocities by ``|q̇| ≤ V̄ = V_d + Ē_d``. A periodic reference is covered for all t by one period.
+    The configurations are covered by the cells of the box tube ``|q_i − yd_i(t)| ≤ Ē`` that come within ``Ē``
+    (plus the samples' spacing) of a sample in the 2-norm, which cover the ball tube ``|q − yd(t)| ≤ Ē``; the
+    velocities by ``|q̇| ≤ V̄ = V_d + Ē_d``. A periodic reference is covered for all t by one period. ``ell``
+    bounds ``√λ_max(M̂)``: it covers a law whose ``‖Φ⁻¹‖`` is exact (``phi_norm="exact"``), which
+    :meth:`~pinrobust.SampledRobustTracking.certify` requires.
 
     Args:
         robot: The nominal model.

@@ -34,12 +34,13 @@ def _M(robot, q):
 
 
 def _points(robot, ref, rng, count, Vbar):
-    """Random (q, q̇) of the tube: q in the box |q_i − yd_i(t)| ≤ Ē (a third at its corners), |q̇| ≤ V̄ (a third on
-    the sphere |q̇| = V̄)."""
+    """Random (q, q̇) of the tube: q in the ball |q − yd(t)| ≤ Ē (a third on its sphere), |q̇| ≤ V̄ (a third on the
+    sphere |q̇| = V̄)."""
     out = []
     for k in range(count):
         yd = np.asarray(ref(float(rng.uniform(0, DURATION)))[0])
-        off = rng.choice((-1.0, 1.0), yd.size) if k % 3 == 0 else rng.uniform(-1, 1, yd.size)
+        off = rng.normal(size=yd.size)
+        off *= (1.0 if k % 3 == 0 else rng.uniform(0, 1) ** (1 / yd.size)) / np.linalg.norm(off)
         v = rng.normal(size=yd.size)
         v *= Vbar / np.linalg.norm(v) * (1.0 if k % 3 == 1 else rng.uniform(0, 1))
         out.append((yd + E_BAR * off, v))

@@ -55,7 +55,7 @@ def test_every_study_is_importable_from_the_package():
         for name in importlib.import_module(f"pinrobust.studies.{module}").__all__:
             assert getattr(studies, name) is not None, (module, name)
     for module in ("sampled_data", "comparison", "benchmarks", "benchmark_report", "campaign", "demo", "single_run",
-                   "output", "identification", "identification_campaign"):
+                   "output", "identification", "identification_campaign", "sampled_certificate"):
         mod = importlib.import_module(f"pinrobust.studies.{module}")
         assert f":mod:`.{module}`" in studies.__doc__, module
         for name in mod.__all__:
@@ -102,6 +102,7 @@ def test_comparison_reports_progress_after_every_cell():
     ("sampled_data.py", "sampled-data", "run_sampled_data"),
     ("sampled_adversarial.py", "sampled-adversarial", "run_joint_targeted"),
     ("scale.py", "scale", "run_scale"),
+    ("sampled_certificate.py", "sampled-certificate", "run_certified_campaign"),
 ])
 def test_bench_scripts_write_to_a_fresh_folder_unless_told(script, study, function, tmp_path, monkeypatch, capsys):
     """Each bench/*.py script, run as a script with its study replaced by a recorder: the folder it is given."""
@@ -157,3 +158,15 @@ def test_scale_benchmark_writes_a_row_per_robot_with_finite_ratios(tmp_path):
         assert data.startswith("| 3 | chain3 |")
     assert ("—" in lines[tables[0] + 2]) == (not mujoco)  # a missing peer is a dash, not a number
     assert "Φ = Cholesky" in lines[tables[0]] and "MuJoCo computed torque (peer)" in lines[tables[0]]
+
+
+def test_certified_campaign_closes_at_10_khz_and_every_run_holds(tmp_path):
+    """A smoke run of bench/sampled_certificate.py's study at one rate (one plant, 0.1 s runs): the tube closes,
+    every run is held, the tables have the row and strict JSON."""
+    from pinrobust.studies import run_certified_campaign
+
+    text = run_certified_campaign(str(tmp_path), plants=1, duration=0.1, rates=(10000.0,))
+    row = json.loads((tmp_path / "sampled_certificate.json").read_text())[0]
+    assert row["closed"] and row["runs"] == 11 and row["held"] == 11 and row["violated"] == 0
+    assert max(row["ultimate"]) < 0.05
+    assert "| 10 kHz | yes |" in text and (tmp_path / "sampled_certificate.md").read_text() == text

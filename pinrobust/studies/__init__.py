@@ -16,6 +16,9 @@ One module per study:
   and writes results.json / results.md (``pinrobust bench``, ``bench/step_and_simulation.py``).
 * :mod:`.adversarial` — the sampled law against joint-targeted adversaries of the declared size
   (spec §9.2; :func:`joint_targeted_study`; ``bench/sampled_adversarial.py``).
+* :mod:`.sampled_certificate` — the sampled law's proven certificate at several rates (the tube closed by
+  iteration, :func:`close_tube`) and a campaign of runs checked against it (:func:`run_certified_campaign`;
+  ``bench/sampled_certificate.py``).
 * :mod:`.campaign` — campaigns: many true plants from an uncertainty set on local processes or
   a Dask cluster (:class:`CampaignSpec`, :class:`CampaignResult`, :func:`run_campaign`,
   :func:`run_one`, :func:`plant_seeds`).
@@ -29,8 +32,9 @@ One module per study:
 * :mod:`.identification_campaign` — identification on data nobody tuned to: coverage, the guarantee on
   the true plant, tightening (:func:`run_identification_campaign`; ``bench/identification.py``).
 
-Everything listed is importable from :mod:`pinrobust.studies` itself. The two identification modules
-are imported on first use (they load scipy's optimisers and statistics, which no other command needs):
+Everything listed is importable from :mod:`pinrobust.studies` itself. The two identification modules and
+the certificate study are imported on first use (they load scipy's optimisers and statistics, or the tube
+proof, which no other command needs):
 ``from pinrobust.studies import run_identification_campaign`` works, ``import pinrobust.cli`` stays fast.
 """
 
@@ -55,7 +59,7 @@ __all__ = [
 ]
 
 #: Modules imported on first use of one of their names (module docstring).
-LAZY_MODULES = ("identification", "identification_campaign")
+LAZY_MODULES = ("identification", "identification_campaign", "sampled_certificate")
 
 
 def __getattr__(name: str):

@@ -32,7 +32,7 @@ def _fmt(x: float, spec: str = ".3g") -> str:
 
 
 def _row(label: str, res: SimulationResult) -> str:
-    robust = res.guarantee is not None
+    robust = res.guarantee is not None or res.certificate is not None
     return (
         f"{label:<34} {_fmt(res.ultimate_error):>12} {_fmt(res.ultimate_bound):>12} "
         f"{_fmt(res.max_ratio):>10} {('yes' if res.assumptions_held else 'NO') if robust else '—':>11} "

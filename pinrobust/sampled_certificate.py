@@ -73,6 +73,8 @@ class TubeConstants:
         ell_psi_q, ell_psi_v, ell_psi_t: Lipschitz constants of ψ_N (each vertex function) in ``q``, in ``q̇``
             whitened (``|L⁻¹ ∇_q̇ ψ_N|``) and in ``t``.
         source: Where the numbers come from: ``"proven"`` (sups over 𝒯) or e.g. ``"run maxima"``.
+        span: The time span ``[0, span]`` [s] the constants hold over (``inf``: every t ≥ 0, e.g. one full period
+            of a periodic reference); a run longer than that is not covered.
     """
 
     E_bar: float
@@ -91,6 +93,7 @@ class TubeConstants:
     ell_psi_v: float = 0.0
     ell_psi_t: float = 0.0
     source: str = "proven"
+    span: float = math.inf
 
     def __post_init__(self) -> None:
         for name, meaning in _MEANINGS.items():

@@ -363,6 +363,10 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
     if uncertainty.phi.name != "cholesky":
         raise InvalidParameterError(f"the sampled-data certificate is for Φ = Cholesky, got {uncertainty.phi.name!r}")
     V_d, A, J = _reference_bounds(reference)
+    # one full period of a Sinusoid whose joints share a frequency covers every t ≥ 0
+    freq = np.broadcast_to(np.asarray(reference.frequency, dtype=float), (robot.nv,))
+    periodic = bool(np.all(freq == freq[0]) and freq[0] > 0 and duration >= 1.0 / freq[0])
+    span = math.inf if periodic else float(duration)
     Vbar = V_d + Ed_bar
     tube = ConfigurationTube(reference, duration, width=E_bar)
     r0 = uncertainty.r0
@@ -420,7 +424,8 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
             f"pass a smaller half_width")
     out = TubeConstants(E_bar=E_bar, Ed_bar=Ed_bar, V_d=V_d, A=A, J=J, ell=math.sqrt(lam), m=minv, ell_W=ell_W,
                         ell_Nq=ell_Nq, ell_Nv=ell_Nv, psi_N_hat=psiN_hat, psi_N_check=psiN_check, ell_psi_q=ell_psi_q,
-                        ell_psi_v=ell_psi_v, ell_psi_t=0.0, source=f"proven ({cells} cells, {time.perf_counter() - start:.0f} s)")
+                        ell_psi_v=ell_psi_v, ell_psi_t=0.0, span=span,
+                        source=f"proven ({cells} cells, {time.perf_counter() - start:.0f} s)")
     logger.info("tube constants proven over %s: %s", tube.describe(), out)
     return out
 

@@ -220,7 +220,9 @@ def test_planar_design_keeps_a_binding_effort_limit(robots, planar_design):
     assert usage["upper"] <= 0 and usage["lower"] <= 0, usage
     assert usage["velocity"] <= 1 and usage["acceleration"] <= 1 and usage["effort"] <= 1, usage
     assert usage["effort_per_joint"].max() > 0.95, usage  # the effort limit is what binds
-    assert any(item.startswith("effort joint") for item in d.limits.active())
+    # ... and the design reports it, at the same 5 % (maxiter = 30 stops SLSQP short of the limit: 97 % with
+    # numpy 2.4 / scipy 1.17, 98 %+ before; the default 2 % of active() is for converged designs)
+    assert any(item.startswith("effort joint") for item in d.limits.active(0.95))
     assert 1 <= d.condition_number < d.initial_condition_number and d.rank == 10
 
 

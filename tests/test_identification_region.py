@@ -14,6 +14,7 @@ import pinrobust as pr
 from pinrobust.exceptions import IdentificationError, InvalidParameterError
 from pinrobust.identification import BaseParameters, ConfigurationTube, ParameterSet, prove_r0_over
 from pinrobust.identification.region import TubeProver, _inverse_factor, _MassForms
+from tube_points import tube_configurations
 
 #: Relative slack on inequalities evaluated in double precision (the bounds are sums of ~10⁴ terms).
 RTOL = 1e-9
@@ -47,16 +48,6 @@ def tube(ur5):
 @pytest.fixture(scope="module")
 def proof(pset, ur5, tube):
     return prove_r0_over(pset, ur5, tube)
-
-
-def _tube_configurations(ur5, tube, rng, count):
-    """Random configurations of the tube, a third of them at its corners (|q_i − yd_i| = w on every joint)."""
-    out = []
-    for k in range(count):
-        yd = np.asarray(tube.reference(float(rng.uniform(0, tube.duration)))[0])
-        off = rng.choice((-1.0, 1.0), yd.size) if k % 3 == 0 else rng.uniform(-1, 1, yd.size)
-        out.append(ur5.q_from_coordinates(yd + tube.width * off))
-    return out
 
 
 def _plant_model(ur5, base, pset, delta_beta):
@@ -95,7 +86,7 @@ def test_the_proof_bounds_boundary_plants_everywhere_in_the_tube(ur5, base, pset
     prover = TubeProver(pset, ur5, ur5.q0)
     rows = prover.forms.rows
     worst_plant, worst_prop2 = 0.0, 0.0
-    for q in _tube_configurations(ur5, tube, rng, 30):
+    for q in tube_configurations(ur5, tube, rng, 30):
         prop2 = pset.r0_at(ur5, q)
         assert prop2 <= proof.r0 * (1 + RTOL), f"Proposition 2 at q = {q} is {prop2:.6g} > proven r0 {proof.r0:.6g}"
         worst_prop2 = max(worst_prop2, prop2)
@@ -122,7 +113,7 @@ def test_every_inequality_of_a_cell_holds_at_random_points(ur5, base, pset, tube
     c, S, chi = pset.offset, pset._sqrt, pset.radius
     rows = prover.forms.rows
     eta = 0.05
-    for centre in _tube_configurations(ur5, tube, rng, 3):
+    for centre in tube_configurations(ur5, tube, rng, 3):
         cell = prover.cell(centre, eta)
         assert cell.at_centre <= cell.first * (1 + RTOL)
         W = prover.whitening(centre)
@@ -311,7 +302,7 @@ def test_the_cells_cover_the_tube_and_split_cells_are_replaced(ur5, pset, tube, 
     forced to split (split_tolerance 0, each joint halved at most once: the best-first loop replaces parents by
     their two halves until no cell can be split)."""
     rng = np.random.default_rng(21)
-    points = _tube_configurations(ur5, tube, rng, 3000)
+    points = tube_configurations(ur5, tube, rng, 3000)
     assert all(proof.covers(q) for q in points)
     split = prove_r0_over(pset, ur5, tube, split_tolerance=0.0, max_splits=1, max_cells=10**5)
     assert split.cells > proof.cells and split.half_width < proof.half_width
@@ -378,7 +369,7 @@ def test_a_light_wrist_is_proven_over_a_narrow_tube():
     forms = _MassForms(pset, panda)  # the tube proof's ΔM and M̂, without its expansion
     rows = forms.rows
     worst = 0.0
-    for q in _tube_configurations(panda, tube, rng, 6):
+    for q in tube_configurations(panda, tube, rng, 6):
         assert proof.covers(q)
         W = _inverse_factor(forms.nominal(q))
         GS = np.einsum("ab,bip,ji->ajp", W, forms.delta(q), W).reshape(panda.nv**2, -1) @ S[rows]

@@ -12,6 +12,8 @@ import pytest
 
 import pinrobust as pr
 from pinrobust.exceptions import InvalidParameterError
+from pinrobust.sampled_certificate import certify_sampled
+from pinrobust.sampled_tube import tube_constants
 from pinrobust.uncertainty.adversaries import AlongError, JointTargeted
 
 H = 2e-4  # 5 kHz: the rate where the demo's certificate closes its tube condition (docs/sampled-data.md)
@@ -70,6 +72,22 @@ def test_a_start_outside_the_box_gets_no_verdict(setting, ur5, caplog):
         rest = _run(setting, plant, duration=0.05, start="rest")  # ė(0) = ẏd(0): |x_0| far outside B∞
     assert rest.certificate is None and rest.verdict == "n/a"
     assert "does not admit this run's initial state" in caplog.text
+
+
+def test_a_run_longer_than_the_certificate_s_span_gets_no_verdict(setting, ur5, caplog):
+    """One period of this reference covers every t (span inf); a tube proven over 0.05 s covers only that."""
+    law, unc, ref, cert = setting
+    assert cert.constants.span == float("inf")
+    short = tube_constants(ur5, unc, ref, 0.05, 0.05, 0.4)
+    assert short.span == 0.05
+    law.certificate = certify_sampled(short, unc.r0, SIGMA, OMEGA, H)
+    try:
+        with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
+            res = _run(setting, pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), duration=0.1)
+    finally:
+        law.certificate = cert
+    assert res.certificate is None and res.verdict == "n/a"
+    assert "covers t ∈ [0, 0.05] s" in caplog.text
 
 
 def test_a_run_outside_the_bound_is_violated(setting, ur5):

@@ -16,6 +16,7 @@ from pinrobust.exceptions import IdentificationError
 from pinrobust.identification import ConfigurationTube
 from pinrobust.identification.region import _dependent_joints, _inverse_factor, nominal_triples
 from pinrobust.sampled_tube import _cell, mass_bounds_over
+from tube_points import tube_configurations
 
 RTOL = 1e-7
 
@@ -39,20 +40,10 @@ def _dM(robot, q, w, eps=1e-6):
     return (_M(robot, q + eps * w) - _M(robot, q - eps * w)) / (2 * eps)
 
 
-def _tube_points(robot, tube, rng, count):
-    """Random configurations of the tube, a third at its corners (|q_i − yd_i| = w on every joint)."""
-    out = []
-    for k in range(count):
-        yd = np.asarray(tube.reference(float(rng.uniform(0, tube.duration)))[0])
-        off = rng.choice((-1.0, 1.0), yd.size) if k % 3 == 0 else rng.uniform(-1, 1, yd.size)
-        out.append(robot.q_from_coordinates(yd + tube.width * off))
-    return out
-
-
 def test_bounds_hold_everywhere_in_the_tube_and_are_tight(ur5, tube, bounds):
     rng = np.random.default_rng(3)
     lam, minv, rate = 0.0, np.zeros(ur5.nv), 0.0
-    for q in _tube_points(ur5, tube, rng, 150):
+    for q in tube_configurations(ur5, tube, rng, 150):
         M = _M(ur5, q)
         Li = np.linalg.inv(np.linalg.cholesky(M))
         lam = max(lam, np.linalg.eigvalsh(M)[-1])

@@ -15,6 +15,7 @@ import pytest
 
 import pinrobust as pr
 from pinrobust.identification.region import _dependent_joints
+from pinrobust.sampled_certificate import certify_sampled
 from pinrobust.sampled_tube import _BiasExpansion, tube_constants
 
 DURATION = 1 / 0.3  # one period of the reference
@@ -108,7 +109,7 @@ def test_the_proven_certificate_holds_on_the_demo_design(ur5, setting):
     """With every constant proven over this (narrow) tube, C1–C6 hold at 1 kHz with −4 ± 4j poles; the box it gives
     is wider than the tube, so this tube alone does not close the tube condition (the study does, over a wider one)."""
     unc, ref, tc = setting
-    cert = pr.sampled_certificate.certify_sampled(tc, unc.r0, -4.0, 4.0, 1e-3)
+    cert = certify_sampled(tc, unc.r0, -4.0, 4.0, 1e-3)
     assert cert.holds, cert.failed
     assert tc.source.startswith("proven")
     assert not cert.admits(np.zeros(ur5.nv), 0.0, 0.0)  # |b∞| > Ē = 0.02

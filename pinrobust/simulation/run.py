@@ -157,6 +157,10 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
     if not cert.holds:
         logger.warning("the sampled law's certificate does not apply (%s): no bound", ", ".join(cert.failed))
         return None
+    if rec["t"][-1] > cert.constants.span:
+        logger.warning("the sampled law's certificate covers t ∈ [0, %g] s; this run lasts %g s: no bound",
+                       cert.constants.span, rec["t"][-1])
+        return None
     L = np.linalg.cholesky(full_mass_matrix(controller.robot.model, controller.robot.model.createData(), rec["q"][0]))
     e0, s0 = rec["e"][0], rec["e_dot"][0] - controller.sigma * rec["e"][0]
     if not cert.admits(e0, float(np.linalg.norm(L.T @ s0)), float(np.linalg.norm(L.T @ e0))):

@@ -23,6 +23,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
+from typing import Optional
 
 import numpy as np
 
@@ -75,6 +76,8 @@ class TubeConstants:
         source: Where the numbers come from: ``"proven"`` (sups over 𝒯) or e.g. ``"run maxima"``.
         span: The time span ``[0, span]`` [s] the constants hold over (``inf``: every t ≥ 0, e.g. one full period
             of a periodic reference); a run longer than that is not covered.
+        M_diag: ``≥ M̂_ii`` over 𝒯 per joint [kg·m²], or ``None`` (then no torque bound).
+        N_abs: ``≥ |N̂_i|`` over 𝒯 per joint [N·m], or ``None``.
     """
 
     E_bar: float
@@ -94,6 +97,8 @@ class TubeConstants:
     ell_psi_t: float = 0.0
     source: str = "proven"
     span: float = math.inf
+    M_diag: Optional[np.ndarray] = None
+    N_abs: Optional[np.ndarray] = None
 
     def __post_init__(self) -> None:
         for name, meaning in _MEANINGS.items():
@@ -167,6 +172,19 @@ class SampledCertificate:
         :meth:`admits`."""
         decay = np.exp(self.sigma * np.atleast_1d(np.asarray(t, dtype=float)))[:, None]
         return decay * np.abs(float_array("e0", e0))[None, :] + (1.0 - decay) * self.ultimate[None, :]
+
+    def torque_bound(self) -> Optional[np.ndarray]:
+        """``|u_k,i|`` [N·m] per joint at every step of a run started in the box (so ``|x_k| ≤ X∞``,
+        ``|L_kᵀe_k| ≤ Ξ∞``): ``u_k = N̂_k + L_k(L_kᵀU_k + L_kᵀa_k)`` with (I9e) and ``|L_kᵀa_k| ≤ min(|x_k|/h, c_k)``
+        give ``sup|N̂_i| + √(sup M̂_ii)(ℓA + |ω² − σ²|Ξ∞ + 2|σ|X∞ + min(X∞/h, ĉ))``. ``None`` without a box or
+        without the constants' torque data (``M_diag``, ``N_abs``)."""
+        c = self.constants
+        if c.M_diag is None or c.N_abs is None or not math.isfinite(self.X_inf):
+            return None
+        v = self.values
+        whitened = (c.ell * c.A + abs(self.omega ** 2 - self.sigma ** 2) * self.Xi_inf + 2 * abs(self.sigma) * self.X_inf
+                    + min(self.X_inf / self.period, v["c_hat"]))
+        return np.asarray(c.N_abs) + np.sqrt(np.asarray(c.M_diag)) * whitened
 
     def H(self, X: float, Xi: float) -> float:
         """Lemma 7's bound on ``|x̃(t_{k+1})|`` from ``(|x_k|, |L_kᵀe_k|)``: the unsaturated branch (Lemma 5 with the

@@ -375,6 +375,7 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
     dmax = np.max(np.abs(box), axis=0)  # max |δ_k|
     lam, minv, ell_W, cells = 0.0, np.zeros(robot.nv), 0.0, 0
     psi_hi, psi_lo, ell_Nq, ell_Nv, lpq, lpv = 0.0, math.inf, 0.0, 0.0, 0.0, 0.0
+    M_diag, N_abs = np.zeros(robot.nv), np.zeros(robot.nv)
     expansion = None
     for cell, dep, anchor, L_a, vertices in _cells(robot, tube, half_width, max_cells, ball=True):
         if expansion is None:
@@ -416,6 +417,17 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
         lpq = max(lpq, float(dmax @ gq_k) / math.sqrt(1.0 - rho) + 0.5 * upper * cell.ell_W)
         cc_k = np.array([_concat_norm(C0[..., k], cell.W) for k in range(ex.K)]) + kap * ex.K_CC1 @ eta
         lpv = max(lpv, 2.0 * Vbar * float(dmax @ cc_k) / (1.0 - rho))
+        # per-joint torque data: M̂_ii ≤ (1 + ρ)(M̂_g)_ii; |N̂_i| by gravity to first order (unwhitened by L_g, a
+        # vertex maximum), its second-order remainder (|x_i| ≤ |row_i(L_a)||W_a x|) and the velocity part
+        L_g = np.linalg.inv(cell.W)
+        Mg_diag = np.einsum("ij,ij->i", L_g, L_g)
+        np.maximum(M_diag, (1.0 + rho) * Mg_diag, out=M_diag)
+        Gv = L_g @ (G0.sum(axis=1)[:, None] + np.einsum("vl,la->av", vertices * eta, dG.sum(axis=2)))  # (n, 2^d)
+        rowa = np.sqrt(np.einsum("ij,ij->i", L_a, L_a))
+        n_abs = (np.abs(Gv).max(axis=1) + 0.5 * rowa * float(eta @ ex.K_G_sum @ eta)
+                 + np.sqrt(Mg_diag) * Vbar ** 2 * (np.linalg.norm(Cs.reshape(robot.nv, -1), 2)
+                                                  + sk * float(ex.K_C1_sum @ eta)))
+        np.maximum(N_abs, n_abs, out=N_abs)
     psiN_hat, psiN_check = psi_hi / (1 - r0), max(psi_lo, 0.0) / (1 - r0)
     ell_psi_q, ell_psi_v = lpq / (1 - r0), lpv / (1 - r0)
     if psiN_check <= 0:
@@ -424,7 +436,7 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
             f"pass a smaller half_width")
     out = TubeConstants(E_bar=E_bar, Ed_bar=Ed_bar, V_d=V_d, A=A, J=J, ell=math.sqrt(lam), m=minv, ell_W=ell_W,
                         ell_Nq=ell_Nq, ell_Nv=ell_Nv, psi_N_hat=psiN_hat, psi_N_check=psiN_check, ell_psi_q=ell_psi_q,
-                        ell_psi_v=ell_psi_v, ell_psi_t=0.0, span=span,
+                        ell_psi_v=ell_psi_v, ell_psi_t=0.0, span=span, M_diag=M_diag, N_abs=N_abs,
                         source=f"proven ({cells} cells, {time.perf_counter() - start:.0f} s)")
     logger.info("tube constants proven over %s: %s", tube.describe(), out)
     return out

@@ -61,6 +61,7 @@ def test_runs_are_held_within_the_certificate(setting, ur5, case):
     assert res.verdict == "held", (res, res.max_component_ratio)
     assert res.max_component_ratio <= 1.0
     assert res.ultimate_bound == pytest.approx(float(np.linalg.norm(cert.ultimate)))
+    assert np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())  # the certificate's torque bound
     print(f"\n[{case}] worst |e_i|/b_i(t) = {res.max_component_ratio:.3g}, max |e_6| = {np.abs(res.e[:, 5]).max():.3g} "
           f"rad (b_6∞ = {cert.ultimate[5]:.3g})")
 
@@ -88,6 +89,24 @@ def test_a_run_longer_than_the_certificate_s_span_gets_no_verdict(setting, ur5, 
         law.certificate = cert
     assert res.certificate is None and res.verdict == "n/a"
     assert "covers t ∈ [0, 0.05] s" in caplog.text
+
+
+def test_a_saturating_plant_is_covered_only_within_the_torque_bound(setting, ur5, caplog):
+    """With the URDF's effort limits (150/28 N·m) the torque bound (the robust term's worst case γ⁻¹ψ, ~3ψ at
+    r0 = 0.4) exceeds them on the shoulder: the loop may saturate, no verdict; with limits above the bound, held."""
+    law, unc, ref, cert = setting
+    tau = cert.torque_bound()
+    assert np.any(tau > ur5.model.effortLimit)
+    plant = pr.perturb_inertia(ur5, (0.8, 1.4), seed=0)
+    v0 = ref(0.0)[1]
+    with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
+        res = pr.simulate(plant, law, ref, v0=v0, dt=1e-4, mode="zoh", control_rate=1 / H, duration=0.1,
+                          torque_limit="effort")
+    assert res.certificate is None and res.verdict == "n/a"
+    assert "the loop may saturate" in caplog.text
+    res = pr.simulate(plant, law, ref, v0=v0, dt=1e-4, mode="zoh", control_rate=1 / H, duration=0.1,
+                      torque_limit=1.01 * tau)
+    assert res.certificate is cert and res.verdict == "held"
 
 
 def test_a_run_outside_the_bound_is_violated(setting, ur5):

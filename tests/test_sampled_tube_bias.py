@@ -85,6 +85,8 @@ def test_every_proven_constant_holds_at_random_tube_points(ur5, setting):
         Li = np.linalg.inv(np.linalg.cholesky(_M(ur5, q)))
         dq, dv, _ = pin.computeRNEADerivatives(m, d, q, v, np.zeros(ur5.nv))
         seen["Nq"] = max(seen["Nq"], np.linalg.norm(Li @ dq, 2))
+        assert np.all(np.abs(pin.nonLinearEffects(m, d, q, v)) <= tc.N_abs * (1 + 1e-9))
+        assert np.all(np.diag(_M(ur5, q)) <= tc.M_diag * (1 + 1e-9))
         seen["Nv"] = max(seen["Nv"], np.linalg.norm(Li @ dv @ Li.T, 2))
         # ψ_N's gradient by central differences (ψ̄_N is a maximum of smooth functions: a kink can only lower a
         # one-sided slope below the active function's)

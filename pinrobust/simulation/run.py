@@ -42,7 +42,7 @@ from .arguments import Disturbance, _check_arguments, _Run
 from .mujoco_plant import MujocoPlant, check_plant_engine
 from .recorder import _Recorder
 from .result import SimulationResult, exact_bound_applies
-from .stepping import Step, Torque, TorqueLimit, _euler_stepper, _limited_torque, _ReferenceSample, _rk4_stepper
+from .stepping import Step, Torque, TorqueLimit, _euler_stepper, _limited_torque, _ReferenceSample, _rk4_stepper, torque_limits
 
 __all__ = ["simulate"]
 
@@ -112,7 +112,7 @@ def _run_steps(
     return k_done, stopped, stop_error
 
 
-def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: bool, h=None) -> dict:
+def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: bool, h=None, limits=None) -> dict:
     """The guarantee along the recorded times ``rec["t"]`` [s], from the modal norm of the first recorded error.
 
     Returns the :class:`SimulationResult` fields ``guarantee`` (``None`` without
@@ -136,7 +136,7 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
         comp = np.full((len(tt), m), np.nan)
     exact = Guarantee(controller.sigma, controller.omega, theta, 1.0, float(v_start)).exact_bound(tt)
     r0 = controller.uncertainty.r0 if isinstance(controller, RobustLaw) else math.nan
-    certificate = _certificate(controller, rec, h)
+    certificate = _certificate(controller, rec, h, limits)
     if certificate is not None:
         comp = certificate.bound(tt, rec["e"][0])
         bound = np.linalg.norm(comp, axis=1)
@@ -144,9 +144,10 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
             "certificate": certificate}
 
 
-def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float):
+def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float, limits=None):
     """The sampled law's certificate when it covers this run: a ZOH run at its period (``h``, ``None`` for a
-    continuous run) whose start ``(|L_0ᵀs_0|, |L_0ᵀe_0|, e_0)`` it admits; else ``None`` (logged: why not)."""
+    continuous run) whose start ``(|L_0ᵀs_0|, |L_0ᵀe_0|, e_0)`` it admits and, with torque ``limits`` [N·m] (a
+    saturating plant), whose torque bound stays within them; else ``None`` (logged: why not)."""
     cert = getattr(controller, "certificate", None)
     if cert is None or not len(rec["t"]):
         return None
@@ -167,6 +168,14 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
         logger.warning("the sampled law's certificate does not admit this run's initial state (outside its box, or "
                        "the tube condition TC∞ fails: |e(0)| or the bound too large for the tube): no bound")
         return None
+    if limits is not None:
+        tau = cert.torque_bound()
+        if tau is None or np.any(tau > limits):
+            over = "unknown (its constants carry no torque data)" if tau is None else \
+                f"{np.round(tau, 1).tolist()} N·m against {np.round(limits, 1).tolist()}"
+            logger.warning("the sampled law's certificate bounds the torque by %s: the loop may saturate, which no "
+                           "certificate covers: no bound", over)
+            return None
     return cert
 
 
@@ -281,6 +290,7 @@ def simulate(
         monitor = AssumptionMonitor(controller.robot, run.plant, controller.phi, controller.uncertainty,
                                     run.disturbance)
     torque = _limited_torque(controller, run.plant, torque_limit)
+    limits = torque_limits(run.plant, torque_limit)
     joint = isinstance(controller.error, JointSpaceError) and run.plant.euclidean
     recorder = _Recorder(run.steps, run.plant.nq, run.plant.nv, controller.m, controller.error, joint)
     step = (_rk4_stepper if integrator == "rk4" else _euler_stepper)(step_run, torque, reference, controller.m, aba)
@@ -288,7 +298,7 @@ def simulate(
                                              record_terms, bool(run.gain_every and robust), progress)
     rec = recorder.arrays(k_done, run.dt)
     result = SimulationResult(
-        **rec, **_bounds(controller, rec, robust, None if run.continuous else run.h), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
+        **rec, **_bounds(controller, rec, robust, None if run.continuous else run.h, limits), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
         controller=repr(controller), plant=run.plant.name, stopped=stopped, stop_error=stop_error, plant_engine=engine,
         error_function=controller.error,
         exact_bound_applies=exact_bound_applies(controller, run.plant, run.disturbance is not None,

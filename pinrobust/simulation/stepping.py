@@ -9,7 +9,7 @@ configuration, which also samples the reference at ``t + dt`` into a
 
 from __future__ import annotations
 
-from typing import Callable, Sequence, Union
+from typing import Optional, Callable, Sequence, Union
 
 import numpy as np
 import pinocchio as pin
@@ -51,10 +51,14 @@ class _ReferenceSample:
         self.yd, self.yd_dot, self.yd_ddot = self.rows
 
 
-def _limited_torque(controller: TrackingController, plant: Robot, torque_limit: TorqueLimit) -> Torque:
-    """``controller.torque``, clipped to ``±torque_limit`` [N·m] when one is given (``"effort"``: the URDF's)."""
+def torque_limits(plant: Robot, torque_limit: TorqueLimit) -> Optional[np.ndarray]:
+    """The per-joint bounds [N·m] of ``torque_limit`` (``None``: none; ``"effort"``: the URDF's).
+
+    Raises:
+        InvalidParameterError: another string, or bounds that are not all > 0.
+    """
     if torque_limit is None:
-        return controller.torque
+        return None
     urdf = isinstance(torque_limit, str)
     if urdf and torque_limit != "effort":
         raise InvalidParameterError(f"torque_limit must be None, 'effort' or per-joint bounds, got {torque_limit!r}")
@@ -62,6 +66,14 @@ def _limited_torque(controller: TrackingController, plant: Robot, torque_limit: 
     if np.any(~(lim > 0)):
         where = " (the URDF effort limits; set them in the URDF or pass per-joint bounds)" if urdf else ""
         raise InvalidParameterError(f"torque limits must be > 0 [N·m]{where}, got {lim.tolist()}")
+    return lim
+
+
+def _limited_torque(controller: TrackingController, plant: Robot, torque_limit: TorqueLimit) -> Torque:
+    """``controller.torque``, clipped to ``±torque_limit`` [N·m] when one is given (``"effort"``: the URDF's)."""
+    lim = torque_limits(plant, torque_limit)
+    if lim is None:
+        return controller.torque
     raw_torque = controller.torque
 
     def torque(qq: np.ndarray, vv: np.ndarray, a: np.ndarray, b: np.ndarray, c: np.ndarray, tt: float) -> np.ndarray:

@@ -50,9 +50,8 @@ import numpy as np
 
 from ._validation import nonnegative_number, positive_number
 from .exceptions import IdentificationError, InvalidParameterError
-from .identification.region import (DERIVATIVE_WEIGHTS, NODE_ANGLES, ConfigurationTube, _dependent_joints, _fourier,
-                                    _inverse_factor, _lattice_cover, _lattice_ranges, frame_drift,
-                                    nominal_derivatives, nominal_hessian, nominal_triples)
+from .identification.region import (ConfigurationTube, _dependent_joints, _fourier, _inverse_factor, _lattice_cover,
+                                    _lattice_ranges, angle_derivatives, angle_hessian, frame_drift, nominal_triples)
 from .references import Sinusoid
 from .sampled_certificate import TubeConstants
 from .uncertainty import Uncertainty
@@ -104,6 +103,7 @@ class MassCell:
 
     centre: np.ndarray
     widths: np.ndarray  #: half-widths ``η_j`` [rad] of the dependent joints
+    L: np.ndarray  #: ``L(q_g)``, the Cholesky factor of ``M̂(q_g)``
     W: np.ndarray  #: ``L(q_g)⁻¹``
     kappa: float  #: ``‖W L_a‖²``: the anchor frame's constants in this cell's frame
     rho: float  #: ``‖W M̂(q) Wᵀ − I‖ ≤ rho`` on the cell
@@ -121,10 +121,10 @@ def _cell(nominal, dep: list[int], centre: np.ndarray, widths: np.ndarray, verti
     """The bounds over the box ``|q_j − centre_j| ≤ widths_j`` (see the module docstring for each inequality)."""
     n, d = len(centre), len(dep)
     M = nominal(centre)
-    W = _inverse_factor(M)
+    L, W = np.linalg.cholesky(M), _inverse_factor(M)
     kappa = float(np.linalg.norm(W @ L_a, 2) ** 2)
-    dM = nominal_derivatives(nominal, centre, dep)
-    H = nominal_hessian(nominal, centre, dep)
+    dM = angle_derivatives(nominal, centre, dep)
+    H = angle_hessian(nominal, centre, dep)
     rho = frame_drift(W, M, dM, H, widths, vertices, kappa, K_M).rho
     A = np.array([W @ m @ W.T for m in dM])  # (d, n, n)
     B = np.einsum("ab,jlbc,dc->jlad", W, H, W)  # (d, d, n, n)
@@ -134,8 +134,8 @@ def _cell(nominal, dep: list[int], centre: np.ndarray, widths: np.ndarray, verti
     E = 0.5 * kappa * np.einsum("jlm,l,m->j", K_M, widths, widths)
     if rho >= RHO_LIMIT:
         inf = math.inf
-        return MassCell(centre, widths, W, kappa, rho, inf, np.full(n, inf), A, B, E, top, inf)
-    return MassCell(centre, widths, W, kappa, rho, float(np.linalg.eigvalsh(M)[-1]) * (1.0 + rho),
+        return MassCell(centre, widths, L, W, kappa, rho, inf, np.full(n, inf), A, B, E, top, inf)
+    return MassCell(centre, widths, L, W, kappa, rho, float(np.linalg.eigvalsh(M)[-1]) * (1.0 + rho),
                     np.diag(np.linalg.inv(M)) / (1.0 - rho), A, B, E, top,
                     (top + float(np.linalg.norm(E))) / (1.0 - rho))
 
@@ -190,12 +190,12 @@ def _cells(robot: Robot, tube: ConfigurationTube, half_width: float, max_cells: 
     if not d:  # M̂ does not depend on q: one exact "cell"
         M = nominal(anchor)
         n = robot.nv
-        yield (MassCell(anchor, np.zeros(0), _inverse_factor(M), 1.0, 0.0, float(np.linalg.eigvalsh(M)[-1]),
+        yield (MassCell(anchor, np.zeros(0), L_a, np.linalg.inv(L_a), 1.0, 0.0, float(np.linalg.eigvalsh(M)[-1]),
                         np.diag(np.linalg.inv(M)).copy(), np.zeros((0, n, n)), np.zeros((0, 0, n, n)), np.zeros(0),
                         0.0, 0.0), dep, anchor, L_a, np.zeros((1, 0)))
         return
-    K_M = nominal_triples(nominal, dep, anchor, _inverse_factor(nominal(anchor)))
-    vertices = np.array(np.meshgrid(*([[-1.0, 1.0]] * d), indexing="ij")).reshape(d, -1).T
+    K_M = nominal_triples(nominal, dep, anchor, np.linalg.inv(L_a))
+    vertices = _box_vertices(np.tile([[-1.0], [1.0]], (1, d)))
     for c_dep, w in zip(centres, widths):
         centre = anchor.copy()
         centre[dep] = c_dep
@@ -291,14 +291,7 @@ class _BiasExpansion:
         and ``C_k`` ``(n, n, n, K)``."""
         zero = np.zeros(self.n)
         G, C = self.parts(q)
-        dG = []
-        for j in self.dep:
-            acc = 0.0
-            for w, t in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):
-                qq = q.copy()
-                qq[j] += t
-                acc = acc + w * self.bound.per_part_bias(qq, zero)
-            dG.append(W @ acc)
+        dG = [W @ g for g in angle_derivatives(lambda qq: self.bound.per_part_bias(qq, zero), q, self.dep)]
         return W @ G, np.array(dG).reshape(len(self.dep), self.n, self.K), np.einsum("ab,bijk->aijk", W, C)
 
 
@@ -308,8 +301,9 @@ def _concat_norm(WC: np.ndarray, W: np.ndarray) -> float:
     return float(np.linalg.norm(np.einsum("aij,cj->aci", WC, W).reshape(n, n * n), 2))
 
 
-def _box_vertices(K: int, box: np.ndarray) -> np.ndarray:
-    """The ``2^K`` vertices of ``δ``'s box ``(2, K)``."""
+def _box_vertices(box: np.ndarray) -> np.ndarray:
+    """The ``2^K`` vertices of the box ``(2, K)`` (rows: lower, upper bounds), ``(2^K, K)``."""
+    K = box.shape[1]
     return np.array(np.meshgrid(*[box[:, k] for k in range(K)], indexing="ij")).reshape(K, -1).T
 
 
@@ -371,7 +365,7 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
     tube = ConfigurationTube(reference, duration, width=E_bar)
     r0 = uncertainty.r0
     box = bound._box
-    deltas = _box_vertices(len(bound.parts), box)  # (2^K, K)
+    deltas = _box_vertices(box)  # (2^K, K)
     dmax = np.max(np.abs(box), axis=0)  # max |δ_k|
     lam, minv, ell_W, cells = 0.0, np.zeros(robot.nv), 0.0, 0
     psi_hi, psi_lo, ell_Nq, ell_Nv, lpq, lpv = 0.0, math.inf, 0.0, 0.0, 0.0, 0.0
@@ -381,6 +375,7 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
         if expansion is None:
             _gravity_free_roots(robot, bound, dep, anchor)
             expansion = _BiasExpansion(robot, bound, dep, anchor, np.linalg.inv(L_a))
+            row_a = np.sqrt(np.einsum("ij,ij->i", L_a, L_a))  # |row_i(L_a)|: |x_i| ≤ |row_i(L_a)||W_a x|
         ex = expansion
         lam, ell_W = max(lam, cell.lam_max), max(ell_W, cell.ell_W)
         np.maximum(minv, cell.minv, out=minv)
@@ -390,8 +385,8 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
         # ψ̄_N over the cell × {|q̇| ≤ V̄}: G to first order exactly (+ the second-order remainder), C at the centre
         # (+ its first-order remainder), both whitened by W_g
         Cn = np.array([np.linalg.norm(C0[..., k].reshape(robot.nv, -1), 2) for k in range(ex.K)])
-        rem = (0.5 * sk * np.einsum("klj,l,j->k", ex.K_G, eta, eta)
-               + Vbar ** 2 * (Cn + sk * ex.K_C1 @ eta))  # (K,)
+        second_k = 0.5 * sk * np.einsum("klj,l,j->k", ex.K_G, eta, eta)  # G_k's second-order remainder
+        rem = second_k + Vbar ** 2 * (Cn + sk * ex.K_C1 @ eta)  # (K,)
         first = G0[None] + np.einsum("vl,lak->vak", vertices * eta, dG)  # (2^d, n, K)
         vals = np.linalg.norm(np.einsum("vak,dk->dva", first, deltas), axis=2)  # (2^K, 2^d)
         upper = float((vals + (np.abs(deltas) @ rem)[:, None]).max()) / math.sqrt(1.0 - rho)
@@ -402,7 +397,7 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
         lin = np.linalg.norm(np.einsum("vl,lak,dk->dva", vertices * eta, dG, deltas), axis=2).max(axis=1)
         Cd = np.einsum("aijk,dk->daij", C0, deltas).reshape(len(deltas), robot.nv, -1)
         vel = Vbar ** 2 * (np.linalg.norm(Cd, 2, axis=(1, 2)) + sk * (np.abs(deltas) @ (ex.K_C1 @ eta)))
-        second = 0.5 * sk * (np.abs(deltas) @ np.einsum("klj,l,j->k", ex.K_G, eta, eta))
+        second = np.abs(deltas) @ second_k
         lower = float((np.linalg.norm(deltas @ G0.T, axis=1) - lin - second - vel).max()) / math.sqrt(1.0 + rho)
         psi_lo = min(psi_lo, lower)
         # the O(h) constants: centre values plus remainders, in L(q)'s frame (1/√(1 − ρ) per whitened side)
@@ -419,12 +414,11 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
         lpv = max(lpv, 2.0 * Vbar * float(dmax @ cc_k) / (1.0 - rho))
         # per-joint torque data: M̂_ii ≤ (1 + ρ)(M̂_g)_ii; |N̂_i| by gravity to first order (unwhitened by L_g, a
         # vertex maximum), its second-order remainder (|x_i| ≤ |row_i(L_a)||W_a x|) and the velocity part
-        L_g = np.linalg.inv(cell.W)
+        L_g = cell.L
         Mg_diag = np.einsum("ij,ij->i", L_g, L_g)
         np.maximum(M_diag, (1.0 + rho) * Mg_diag, out=M_diag)
         Gv = L_g @ (G0.sum(axis=1)[:, None] + np.einsum("vl,la->av", vertices * eta, dG.sum(axis=2)))  # (n, 2^d)
-        rowa = np.sqrt(np.einsum("ij,ij->i", L_a, L_a))
-        n_abs = (np.abs(Gv).max(axis=1) + 0.5 * rowa * float(eta @ ex.K_G_sum @ eta)
+        n_abs = (np.abs(Gv).max(axis=1) + 0.5 * row_a * float(eta @ ex.K_G_sum @ eta)
                  + np.sqrt(Mg_diag) * Vbar ** 2 * (np.linalg.norm(Cs.reshape(robot.nv, -1), 2)
                                                   + sk * float(ex.K_C1_sum @ eta)))
         np.maximum(N_abs, n_abs, out=N_abs)

@@ -296,22 +296,22 @@ def nominal_triples(nominal, dep: list[int], anchor: np.ndarray, W: np.ndarray) 
     return np.einsum("m,mj,mk,ml->jkl", weight * nm, a, a, a)
 
 
-def nominal_derivatives(nominal, q: np.ndarray, dep: list[int]) -> list[np.ndarray]:
-    """Exact ``∂_j M̂(q)`` for the joints ``dep``: five angles per joint, exact for a degree-2 trigonometric
-    polynomial (``f'(0) = Σ_k w_k f(2πk/5)``)."""
+def angle_derivatives(f, q: np.ndarray, dep: list[int]) -> list[np.ndarray]:
+    """Exact ``∂_j f(q)`` for the joints ``dep`` of an array-valued ``f`` of degree ≤ 2 in each angle (``M̂``, ``ΔM``'s
+    forms, a body's bias torque): five angles per joint, ``f'(0) = Σ_k w_k f(2πk/5)``."""
     out = []
     for j in dep:
         acc = 0.0
         for w, t in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):  # the weight at angle 0 is 0
             qq = q.copy()
             qq[j] += t
-            acc = acc + w * nominal(qq)
+            acc = acc + w * f(qq)
         out.append(acc)
     return out
 
 
-def nominal_hessian(nominal, q: np.ndarray, dep: list[int]) -> np.ndarray:
-    """Exact ``∂_j∂_l M̂(q)``, ``(d, d, n, n)`` for the joints ``dep``: the rule of :func:`nominal_derivatives` and
+def angle_hessian(nominal, q: np.ndarray, dep: list[int]) -> np.ndarray:
+    """Exact ``∂_j∂_l M̂(q)``, ``(d, d, n, n)`` for the joints ``dep``: the rule of :func:`angle_derivatives` and
     ``f''(0) = Σ_k w''_k f(2πk/5)`` along each angle (exact: ``M̂`` has degree 2 in each angle separately)."""
     n = nominal(q).shape[0]
     out = np.empty((len(dep), len(dep), n, n))
@@ -477,19 +477,12 @@ class TubeProver:
     def derivatives(self, q: np.ndarray) -> tuple[list, list]:
         """Exact ``∂_j ΔM`` (``(n, n, p_r)`` each) and ``∂_j M̂`` at ``q`` for the dependent joints: from five angles
         per joint, exact for a degree-2 trigonometric polynomial (``f'(0) = Σ_k w_k f(2πk/5)``)."""
-        dA = []
-        for j in self.dependent:
-            a = 0.0
-            for w, t in zip(DERIVATIVE_WEIGHTS[1:], NODE_ANGLES[1:]):  # the weight at angle 0 is 0
-                qq = q.copy()
-                qq[j] += t
-                a = a + w * self.forms.delta(qq)
-            dA.append(a)
-        return dA, nominal_derivatives(self.forms.nominal, q, self.dependent)
+        return (angle_derivatives(self.forms.delta, q, self.dependent),
+                angle_derivatives(self.forms.nominal, q, self.dependent))
 
     def hessian(self, q: np.ndarray) -> np.ndarray:
-        """Exact ``∂_j∂_l M̂(q)``, ``(d, d, n, n)`` for the dependent joints (:func:`nominal_hessian`)."""
-        return nominal_hessian(self.forms.nominal, q, self.dependent)
+        """Exact ``∂_j∂_l M̂(q)``, ``(d, d, n, n)`` for the dependent joints (:func:`angle_hessian`)."""
+        return angle_hessian(self.forms.nominal, q, self.dependent)
 
     def cell(self, centre: np.ndarray, eta) -> CellBound:
         """The bound over the box ``|q_j − centre_j| ≤ η_j`` (dependent joints; the others do not matter); ``eta`` is one

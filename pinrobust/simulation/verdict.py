@@ -51,17 +51,9 @@ def theorem_verdict(
     """
     if not guaranteed:
         return "n/a"
-    if certified:
-        if monitored and assumptions_held and not bound_held:
-            return "violated"
-        if stopped:
-            return "stopped"
-        if not monitored:
-            return "unchecked"
-        if not assumptions_held:
-            return "n/a"
-        return "held"
-    if sampled:
+    if certified:  # the certificate is for this ZOH loop, and its law has no boundary layer to resolve
+        gain_evaluated = resolved = True
+    elif sampled:
         return "sampled"
     if gain_evaluated and resolved and monitored and assumptions_held and not bound_held:
         return "violated"

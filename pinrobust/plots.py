@@ -199,15 +199,16 @@ def plot_error(res: SimulationResult, path: Optional[str | Path] = None, ax=None
     _log_limits(ax, levels, shown)
     ax.set_xlabel("t [s]")
     ax.set_ylabel(f"|e| [{res.units}]")
-    ax.set_title("tracking error and Theorem 2.1's bound" if note is None
-                 else "tracking error (no bound covers this run)")
+    which = "the sampled-data certificate" if res.certificate is not None else "Theorem 2.1's bound"
+    ax.set_title(f"tracking error and {which}" if note is None else "tracking error (no bound covers this run)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, title=note, title_fontsize=8)
     return _finish(fig, path)
 
 
 def plot_components(res: SimulationResult, path: Optional[str | Path] = None, ax=None):
-    """Per-component ``|e_i(t)|`` with the per-component bounds ``θ_i |v(t)|`` (Remark 3.2).
+    """Per-component ``|e_i(t)|`` with the per-component bounds ``θ_i |v(t)|`` (Remark 3.2; a run checked against
+    the sampled law's certificate: its ``b_i(t)``).
 
     The bounds are drawn where (2.24) is (dashed, in each component's colour; faint
     when not certified, see :func:`bound_style`).
@@ -241,9 +242,11 @@ def plot_components(res: SimulationResult, path: Optional[str | Path] = None, ax
         ax.set_ylabel(f"|e_i| [{res.units}]")
         ax.set_title("per-component errors (no bound covers this run)")
     else:
-        ax.set_ylabel(f"|e_i| [{res.units}]; dashed: θ_i|v|")
+        sampled = res.certificate is not None  # the certificate's per-joint b_i(t) (I21), not Remark 3.2's θ_i|v|
+        ax.set_ylabel(f"|e_i| [{res.units}]; dashed: " + ("b_i(t)" if sampled else "θ_i|v|"))
         certified = "certified" if style.certified else f"not certified: verdict {res.verdict}"
-        ax.set_title(f"per-component errors and bounds (Remark 3.2; {certified})")
+        source = "the sampled-data certificate (I21)" if sampled else "Remark 3.2"
+        ax.set_title(f"per-component errors and bounds ({source}; {certified})")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, ncol=2)
     return _finish(fig, path)

@@ -60,6 +60,7 @@ def test_runs_are_held_within_the_certificate(setting, ur5, case):
     assert res.certificate is cert
     assert res.verdict == "held", (res, res.max_component_ratio)
     assert res.max_component_ratio <= 1.0
+    assert res.max_ratio <= 1.0  # finite: the zero bound at t = 0 (a start on the reference) is met by a zero error
     assert res.ultimate_bound == pytest.approx(float(np.linalg.norm(cert.ultimate)))
     assert np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())  # the certificate's torque bound
     print(f"\n[{case}] worst |e_i|/b_i(t) = {res.max_component_ratio:.3g}, max |e_6| = {np.abs(res.e[:, 5]).max():.3g} "

@@ -133,6 +133,12 @@ class RunSummary(dict):
                 f"{cells}{meaning}</table>")
 
 
+def _max_ratio(err: np.ndarray, bound: np.ndarray) -> float:
+    """``max err / bound``; a zero bound (the sampled-law certificate's at t = 0 from the reference) is met only by a
+    zero error (ratio 0), any other error over it is ``inf``."""
+    return float(np.max(np.divide(err, bound, out=np.where(err > 0, math.inf, 0.0), where=bound > 0)))
+
+
 @dataclass
 class SimulationResult:
     """Time series and summaries of one simulated run.
@@ -256,7 +262,7 @@ class SimulationResult:
         """``max_t |e(t)| / bound(t)`` (≤ 1 when the bound held; ``nan`` without a bound)."""
         if not self.steps or not np.all(np.isfinite(self.bound)):
             return math.nan
-        return float(np.max(self.error_norm / self.bound))
+        return _max_ratio(self.error_norm, self.bound)
 
     @property
     def bound_held(self) -> bool:
@@ -274,10 +280,7 @@ class SimulationResult:
         ≤ 1 when held)."""
         if not self.steps or not np.all(np.isfinite(self.component_bound)):
             return math.nan
-        e = np.abs(self.e)
-        # a zero bound (the certificate's at t = 0 from the reference) is met only by a zero error
-        ratio = np.divide(e, self.component_bound, out=np.where(e > 0, math.inf, 0.0), where=self.component_bound > 0)
-        return float(np.max(ratio))
+        return _max_ratio(np.abs(self.e), self.component_bound)
 
     @property
     def component_bound_held(self) -> bool:

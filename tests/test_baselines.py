@@ -93,8 +93,15 @@ def test_sliding_mode_term_matches_its_formula(robots, rng):
 def test_comparison_smoke_run(tmp_path):
     rows = controller_comparison(robots=("ur5",), levels=("exact", "±30 %"), rates=(None, 1000.0), duration=1.5,
                                  transient=0.75)
-    assert len(rows) == 2 * 2 * 5
+    assert len(rows) == 2 * (5 + 6)  # the sampled law runs at the ZOH rate only
     cell = {(r.level, r.rate, r.controller): r for r in rows}
+    assert ("exact", "continuous", "sampled Ha–Gilbert") not in cell
+    # the sampled law at 1 kHz: it tracks better than the continuous law held for the period (spec §9),
+    # it has no (2.24) verdict, and the effort limits are respected (the simulator clips)
+    for level in ("exact", "±30 %"):
+        sampled, zoh = cell[(level, "1 kHz", "sampled Ha–Gilbert")], cell[(level, "1 kHz", "Ha–Gilbert")]
+        assert sampled.rms_error < zoh.rms_error
+        assert sampled.bound_held is None and sampled.stopped is None
     # under ±30 % error the robust laws beat computed torque, and Ha–Gilbert's bound held
     for c in ("sliding mode", "high gain", "Ha–Gilbert"):
         assert cell[("±30 %", "continuous", c)].rms_error < cell[("±30 %", "continuous", "computed torque")].rms_error
@@ -113,7 +120,7 @@ def test_run_comparison_writes_markdown_strict_json_and_plot(tmp_path):
     pytest.importorskip("matplotlib")
     messages = []
     rows = run_comparison(tmp_path / "out", quick=True, duration=0.3, log=messages.append)
-    assert len(rows) == 2 * 2 * 5
+    assert len(rows) == 2 * (5 + 6)
     md = (tmp_path / "out" / "comparison.md").read_text()
     assert md.startswith("Controller comparison (quick grid): 0.3 s") and "`pinrobust compare --quick`" in md
     data = json.loads((tmp_path / "out" / "comparison.json").read_text(),

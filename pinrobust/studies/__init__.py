@@ -7,7 +7,8 @@ One module per study:
   (:func:`sampled_data_study`, :class:`SampledRow`, :func:`sampled_data_markdown`,
   :func:`run_sampled_data`; ``bench/sampled_data.py``).
 * :mod:`.comparison` — the controller comparison: PD + gravity, computed torque, sliding mode,
-  high gain and Ha–Gilbert under the same budget (:func:`controller_comparison`,
+  high gain and Ha–Gilbert under the same budget, and the sampled-data law at the ZOH rates
+  (:func:`controller_comparison`, :func:`controllers_at`,
   :class:`ComparisonRow`, :func:`fair_gains`, :func:`comparison_markdown`, :func:`comparison_plot`,
   :func:`run_comparison`; ``pinrobust compare``, ``bench/compare_controllers.py``).
 * :mod:`.benchmarks` — the speed measurements: control step, frame-position step, latency,

@@ -1,5 +1,6 @@
 """Controller comparison (the report's conclusion): PD + gravity, computed torque, sliding mode,
-high gain and Ha–Gilbert on the same robot, model error, control rate and torque budget.
+high gain and Ha–Gilbert on the same robot, model error, control rate and torque budget, and at
+zero-order-hold rates the sampled-data Ha–Gilbert law (spec §9) beside them.
 
 :func:`controller_comparison` runs the grid, :func:`fair_gains` is the tuning rule that gives the
 robust baselines the Ha–Gilbert law's budget, :func:`comparison_markdown` and
@@ -18,7 +19,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
-from ..controllers import ComputedTorque, HighGain, PDGravity, RobustTracking, SlidingMode
+from ..controllers import ComputedTorque, HighGain, PDGravity, RobustTracking, SampledRobustTracking, SlidingMode
 from ..exceptions import StiffnessWarning
 from ..references import Sinusoid
 from ..robot import Robot, add_payload, load_robot
@@ -45,6 +46,8 @@ __all__ = [
     "run_comparison",
     "ERROR_LEVELS",
     "CONTROLLERS",
+    "ZOH_ONLY",
+    "controllers_at",
     "TOOL_FRAMES",
 ]
 
@@ -60,7 +63,15 @@ ERROR_LEVELS = {
     "payload 1 kg ±30 %": ((1.0, 1.0), (0.7, 1.3)),
 }
 
-CONTROLLERS = ("PD + gravity", "computed torque", "sliding mode", "high gain", "Ha–Gilbert")
+CONTROLLERS = ("PD + gravity", "computed torque", "sliding mode", "high gain", "Ha–Gilbert", "sampled Ha–Gilbert")
+
+#: Controllers that exist only for a zero-order-hold rate (they are designed for the period).
+ZOH_ONLY = ("sampled Ha–Gilbert",)
+
+
+def controllers_at(rate: Optional[float]) -> tuple[str, ...]:
+    """The controllers of :data:`CONTROLLERS` that run at ``rate`` [Hz] (``None``: continuous mode)."""
+    return tuple(c for c in CONTROLLERS if rate is not None or c not in ZOH_ONLY)
 
 
 @dataclass
@@ -138,10 +149,13 @@ def controller_comparison(
         progress: Called as ``progress(done, total)`` after each cell (simulation).
 
     Returns:
-        One row per cell (``bound_held`` only for the Ha–Gilbert law in continuous mode).
+        One row per cell (``bound_held`` only for the Ha–Gilbert law in continuous mode). The sampled
+        law runs at the ZOH rates only (:func:`controllers_at`), thin-layer limit, with the continuous
+        law's declared bounds and poles; its certificate is not proven here (that is
+        :mod:`pinrobust.studies.sampled_certificate`, minutes per rate), so its ``bound_held`` is ``None``.
     """
     rows = []
-    total = len(robots) * len(levels) * len(rates) * len(CONTROLLERS)
+    total = len(robots) * len(levels) * sum(len(controllers_at(rate)) for rate in rates)
     for name in robots:
         kw = {"locked_joints": ["panda_finger_joint1", "panda_finger_joint2"]} if name == "panda" else {}
         arm = load_robot(name, **kw)
@@ -165,6 +179,9 @@ def controller_comparison(
                     "high gain": HighGain(nominal, sigma, omega, gains["high_gain"]),
                     "Ha–Gilbert": RobustTracking(nominal, sigma, omega, theta, unc, phi="cholesky"),
                 }
+                if rate is not None:
+                    ctrls["sampled Ha–Gilbert"] = SampledRobustTracking(nominal, 1.0 / rate, sigma, omega, unc,
+                                                                       phi="cholesky")
                 for cname, ctrl in ctrls.items():
                     mode = dict(mode="continuous") if rate is None else dict(mode="zoh", control_rate=rate)
                     with warnings.catch_warnings():
@@ -175,7 +192,7 @@ def controller_comparison(
                     en = res.error_norm[tail]
                     u = res.u[tail]
                     du = np.linalg.norm(np.diff(u, axis=0), axis=1) if len(u) > 1 else np.zeros(1)
-                    robust = isinstance(ctrl, RobustTracking)
+                    robust = isinstance(ctrl, RobustTracking)  # the continuous law: the one (2.24) bounds
                     row = ComparisonRow(
                         robot=name, level=level, rate=label, controller=cname,
                         rms_error=float(np.sqrt(np.mean(en**2))) if en.size else float("nan"),

@@ -131,6 +131,7 @@ class SampledCertificate:
     period: float
     values: dict = field(default_factory=dict)  #: every derived constant of §2, by its name in the draft
     conditions: dict = field(default_factory=dict)
+    mass_bounds: tuple = (math.nan, math.nan)  #: the plant's ``(a, b)``, ``−a M̂ ⪯ ΔM ⪯ b M̂`` (A2)
 
     @property
     def failed(self) -> list[str]:
@@ -243,29 +244,40 @@ class SampledCertificate:
 
     def describe(self) -> str:
         b = self.ultimate
+        lo, hi = self.mass_bounds
+        masses = f"r0 = {self.r0:g}" if lo == hi == self.r0 else f"r0 = {self.r0:g}, −{lo:g} M̂ ⪯ ΔM ⪯ {hi:g} M̂"
         head = (f"sampled-data certificate (h = {self.period:g} s, σ = {self.sigma:g}, ω = {self.omega:g}, "
-                f"r0 = {self.r0:g}; tube constants: {self.constants.source}): ")
+                f"{masses}; tube constants: {self.constants.source}): ")
         if not self.holds:
             return head + "does not apply: " + ", ".join(self.failed)
         return head + f"X∞ = {self.X_inf:.3g}, ultimate |e_i| ≤ {np.array2string(b, precision=3)} rad"
 
 
-def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: float, period: float) -> SampledCertificate:
+def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: float, period: float,
+                    mass_bounds: Optional[tuple] = None) -> SampledCertificate:
     """The draft certificate's §2 constants and conditions for the design ``(σ, ω, h)`` (see the module docstring).
 
     Args:
         constants: Bounds over the tube (:class:`TubeConstants`).
-        r0: The declared ``r0`` (``0 < r0 < ½``).
+        r0: The declared ``r0`` (``0 < r0 < ½``): the law's, which sets its radius ``γ⁻¹ψ``.
         sigma: ``σ < 0`` [1/s], the same for every joint.
         omega: ``ω > 0`` [rad/s], the same for every joint.
         period: ``h > 0`` [s].
+        mass_bounds: The plant's one-sided bounds ``(a, b)``, ``−a M̂ ⪯ ΔM ⪯ b M̂`` with ``0 ≤ a, b ≤ r0``
+            (A2; :attr:`pinrobust.Uncertainty.mass_interval`); ``None``: ``(r0, r0)``. The law is the same; only the
+            proof's frame bounds ``μ̲ = (1 − a)(1 − ρ̄)``, ``μ̄ = (1 + b)(1 + ρ̄)`` and the factor
+            ``ζ = (1 − r0)/(1 − a)`` on ψ_N in (I7) use them.
 
     Raises:
-        InvalidParameterError: ``r0`` outside ``(0, ½)``, ``σ ≥ 0``, ``ω ≤ 0`` or ``h ≤ 0``.
+        InvalidParameterError: ``r0`` outside ``(0, ½)``, ``σ ≥ 0``, ``ω ≤ 0``, ``h ≤ 0`` or ``mass_bounds`` outside
+            ``[0, r0]``.
     """
     r0 = positive_number("r0", r0, "the declared relative inertia error", upper=None)
     if r0 >= 0.5:
         raise InvalidParameterError(f"r0 must be < 0.5 (the robust term's contraction needs it), got {r0}")
+    from .uncertainty.bounds import _mass_bounds
+
+    a_m, b_m = (r0, r0) if mass_bounds is None else _mass_bounds(mass_bounds, r0)
     sigma = float(sigma)
     if not (sigma < 0 and math.isfinite(sigma)):
         raise InvalidParameterError(f"sigma must be a finite number < 0 [1/s], got {sigma}")
@@ -282,13 +294,17 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     Uhat = c.A + (sigma ** 2 + omega ** 2) * c.E_bar + 2 * abs(sigma) * c.Ed_bar
     # (I2′): ‖Ṙ‖ ≤ λ_max(R) ℓ_W |q̇| and Grönwall: 1 + ρ_k(τ) ≤ e^{ℓ_W V̄ τ}
     rho = math.expm1(c.ell_W * Vbar * h)
-    out = dict(gamma=gam, kappa0=k0, z=z, ez=ez, beta=beta, q2=q2, V_bar=Vbar, U_hat=Uhat, rho_bar=rho)
+    # (I7): ‖(I + L⁻¹ΔML⁻ᵀ)⁻¹‖ ≤ 1/(1 − a), against the law's ψ_N = ψ̄_N/(1 − r0): |r_N| ≤ ζ ψ_N/√(1 − ρ)
+    zeta = (1 - r0) / (1 - a_m)
+    out = dict(gamma=gam, kappa0=k0, z=z, ez=ez, beta=beta, q2=q2, V_bar=Vbar, U_hat=Uhat, rho_bar=rho, zeta=zeta)
     conds = {"A4 h ω β < 1": (h * omega * beta, 1.0), "C1 ρ̄ < 1": (rho, 1.0)}
+    mb = (a_m, b_m)
     if rho >= 1:
-        return SampledCertificate(c, r0, sigma, omega, h, out, conds)
-    mu_lo, mu_hi = (1 - r0) * (1 - rho), (1 + r0) * (1 + rho)
+        return SampledCertificate(c, r0, sigma, omega, h, out, conds, mb)
+    # (I1): (1 − a)(1 − ρ_k) ≤ μ_k⁻,  μ_k⁺ ≤ (1 + b)(1 + ρ_k);  (I6): ‖I − B⁻¹‖ ≤ κ̂ = max(p⁺ − 1, 1 − p⁻)
+    mu_lo, mu_hi = (1 - a_m) * (1 - rho), (1 + b_m) * (1 + rho)
     pm, pp = 1 / mu_hi, 1 / mu_lo
-    kap = pp - 1
+    kap = max(pp - 1, 1 - pm)
     lam_u = max(abs(ez - beta * pm), abs(ez - beta * pp))
     g = math.sqrt(1 + rho)
     chat = (k0 * c.ell * Uhat + c.psi_N_hat) / gam
@@ -298,23 +314,23 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     conds["C2 1 − p⁺(1+ρ̄) ℓ_Nv h > 0"] = (-c2, 0.0)
     out.update(mu_lo=mu_lo, mu_hi=mu_hi, p_minus=pm, p_plus=pp, kappa_hat=kap, lam_u=lam_u, g=g, c_hat=chat)
     if c2 <= 0:
-        return SampledCertificate(c, r0, sigma, omega, h, out, conds)
-    Qw = (pp * (c.ell * Uhat + chat) + c.psi_N_hat / sr + pp * h * g * c.ell_Nq * Vbar) / c2
+        return SampledCertificate(c, r0, sigma, omega, h, out, conds, mb)
+    Qw = (pp * (c.ell * Uhat + chat) + zeta * c.psi_N_hat / sr + pp * h * g * c.ell_Nq * Vbar) / c2
     # (I5): |L_kᵀ U̇| ≤ Û′_w a.e.;  (I8): |r_V(t)| ≤ p⁺ τ (g ℓ_Nq V̄ + (1+ρ̄) ℓ_Nv Q̄_w)
     Udw = c.ell * (c.J + (sigma ** 2 + omega ** 2) * c.Ed_bar + 2 * abs(sigma) * c.A) + 2 * abs(sigma) * Qw
     nu = h * (Udw + pp * (g * c.ell_Nq * Vbar + (1 + rho) * c.ell_Nv * Qw))
     # (I9): r̄_k ≤ ψ̂₀⁺ + 2|σ|κ̂ |x_k| + |ω² − σ²| κ̂ |L_kᵀe_k|, from L_kᵀU_k = L_kᵀÿd + (ω² − σ²)L_kᵀe_k − 2σ x_k
-    psi0 = kap * c.ell * c.A + c.psi_N_hat / sr + nu
+    psi0 = kap * c.ell * c.A + zeta * c.psi_N_hat / sr + nu
     lam_p = lam_u + h * beta * 2 * abs(sigma) * kap
     a_xi = abs(omega ** 2 - sigma ** 2) * kap
     # saturated steps: ψ⁺_k − p⁻c_k ≤ Δψ̂ − m̄′ψ_N,k when κ̂ ≤ p⁻κ0/γ (the U-parts pair off)
-    m_p = pm / gam - 1 / sr
-    dpsi = h * (c.ell_psi_q * Vbar + g * c.ell_psi_v * Qw + c.ell_psi_t) / sr + nu
+    m_p = pm / gam - zeta / sr
+    dpsi = zeta * h * (c.ell_psi_q * Vbar + g * c.ell_psi_v * Qw + c.ell_psi_t) / sr + nu
     den = (1 - g * lam_p - g * q2 - g * g * (h * beta) ** 2 * (omega ** 2 + a_xi) / (1 - g * ez)
            if g * ez < 1 else -math.inf)
     out.update(Q_w=Qw, U_dot_w=Udw, nu=nu, psi0_plus=psi0, lam_prime=lam_p, a_xi=a_xi, m_prime=m_p, dpsi=dpsi,
                den=den)
-    conds["C3 m̄′ = p⁻/γ − (1 − ρ̄)^{−½} ≥ 0"] = (-m_p, 0.0)
+    conds["C3 m̄′ = p⁻/γ − ζ(1 − ρ̄)^{−½} ≥ 0"] = (-m_p, 0.0)
     conds["C3b κ̂ ≤ p⁻κ0/γ"] = (kap, pm * k0 / gam)
     conds["C4 g e^{−z} < 1"] = (g * ez, 1.0)
     conds["C5 den > 0"] = (-den, 0.0)
@@ -324,6 +340,6 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
         out.update(X_inf=X_inf, Xi_inf=Xi_inf)
         conds["C6 saturated steps do not push out of the box"] = (
             (ez - lam_p) * X_inf, h * beta * (psi0 + a_xi * Xi_inf + m_p * c.psi_N_check - dpsi))
-    cert = SampledCertificate(c, r0, sigma, omega, h, out, conds)
+    cert = SampledCertificate(c, r0, sigma, omega, h, out, conds, mb)
     logger.debug("%s", cert.describe() if den > 0 else "sampled-data certificate: C5 fails")
     return cert

@@ -156,6 +156,8 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     rep = Report()
     sig, om = float(sigma), float(omega)
     r0, gam = unc.r0, unc.gamma
+    a_m, b_m = unc.mass_interval  # −a M̂ ⪯ ΔM ⪯ b M̂ (A2); (r0, r0) unless the set knows them
+    zeta = (1 - r0) / (1 - a_m)  # (I7): ‖(I + L⁻¹ΔML⁻ᵀ)⁻¹‖ ≤ 1/(1 − a) against the law's ψ_N = ψ̄_N/(1 − r0)
     k0 = r0 / (1 - r0)
     z = abs(sig) * h
     beta = (1 - math.exp(-z)) / z
@@ -241,7 +243,7 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         psi_N_hat=psiN.max(), psi_N_check=psiN.min(),
         # the rate of ψ_N along the run stands in for ℓ_ψq V̄ + g ℓ_ψv Q̄_w + ℓ_ψt
         ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), source="run maxima")
-    cert = certify_sampled(tube, r0, sig, om, h)
+    cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m))
     cv = cert.values
     m_i, Vbar = tube.m, tube.V_bar
     rho_bar, g, kap_hat, pm = cv["rho_bar"], cv["g"], cv["kappa_hat"], cv["p_minus"]
@@ -290,8 +292,8 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
             rep.ineq("I2b ... <= exp(l_W Vbar tau) - 1", math.expm1(cum[i]), math.expm1(lW * Vbar * tau), k)
         rep.ineq("I2c rho_k <= rho_bar (C1)", rho, rho_bar, k)
         # I1
-        rep.ineq("I1a (1-r0)(1-rho_k) <= mu_k^-", (1 - r0) * (1 - rho), mum, k)
-        rep.ineq("I1b mu_k^+ <= (1+r0)(1+rho_k)", mup, (1 + r0) * (1 + rho), k)
+        rep.ineq("I1a (1-a)(1-rho_k) <= mu_k^-", (1 - a_m) * (1 - rho), mum, k)
+        rep.ineq("I1b mu_k^+ <= (1+b)(1+rho_k)", mup, (1 + b_m) * (1 + rho), k)
         # I3 (with the Cholesky factor of M̂(q(t)) itself)
         for i, j in enumerate(js):
             rep.ineq("I3a |L_k^-1 L(t)| <= sqrt(1+rho_k)", _spec(Li @ Lc[j]), math.sqrt(1 + rho), k)
@@ -339,7 +341,8 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
             tau = i * dt
             rep.ineq("I5 |r_U| <= U'_w tau", rUn[i], Udw * tau, k)
             rep.ineq("I6a |r_M| <= kappa_k |L_k||U_k|", np.linalg.norm(rM[i]), kap * nL * np.linalg.norm(U0), k)
-            rep.ineq("I7 |r_N| <= psi_N(t)/sqrt(1-rho_k)", np.linalg.norm(rN[i]), psiN[j0 + i] / math.sqrt(1 - rho), k)
+            rep.ineq("I7 |r_N| <= zeta psi_N(t)/sqrt(1-rho_k)", np.linalg.norm(rN[i]),
+                     zeta * psiN[j0 + i] / math.sqrt(1 - rho), k)
             rep.ineq("I8a |r_V| <= p_k^+ |L_k^-1(N^(t)-N^_k)|", rVn[i], pkp_ * dNw[i], k)
             rep.ineq("I8b |L_k^-1(N^(t)-N^_k)| <= (g l_Nq V + (1+rho) l_Nv Q_w) tau", dNw[i],
                      (g * tube.ell_Nq * Vbar + (1 + rho_bar) * tube.ell_Nv * Qw) * tau, k)
@@ -347,9 +350,9 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
             rep.ineq("I9b |L_k^T U'| <= U'_w", Udotw[i], Udw, k)
         rep.ineq("I6b kappa_k <= kappa_hat", kap, kap_hat, k)
         nu_k = rUn.max() + pkp_ * dNw.max()
-        psi_plus = kap * nL * np.linalg.norm(U0) + psiN[j0:j1 + 1].max() / math.sqrt(1 - rho) + nu_k
+        psi_plus = kap * nL * np.linalg.norm(U0) + zeta * psiN[j0:j1 + 1].max() / math.sqrt(1 - rho) + nu_k
         rep.ineq("I9a rbar_k <= psi+_k", rbar, psi_plus, k)
-        # the same with the a-priori κ̂(ρ_k) = 1/((1−r0)(1−ρ_k)) − 1 in place of the measured κ_k: what a
+        # the same with the a-priori κ̂ = max(p⁺ − 1, 1 − p⁻) in place of the measured κ_k: what a
         # certificate can use (G7); its max over the run is the ψ̂⁺ of the comparison below (as in §8)
         # the model-error part in the frozen frame: L_kᵀU_k = L_kᵀÿd + (ω² − σ²)ξ_k − 2σ x_k
         LU = np.linalg.norm(L0.T @ U0)

@@ -85,6 +85,49 @@ def test_from_scaling_r0_and_refusals(ur5):
         pr.Uncertainty.from_scaling(ur5, (1.1, 1.3))
 
 
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_scaling_mass_bounds_are_the_one_sided_spectrum_of_the_error(robots, rng, name):
+    """from_scaling keeps (a, b) = (1 − lo, hi − 1) behind r0 = max(a, b): on plants of the set the spectrum of
+    L⁻¹ΔML⁻ᵀ lies in [−a, b] (every body's mass matrix is PSD and scaled within [lo, hi]), and the two vertex
+    plants (all factors lo, all hi) reach each end to within the unscaled armature (5 %, as the r0 test)."""
+    robot = robots[name]
+    lo, hi = 0.8, 1.4
+    unc = pr.Uncertainty.from_scaling(robot, (lo, hi))
+    assert unc.mass_bounds == pytest.approx((0.2, 0.4)) and unc.mass_interval == unc.mass_bounds
+    data = robot.create_data()
+    plants = [pr.perturb_inertia(robot, scale=(lo, hi), seed=seed) for seed in range(10)]
+    ends = {lo: pr.perturb_inertia(robot, scale=lo), hi: pr.perturb_inertia(robot, scale=hi)}
+    lowest, highest = np.inf, -np.inf
+    for _ in range(5):
+        q = pin.randomConfiguration(robot.model)
+        Mh = pin.crba(robot.model, data, q)
+        Mh = np.triu(Mh) + np.triu(Mh, 1).T
+        Li = np.linalg.inv(np.linalg.cholesky(Mh))
+        for plant in plants + list(ends.values()):
+            M = pin.crba(plant.model, plant.model.createData(), q)
+            M = np.triu(M) + np.triu(M, 1).T
+            ev = np.linalg.eigvalsh(Li @ (M - Mh) @ Li.T)
+            assert -0.2 - 1e-12 <= ev[0] and ev[-1] <= 0.4 + 1e-12, (plant.name, ev)
+            lowest, highest = min(lowest, ev[0]), max(highest, ev[-1])
+    assert lowest == pytest.approx(-0.2, rel=0.05) and highest == pytest.approx(0.4, rel=0.05)
+
+
+def test_mass_bounds_default_to_r0_and_are_checked(ur5):
+    assert pr.Uncertainty(0.3, 1.0).mass_interval == (0.3, 0.3)
+    assert pr.Uncertainty(0.3, 1.0, mass_bounds=(0.1, 0.3)).mass_interval == (0.1, 0.3)
+    with pytest.raises(pr.exceptions.InvalidParameterError,
+                       match=r"mass_bounds \(a, b\) = \(0.1, 0.4\) must be finite with 0 ≤ a, b ≤ r0 = 0.3"):
+        pr.Uncertainty(0.3, 1.0, mass_bounds=(0.1, 0.4))
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"0 ≤ a, b ≤ r0"):
+        pr.Uncertainty(0.3, 1.0, mass_bounds=(-0.1, 0.2))
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"mass_bounds must be a pair \(a, b\) of numbers"):
+        pr.Uncertainty(0.3, 1.0, mass_bounds="0.1, 0.2")
+    # a payload range widens the side it reaches beyond the links' range
+    loaded = pr.add_payload(ur5, "tool0", 1.0)
+    unc = pr.Uncertainty.from_scaling(loaded, (0.9, 1.2), payload_scale=(0.7, 1.1))
+    assert unc.mass_bounds == pytest.approx((0.3, 0.2)) and unc.r0 == pytest.approx(0.3)
+
+
 @pytest.mark.parametrize("name", ["ur5", "panda", "talos_arm"])
 def test_proven_scaling_bounds_hold_on_sampled_plants(robots, rng, name):
     """r0 and ψ̄_N from from_scaling bound the actual error for 40 plants × 5 states."""

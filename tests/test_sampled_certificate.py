@@ -97,9 +97,9 @@ def test_every_labelled_step_holds_along_the_run(setting, name):
 
 
 def test_vertex_plant_attains_the_inertia_bound(setting):
-    """On M = 1.4 M̂ the I1 bound μ⁺ ≤ (1 + r0)(1 + ρ_k) is an equality up to ρ_k ~ 1e-4: the check is sharp."""
+    """On M = 1.4 M̂ the I1 bound μ⁺ ≤ (1 + b)(1 + ρ_k) (b = 0.4) is an equality up to ρ_k ~ 1e-4: the check is sharp."""
     rep, _ = _report(setting, "vertex1.4-ref")
-    assert rep.items["I1b mu_k^+ <= (1+r0)(1+rho_k)"].raw > 1 - 1e-3
+    assert rep.items["I1b mu_k^+ <= (1+b)(1+rho_k)"].raw > 1 - 1e-3
 
 
 def test_broken_law_is_detected(setting):
@@ -191,6 +191,29 @@ def test_c6_eps_limit_is_where_c6_becomes_an_equality():
     slack = hb * ((1 + eps) * (v["psi0_plus"] + v["a_xi"] * c.Xi_inf) + v["m_prime"] * c.constants.psi_N_check
                   - v["dpsi"]) - (v["ez"] - v["lam_prime"]) * (1 + eps) * c.X_inf
     assert abs(slack) < 1e-9 * hb * v["psi0_plus"] * (1 + eps)
+
+
+def test_one_sided_mass_bounds_sharpen_the_frame_constants():
+    """A2 with −a M̂ ⪯ ΔM ⪯ b M̂: (r0, r0) is the default; (0.2, 0.4) (the set × [0.8, 1.4]) changes only the plant's
+    side of the proof: μ̲ = (1 − a)(1 − ρ̄), μ̄ = (1 + b)(1 + ρ̄), κ̂ = max(p⁺ − 1, 1 − p⁻) and ζ = (1 − r0)/(1 − a) on
+    ψ_N; the law's γ, κ0 and ĉ stay those of r0. At h = 1 ms, −4 ± 4j the box shrinks by more than half, since
+    λ′ ≈ 1 − γ drops from 0.67 to ≈ 0.29."""
+    sym = certify_sampled(_constants(), 0.4, -4.0, 4.0, 1e-3)
+    same = certify_sampled(_constants(), 0.4, -4.0, 4.0, 1e-3, mass_bounds=(0.4, 0.4))
+    assert same.values == sym.values and same.mass_bounds == (0.4, 0.4)
+    asym = certify_sampled(_constants(), 0.4, -4.0, 4.0, 1e-3, mass_bounds=(0.2, 0.4))
+    assert asym.holds, asym.failed
+    v, rho = asym.values, asym.values["rho_bar"]
+    assert v["mu_lo"] == pytest.approx(0.8 * (1 - rho)) and v["mu_hi"] == pytest.approx(1.4 * (1 + rho))
+    assert v["kappa_hat"] == pytest.approx(max(1 / (0.8 * (1 - rho)) - 1, 1 - 1 / (1.4 * (1 + rho))))
+    assert v["zeta"] == pytest.approx(0.6 / 0.8) and sym.values["zeta"] == 1.0
+    for key in ("gamma", "kappa0", "c_hat"):
+        assert v[key] == sym.values[key]
+    assert sym.values["lam_u"] == pytest.approx(0.669, abs=2e-3) and v["lam_u"] == pytest.approx(0.287, abs=5e-3)
+    assert asym.X_inf < 0.5 * sym.X_inf
+    assert "−0.2 M̂ ⪯ ΔM ⪯ 0.4 M̂" in asym.describe() and "⪯" not in sym.describe()
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"0 ≤ a, b ≤ r0 = 0.4"):
+        certify_sampled(_constants(), 0.4, -4.0, 4.0, 1e-3, mass_bounds=(0.2, 0.45))
 
 
 @pytest.mark.parametrize("kw, args, message", [

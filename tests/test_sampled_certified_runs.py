@@ -93,20 +93,22 @@ def test_a_run_longer_than_the_certificate_s_span_gets_no_verdict(setting, ur5, 
 
 
 def test_a_saturating_plant_is_covered_only_within_the_torque_bound(setting, ur5, caplog):
-    """With the URDF's effort limits (150/28 N·m) the torque bound (the robust term's worst case γ⁻¹ψ, ~3ψ at
-    r0 = 0.4) exceeds them on the shoulder: the loop may saturate, no verdict; with limits above the bound, held."""
+    """Limits below the certificate's torque bound (0.9× it): the loop may saturate, no verdict; limits above it (the
+    URDF's), held. On this set at 5 kHz the bound fits the URDF's effort limits (150/28 N·m), the shoulder with under
+    1 % to spare: with the one-sided mass bounds the deadbeat's worst case X∞/h is less than half of what ±r0 gave
+    (the shoulder's bound was 288 N·m then)."""
     law, unc, ref, cert = setting
     tau = cert.torque_bound()
-    assert np.any(tau > ur5.model.effortLimit)
+    assert np.all(tau <= ur5.model.effortLimit) and tau[1] > 0.9 * ur5.model.effortLimit[1]
     plant = pr.perturb_inertia(ur5, (0.8, 1.4), seed=0)
     v0 = ref(0.0)[1]
     with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
         res = pr.simulate(plant, law, ref, v0=v0, dt=1e-4, mode="zoh", control_rate=1 / H, duration=0.1,
-                          torque_limit="effort")
+                          torque_limit=0.9 * tau)
     assert res.certificate is None and res.verdict == "n/a"
     assert "the loop may saturate" in caplog.text
     res = pr.simulate(plant, law, ref, v0=v0, dt=1e-4, mode="zoh", control_rate=1 / H, duration=0.1,
-                      torque_limit=1.01 * tau)
+                      torque_limit="effort")
     assert res.certificate is cert and res.verdict == "held"
 
 

@@ -132,7 +132,7 @@ class SampledRobustTracking(RobustLaw):
         constants = tube_constants(self.robot, self.uncertainty, reference, duration, E_bar, Ed_bar,
                                    half_width=half_width, max_cells=max_cells)
         self.certificate = certify_sampled(constants, self.uncertainty.r0, float(self.sigma[0]), float(self.omega[0]),
-                                           self.period)
+                                           self.period, mass_bounds=self.uncertainty.mass_interval)
         return self.certificate
 
     @property

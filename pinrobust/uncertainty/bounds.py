@@ -59,6 +59,20 @@ def check_r0(r0, parts: Optional[Mapping[str, float]] = None) -> float:
     return float(r0)
 
 
+def _mass_bounds(bounds, r0: float) -> tuple[float, float]:
+    """``(a, b)`` as floats with ``0 ≤ a, b ≤ r0``, or raise (what :attr:`Uncertainty.mass_bounds` means)."""
+    try:
+        a, b = (float(x) for x in bounds)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            f"mass_bounds must be a pair (a, b) of numbers with −a M̂ ⪯ ΔM ⪯ b M̂, got {bounds!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b) and 0.0 <= a <= r0 and 0.0 <= b <= r0):
+        raise InvalidParameterError(
+            f"mass_bounds (a, b) = ({a!r}, {b!r}) must be finite with 0 ≤ a, b ≤ r0 = {r0} (one-sided bounds behind "
+            f"r0 = ‖L⁻¹ΔML⁻ᵀ‖, so neither exceeds it)")
+    return a, b
+
+
 @dataclass(frozen=True)
 class Uncertainty:
     """Declared bounds on the model error (Remark 3.1, conditions (3.6)–(3.7)).
@@ -82,6 +96,11 @@ class Uncertainty:
         confidence: For bounds proven over a set *estimated* from data
             (:func:`pinrobust.identification.identify`), the probability that the true plant lies in
             that set: the bounds hold with this confidence. None for a declared set.
+        mass_bounds: ``(a, b)`` with ``−a M̂ ⪯ ΔM ⪯ b M̂`` (Φ = Cholesky), each in ``[0, r0]``: the
+            one-sided bounds behind ``r0 = ‖L⁻¹ΔML⁻ᵀ‖``, when they are known (``None``: ``(r0, r0)``).
+            The continuous law uses only ``r0``; the sampled-data certificate uses both
+            (:attr:`mass_interval`), which for an asymmetric range such as ``[0.8, 1.4]`` (``a = 0.2``,
+            ``b = 0.4``) more than halves its bound. :meth:`from_scaling` sets them.
 
     Raises:
         InvalidParameterError: ``r0`` outside ``[0, 0.5)`` (:class:`UncertaintyTooLargeError`
@@ -97,9 +116,12 @@ class Uncertainty:
     joints: Optional[tuple] = None
     q_weights: InitVar[Optional[np.ndarray]] = None
     confidence: Optional[float] = None
+    mass_bounds: Optional[tuple] = None
 
     def __post_init__(self, q_weights) -> None:
         object.__setattr__(self, "r0", check_r0(self.r0))
+        if self.mass_bounds is not None:
+            object.__setattr__(self, "mass_bounds", _mass_bounds(self.mass_bounds, self.r0))
         if self.confidence is not None and not (isinstance(self.confidence, (float, int)) and
                                                 0.0 < float(self.confidence) < 1.0):
             raise InvalidParameterError(
@@ -117,10 +139,16 @@ class Uncertainty:
             object.__setattr__(self, "phi", as_phi(self.phi, q_weights))
 
     @classmethod
-    def derived(cls, robot: Robot, r0: float, psi_n_bar, phi: Phi, proven: bool, description: str) -> "Uncertainty":
+    def derived(cls, robot: Robot, r0: float, psi_n_bar, phi: Phi, proven: bool, description: str,
+                mass_bounds: Optional[tuple] = None) -> "Uncertainty":
         """Bounds computed by the library for ``robot`` and ``phi`` (they remember both)."""
         return cls(r0, psi_n_bar, proven=proven, description=description, phi=phi, robot_name=robot.name,
-                   joints=tuple(robot.joint_names))
+                   joints=tuple(robot.joint_names), mass_bounds=mass_bounds)
+
+    @property
+    def mass_interval(self) -> tuple[float, float]:
+        """``(a, b)`` with ``−a M̂ ⪯ ΔM ⪯ b M̂``: :attr:`mass_bounds`, or ``(r0, r0)`` when they are not known."""
+        return (self.r0, self.r0) if self.mass_bounds is None else self.mass_bounds
 
     def check_applies(self, robot: Robot, phi: Union[Phi, str]) -> None:
         """Raise :class:`~pinrobust.exceptions.BoundsMismatchError` unless these bounds apply to a
@@ -208,7 +236,7 @@ class Uncertainty:
         ``Φ`` = Cholesky (spec §6): every part's mass matrix is positive
         semi-definite and they sum to ``M̂`` (up to the unscaled rotor
         armature), so ``−a M̂ ⪯ ΔM ⪯ b M̂`` and ``r0 = max(a, b)`` exactly, with
-        ``a = 1 − lo``, ``b = hi − 1`` over all ranges. ``ψ̄_N(q, q̇)`` is the exact
+        ``a = 1 − lo``, ``b = hi − 1`` over all ranges (kept as :attr:`mass_bounds`). ``ψ̄_N(q, q̇)`` is the exact
         maximum of ``|L⁻¹ ΔN|`` over the box of factors (a convex function of
         them, maximised at a vertex), computed from every body's bias torque in one compiled
         sweep (:mod:`pinrobust.uncertainty.psi_bounds`: exact per subtree of the base up to
@@ -234,4 +262,5 @@ class Uncertainty:
         if robot.payloads:
             text += f", payloads in [{pay_lo}, {pay_hi}]"
         return cls.derived(robot, r0, ScalingPsiBound(robot, (lo, hi), (pay_lo, pay_hi)), phi, proven=True,
-                           description=text + ", Φ = Cholesky")
+                           description=text + ", Φ = Cholesky",
+                           mass_bounds=(max(1.0 - lo, 1.0 - pay_lo), max(hi - 1.0, pay_hi - 1.0)))

@@ -169,7 +169,8 @@ class UncertaintySet:
             check_r0(r_links, {"link mass/inertia range": r_links, "payload range": 0.0})
             if r_global < 0.5:
                 return Uncertainty.derived(robot, r_global, psi_n, phi, proven=True,
-                                           description=f"proven bounds of {self!r}")
+                                           description=f"proven bounds of {self!r}",
+                                           mass_bounds=(max(a, al), max(b, be)))
             rho = self._payload_share(samples, seed, configurations)
             per_state = max(b + max(be - b, 0.0) * rho, a + max(al - a, 0.0) * rho)
             r0 = max(r_links, min(r_global, margin * per_state))

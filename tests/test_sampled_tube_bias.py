@@ -63,14 +63,27 @@ def test_the_fourier_constants_bound_the_derivatives_anywhere(ur5, setting):
                 e_l, e_j = np.eye(ur5.nv)[l] * 1e-4, np.eye(ur5.nv)[j] * 1e-4
                 G = lambda qq: W_a @ ex.parts(qq)[0]  # noqa: E731
                 d2 = (G(q + e_l + e_j) - G(q + e_l - e_j) - G(q - e_l + e_j) + G(q - e_l - e_j)) / 4e-8
-                worst["G2"] = max(worst["G2"], float((np.linalg.norm(d2, axis=0) / ex.K_G[:, a, b]).max()))
+                worst["G2"] = max(worst["G2"], _ratio(np.linalg.norm(d2, axis=0), ex.K_G[:, a, b]))
             e_l = np.eye(ur5.nv)[l] * 1e-5
             dC = (np.einsum("ab,bijk->aijk", W_a, ex.parts(q + e_l)[1] - ex.parts(q - e_l)[1])) / 2e-5
             n = ur5.nv
             norms = np.array([np.linalg.norm(dC[..., k].reshape(n, -1), 2) for k in range(ex.K)])
-            worst["C1"] = max(worst["C1"], float((norms / ex.K_C1[:, a]).max()))
+            worst["C1"] = max(worst["C1"], _ratio(norms, ex.K_C1[:, a]))
     for key, ratio in worst.items():
         assert ratio <= 1 + 1e-4, f"{key}: {ratio}"
+    # not vacuous: the bounds are sharp (measured 2026-12-25: G2 0.99993, C1 0.988 of their bound)
+    assert min(worst.values()) > 0.5, worst
+
+
+def _ratio(value: np.ndarray, bound: np.ndarray, atol: float = 1e-6) -> float:
+    """``max (value − atol)⁺ / bound``: ≤ 1 + tol where the bound holds. ``atol`` is the finite differences' rounding
+    (steps of 1e-4–1e-5 rad on torques of size ~10: ~1e-7), so a part whose bound is 0 or ~1e-15 (it does not depend on
+    that angle) must show a difference within it; a 0/0 is not skipped, as ``max`` would skip a NaN."""
+    excess = np.maximum(value - atol, 0.0)
+    if np.any((bound <= 0) & (excess > 0)):
+        raise AssertionError(f"a zero bound met by {value[bound <= 0].max():.3g}")
+    pos = bound > 0
+    return float((excess[pos] / bound[pos]).max()) if np.any(pos) else 0.0
 
 
 def test_every_proven_constant_holds_at_random_tube_points(ur5, setting):

@@ -1,9 +1,9 @@
-"""The sampled law's proven certificate at 2, 5 and 10 kHz, and a campaign of runs checked against it.
+"""The sampled law's proven certificate at 1, 2, 5 and 10 kHz, and a campaign of runs checked against it.
 
     python bench/sampled_certificate.py [--plants N] [--duration S] [--out DIR]
 
 Writes sampled_certificate.md / .json into a new ``./pinrobust-sampled-certificate-<date>-<time>`` folder, or
-into ``--out`` (``--out bench/results`` refreshes the checkout's tables). About 3 min with 50 plants on a
+into ``--out`` (``--out bench/results`` refreshes the checkout's tables). About 4 min with 50 plants on a
 2-core machine.
 """
 
@@ -16,7 +16,7 @@ if __name__ == "__main__":
     parser.add_argument("--plants", type=int, default=50, help="random plants of the declared set per rate")
     parser.add_argument("--duration", type=float, default=1.0, help="each run's length [s]")
     parser.add_argument("--half-width", type=float, default=0.05, help="the tube proof's cells [rad]")
-    parser.add_argument("--rates", type=float, nargs="+", default=[2000.0, 5000.0, 10000.0], help="control rates [Hz]")
+    parser.add_argument("--rates", type=float, nargs="+", default=[1000.0, 2000.0, 5000.0, 10000.0], help="control rates [Hz]")
     parser.add_argument("--out", help="results folder (default: a new ./pinrobust-sampled-certificate-<date>-<time>)")
     args = parser.parse_args()
     out = prepare_out(args.out or fresh_out("sampled-certificate"))

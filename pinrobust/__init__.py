@@ -43,7 +43,7 @@ from .realtime import RealTimeLoop
 from .references import Circle, Quintic, Reference, Setpoint, Sinusoid
 from .robot import Robot, add_payload, available_robots, load_robot, write_urdf
 from .simulation import SimulationResult, simulate
-from .tuning import tune_theta
+from .tuning import tune_sampled, tune_theta
 from .uncertainty import (
     AssumptionMonitor,
     JointFriction,
@@ -91,6 +91,7 @@ __all__ = [
     "HighGain",
     "PDGravity",
     "tune_theta",
+    "tune_sampled",
     # the guarantee and its check
     "Guarantee",
     "simulate",

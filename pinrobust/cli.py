@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import os
 import sys
 import warnings
@@ -24,7 +25,7 @@ from .robot import load_robot, robot_catalog
 from .simulation import SimulationResult, simulate
 from .studies import Demo, build_single_run, run_benchmarks, run_comparison
 from .studies.output import Progress, fresh_out, prepare_out, write_atomic
-from .tuning import tune_theta
+from .tuning import SAMPLED_SIGMAS, tune_sampled, tune_theta
 from .uncertainty import declared_bounds
 
 __all__ = ["main", "run_demo"]
@@ -40,6 +41,7 @@ def run_demo(
     dt: float = 2e-4,
     zoh_rate: Optional[float] = 1000.0,
     out: Optional[TextIO] = None,
+    certify: bool = True,
 ) -> dict[str, SimulationResult]:
     """Simulate a perturbed robot under the robust law and computed torque; print a table.
 
@@ -52,8 +54,10 @@ def run_demo(
         seed: Seed of the true plant.
         duration: Simulated time [s].
         dt: RK4 step [s] of the continuous-mode run.
-        zoh_rate: Control rate [Hz] of an extra zero-order-hold run (None: skip).
+        zoh_rate: Control rate [Hz] of the zero-order-hold runs (None: skip).
         out: Stream the table is written to (default: ``sys.stdout`` at the time of the call).
+        certify: Also run the sampled-data law at ``zoh_rate`` with its certificate proven first (about 30 s at
+            1 kHz).
 
     Returns:
         The results by label.
@@ -61,13 +65,13 @@ def run_demo(
     out = sys.stdout if out is None else out
     demo = Demo.build(robot_name, scale, seed)
     print(demo.header(duration), file=out)
-    done = demo.run(duration, dt, zoh_rate)
+    done = demo.run(duration, dt, zoh_rate, certify=certify)
     print(done.table(), file=out)
     return done.runs
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    run_demo(args.robot, tuple(args.scale), args.seed, args.duration, args.dt)
+    run_demo(args.robot, tuple(args.scale), args.seed, args.duration, args.dt, certify=not args.no_certificate)
     return 0
 
 
@@ -285,6 +289,8 @@ def _play_meshcat(res: SimulationResult, built: dict, speed: float) -> None:
 
 def _cmd_tune(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot, locked_joints=args.lock or ())
+    if args.law == "sampled":
+        return _tune_sampled(robot, args)
     unc = declared_bounds(robot, tuple(args.scale), args.phi)
     ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=args.amplitude, frequency=args.frequency)
     tune = tune_theta(robot, args.rate, ref, unc, args.sigma, args.omega, phi=args.phi, duration=args.duration)
@@ -329,6 +335,8 @@ def _add_demo(sub) -> None:
     demo.add_argument("--seed", type=_count("seed", 0), default=0, help="seed of the true plant (default 0)")
     demo.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time [s] (default 3)")
     demo.add_argument("--dt", type=_positive("dt"), default=2e-4, help="RK4 step [s] (default 2e-4)")
+    demo.add_argument("--no-certificate", action="store_true",
+                      help="skip the sampled-data law's run, whose certificate takes about 30 s to prove")
     demo.set_defaults(func=_cmd_demo)
 
 
@@ -393,7 +401,33 @@ def _add_tune(sub) -> None:
     tune.add_argument("--amplitude", type=_finite("amplitude"), default=0.3, help="reference sinusoid amplitude [rad]")
     tune.add_argument("--frequency", type=_finite("frequency"), default=0.3, help="reference sinusoid frequency [Hz]")
     tune.add_argument("--duration", type=_positive("duration"), default=3.0, help="time span sampled [s]")
+    tune.add_argument("--law", choices=("continuous", "sampled"), default="continuous",
+                      help="continuous (default): θ of the report's law for the rate; sampled: the poles of the "
+                           "sampled-data law that minimise its certified bound within the effort limits (minutes)")
+    tune.add_argument("--sigmas", type=_finite("sigmas"), nargs="+", metavar="SIGMA",
+                      help="--law sampled: the σ < 0 [1/s] to try, each with ω = |σ| (default -2 -3 -4 -6 -8 -12)")
     tune.set_defaults(func=_cmd_tune)
+
+
+def _tune_sampled(robot, args: argparse.Namespace) -> int:
+    """``pinrobust tune --law sampled``: the poles of the sampled-data law for the rate (:func:`tune_sampled`)."""
+    if args.phi != "cholesky":
+        raise InvalidParameterError(f"--law sampled: the certificate is for Φ = Cholesky, got --phi {args.phi}")
+    unc = declared_bounds(robot, tuple(args.scale), "cholesky")
+    # phase π/2: the reference starts at rest (the certificate admits a start at rest on it)
+    ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=args.amplitude, frequency=args.frequency,
+                   phase=math.pi / 2)
+    print(f"{robot.name}: sampled-data law at {args.rate:g} Hz (h = {1e3 / args.rate:g} ms), declared r0 = {unc.r0:.3g} "
+          f"(one-sided {unc.mass_interval[0]:.3g}, {unc.mass_interval[1]:.3g}); certificates proven per design "
+          f"(10–30 s each):", flush=True)
+    tune = tune_sampled(robot, args.rate, ref, unc, sigmas=args.sigmas or SAMPLED_SIGMAS,
+                        log=lambda line: print(line, flush=True))
+    cert = tune.certificate
+    print(f"chosen poles σ ± jω = {tune.sigma:g} ± {tune.omega:g}j")
+    print(f"  certified ultimate |e_i|   {np.array2string(cert.ultimate, precision=4)} rad")
+    print(f"  torque bound               {np.array2string(cert.torque_bound(), precision=1)} N·m "
+          f"(effort limits {np.array2string(robot.model.effortLimit, precision=1)})")
+    return 0
 
 
 def _add_studies(sub) -> None:
@@ -402,7 +436,7 @@ def _add_studies(sub) -> None:
     bench.add_argument("--out", help="results folder (default: a new ./pinrobust-bench-<date>-<time>; "
                                       "the checkout's tables: --out bench/results)")
     bench.set_defaults(func=_cmd_bench)
-    compare = sub.add_parser("compare", help="PD, computed torque, sliding mode, high gain and Ha–Gilbert side by side")
+    compare = sub.add_parser("compare", help="PD, computed torque, sliding mode, high gain, Ha–Gilbert and (ZOH) the sampled-data law side by side")
     compare.add_argument("--quick", action="store_true", help="reduced grid (UR5, exact and ±30 %%, continuous and 1 kHz)")
     compare.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time per run [s] (default 3)")
     compare.add_argument("--out", help="results folder (default: a new ./pinrobust-compare-<date>-<time>; "

@@ -205,6 +205,15 @@ class BoundsMismatchError(InvalidParameterError):
         super().__init__(message)
 
 
+class CertificationError(PinrobustError, ValueError):
+    """No design the tuner tried is certified (for the sampled-data law: no pole choice whose certificate closes and
+    whose torque bound fits the effort limits). ``candidates`` holds what was tried and why each failed."""
+
+    def __init__(self, message: str, candidates=()):
+        self.candidates = tuple(candidates)
+        super().__init__(message)
+
+
 class IdentificationError(PinrobustError, ValueError):
     """Logged data cannot give the requested estimate or set (too little excitation, a unit or sign
     mismatch with the model, a confidence outside (0, 1))."""

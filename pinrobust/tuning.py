@@ -1,4 +1,4 @@
-"""Choosing θ for a control rate (spec §8).
+"""Choosing θ for a control rate (spec §8), and the poles of the sampled-data law for a rate (:func:`tune_sampled`).
 
 Inside the boundary layer the law is linear with gain
 ``G = (ψ/γ)² D1E0 Φ Φᵀ D1E0ᵀ diag(1/(θ_i² ω_i²))``; a loop of period ``h``
@@ -30,7 +30,10 @@ from .references import Reference
 from .robot import Robot
 from .uncertainty import Uncertainty
 
-__all__ = ["tune_theta", "ThetaTuning", "states_along", "LoopState"]
+__all__ = ["tune_theta", "ThetaTuning", "states_along", "LoopState", "tune_sampled", "SampledTuning", "PoleCandidate"]
+
+#: The poles :func:`tune_sampled` tries by default: ``σ`` [1/s], each with ``ω = |σ|``.
+SAMPLED_SIGMAS = (-2.0, -3.0, -4.0, -6.0, -8.0, -12.0)
 
 
 @dataclass(frozen=True)
@@ -209,3 +212,144 @@ def _sample_states(robot, reference, sigma, omega, duration, samples, error, q0)
         error.evaluate(q, v, yd, yd_dot, yd_ddot)
         out.append((t, q, v, error.jacobian.copy(), (yd, yd_dot, yd_ddot)))
     return out
+
+
+@dataclass(frozen=True)
+class PoleCandidate:
+    """One design :func:`tune_sampled` tried. Units: 1/s, rad/s, rad.
+
+    Attributes:
+        sigma, omega: The poles ``σ ± jω``.
+        ultimate: The certified per-joint ultimate bounds ``b_i∞`` [rad], or ``None`` (no certificate).
+        torque_ratio: ``max_i`` of the certificate's torque bound over the effort limit, or ``None``.
+        reason: Why it is not admissible (``""`` when it is): the conditions that fail, the tube proof's refusal,
+            or the joint whose torque bound exceeds its limit.
+    """
+
+    sigma: float
+    omega: float
+    ultimate: Optional[np.ndarray]
+    torque_ratio: Optional[float]
+    reason: str
+
+    @property
+    def admissible(self) -> bool:
+        return not self.reason
+
+    def row(self) -> str:
+        b = "—" if self.ultimate is None else f"{float(np.max(self.ultimate)):.3g}"
+        t = "—" if self.torque_ratio is None else f"{self.torque_ratio:.2f}"
+        return f"  σ = {self.sigma:6.3g}, ω = {self.omega:6.3g}: max b_i∞ {b:>8} rad, torque bound/limit {t:>5}  " + (
+            "admissible" if self.admissible else self.reason)
+
+
+@dataclass(frozen=True)
+class SampledTuning:
+    """Result of :func:`tune_sampled`: the chosen poles, the law with its certificate, and every design tried."""
+
+    sigma: float
+    omega: float
+    period: float
+    law: object  #: the :class:`~pinrobust.SampledRobustTracking` with these poles, :attr:`certificate` set
+    candidates: tuple
+
+    @property
+    def certificate(self):
+        return self.law.certificate
+
+    def table(self) -> str:
+        return "\n".join(c.row() for c in self.candidates)
+
+
+def tune_sampled(
+    robot: Robot,
+    control_rate: float,
+    reference: Reference,
+    uncertainty: Uncertainty,
+    sigmas=SAMPLED_SIGMAS,
+    torque_limit="effort",
+    half_width: float = 0.05,
+    refine: int = 3,
+    log=None,
+) -> SampledTuning:
+    """The poles ``σ ± j|σ|`` that minimise the sampled-data law's certified bound at ``control_rate``, subject to
+    its torque bound fitting the effort limits (issue 10, item 5).
+
+    For each ``σ`` in ``sigmas`` the law's certificate is proven with its tube closed by iteration
+    (:meth:`~pinrobust.SampledRobustTracking.certify`, about 10–30 s each on a 6-joint arm at 1–2 kHz); a design is
+    admissible when the certificate admits a start on the reference and
+    :meth:`~pinrobust.sampled_certificate.SampledCertificate.torque_bound` stays within the limits. The bound falls
+    roughly like ``1/|σ|`` (spec §9) while the O(h) inter-sample terms grow with ``σ²``, so the largest admissible
+    ``|σ|`` is usually, not always, the best: all are proven and the smallest ``max_i b_i∞`` is chosen. Where the
+    torque limit is what stops faster poles, ``refine`` bisection steps on ``σ`` find the edge.
+
+    Args:
+        robot: Nominal model. control_rate: The loop's rate [Hz], ``h = 1/control_rate``.
+        reference: A :class:`~pinrobust.Sinusoid` (what the certificate covers).
+        uncertainty: A scaling set (:meth:`~pinrobust.Uncertainty.from_scaling`).
+        sigmas: The ``σ < 0`` [1/s] to try (each with ``ω = |σ|``).
+        torque_limit: ``"effort"`` (the URDF's) or per-joint limits [N·m].
+        half_width: The tube proof's cells [rad].
+        refine: Bisection steps on σ between the fastest admissible poles and the next ones, when those fail only
+            for torque (each step one more certificate).
+        log: Called with one line per design tried (e.g. ``print``), or ``None``.
+
+    Returns:
+        A :class:`SampledTuning` (its ``law`` carries the certificate, so :func:`pinrobust.simulate` checks runs
+        against it).
+
+    Raises:
+        InvalidParameterError: a rate that is not positive, a ``σ`` that is not negative, effort limits missing
+            from the URDF (not all > 0).
+        CertificationError: no design is admissible; the message says for each ``σ`` which condition or which
+            joint's torque limit failed (``.candidates`` has them).
+    """
+    from .controllers import SampledRobustTracking
+    from .exceptions import CertificationError
+    from .simulation.stepping import torque_limits
+
+    rate = positive_number("control_rate", control_rate, "the loop's rate [Hz]")
+    sig = [real_number("sigma", x, "a pole's real part σ < 0 [1/s]") for x in np.atleast_1d(sigmas).tolist()]
+    if not sig or any(x >= 0 for x in sig):
+        raise InvalidParameterError(f"sigmas must be real parts σ < 0 [1/s], got {sig}")
+    limits = torque_limits(robot, torque_limit)
+    refine = count("refine", refine, "bisection steps on σ where the torque limit binds", minimum=0)
+    candidates, laws = [], {}
+
+    def attempt(sigma: float) -> PoleCandidate:
+        law = SampledRobustTracking(robot, 1.0 / rate, sigma, -sigma, uncertainty, phi_norm="exact")
+        cert = law.certify(reference, half_width=half_width)
+        why = law.why_not_certified
+        ultimate = ratio = None
+        if not why:
+            ultimate = cert.ultimate
+            tau = cert.torque_bound()
+            ratio = float(np.max(tau / limits))
+            if ratio > 1:
+                j = int(np.argmax(tau / limits))
+                why = (f"torque bound {tau[j]:.4g} N·m exceeds the effort limit {limits[j]:.4g} N·m on joint {j + 1} "
+                       f"({ratio:.3f}×)")
+        cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why)
+        candidates.append(cand)
+        laws[sigma] = law
+        if log is not None:
+            log(cand.row())
+        return cand
+
+    for sigma in sorted(sig, reverse=True):  # slow to fast
+        attempt(sigma)
+    # where the fastest admissible poles are followed by ones refused only for torque, bisect between them
+    ordered = sorted(candidates, key=lambda c: -c.sigma)
+    for lo, hi in zip(ordered, ordered[1:]):
+        if lo.admissible and not hi.admissible and hi.torque_ratio is not None:
+            for _ in range(refine):
+                mid = attempt(0.5 * (lo.sigma + hi.sigma))
+                lo, hi = (mid, hi) if mid.admissible else (lo, mid)
+            break
+    admissible = [c for c in candidates if c.admissible]
+    best = min(admissible, key=lambda c: float(np.max(c.ultimate))) if admissible else None
+    if best is None:
+        raise CertificationError(
+            f"no poles certify the sampled-data law at {rate:g} Hz within the effort limits: "
+            + "; ".join(f"σ = {c.sigma:g}: {c.reason}" for c in candidates), candidates)
+    return SampledTuning(best.sigma, best.omega, 1.0 / rate, laws[best.sigma], tuple(sorted(candidates, key=lambda c: -c.sigma)))

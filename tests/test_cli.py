@@ -8,8 +8,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import pinrobust as pr
 from pinrobust import cli
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -25,12 +27,26 @@ def test_demo_prints_achieved_vs_guaranteed_and_beats_computed_torque():
     assert robust.ultimate_error < ct.ultimate_error
     assert "ultimate|e|" in text and "guaranteed" in text and "computed torque" in text
     assert f"{robust.ultimate_error:.3g}" in text and f"{robust.ultimate_bound:.3g}" in text
+    # the sampled law at 1 kHz, from rest on a reference that starts at rest: certified (every b_i∞ < 0.1 rad on this
+    # set, docs/sampled-data.md) and held; the certificate's line says where its torque bound stands
+    sampled = runs["sampled law, ZOH 1 kHz"]
+    assert sampled.certificate is not None and sampled.verdict == "held"
+    assert np.all(sampled.certificate.ultimate < 0.1) and sampled.max_component_ratio <= 1.0
+    assert np.all(np.abs(sampled.u).max(axis=0) <= sampled.certificate.torque_bound())
+    assert "sampled law at 1 kHz: proven certificate" in text and "URDF effort limits" in text
+    assert np.allclose(sampled.q[0], pr.Sinusoid(ur5_q0(), 0.3, 0.3, phase=np.pi / 2)(0.0)[0])
+    assert np.allclose(sampled.v[0], 0.0) and np.allclose(robust.v[0], 0.0)  # everything starts at rest
+
+
+def ur5_q0():
+    return np.array(pr.load_robot("ur5").q0)
 
 
 def test_demo_takes_the_inertia_range_as_scale_lo_hi(capsys):
-    assert cli.main(["demo", "--scale", "0.9", "1.2", "--duration", "0.3", "--seed", "2"]) == 0
+    assert cli.main(["demo", "--scale", "0.9", "1.2", "--duration", "0.3", "--seed", "2", "--no-certificate"]) == 0
     out = capsys.readouterr().out
     assert "declared set: factors in [0.9, 1.2]" in out and "computed torque, continuous" in out
+    assert "sampled law, ZOH" not in out and "sampled law at" not in out
     for command in ("demo", "simulate", "tune"):
         assert cli.build_parser().parse_args([command, "--scale", "0.7", "1.3"] + (["--rate", "1"] if command == "tune"
                                                                                     else [])).scale == [0.7, 1.3]

@@ -70,9 +70,17 @@ def _documented() -> set[str]:
     return names
 
 
+def _is_module(name: str) -> bool:
+    """``name`` is an importable module (``pinrobust.tuning.SampledTuning`` is a class in one: find_spec raises)."""
+    try:
+        return importlib.util.find_spec(name) is not None
+    except ModuleNotFoundError:
+        return False
+
+
 def test_every_public_name_has_an_api_entry():
     documented = _documented()
-    modules = {n for n in documented if importlib.util.find_spec(n) is not None}  # `::: pinrobust.phi` etc.
+    modules = {n for n in documented if _is_module(n)}  # `::: pinrobust.phi` etc.
     missing = []
     for name in pinrobust.__all__:
         obj = getattr(pinrobust, name)

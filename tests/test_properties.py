@@ -302,7 +302,7 @@ def argv(draw):
     if command == "simulate":
         args += ["--duration", "0.01", "--json"]
     if command == "demo":
-        args += ["--duration", "0.01"]
+        args += ["--duration", "0.01", "--no-certificate"]  # the certificate's proof takes ~30 s (test_cli runs it)
     if command == "compare":
         args = ["compare", "--quick", "--duration", draw(st.sampled_from(["nan", "-1", "0", "abc", "inf"]))]
     if command == "tune" and "--rate" not in args:

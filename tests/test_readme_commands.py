@@ -52,7 +52,7 @@ SKIPPED = [
      "the long fuzzing profile (minutes, random); the suite runs the CI profile of tests/test_properties.py"),
 ]
 #: Commands run here: the package's own command line and scripts, with the checkout's Python.
-DEMO_HEADER = re.compile(r"^controller +ultimate\|e\| .* Theorem 2\.1$", re.MULTILINE)
+DEMO_HEADER = re.compile(r"^controller +ultimate\|e\| .* verdict$", re.MULTILINE)
 RUN = re.compile(r"^(pinrobust( |$)|python (examples/\S+\.py|-m pinrobust)( |$))")
 
 
@@ -169,7 +169,7 @@ def _table_rows(text: str) -> dict[str, list[str]]:
     """The demo table's rows by controller label (the words before the first number), and its header."""
     rows = {}
     lines = [ln.rstrip() for ln in text.splitlines()]
-    start = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith("controller") and "Theorem 2.1" in ln)
+    start = next(i for i, ln in enumerate(lines) if ln.lstrip().startswith("controller") and "verdict" in ln)
     rows["header"] = lines[start].split()
     for ln in lines[start + 2:]:
         if not ln.strip():
@@ -231,6 +231,6 @@ def test_the_demo_check_catches_a_changed_verdict():
     check_demo_output(shown, shown)
     with pytest.raises(AssertionError):
         check_demo_output(shown.replace("held", "violated", 1), shown)
-    assert "0.00196" in shown, "the README's demo row changed: update this test's number"
+    assert "0.00204" in shown, "the README's demo row changed: update this test's number"
     with pytest.raises(AssertionError):
-        check_demo_output(shown.replace("0.00196", "0.00396", 1), shown)
+        check_demo_output(shown.replace("0.00204", "0.00404", 1), shown)

@@ -169,4 +169,7 @@ def test_certified_campaign_closes_at_10_khz_and_every_run_holds(tmp_path):
     row = json.loads((tmp_path / "sampled_certificate.json").read_text())[0]
     assert row["closed"] and row["runs"] == 11 and row["held"] == 11 and row["violated"] == 0
     assert max(row["ultimate"]) < 0.05
+    # every run's peak torque lies inside the certificate's torque bound (the runs are not clipped)
+    assert len(row["torque_bound"]) == len(row["effort_limit"]) == len(row["peak_torque"]) == 6
+    assert all(0 < p <= b for p, b in zip(row["peak_torque"], row["torque_bound"]))
     assert "| 10 kHz | yes |" in text and (tmp_path / "sampled_certificate.md").read_text() == text

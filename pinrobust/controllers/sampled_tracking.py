@@ -32,7 +32,7 @@ from typing import Optional
 import numpy as np
 
 from .. import _kernel as K
-from .._validation import positive_number
+from .._validation import count, positive_number
 from ..error_functions import ErrorFunction
 from ..robot import Robot
 from ..uncertainty import Uncertainty
@@ -90,9 +90,11 @@ class SampledRobustTracking(RobustLaw):
         self._sc[K.S_PERIOD] = self.period
         self._use_uncertainty(uncertainty)
         self.certificate = None  #: the :class:`~pinrobust.sampled_certificate.SampledCertificate` of :meth:`certify`
+        self.tube_history: list = []  #: :meth:`certify`'s tube iteration, ``(Ē, Ē_d, holds, |b∞|, failed)`` per step
 
-    def certify(self, reference, duration: float, E_bar: float, Ed_bar: float, half_width: float = 0.05,
-                max_cells: int = 20000):
+    def certify(self, reference, duration: Optional[float] = None, E_bar: Optional[float] = None,
+                Ed_bar: Optional[float] = None, half_width: float = 0.05, max_cells: int = 20000,
+                iterations: int = 8, margin: float = 1.1):
         """Prove the draft discrete-time certificate for this law, its period and ``reference`` (docs/sampled-data.md).
 
         Proves every tube constant over ``𝒯 = {|yd(t) − q| ≤ Ē, |ẏd(t) − q̇| ≤ Ē_d}``, ``t ∈ [0, duration]``
@@ -101,24 +103,36 @@ class SampledRobustTracking(RobustLaw):
         :func:`pinrobust.simulate` then checks ZOH runs at this period against (verdict ``held``/``violated``
         when the run's initial state is admitted, see :meth:`~pinrobust.sampled_certificate.SampledCertificate.admits`).
 
+        Without ``E_bar`` and ``Ed_bar`` the tube is **closed by iteration**: start from a narrow one (0.01 rad,
+        0.1 rad/s, cheap to prove), and set the next to ``margin`` × what the tube condition (TC∞) needs for a start on
+        the reference, until the certificate admits that start (or fails, or ``iterations`` run out). Each step is
+        kept in :attr:`tube_history` as ``(Ē, Ē_d, holds, |b∞|, failed conditions)``. About 10 s at 2 kHz and 30 s at
+        1 kHz on the UR5 (more cells as the tube widens).
+
         Args:
             reference: A :class:`~pinrobust.Sinusoid` (its derivative bounds are known in closed form).
-            duration: The time span [s] the tube covers (one period covers a periodic reference for all t).
-            E_bar: Ē [rad]. Ed_bar: Ē_d [rad/s]: the tube must contain the bound it certifies (TC∞).
+            duration: The time span [s] the tube covers; default one period of the reference (which covers every
+                t when its joints share one frequency).
+            E_bar: Ē [rad]. Ed_bar: Ē_d [rad/s]: a given tube (both or neither); it must contain the bound it
+                certifies (TC∞) for a run to be admitted.
             half_width: The proof's cells [rad]. max_cells: The most cells it may use.
+            iterations: The tube iteration's limit.
+            margin: Its safety factor (> 1) on what the tube condition needs.
 
         Returns:
-            The certificate (check :attr:`~pinrobust.sampled_certificate.SampledCertificate.holds`).
+            The certificate (check :attr:`~pinrobust.sampled_certificate.SampledCertificate.holds` and
+            :meth:`~pinrobust.sampled_certificate.SampledCertificate.admits`).
 
         Raises:
             InvalidParameterError: a design the certificate does not cover: not joint space, Φ other than Cholesky
-                with the exact norm (``phi_norm="exact"``), or σ, ω that differ between joints.
+                with the exact norm (``phi_norm="exact"``), or σ, ω that differ between joints; only one of
+                ``E_bar``, ``Ed_bar``; a reference with no period and no ``duration``.
             NotImplementedError: an uncertainty or reference the tube proof does not handle yet.
+            IdentificationError: the tube proof's own refusals (e.g. a lower bound on ψ_N that is not positive, or more
+                than ``max_cells`` cells), for a given tube; during the iteration they end it (kept in the history).
         """
         from ..error_functions import JointSpaceError
-        from ..exceptions import InvalidParameterError
-        from ..sampled_certificate import certify_sampled
-        from ..sampled_tube import tube_constants
+        from ..exceptions import IdentificationError, InvalidParameterError
 
         problems = []
         if not isinstance(self.error, JointSpaceError):
@@ -129,11 +143,64 @@ class SampledRobustTracking(RobustLaw):
             problems.append(f"one σ and one ω for all joints (got sigma={self.sigma.tolist()}, omega={self.omega.tolist()})")
         if problems:
             raise InvalidParameterError("the sampled-data certificate covers only " + "; ".join(problems))
+        if (E_bar is None) != (Ed_bar is None):
+            raise InvalidParameterError(
+                f"give both E_bar and Ed_bar (a tube) or neither (the tube closed by iteration), got E_bar={E_bar!r}, "
+                f"Ed_bar={Ed_bar!r}")
+        if duration is None:
+            freq = np.atleast_1d(np.asarray(getattr(reference, "frequency", 0.0), dtype=float))
+            if not np.all(freq > 0):
+                raise InvalidParameterError(
+                    f"duration is needed: the reference {type(reference).__name__} has no period to default to")
+            duration = 1.0 / float(np.min(freq))
+        if E_bar is not None:
+            self.tube_history = []
+            return self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
+        if not (isinstance(margin, (int, float)) and margin > 1 and np.isfinite(margin)):
+            raise InvalidParameterError(f"margin must be a finite number > 1 (the tube iteration's safety factor), "
+                                        f"got {margin!r}")
+        E_bar, Ed_bar, history = 0.01, 0.1, []
+        self.tube_history = history
+        zero = np.zeros(self.nv)
+        for _ in range(count("iterations", iterations, "the tube iteration's limit", minimum=1)):
+            try:
+                cert = self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
+            except IdentificationError as exc:  # a lower bound on ψ_N that is not positive, too many cells...
+                history.append((E_bar, Ed_bar, False, float("nan"), str(exc)))
+                self.certificate = None
+                return None
+            b = cert.ultimate
+            history.append((E_bar, Ed_bar, cert.holds, float(np.linalg.norm(b)), ", ".join(cert.failed)))
+            if not cert.holds or cert.admits(zero, 0.0, 0.0):
+                break
+            E_bar = margin * float(np.linalg.norm(b))
+            Ed_bar = margin * float(np.linalg.norm(np.sqrt(cert.constants.m) * cert.X_inf + abs(cert.sigma) * b))
+        return self.certificate
+
+    def _certify_tube(self, reference, duration, E_bar, Ed_bar, half_width, max_cells):
+        from ..sampled_certificate import certify_sampled
+        from ..sampled_tube import tube_constants
+
         constants = tube_constants(self.robot, self.uncertainty, reference, duration, E_bar, Ed_bar,
                                    half_width=half_width, max_cells=max_cells)
         self.certificate = certify_sampled(constants, self.uncertainty.r0, float(self.sigma[0]), float(self.omega[0]),
                                            self.period, mass_bounds=self.uncertainty.mass_interval)
         return self.certificate
+
+    @property
+    def why_not_certified(self) -> str:
+        """Why :attr:`certificate` does not admit a start on the reference ("" when it does): the conditions that
+        fail, the tube proof's refusal, or a tube condition that did not close."""
+        zero = np.zeros(self.nv)
+        if self.certificate is not None and self.certificate.admits(zero, 0.0, 0.0):
+            return ""
+        last = self.tube_history[-1] if self.tube_history else None
+        if last is not None and last[4]:
+            return last[4]
+        if self.certificate is None:
+            return "no certificate (certify() was not called)"
+        return (f"the tube condition does not close in {len(self.tube_history)} iterations (last tube "
+                f"{last[0]:.3g} rad, {last[1]:.3g} rad/s)" if last else "the tube condition (TC∞) does not hold")
 
     @property
     def control_rate(self) -> float:

@@ -18,8 +18,8 @@ One module per study:
 * :mod:`.adversarial` — the sampled law against joint-targeted adversaries of the declared size
   (spec §9.2; :func:`joint_targeted_study`; ``bench/sampled_adversarial.py``).
 * :mod:`.sampled_certificate` — the sampled law's proven certificate at several rates (the tube closed by
-  iteration, :func:`close_tube`) and a campaign of runs checked against it (:func:`run_certified_campaign`;
-  ``bench/sampled_certificate.py``).
+  iteration in :meth:`~pinrobust.SampledRobustTracking.certify`) and a campaign of runs checked against it
+  (:func:`run_certified_campaign`; ``bench/sampled_certificate.py``).
 * :mod:`.campaign` — campaigns: many true plants from an uncertainty set on local processes or
   a Dask cluster (:class:`CampaignSpec`, :class:`CampaignResult`, :func:`run_campaign`,
   :func:`run_one`, :func:`plant_seeds`).

@@ -1,23 +1,28 @@
 """The demo (``pinrobust demo``): a perturbed robot following a sinusoid under the robust law
-(continuous and zero-order hold) and under computed torque, on the same plant.
+(continuous and zero-order hold), under the sampled-data law with its proven certificate at the same
+rate, and under computed torque, on the same plant.
 
 :meth:`Demo.build` draws the true plant and declares the proven uncertainty set; :meth:`Demo.run`
-tunes θ and simulates; :meth:`Demo.header` and :meth:`DemoRuns.table` are the text
-``pinrobust demo`` prints.
+tunes θ, proves the sampled law's certificate and simulates; :meth:`Demo.header` and
+:meth:`DemoRuns.table` are the text ``pinrobust demo`` prints. The reference starts at rest, as a
+real motion does: the robust runs start at rest 0.05 rad off it, the certified run at rest on it
+(its certificate admits starts inside its box).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
 
-from ..controllers import ComputedTorque, RobustTracking
+from ..controllers import ComputedTorque, RobustTracking, SampledRobustTracking
 from ..references import Sinusoid
 from ..robot import Robot, load_robot
 from ..simulation import SimulationResult, simulate
+from ..simulation.stepping import torque_limits
 from ..tuning import ThetaTuning, tune_theta
 from ..uncertainty import TruePlant, Uncertainty, perturb_inertia
 
@@ -47,6 +52,8 @@ class DemoRuns:
     runs: dict[str, SimulationResult]
     tune: ThetaTuning
     elapsed: float
+    certificate: object = None  #: the sampled law's :class:`~pinrobust.sampled_certificate.SampledCertificate`
+    certificate_note: str = ""  #: what it certifies, its torque bound against the effort limits (or why none)
 
     @property
     def robust(self) -> SimulationResult:
@@ -71,19 +78,23 @@ class DemoRuns:
         """Achieved vs guaranteed error per run, θ, and how the verdict reads (what the demo prints)."""
         lines = [
             f"\n{'controller':<34} {'ultimate|e|':>12} {'guaranteed':>12} {'max|e|/bd':>10} "
-            f"{'assumptions':>11} {'Theorem 2.1':>13}",
+            f"{'assumptions':>11} {'verdict':>13}",
             "-" * 96,
             *(_row(label, res) for label, res in self.runs.items()),
-            f"\nultimate |e| = max over the last third of the run [rad]; guaranteed = δ_H of (2.24).\n"
+            f"\nultimate |e| = max over the last third of the run [rad]; guaranteed = δ_H of (2.24), or for the sampled "
+            f"law |b∞| of its certificate.\n"
             f"θ tuned for the rate (docs/guarantee.md, stiffness): {np.array2string(self.tune.theta, precision=3)}; per joint, "
             f"achieved max |e_i| in the tail {np.array2string(self.tail_component_error, precision=1)}"
             f"\nvs guaranteed θ_i√(γ/4β_H) {np.array2string(self.tune.component_ultimate, precision=2)}."
             f"\nrobust law: {self.improvement:.0f}× smaller ultimate error than computed "
             f"torque on the same plant.\n"
-            f"Theorem 2.1: 'held' = |e(t)| ≤ (2.24) at every step of a continuous run that reached its end, "
-            f"resolved the law and whose declared\nbounds the monitor confirmed (all evaluated, not assumed); "
-            f"'sampled' = zero-order hold, outside the continuous theorem (docs/sampled-data.md),\nshown for what hardware would do.",
-            f"({self.elapsed:.1f} s of simulation)",
+            f"verdict: 'held' = |e(t)| ≤ (2.24) at every step of a continuous run that reached its end, "
+            f"resolved the law and whose declared\nbounds the monitor confirmed (all evaluated, not assumed), or, for "
+            f"the sampled law, |e_i(t)| ≤ b_i(t) of its proven certificate at every step;\n"
+            f"'sampled' = zero-order hold of the continuous law, outside Theorem 2.1 (docs/sampled-data.md), shown for what "
+            f"hardware would do.",
+            *([self.certificate_note] if self.certificate_note else []),
+            f"({self.elapsed:.1f} s of simulation and proof)",
         ]
         return "\n".join(lines)
 
@@ -114,8 +125,9 @@ class Demo:
         robot = load_robot(robot_name)
         plant = perturb_inertia(robot, scale=scale, seed=seed)
         unc = Uncertainty.from_scaling(robot, scale, phi="cholesky")
-        ref = Sinusoid(center=np.array(robot.q0), amplitude=0.3, frequency=0.3)
-        x0 = robot.coordinates_from_q(robot.q0) + 0.05
+        # phase π/2: the reference starts at rest (at q0 + 0.3), as a real motion does
+        ref = Sinusoid(center=np.array(robot.q0), amplitude=0.3, frequency=0.3, phase=math.pi / 2)
+        x0 = robot.coordinates_from_q(ref(0.0)[0]) + 0.05
         return cls(robot, plant, tuple(scale), unc, ref, robot.q_from_coordinates(x0))
 
     def header(self, duration: float) -> str:
@@ -125,12 +137,16 @@ class Demo:
             f"{np.array2string(self.plant.inertia_scales, precision=2)}\n"
             f"declared set: factors in [{self.scale[0]}, {self.scale[1]}] → proven r0 = {self.uncertainty.r0:.2f}, "
             f"proven ψ̄_N(q, q̇), Φ = Cholesky; poles σ ± jω = {self.sigma} ± {self.omega}j\n"
-            f"reference: sinusoid 0.3 rad at 0.3 Hz about q0, start 0.05 rad off, {duration} s"
+            f"reference: sinusoid 0.3 rad at 0.3 Hz about q0, starting at rest; robust runs start at rest 0.05 rad off "
+            f"it, {duration} s"
         )
 
-    def run(self, duration: float = 3.0, dt: float = 2e-4, zoh_rate: Optional[float] = 1000.0) -> DemoRuns:
+    def run(self, duration: float = 3.0, dt: float = 2e-4, zoh_rate: Optional[float] = 1000.0,
+            certify: bool = True) -> DemoRuns:
         """Robust law (θ from :func:`tune_theta`) in continuous mode and, unless ``zoh_rate`` is ``None``,
-        under zero-order hold at ``zoh_rate`` [Hz]; then computed torque. ``dt`` is the RK4 step [s]."""
+        under zero-order hold at ``zoh_rate`` [Hz] and (``certify``) the sampled-data law at that rate with its
+        certificate proven first (:meth:`~pinrobust.SampledRobustTracking.certify`: about 30 s at 1 kHz);
+        then computed torque. ``dt`` is the RK4 step [s]."""
         robot, plant, unc, ref, q0 = self.robot, self.plant, self.uncertainty, self.reference, self.q0
         sigma, omega = self.sigma, self.omega
         runs: dict[str, SimulationResult] = {}
@@ -146,6 +162,32 @@ class Demo:
             runs[f"robust, ZOH {zoh_rate / 1e3:g} kHz"] = simulate(
                 plant, law_z, ref, q0=q0, duration=duration, dt=dt, mode="zoh", control_rate=zoh_rate, monitor_every=5
             )
+        cert, note = None, ""
+        if zoh_rate and certify:
+            cert, note, res = self._certified_run(zoh_rate, duration, dt)
+            runs[f"sampled law, ZOH {zoh_rate / 1e3:g} kHz"] = res
         ct = ComputedTorque(robot, sigma, omega)
         runs[COMPUTED_TORQUE] = simulate(plant, ct, ref, q0=q0, duration=duration, dt=dt)
-        return DemoRuns(runs, tune, time.perf_counter() - t_start)
+        return DemoRuns(runs, tune, time.perf_counter() - t_start, cert, note)
+
+    def _certified_run(self, rate: float, duration: float, dt: float):
+        """The sampled law at ``rate`` [Hz]: its certificate (the tube closed by iteration from a narrow one), a run
+        from rest on the reference, and one line on what was certified (bound, torque against the effort limits)."""
+        robot, ref = self.robot, self.reference
+        law = SampledRobustTracking(robot, 1.0 / rate, self.sigma, self.omega, self.uncertainty, phi_norm="exact")
+        cert = law.certify(ref)  # one period of the reference, the tube closed by iteration
+        yd0, yd_dot0, _ = ref(0.0)
+        res = simulate(self.plant, law, ref, q0=yd0, v0=yd_dot0, duration=duration, dt=dt, mode="zoh",
+                       control_rate=rate, monitor_every=5)
+        if res.certificate is None:
+            reason = law.why_not_certified or "the run is not covered (simulate logged why)"
+            return None, f"sampled law at {rate / 1e3:g} kHz: no certificate ({reason}).", res
+        tb, lim = cert.torque_bound(), torque_limits(robot, "effort")
+        over = np.flatnonzero(tb > lim)
+        fits = ("within the URDF effort limits" if over.size == 0 else
+                f"ABOVE the URDF effort limits on joint(s) {', '.join(str(i + 1) for i in over)} "
+                f"(up to {np.max(tb / lim):.2f}×): a loop that saturates there is outside the certificate")
+        note = (f"sampled law at {rate / 1e3:g} kHz: proven certificate (docs/sampled-data.md) b_i∞ = "
+                f"{np.array2string(cert.ultimate, precision=3)} rad; its torque bound "
+                f"{np.array2string(tb, precision=0)} N·m is {fits}.")
+        return cert, note, res

@@ -1,11 +1,13 @@
 """The sampled law's proven certificate at several control rates, and a campaign that tries to break it.
 
-For each rate the tube is closed by iteration: prove the tube constants over ``(Ē, Ē_d)``
-(:meth:`~pinrobust.SampledRobustTracking.certify`), compute the box, and set ``(Ē, Ē_d)`` to ``margin`` times what the
-tube condition (TC∞) needs for a start on the reference, until the certificate admits that start or fails. Where it
+For each rate the tube is closed by iteration (:meth:`~pinrobust.SampledRobustTracking.certify` without a tube):
+prove the tube constants over ``(Ē, Ē_d)``, compute the box, and set ``(Ē, Ē_d)`` to a margin times what the tube
+condition (TC∞) needs for a start on the reference, until the certificate admits that start or fails. Where it
 closes, ZOH runs from the reference on random plants of the declared set, vertex plants and adversaries of the full
 declared size are checked against it: every verdict must be ``held``; the worst ``max_t |e_i| / b_i∞`` per joint
-says how much of the bound they use.
+says how much of the bound they use. The certificate's torque bound (:meth:`~pinrobust.sampled_certificate.
+SampledCertificate.torque_bound`) is compared with the URDF effort limits, and the runs' peak torques are recorded:
+the runs are not clipped, so where the bound exceeds a limit the real (saturating) loop is outside the certificate.
 """
 
 from __future__ import annotations
@@ -19,42 +21,16 @@ from pathlib import Path
 import numpy as np
 
 from ..controllers import SampledRobustTracking
-from ..exceptions import IdentificationError
 from ..simulation import simulate
+from ..simulation.stepping import torque_limits
 from ..uncertainty import perturb_inertia
 from ..uncertainty.adversaries import AlongError, BangBang, JointTargeted
 from .demo import Demo
 from .output import prepare_out, strict_row, write_atomic
 
-__all__ = ["close_tube", "CertifiedRate", "certified_campaign", "certified_markdown", "run_certified_campaign"]
+__all__ = ["CertifiedRate", "certified_campaign", "certified_markdown", "run_certified_campaign"]
 
 logger = logging.getLogger(__name__)
-
-
-def close_tube(law: SampledRobustTracking, reference, duration: float, E_bar: float, Ed_bar: float,
-               margin: float = 1.1, iterations: int = 6, half_width: float = 0.05) -> tuple[object, list]:
-    """Iterate ``(Ē, Ē_d) ↦ margin × (what TC∞ needs)`` until the certificate admits a start on the reference.
-
-    Returns the last certificate (``law.certificate``) and the history ``[(Ē, Ē_d, holds, |b∞|), ...]``; the
-    certificate closes when ``cert.admits(0, 0, 0)``.
-    """
-    history = []
-    cert = None
-    for _ in range(iterations):
-        try:
-            cert = law.certify(reference, duration, E_bar, Ed_bar, half_width=half_width)
-        except IdentificationError as exc:  # a lower bound on ψ_N that is not positive, too many cells...
-            history.append((E_bar, Ed_bar, False, float("nan"), str(exc)))
-            law.certificate = None
-            return None, history
-        b = cert.ultimate
-        history.append((E_bar, Ed_bar, cert.holds, float(np.linalg.norm(b)), ", ".join(cert.failed)))
-        zero = np.zeros(law.nv)
-        if not cert.holds or cert.admits(zero, 0.0, 0.0):
-            break
-        E_bar = margin * float(np.linalg.norm(b))
-        Ed_bar = margin * float(np.linalg.norm(np.sqrt(cert.constants.m) * cert.X_inf + abs(cert.sigma) * b))
-    return cert, history
 
 
 @dataclass
@@ -72,6 +48,9 @@ class CertifiedRate:
     violated: int = 0
     other: int = 0
     other_verdicts: list = field(default_factory=list)  #: (run, verdict) of the runs neither held nor violated
+    torque_bound: list = field(default_factory=list)  #: the certificate's bound on |u_i| [N·m]
+    effort_limit: list = field(default_factory=list)  #: the URDF's [N·m]
+    peak_torque: list = field(default_factory=list)  #: max |u_i| over every run [N·m]
     worst_ratio: list = field(default_factory=list)  #: per joint, max over runs of max_t |e_i| / b_i∞
     worst_case: list = field(default_factory=list)  #: which run gave it
     seconds: float = 0.0
@@ -80,7 +59,8 @@ class CertifiedRate:
         return asdict(self)
 
 
-def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(2000.0, 5000.0, 10000.0), plants: int = 50,
+def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0, 2000.0, 5000.0, 10000.0),
+                       plants: int = 50,
                        duration: float = 1.0, sigma: float = -4.0, omega: float = 4.0, dt: float = 1e-4,
                        half_width: float = 0.05) -> list[CertifiedRate]:
     """One :class:`CertifiedRate` per rate [Hz] (see the module docstring)."""
@@ -93,10 +73,8 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(2000.0,
         start = time.perf_counter()
         h = 1.0 / rate
         law = SampledRobustTracking(robot, h, sigma, omega, unc, phi_norm="exact")
-        # first guess: the leading-order box with the demo's ψ (~26), |b| ≈ |√m| X∞/|σ|, Ē_d ≈ 2|σ||b|
-        X = 26.0 * h / 0.32
-        E0 = 1.1 * 9.1 * X / abs(sigma)
-        cert, history = close_tube(law, ref, period, E0, 2.2 * abs(sigma) * E0, half_width=half_width)
+        cert = law.certify(ref, period, half_width=half_width)  # the tube closed by iteration from a narrow one
+        history = law.tube_history
         closed = cert is not None and cert.admits(np.zeros(robot.nv), 0.0, 0.0)
         row = CertifiedRate(rate, closed, history)
         if closed:
@@ -111,6 +89,7 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(2000.0,
                       ("BangBang", robot, BangBang(robot, ref, unc.psi_n_bar_at, sigma=sigma))]
             worst = np.zeros(robot.nv)
             which = [""] * robot.nv
+            peak = np.zeros(robot.nv)
             b = cert.ultimate
             for name, plant, dist in cases:
                 res = simulate(plant, law, ref, q0=yd0, v0=yd_dot0, duration=duration, dt=dt, mode="zoh",
@@ -122,10 +101,14 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(2000.0,
                 if verdict not in ("held", "violated"):
                     row.other += 1
                     row.other_verdicts.append((name, verdict))
+                peak = np.maximum(peak, np.abs(res.u).max(axis=0))
                 ratio = np.abs(res.e).max(axis=0) / b
                 for i in np.flatnonzero(ratio > worst):
                     worst[i], which[i] = ratio[i], name
             row.worst_ratio, row.worst_case = worst.tolist(), which
+            row.torque_bound = cert.torque_bound().tolist()
+            row.effort_limit = torque_limits(robot, "effort").tolist()
+            row.peak_torque = peak.tolist()
         row.seconds = time.perf_counter() - start
         logger.info("rate %g Hz: closed %s, %d runs, %d held", rate, closed, row.runs, row.held)
         out.append(row)
@@ -137,25 +120,37 @@ def certified_markdown(rows: list[CertifiedRate], robot_name: str, plants: int, 
     lines = [
         f"The sampled law's proven certificate ({robot_name}, body inertias × [0.8, 1.4], poles −4 ± 4j):",
         "`python bench/sampled_certificate.py` (pinrobust.studies.sampled_certificate). Every tube constant is proven",
-        "(pinrobust.sampled_tube); the tube is closed by iteration; each run starts on the reference and lasts "
+        "(pinrobust.sampled_tube); the tube is closed by iteration; the reference starts at rest and each run starts "
+        "at rest on it, and lasts "
         f"{duration:g} s ({plants} random plants of the set, the two vertex plants ×0.8 and ×1.4, a",
-        "JointTargeted adversary of the full declared size on each joint, AlongError and BangBang).",
+        "JointTargeted adversary of the full declared size on each joint, AlongError and BangBang). The plant's mass",
+        "bounds are one-sided, −0.2 M̂ ⪯ ΔM ⪯ 0.4 M̂ (the law itself uses r0 = 0.4). Runs are not clipped; the torque",
+        "bound is the certificate's sup |u_i| over every run it admits, against the URDF effort limits.",
         "",
         "| rate | closes | tube Ē [rad], Ē_d [rad/s] | certified b_i∞ [rad] | runs | held | violated | other | "
-        "worst max\\|e_i\\|/b_i∞ (joint: run) | time |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "worst max\\|e_i\\|/b_i∞ (joint: run) | torque bound / effort limit (joint) | peak \\|u_i\\| / limit | time |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         if r.closed:
             j = int(np.argmax(r.worst_ratio))
+            use = np.array(r.torque_bound) / np.array(r.effort_limit)
+            peak = np.array(r.peak_torque) / np.array(r.effort_limit)
+            fits = "within" if use.max() <= 1 else "**exceeds**"
             lines.append(
                 f"| {r.rate / 1000:g} kHz | yes | {r.E_bar:.3g}, {r.Ed_bar:.3g} | "
                 f"{', '.join(f'{x:.3g}' for x in r.ultimate)} | {r.runs} | {r.held} | {r.violated} | {r.other} | "
-                f"{max(r.worst_ratio):.3g} (joint {j + 1}: {r.worst_case[j]}) | {r.seconds:.0f} s |")
+                f"{max(r.worst_ratio):.3g} (joint {j + 1}: {r.worst_case[j]}) | {fits}: {use.max():.2f} "
+                f"(joint {int(np.argmax(use)) + 1}) | {peak.max():.2f} | {r.seconds:.0f} s |")
         else:
             last = r.history[-1] if r.history else ("", "", "", "", "")
             lines.append(f"| {r.rate / 1000:g} kHz | no: {last[4] or 'the tube condition does not close'} "
-                         f"(last tube {last[0]:.3g}, {last[1]:.3g}) | | | | | | | | {r.seconds:.0f} s |")
+                         f"(last tube {last[0]:.3g}, {last[1]:.3g}) | | | | | | | | | | {r.seconds:.0f} s |")
+    closed = [r for r in rows if r.closed]
+    if closed:
+        lines += ["", "Worst max\\|e_i\\|/b_i∞ per joint (how much of each joint's bound the worst run uses; run):", ""]
+        lines += [f"- {r.rate / 1000:g} kHz: " + ", ".join(f"{x:.3g} ({w})" for x, w in zip(r.worst_ratio, r.worst_case))
+                  for r in closed]
     others = [f"{r.rate / 1000:g} kHz {name}: {v}" for r in rows for name, v in r.other_verdicts]
     if others:
         lines += ["", "Runs neither held nor violated: " + "; ".join(others) + "."]
@@ -167,7 +162,7 @@ def certified_markdown(rows: list[CertifiedRate], robot_name: str, plants: int, 
 
 
 def run_certified_campaign(out: str, robot_name: str = "ur5", plants: int = 50, duration: float = 1.0,
-                           rates=(2000.0, 5000.0, 10000.0), half_width: float = 0.05) -> str:
+                           rates=(1000.0, 2000.0, 5000.0, 10000.0), half_width: float = 0.05) -> str:
     """Run :func:`certified_campaign` and write ``sampled_certificate.md`` / ``.json`` into ``out``."""
     folder = prepare_out(out)
     rows = certified_campaign(robot_name, plants=plants, duration=duration, rates=rates, half_width=half_width)

@@ -1,0 +1,122 @@
+"""The sampled-data law's tube iteration (SampledRobustTracking.certify without a tube) and its pole tuner
+(pinrobust.tune_sampled, ``pinrobust tune --law sampled``). At 10 kHz each certificate takes a few seconds."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import pinrobust as pr
+from pinrobust import cli
+from pinrobust.exceptions import CertificationError, InvalidParameterError
+
+RATE = 10000.0
+
+
+@pytest.fixture(scope="module")
+def demo_set(ur5):
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3, phase=math.pi / 2)  # starts at rest
+    return unc, ref
+
+
+@pytest.fixture(scope="module")
+def tuned(ur5, demo_set):
+    unc, ref = demo_set
+    lines = []
+    return pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0, -8.0), log=lines.append), lines
+
+
+def test_certify_closes_the_tube_by_iteration(ur5, demo_set):
+    """No tube given: from a narrow one, each step sets the next from the certificate's own box, until a start on the
+    reference is admitted; the history records every step and the last tube contains what it certifies."""
+    unc, ref = demo_set
+    law = pr.SampledRobustTracking(ur5, 1 / RATE, -4.0, 4.0, unc, phi_norm="exact")
+    cert = law.certify(ref)  # duration: one period of the reference
+    assert cert is law.certificate and cert.admits(np.zeros(ur5.nv), 0.0, 0.0) and law.why_not_certified == ""
+    assert len(law.tube_history) >= 1 and law.tube_history[-1][2]
+    E, Ed = law.tube_history[-1][:2]
+    assert (cert.constants.E_bar, cert.constants.Ed_bar) == (E, Ed)
+    assert np.linalg.norm(cert.ultimate) < E and cert.constants.span == math.inf
+    with pytest.raises(InvalidParameterError, match=r"give both E_bar and Ed_bar \(a tube\) or neither"):
+        law.certify(ref, E_bar=0.05)
+    with pytest.raises(InvalidParameterError, match=r"margin must be a finite number > 1"):
+        law.certify(ref, margin=1.0)
+    with pytest.raises(InvalidParameterError, match=r"duration is needed: the reference Setpoint has no period"):
+        law.certify(pr.Setpoint(np.array(ur5.q0)))
+
+
+def test_a_tube_that_does_not_close_says_why(ur5, demo_set):
+    """At 2 kHz the box (|b∞| ≈ 0.036 rad) is wider than the narrow start tube (0.01 rad): one iteration does not
+    close it, and a given tube that small does not hold what it certifies."""
+    unc, ref = demo_set
+    law = pr.SampledRobustTracking(ur5, 1 / 2000.0, -4.0, 4.0, unc, phi_norm="exact")
+    cert = law.certify(ref, iterations=1)
+    assert cert.holds and not cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
+    assert law.why_not_certified == ("the tube condition does not close in 1 iterations (last tube 0.01 rad, "
+                                     "0.1 rad/s)")
+    law.certify(ref, E_bar=0.01, Ed_bar=0.1)
+    assert law.tube_history == [] and law.why_not_certified == "the tube condition (TC∞) does not hold"
+
+
+def test_tuner_picks_the_smallest_certified_bound_within_the_effort_limits(ur5, demo_set, tuned):
+    tune, lines = tuned
+    unc, ref = demo_set
+    assert [c.sigma for c in tune.candidates] == [-4.0, -8.0] and all(c.admissible for c in tune.candidates)
+    assert tune.sigma == -8.0 and tune.omega == 8.0 and tune.period == 1 / RATE
+    b4, b8 = (float(np.max(c.ultimate)) for c in tune.candidates)
+    assert b8 < 0.6 * b4  # faster poles, smaller bound (≈ 1/|σ|)
+    assert np.all(tune.certificate.torque_bound() <= ur5.model.effortLimit)
+    assert len(lines) == 2 and "admissible" in lines[1]
+    # its law carries the certificate: a run from rest on the reference is checked against it
+    plant = pr.perturb_inertia(ur5, (0.8, 1.4), seed=3)
+    yd0 = ref(0.0)[0]
+    res = pr.simulate(plant, tune.law, ref, q0=yd0, dt=1e-4, mode="zoh", control_rate=RATE, duration=0.2)
+    assert res.certificate is tune.certificate and res.verdict == "held"
+
+
+def test_a_binding_torque_limit_moves_the_choice_and_is_refined(ur5, demo_set, tuned):
+    """Limits between the two designs' torque bounds: the faster poles are refused for torque (the joint named), the
+    slower chosen, and bisection on σ finds admissible poles in between."""
+    tune, _ = tuned
+    unc, ref = demo_set
+    t4, t8 = (pr.SampledRobustTracking(ur5, 1 / RATE, s, -s, unc, phi_norm="exact").certify(ref).torque_bound()
+              for s in (-4.0, -8.0))
+    j = int(np.argmax(t8 - t4))
+    assert t8[j] > t4[j]
+    limits = np.maximum(t4, t8) * 1.01
+    limits[j] = 0.5 * (t4[j] + t8[j])
+    out = pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0, -8.0), torque_limit=limits, refine=2)
+    refused = next(c for c in out.candidates if c.sigma == -8.0)
+    assert not refused.admissible and f"on joint {j + 1}" in refused.reason and "exceeds the effort limit" in refused.reason
+    assert len(out.candidates) == 4 and -8.0 < out.sigma < -4.0  # the bisection's admissible poles beat σ = −4
+    assert np.all(out.certificate.torque_bound() <= limits)
+
+
+def test_tuner_refusals_say_what_failed(ur5, demo_set):
+    unc, ref = demo_set
+    with pytest.raises(CertificationError, match=r"no poles certify the sampled-data law at 10000 Hz within the effort "
+                                                 r"limits: σ = -4: torque bound .* N·m exceeds the effort limit 1 N·m "
+                                                 r"on joint 2 \(\d+\.\d+×\)") as err:  # the shoulder
+        pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), torque_limit=1.0)
+    assert len(err.value.candidates) == 1 and err.value.candidates[0].torque_ratio > 1
+    with pytest.raises(InvalidParameterError, match=r"control_rate must be > 0"):
+        pr.tune_sampled(ur5, 0.0, ref, unc)
+    with pytest.raises(InvalidParameterError, match=r"sigmas must be real parts σ < 0 \[1/s\], got \[-4.0, 2.0\]"):
+        pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0, 2.0))
+    bare = ur5.copy()
+    bare.model.effortLimit[:] = 0.0
+    with pytest.raises(InvalidParameterError, match=r"torque limits must be > 0 \[N·m\] \(the URDF effort limits; set "
+                                                    r"them in the URDF or pass per-joint bounds\)"):
+        pr.tune_sampled(bare, RATE, ref, unc)
+
+
+def test_cli_tune_law_sampled(capsys):
+    assert cli.main(["tune", "--law", "sampled", "--rate", "10000", "--scale", "0.8", "1.4", "--sigmas", "-4"]) == 0
+    out = capsys.readouterr().out
+    assert "sampled-data law at 10000 Hz" in out and "one-sided 0.2, 0.4" in out
+    assert "chosen poles σ ± jω = -4 ± 4j" in out and "certified ultimate |e_i|" in out and "torque bound" in out
+    assert cli.main(["tune", "--law", "sampled", "--rate", "10000", "--phi", "identity"]) == 2
+    assert "the certificate is for Φ = Cholesky" in capsys.readouterr().err

@@ -283,12 +283,18 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         rho_j = np.abs(evR - 1).max(1)
         rho = rho_j.max()
         mum, mup = evB[:, 0].min(), evB[:, -1].max()
-        # I2′: ‖Ṙ‖ ≤ λ_max(R)‖L⁻¹Ṁ̂L⁻ᵀ‖ and Grönwall (the integral by the trapezoidal rule: its error,
-        # ~dt² × the rate's curvature, is ~1e-9 relative here, far inside SLACK)
-        cum = np.concatenate([[0.0], np.cumsum(0.5 * dt * (rateW[j0:j1] + rateW[j0 + 1:j1 + 1]))])
+        # I2′: ‖Ṙ‖ ≤ λ_max(R)‖L⁻¹Ṁ̂L⁻ᵀ‖ and Grönwall, an equality when M̂ moves along one direction (the planar
+        # arm). The integral is by the trapezoidal rule; its error, dt³|a''|/12 per sub-step (|a''| dt² from the
+        # rate's second differences, the period's largest), is allowed for: ~1e-9 relative on the UR5, up to 4e-4
+        # on the first sub-step of the planar arm (ρ ~ 5e-9 there, an excess of 2e-12 without it)
+        rate = rateW[j0:j1 + 1]
+        curv = np.abs(np.diff(rate, 2)).max() if P > 1 else 0.0
+        cum = np.concatenate([[0.0], np.cumsum(0.5 * dt * (rate[:-1] + rate[1:]))])
         for i, j in enumerate(js):
             tau = i * dt
-            rep.ineq("I2a rho(t) <= exp(int |L^-1 M^' L^-T|) - 1", rho_j[i], math.expm1(cum[i]), k)
+            quad = i * dt * curv / 12  # the trapezoidal error bound on cum[i]
+            rep.ineq("I2a rho(t) <= exp(int |L^-1 M^' L^-T|) - 1", rho_j[i], math.expm1(cum[i]), k,
+                     atol=ATOL + math.exp(cum[i]) * quad)
             rep.ineq("I2b ... <= exp(l_W Vbar tau) - 1", math.expm1(cum[i]), math.expm1(lW * Vbar * tau), k)
         rep.ineq("I2c rho_k <= rho_bar (C1)", rho, rho_bar, k)
         # I1

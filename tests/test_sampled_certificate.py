@@ -3,7 +3,8 @@
 Every labelled identity (E1–E3, plus §0's law) and inequality (I1–I21, plus the conditions C1–C6) is
 evaluated at every control period — and, where it is a statement about ``t ∈ [t_k, t_k + h]``, at every
 integrator sub-step — of short zero-order-hold runs of :class:`pinrobust.SampledRobustTracking`
-(UR5, 1 kHz, RK4 at dt = 1e-4 s, σ = −4, ω = 4), see :mod:`certificate_checks`.
+(UR5, and the planar arm, the Panda and TALOS's arm; 1 kHz, RK4 at dt = 1e-4 s, σ = −4, ω = 4), see
+:mod:`certificate_checks`.
 
 This checks the proof's steps along each run, not the certificate: tube constants (sups/infs over 𝒯,
 A5) are replaced by their maxima/minima along the run, and sups over a period by maxima over the
@@ -94,6 +95,44 @@ def test_every_labelled_step_holds_along_the_run(setting, name):
     failed = rep.failures()
     assert not failed, f"{name}: violated:\n" + "\n".join(
         f"  {k}: ratio {v.ratio:.6g} (lhs {v.lhs:.6g}, rhs {v.rhs:.6g}, period {v.period})" for k, v in failed.items())
+
+
+#: Other robots (0.3 s each): the planar arm (M̂ moves along one direction: I2a's Grönwall step is an equality)
+#: from rest, so the saturated branch runs, and the Panda (7 joints, light wrist) from the reference (from rest its
+#: velocity tube fails C4: the frame drift ℓ_W V̄ exceeds 2|σ|, a condition the certificate reports, not a step
+#: of the proof that fails), and TALOS's 7-joint arm from rest. Plants at a vertex of the set and joint-targeted
+#: adversaries of the full declared size.
+OTHER = {
+    "planar_2link-vertex0.8-rest": ("planar_2link", 0.8, None, "rest"),
+    "planar_2link-joint1-rest": ("planar_2link", None, 1, "rest"),
+    "panda-vertex1.4-ref": ("panda", 1.4, None, "ref"),
+    "panda-joint6-ref": ("panda", None, 6, "ref"),
+    "talos_arm-joint6-rest": ("talos_arm", None, 6, "rest"),
+}
+
+
+@pytest.mark.parametrize("name", list(OTHER))
+def test_every_labelled_step_holds_on_other_robots(robots, name):
+    robot_name, vertex, joint, start = OTHER[name]
+    robot = robots[robot_name]
+    unc = pr.Uncertainty.from_scaling(robot, SCALE)
+    ref = pr.Sinusoid(np.array(robot.q0), 0.3, 0.3)
+    setting = (robot, unc, ref)
+    plant = robot if vertex is None else pr.perturb_inertia(robot, scale=vertex)
+    dist = None if joint is None else JointTargeted(robot, ref, unc.psi_n_bar_at, joint=joint, sigma=SIGMA)
+    res = _run(setting, plant, start, 0.3, dist)
+    assert res.assumptions_held
+    rep = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist)
+    labels = list(rep.items)
+    for prefix in ALWAYS:
+        assert any(lab.startswith(prefix) for lab in labels), f"{name}: {prefix!r} was not evaluated"
+    if start == "rest":
+        assert rep.saturated > 0 and any(lab.startswith("I9d") for lab in labels)
+    failed = rep.failures()
+    assert not failed, f"{name}: violated:\n" + "\n".join(
+        f"  {k}: ratio {v.ratio:.6g} (lhs {v.lhs:.6g}, rhs {v.rhs:.6g}, period {v.period})" for k, v in failed.items())
+    if robot_name == "planar_2link":  # I2a's first form is sharp there (an equality up to the quadrature)
+        assert rep.items["I2a rho(t) <= exp(int |L^-1 M^' L^-T|) - 1"].ratio > 0.999
 
 
 def test_vertex_plant_attains_the_inertia_bound(setting):

@@ -187,6 +187,26 @@ class SampledCertificate:
                     + min(self.X_inf / self.period, v["c_hat"]))
         return np.asarray(c.N_abs) + np.sqrt(np.asarray(c.M_diag)) * whitened
 
+    def noise_torque_gain(self) -> Optional[np.ndarray]:
+        """Per joint, ``G_i`` [N·m per rad/s]: ``|u_k,i(q, q̇ + δ) − u_k,i(q, q̇)| ≤ G_i |δ|`` for a velocity measurement
+        error ``δ`` at a sample in the tube whose measured velocity stays in it (``|q̇|, |q̇ + δ| ≤ V̄``: the segment
+        between them is in that ball, where ℓ_Nv and ℓ_ψv hold). ``None`` without ``M_diag``.
+
+        From ``u = N̂ + L(Lᵀ(U + a))`` at fixed q (so ``L = L_k``): ``|L⁻¹δN̂| ≤ ℓ_Nv|Lᵀδ|`` (mean value on the segment);
+        ``δU = 2σδ``; ``Lᵀa`` is the projection of ``x/h`` on the ball of radius ``c = ψ/γ``, 1-Lipschitz in ``x/h``
+        and in ``c``, with ``δx = −Lᵀδ`` and ``|δψ| ≤ κ0ℓ·2|σ||δ| + ℓ_ψv|Lᵀδ|``; ``|Lᵀδ| ≤ ℓ|δ|`` and
+        ``|row_i(L)| ≤ √(sup M̂_ii)``. Hence ``G_i = √(sup M̂_ii) ℓ (1/h + 2|σ| + ℓ_Nv + (2|σ|κ0 + ℓ_ψv)/γ)``. The
+        ``1/h`` is the thin layer's deadbeat, which passes velocity noise to the torque divided by the period (the
+        finite-θ mode that would bound it, docs/sampled-data.md, is not implemented). This bounds the torque's
+        response only; the error certificate itself assumes exact measurements (gap G6 of the derivation)."""
+        c = self.constants
+        if c.M_diag is None:
+            return None
+        v = self.values
+        k0, gam = v["kappa0"], v["gamma"]
+        s2 = 2 * abs(self.sigma)
+        return np.sqrt(np.asarray(c.M_diag)) * c.ell * (1 / self.period + s2 + c.ell_Nv + (s2 * k0 + c.ell_psi_v) / gam)
+
     def H(self, X: float, Xi: float) -> float:
         """Lemma 7's bound on ``|x̃(t_{k+1})|`` from ``(|x_k|, |L_kᵀe_k|)``: the unsaturated branch (Lemma 5 with the
         forcing (I9), whose model-error part grows with the state) and the saturated one (its margin m̄′ψ̌_N)."""

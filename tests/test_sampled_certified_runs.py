@@ -131,3 +131,33 @@ def test_certify_refuses_a_design_it_does_not_cover(setting, ur5):
         pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc).certify(ref, 1.0, 0.05, 0.4)
     with pytest.raises(InvalidParameterError, match="one σ and one ω for all joints"):
         pr.SampledRobustTracking(ur5, H, [-4.0] * 5 + [-8.0], OMEGA, unc, phi_norm="exact").certify(ref, 1.0, 0.05, 0.4)
+
+
+def test_noise_torque_gain_bounds_the_torque_s_response_to_velocity_noise(setting, ur5):
+    """At samples of a certified run, a velocity measurement error δ (|δ| = 1e-4 rad/s, random and along each row of
+    M̂, the worst direction for the deadbeat M̂δ/h) moves u_i by at most G_i|δ|; the bound is sharp on the heavy
+    joints (measured 2026-12-25 at 5 and 10 kHz: 0.87–0.93 of it on the shoulder and elbow). The 1/h term is most of
+    it: ~2.3e4 N·m per rad/s on the shoulder at 5 kHz."""
+    import pinocchio as pin
+
+    law, unc, ref, cert = setting
+    G = cert.noise_torque_gain()
+    assert G.shape == (ur5.nv,) and np.all(G > 0)
+    assert G[1] > 0.9 * np.sqrt(cert.constants.M_diag[1]) * cert.constants.ell / H  # the deadbeat's 1/h dominates
+    res = _run(setting, pr.perturb_inertia(ur5, (0.8, 1.4), seed=1), duration=0.3)
+    rng = np.random.default_rng(0)
+    data = ur5.create_data()
+    eps, worst = 1e-4, np.zeros(ur5.nv)
+    for j in range(0, len(res.t), 60):
+        q, v = res.q[j], res.v[j]
+        assert np.linalg.norm(v) + eps <= cert.constants.V_bar  # the measured velocity stays in the tube's ball
+        yd, yd_dot, yd_ddot = ref(res.t[j])
+        u0 = law.torque(q, v, yd, yd_dot, yd_ddot).copy()
+        Mh = pin.crba(ur5.model, data, q)
+        Mh = np.triu(Mh) + np.triu(Mh, 1).T
+        for d in [*Mh, *rng.normal(size=(4, ur5.nv))]:
+            for delta in (eps * d / np.linalg.norm(d), -eps * d / np.linalg.norm(d)):
+                du = np.abs(law.torque(q, v + delta, yd, yd_dot, yd_ddot) - u0)
+                worst = np.maximum(worst, du / (eps * G))
+    assert np.all(worst <= 1.0), worst
+    assert worst[:3].max() > 0.8, worst  # sharp where the deadbeat's M̂δ/h aligns with ‖L‖'s direction

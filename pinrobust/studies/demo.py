@@ -189,5 +189,7 @@ class Demo:
                 f"(up to {np.max(tb / lim):.2f}×): a loop that saturates there is outside the certificate")
         note = (f"sampled law at {rate / 1e3:g} kHz: proven certificate (docs/sampled-data.md) b_i∞ = "
                 f"{np.array2string(cert.ultimate, precision=3)} rad; its torque bound "
-                f"{np.array2string(tb, precision=0)} N·m is {fits}.")
+                f"{np.array2string(tb, precision=0)} N·m is {fits}. It assumes exact measurements: a velocity "
+                f"error of 0.01 rad/s moves the torque by up to {0.01 * np.max(cert.noise_torque_gain()):.0f} N·m "
+                f"(the thin layer passes noise divided by h).")
         return cert, note, res

@@ -208,10 +208,10 @@ def build_simulation(args: argparse.Namespace) -> dict:
     return build_single_run(
         args.robot, lock=args.lock or (), payload=args.payload, payload_frame=args.payload_frame,
         scale=args.scale, declared=args.declared, exact=args.exact, seed=args.seed, amplitude=args.amplitude,
-        frequency=args.frequency, offset=args.offset, track=args.track, radius=args.radius,
+        frequency=args.frequency, phase=args.phase, offset=args.offset, track=args.track, radius=args.radius,
         controller=args.controller, sigma=args.sigma,
         omega=args.omega, theta=args.theta, phi=args.phi, mode=args.mode, rate=args.rate, dt=args.dt,
-        duration=args.duration, monitor_every=args.monitor_every,
+        duration=args.duration, monitor_every=args.monitor_every, certify=args.certify,
     )
 
 
@@ -353,14 +353,22 @@ def _add_simulate(sub) -> None:
     sim.add_argument("--seed", type=_count("seed", 0), default=0, help="seed of the true plant (default 0)")
     sim.add_argument("--amplitude", type=_finite("amplitude"), default=0.3, help="sinusoid amplitude [rad] (default 0.3)")
     sim.add_argument("--frequency", type=_finite("frequency"), default=0.3, help="sinusoid frequency [Hz] (default 0.3)")
-    sim.add_argument("--offset", type=_finite("offset"), default=0.05, help="initial offset from the reference [rad]")
+    sim.add_argument("--phase", type=_finite("phase"), default=0.0,
+                     help="sinusoid phase [rad] (default 0; 1.5708 starts the reference at rest)")
+    sim.add_argument("--offset", type=_finite("offset"), default=0.05,
+                     help="initial offset from the reference [rad] (the run starts at rest there)")
     sim.add_argument("--track", metavar="FRAME",
                      help="track this frame's position along a horizontal circle instead of a joint sinusoid "
                           "(needs 3 moving joints, e.g. --robot ur5 --lock wrist_1_joint wrist_2_joint "
                           "wrist_3_joint --track ee_link); --html/--meshcat then draw the error tube")
     sim.add_argument("--radius", type=_positive("radius"), default=0.05,
                      help="radius of the --track circle [m] (default 0.05; it turns at --frequency)")
-    sim.add_argument("--controller", choices=("robust", "computed-torque"), default="robust")
+    sim.add_argument("--controller", choices=("robust", "computed-torque", "sampled"), default="robust",
+                     help="robust: the report's law (default); computed-torque; sampled: the sampled-data law for the "
+                          "period of --rate (needs --mode zoh)")
+    sim.add_argument("--certify", action="store_true",
+                     help="with --controller sampled: prove its certificate first (10–30 s), so the run gets held or "
+                          "violated when it admits the start (at rest on a reference at rest: --phase 1.5708 --offset 0)")
     sim.add_argument("--sigma", type=_finite("sigma"), default=-4.0, help="σ < 0, real part of the poles [1/s] (default −4)")
     sim.add_argument("--omega", type=_positive("omega"), default=4.0, help="ω > 0, imaginary part of the poles [rad/s] (default 4)")
     sim.add_argument("--theta", type=_theta, default="auto",

@@ -283,7 +283,7 @@ SPECIAL = {
     "--robot": st.sampled_from(["ur5", "planar_2link", "bravo7_gripper", "hector", "nope", "/tmp", "/nonexistent.urdf",
                                 "double_pendulum_continuous"]).map(lambda x: [x]),
     "--lock": st.sampled_from(["shoulder_pan_joint", "nope"]).map(lambda x: [x]),
-    "--controller": st.sampled_from(["robust", "computed-torque", "other"]).map(lambda x: [x]),
+    "--controller": st.sampled_from(["robust", "computed-torque", "sampled", "other"]).map(lambda x: [x]),
     "--phi": st.sampled_from(["cholesky", "identity", "actuator"]).map(lambda x: [x]),
     "--theta": st.sampled_from(["auto", "0.5", "0", "-1", "a,b", "nan", "0.5,0.5"]).map(lambda x: [x]),
     "--out": st.sampled_from(["__file__", "/proc/forbidden", "__dir__"]).map(lambda x: [x]),

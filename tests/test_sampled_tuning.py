@@ -120,3 +120,34 @@ def test_cli_tune_law_sampled(capsys):
     assert "chosen poles σ ± jω = -4 ± 4j" in out and "certified ultimate |e_i|" in out and "torque bound" in out
     assert cli.main(["tune", "--law", "sampled", "--rate", "10000", "--phi", "identity"]) == 2
     assert "the certificate is for Φ = Cholesky" in capsys.readouterr().err
+
+
+def test_cli_simulate_the_sampled_law_with_its_certificate(capsys, caplog):
+    """`pinrobust simulate --controller sampled --certify`: from rest on a reference that starts at rest the run is
+    admitted and held; from the default 0.05 rad off it is not admitted (n/a, the reason logged)."""
+    import json
+
+    base = ["simulate", "--controller", "sampled", "--mode", "zoh", "--rate", "10000", "--scale", "0.8", "1.4",
+            "--certify", "--duration", "0.2", "--json"]
+    assert cli.main(base + ["--phase", "1.5708", "--offset", "0"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["verdict"] == "held" and summary["bound_held"] is True
+    assert summary["controller"].startswith("SampledRobustTracking('ur5', period=0.0001")
+    assert 0 < summary["ultimate_bound"] < 0.01
+    with caplog.at_level("WARNING", logger="pinrobust.simulation"):
+        assert cli.main(base) == 0
+    assert json.loads(capsys.readouterr().out)["verdict"] == "n/a"
+    assert "does not admit this run's initial state" in caplog.text
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--controller", "sampled"], "controller 'sampled' is designed for a control period: give mode='zoh' and a rate "
+                                  "(--mode zoh --rate R)"),
+    (["--certify"], "certify proves the sampled-data law's certificate: it needs controller 'sampled', got 'robust'"),
+    (["--controller", "sampled", "--mode", "zoh", "--rate", "1000", "--certify", "--track", "ee_link", "--lock",
+      "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"],
+     "the sampled-data certificate covers only a joint-space error (got FramePosition)"),
+])
+def test_cli_simulate_sampled_refusals(capsys, args, message):
+    assert cli.main(["simulate", "--duration", "0.05", *args]) == 2
+    assert capsys.readouterr().err.strip() == f"pinrobust: error: {message}"

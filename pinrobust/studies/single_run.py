@@ -10,7 +10,8 @@ import math
 
 from typing import Optional, Sequence, Union
 
-from ..controllers import ComputedTorque, RobustTracking
+from ..controllers import ComputedTorque, RobustTracking, SampledRobustTracking
+from ..exceptions import InvalidParameterError
 from ..error_functions import FramePosition
 from ..references import Circle, Sinusoid
 from ..robot import add_payload, load_robot
@@ -45,6 +46,7 @@ def build_single_run(
     seed: int = 0,
     amplitude: float = 0.3,
     frequency: float = 0.3,
+    phase: float = 0.0,
     offset: float = 0.05,
     track: Optional[str] = None,
     radius: float = 0.05,
@@ -58,6 +60,7 @@ def build_single_run(
     dt: Optional[float] = None,
     duration: float = 3.0,
     monitor_every: int = 5,
+    certify: bool = False,
 ) -> dict:
     """The objects of one run, by name: ``robot``, ``plant``, ``uncertainty``, ``reference``, ``law``,
     ``theta`` (``None`` for computed torque) and ``simulate_kwargs``.
@@ -70,18 +73,34 @@ def build_single_run(
             estimated from sampled plants otherwise (:func:`~pinrobust.uncertainty.declared_bounds`).
         exact: Simulate the nominal model itself (no model error).
         seed: Seed of the true plant.
-        amplitude, frequency, offset: Sinusoid about ``q0`` [rad], [Hz]; initial offset [rad].
+        amplitude, frequency, phase, offset: Sinusoid about ``q0`` [rad], [Hz], [rad] (``phase = π/2``: it starts
+            at rest); initial offset [rad] (the run starts at rest there).
         track: Track the position of this frame instead of the joints (a frame-position error, which
             needs a 3-joint arm: lock the others) along a horizontal circle of ``radius`` [m] at
             ``frequency`` [Hz] through the frame's position at the reference posture.
-        controller: ``"robust"`` or ``"computed-torque"``.
+        controller: ``"robust"``, ``"computed-torque"`` or ``"sampled"`` (the sampled-data law for the period of
+            ``rate``; needs ``mode="zoh"``; with Φ = Cholesky its norm is the exact one, which its certificate needs).
         sigma, omega: Poles σ ± jω.
         theta: θ, or ``"auto"`` for :func:`tune_theta` at the control rate.
         phi: Φ of the robust law.
         mode: ``"continuous"`` or ``"zoh"`` (at ``rate`` [Hz]).
         dt, duration, monitor_every: Integration step [s] (default :data:`DEFAULT_DT`, or in zoh mode the
             largest step ≤ it that divides the control period), simulated time [s], monitor period [steps].
+        certify: With ``controller="sampled"``, prove its certificate first
+            (:meth:`~pinrobust.SampledRobustTracking.certify`, 10–30 s at 1–2 kHz on a 6-joint arm), so that the run
+            gets ``held``/``violated`` when the certificate admits its start (at rest on a reference that starts at
+            rest: ``phase=π/2``, ``offset=0``), ``n/a`` with the reason logged otherwise.
+
+    Raises:
+        InvalidParameterError: ``controller="sampled"`` without ``mode="zoh"``, ``certify`` for another controller,
+            or a design the certificate does not cover.
     """
+    if controller == "sampled" and mode != "zoh":
+        raise InvalidParameterError("controller 'sampled' is designed for a control period: give mode='zoh' and a rate "
+                                    "(--mode zoh --rate R)")
+    if certify and controller != "sampled":
+        raise InvalidParameterError(f"certify proves the sampled-data law's certificate: it needs controller 'sampled', "
+                                    f"got {controller!r}")
     nominal = load_robot(robot, locked_joints=lock or ())
     if payload:
         nominal = add_payload(nominal, payload_frame, payload)
@@ -95,13 +114,21 @@ def build_single_run(
         start = error.position(nominal.q0)
         ref = Circle(center=start - [radius, 0.0, 0.0], radius=radius, frequency=frequency)
     else:
-        ref = Sinusoid(center=nominal.coordinates_from_q(nominal.q0), amplitude=amplitude, frequency=frequency)
-    q0 = nominal.q_from_coordinates(nominal.coordinates_from_q(nominal.q0) + offset)
+        ref = Sinusoid(center=nominal.coordinates_from_q(nominal.q0), amplitude=amplitude, frequency=frequency,
+                       phase=phase)
+    start = ref(0.0)[0] if error is None else nominal.coordinates_from_q(nominal.q0)
+    q0 = nominal.q_from_coordinates(start + offset)
     dt = default_step(mode, rate) if dt is None else dt
     control_rate = rate if mode == "zoh" else 1.0 / dt
     if controller == "computed-torque":
         law = ComputedTorque(nominal, sigma, omega, error=error)
         theta = None
+    elif controller == "sampled":
+        law = SampledRobustTracking(nominal, 1.0 / rate, sigma, omega, unc, phi=phi, error=error,
+                                    phi_norm="exact" if phi == "cholesky" else None)
+        theta = None
+        if certify:
+            law.certify(ref)
     else:
         if isinstance(theta, str) and theta == "auto":
             theta = tune_theta(nominal, control_rate, ref, unc, sigma, omega, phi=phi, duration=duration,

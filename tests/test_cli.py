@@ -352,3 +352,19 @@ def test_first_import_says_it_compiles_and_a_cached_one_says_nothing(tmp_path):
     assert runs[0].stderr == MESSAGE + "\n"
     assert runs[1].stderr == ""
     assert any((tmp_path / "numba-cache").rglob("_kernel.step_plain-*.nbi"))
+
+
+@pytest.mark.parametrize("robot, reason", [
+    ("planar_2link", "joint 0 (a root joint) changes the gravity torques"),
+    ("double_pendulum_continuous", "the proof over a tube needs revolute joints"),
+])
+def test_demo_on_robots_the_certificate_does_not_cover_says_why(robot, reason):
+    """The sampled law still runs (verdict n/a) and the note gives the tube proof's refusal; the demo's reference is
+    in joint coordinates, so continuous joints ((cos, sin) pairs in q) run too (they failed with 'the reference has
+    size 4, the robot 2 joints' before)."""
+    out = io.StringIO()
+    runs = cli.run_demo(robot, duration=0.2, out=out)
+    sampled = runs["sampled law, ZOH 1 kHz"]
+    assert sampled.certificate is None and sampled.verdict == "n/a" and sampled.stopped is None
+    assert f"sampled law at 1 kHz: no certificate ({reason}" in out.getvalue()
+    assert runs["robust, continuous (RK4 0.2 ms)"].verdict == "held"

@@ -151,3 +151,14 @@ def test_cli_simulate_the_sampled_law_with_its_certificate(capsys, caplog):
 def test_cli_simulate_sampled_refusals(capsys, args, message):
     assert cli.main(["simulate", "--duration", "0.05", *args]) == 2
     assert capsys.readouterr().err.strip() == f"pinrobust: error: {message}"
+
+
+def test_a_given_tube_whose_conditions_fail_says_which(ur5, demo_set):
+    """A set of ±2 %: r0 = 0.02 leaves the saturated steps' U-parts no room against the frame drift (C3b needs
+    ρ̄ ≲ 2r0³ = 1.6e-5; ρ̄ ≈ 1.6e-4 at 10 kHz), so the certificate does not apply, and says which condition fails."""
+    _, ref = demo_set
+    small = pr.Uncertainty.from_scaling(ur5, (0.98, 1.02))
+    law = pr.SampledRobustTracking(ur5, 1 / RATE, -4.0, 4.0, small, phi_norm="exact")
+    cert = law.certify(ref, E_bar=0.01, Ed_bar=0.1)
+    assert not cert.holds and law.tube_history == []
+    assert law.why_not_certified == ", ".join(cert.failed) and "C3b κ̂ ≤ p⁻κ0/γ" in law.why_not_certified

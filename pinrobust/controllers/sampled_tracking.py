@@ -195,10 +195,12 @@ class SampledRobustTracking(RobustLaw):
         if self.certificate is not None and self.certificate.admits(zero, 0.0, 0.0):
             return ""
         last = self.tube_history[-1] if self.tube_history else None
-        if last is not None and last[4]:
+        if last is not None and last[4]:  # the conditions that failed, or the tube proof's refusal
             return last[4]
         if self.certificate is None:
             return "no certificate (certify() was not called)"
+        if not self.certificate.holds:  # a given tube whose conditions fail
+            return ", ".join(self.certificate.failed)
         return (f"the tube condition does not close in {len(self.tube_history)} iterations (last tube "
                 f"{last[0]:.3g} rad, {last[1]:.3g} rad/s)" if last else "the tube condition (TC∞) does not hold")
 

@@ -19,6 +19,7 @@ from typing import Optional
 import numpy as np
 
 from ..controllers import ComputedTorque, RobustTracking, SampledRobustTracking
+from ..exceptions import PinrobustError
 from ..references import Sinusoid
 from ..robot import Robot, load_robot
 from ..simulation import SimulationResult, simulate
@@ -125,10 +126,10 @@ class Demo:
         robot = load_robot(robot_name)
         plant = perturb_inertia(robot, scale=scale, seed=seed)
         unc = Uncertainty.from_scaling(robot, scale, phi="cholesky")
-        # phase π/2: the reference starts at rest (at q0 + 0.3), as a real motion does
-        ref = Sinusoid(center=np.array(robot.q0), amplitude=0.3, frequency=0.3, phase=math.pi / 2)
-        x0 = robot.coordinates_from_q(ref(0.0)[0]) + 0.05
-        return cls(robot, plant, tuple(scale), unc, ref, robot.q_from_coordinates(x0))
+        # in joint coordinates (nv: a continuous joint's (cos, sin) pair is one angle); phase π/2: the reference
+        # starts at rest (at q0 + 0.3), as a real motion does
+        ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=0.3, frequency=0.3, phase=math.pi / 2)
+        return cls(robot, plant, tuple(scale), unc, ref, robot.q_from_coordinates(ref(0.0)[0] + 0.05))
 
     def header(self, duration: float) -> str:
         """The plant, the declared set, the poles and the reference (printed before the runs)."""
@@ -175,12 +176,16 @@ class Demo:
         from rest on the reference, and one line on what was certified (bound, torque against the effort limits)."""
         robot, ref = self.robot, self.reference
         law = SampledRobustTracking(robot, 1.0 / rate, self.sigma, self.omega, self.uncertainty, phi_norm="exact")
-        cert = law.certify(ref)  # one period of the reference, the tube closed by iteration
+        refused = ""
+        try:
+            cert = law.certify(ref)  # one period of the reference, the tube closed by iteration
+        except (NotImplementedError, PinrobustError) as exc:  # a robot or set the tube proof does not cover yet
+            cert, refused = None, str(exc)
         yd0, yd_dot0, _ = ref(0.0)
-        res = simulate(self.plant, law, ref, q0=yd0, v0=yd_dot0, duration=duration, dt=dt, mode="zoh",
-                       control_rate=rate, monitor_every=5)
+        res = simulate(self.plant, law, ref, q0=robot.q_from_coordinates(yd0), v0=yd_dot0, duration=duration, dt=dt,
+                       mode="zoh", control_rate=rate, monitor_every=5)
         if res.certificate is None:
-            reason = law.why_not_certified or "the run is not covered (simulate logged why)"
+            reason = refused or law.why_not_certified or "the run is not covered (simulate logged why)"
             return None, f"sampled law at {rate / 1e3:g} kHz: no certificate ({reason}).", res
         tb, lim = cert.torque_bound(), torque_limits(robot, "effort")
         over = np.flatnonzero(tb > lim)

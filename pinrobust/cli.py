@@ -230,6 +230,9 @@ def _check_extras(plot: bool = False, viz: bool = False, mujoco: bool = False) -
 def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.mode == "zoh" and args.rate is None:
         raise InvalidParameterError("--mode zoh needs --rate [Hz]")
+    if args.phase and args.track:
+        raise InvalidParameterError("--phase is the joint sinusoid's; --track follows a circle, which starts at its "
+                                    "frame's position")
     if (args.plot or args.html) and not args.out:
         raise InvalidParameterError("--plot and --html write files: give --out DIR")
     if args.meshcat and not sys.stdin.isatty():
@@ -288,6 +291,8 @@ def _play_meshcat(res: SimulationResult, built: dict, speed: float) -> None:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    if args.sigmas and args.law != "sampled":
+        raise InvalidParameterError("--sigmas is the sampled law's pole search: give it with --law sampled")
     robot = load_robot(args.robot, locked_joints=args.lock or ())
     if args.law == "sampled":
         return _tune_sampled(robot, args)
@@ -411,7 +416,8 @@ def _add_tune(sub) -> None:
     tune.add_argument("--duration", type=_positive("duration"), default=3.0, help="time span sampled [s]")
     tune.add_argument("--law", choices=("continuous", "sampled"), default="continuous",
                       help="continuous (default): θ of the report's law for the rate; sampled: the poles of the "
-                           "sampled-data law that minimise its certified bound within the effort limits (minutes)")
+                           "sampled-data law that minimise its certified bound within the effort limits (minutes; it "
+                           "chooses σ and ω itself, from --sigmas)")
     tune.add_argument("--sigmas", type=_finite("sigmas"), nargs="+", metavar="SIGMA",
                       help="--law sampled: the σ < 0 [1/s] to try, each with ω = |σ| (default -2 -3 -4 -6 -8 -12)")
     tune.set_defaults(func=_cmd_tune)
@@ -532,6 +538,9 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             return int(args.func(args))
     except PinrobustError as err:
         print(f"pinrobust: error: {err}", file=sys.stderr)
+        return 2
+    except NotImplementedError as err:  # a robot or set the library does not cover yet (e.g. the tube proof's)
+        print(f"pinrobust: error: not implemented yet: {err}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # the reader left (`pinrobust robots | head`): stop quietly, as `cat` does
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit's flush

@@ -131,7 +131,10 @@ class SampledCertificate:
     period: float
     values: dict = field(default_factory=dict)  #: every derived constant of §2, by its name in the draft
     conditions: dict = field(default_factory=dict)
-    mass_bounds: tuple = (math.nan, math.nan)  #: the plant's ``(a, b)``, ``−a M̂ ⪯ ΔM ⪯ b M̂`` (A2)
+    mass_bounds: Optional[tuple] = None  #: the plant's ``(a, b)``, ``−a M̂ ⪯ ΔM ⪯ b M̂`` (A2); ``None``: ``(r0, r0)``
+    #: The reference its tube constants were proven along (:meth:`SampledRobustTracking.certify` sets it), or
+    #: ``None`` (constants given by hand); :func:`pinrobust.simulate` gives a run of another reference no verdict.
+    reference: object = None
 
     @property
     def failed(self) -> list[str]:
@@ -264,7 +267,7 @@ class SampledCertificate:
 
     def describe(self) -> str:
         b = self.ultimate
-        lo, hi = self.mass_bounds
+        lo, hi = (self.r0, self.r0) if self.mass_bounds is None else self.mass_bounds
         masses = f"r0 = {self.r0:g}" if lo == hi == self.r0 else f"r0 = {self.r0:g}, −{lo:g} M̂ ⪯ ΔM ⪯ {hi:g} M̂"
         head = (f"sampled-data certificate (h = {self.period:g} s, σ = {self.sigma:g}, ω = {self.omega:g}, "
                 f"{masses}; tube constants: {self.constants.source}): ")
@@ -295,9 +298,9 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     r0 = positive_number("r0", r0, "the declared relative inertia error", upper=None)
     if r0 >= 0.5:
         raise InvalidParameterError(f"r0 must be < 0.5 (the robust term's contraction needs it), got {r0}")
-    from .uncertainty.bounds import _mass_bounds
+    from .uncertainty.bounds import check_mass_bounds
 
-    a_m, b_m = (r0, r0) if mass_bounds is None else _mass_bounds(mass_bounds, r0)
+    a_m, b_m = (r0, r0) if mass_bounds is None else check_mass_bounds(mass_bounds, r0)
     sigma = float(sigma)
     if not (sigma < 0 and math.isfinite(sigma)):
         raise InvalidParameterError(f"sigma must be a finite number < 0 [1/s], got {sigma}")

@@ -214,7 +214,7 @@ def _sample_states(robot, reference, sigma, omega, duration, samples, error, q0)
     return out
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class PoleCandidate:
     """One design :func:`tune_sampled` tried. Units: 1/s, rad/s, rad.
 
@@ -288,7 +288,8 @@ def tune_sampled(
         reference: A :class:`~pinrobust.Sinusoid` (what the certificate covers).
         uncertainty: A scaling set (:meth:`~pinrobust.Uncertainty.from_scaling`).
         sigmas: The ``σ < 0`` [1/s] to try (each with ``ω = |σ|``).
-        torque_limit: ``"effort"`` (the URDF's) or per-joint limits [N·m].
+        torque_limit: ``"effort"`` (the URDF's), per-joint limits [N·m], or ``None`` (no limit: the certified bound
+            alone decides).
         half_width: The tube proof's cells [rad].
         refine: Bisection steps on σ between the fastest admissible poles and the next ones, when those fail only
             for torque (each step one more certificate).
@@ -312,7 +313,10 @@ def tune_sampled(
     sig = [real_number("sigma", x, "a pole's real part σ < 0 [1/s]") for x in np.atleast_1d(sigmas).tolist()]
     if not sig or any(x >= 0 for x in sig):
         raise InvalidParameterError(f"sigmas must be real parts σ < 0 [1/s], got {sig}")
+    sig = sorted(set(sig), reverse=True)  # slow to fast, each proven once
     limits = torque_limits(robot, torque_limit)
+    if limits is None:  # no torque limit: every certified design is admissible
+        limits = np.full(robot.nv, math.inf)
     refine = count("refine", refine, "bisection steps on σ where the torque limit binds", minimum=0)
     candidates, laws = [], {}
 
@@ -336,11 +340,11 @@ def tune_sampled(
             log(cand.row())
         return cand
 
-    for sigma in sorted(sig, reverse=True):  # slow to fast
+    for sigma in sig:
         attempt(sigma)
     # where the fastest admissible poles are followed by ones refused only for torque, bisect between them
     ordered = sorted(candidates, key=lambda c: -c.sigma)
-    for lo, hi in zip(ordered, ordered[1:]):
+    for lo, hi in reversed(list(zip(ordered, ordered[1:]))):  # from the fast end: the fastest such pair
         if lo.admissible and not hi.admissible and hi.torque_ratio is not None:
             for _ in range(refine):
                 mid = attempt(0.5 * (lo.sigma + hi.sigma))

@@ -98,8 +98,10 @@ def test_scaling_mass_bounds_are_the_one_sided_spectrum_of_the_error(robots, rng
     plants = [pr.perturb_inertia(robot, scale=(lo, hi), seed=seed) for seed in range(10)]
     ends = {lo: pr.perturb_inertia(robot, scale=lo), hi: pr.perturb_inertia(robot, scale=hi)}
     lowest, highest = np.inf, -np.inf
+    lo_q = np.maximum(robot.model.lowerPositionLimit, -np.pi)
+    hi_q = np.minimum(robot.model.upperPositionLimit, np.pi)
     for _ in range(5):
-        q = pin.randomConfiguration(robot.model)
+        q = rng.uniform(lo_q, hi_q)
         Mh = pin.crba(robot.model, data, q)
         Mh = np.triu(Mh) + np.triu(Mh, 1).T
         Li = np.linalg.inv(np.linalg.cholesky(Mh))

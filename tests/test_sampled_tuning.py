@@ -162,3 +162,42 @@ def test_a_given_tube_whose_conditions_fail_says_which(ur5, demo_set):
     cert = law.certify(ref, E_bar=0.01, Ed_bar=0.1)
     assert not cert.holds and law.tube_history == []
     assert law.why_not_certified == ", ".join(cert.failed) and "C3b κ̂ ≤ p⁻κ0/γ" in law.why_not_certified
+
+
+def test_a_failed_proof_leaves_no_certificate_and_another_reference_gets_no_verdict(ur5, demo_set, caplog):
+    """Found in review: a proof that raised left the previous certificate in place, and a run of another reference
+    was then held against a tube proven along the first one."""
+    unc, ref = demo_set
+    law = pr.SampledRobustTracking(ur5, 1 / RATE, -4.0, 4.0, unc, phi_norm="exact")
+    cert = law.certify(ref)
+    assert cert.reference is ref
+    other = pr.Sinusoid(np.array(ur5.q0), 0.2, 0.3, phase=math.pi / 2)  # another motion, also from rest
+    with caplog.at_level("WARNING", logger="pinrobust.simulation"):
+        res = pr.simulate(ur5, law, other, q0=other(0.0)[0], dt=1e-4, mode="zoh", control_rate=RATE, duration=0.05)
+    assert res.certificate is None and res.verdict == "n/a"
+    assert "was proven for another reference" in caplog.text
+    with pytest.raises(NotImplementedError, match="only Sinusoid provides them so far"):
+        law.certify(pr.Setpoint(np.array(ur5.q0)), duration=1.0, E_bar=0.01, Ed_bar=0.1)
+    assert law.certificate is None and law.tube_history == []
+    assert law.why_not_certified == "no certificate (certify() was not called)"
+
+
+def test_tuner_without_torque_limits_and_with_repeated_poles(ur5, demo_set, tuned):
+    unc, ref = demo_set
+    out = pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-8.0, -8.0), torque_limit=None)
+    assert [c.sigma for c in out.candidates] == [-8.0] and out.sigma == -8.0  # proven once
+    assert out.candidates[0].torque_ratio == 0.0  # against no limit
+    np.testing.assert_allclose(out.certificate.ultimate, tuned[0].certificate.ultimate, rtol=1e-12)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["tune", "--rate", "1000", "--sigmas", "-4"], "--sigmas is the sampled law's pole search: give it with --law sampled"),
+    (["simulate", "--track", "ee_link", "--phase", "1", "--duration", "0.01"],
+     "--phase is the joint sinusoid's; --track follows a circle, which starts at its frame's position"),
+    (["tune", "--law", "sampled", "--robot", "planar_2link", "--rate", "1000", "--sigmas", "-4"],
+     "not implemented yet: joint 0 (a root joint) changes the gravity torques: proven tube constants do not cover it "
+     "yet"),
+])
+def test_cli_refuses_with_one_line(capsys, argv, message):
+    assert cli.main(argv) == 2
+    assert capsys.readouterr().err.strip().splitlines()[-1] == f"pinrobust: error: {message}"

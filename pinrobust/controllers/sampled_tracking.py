@@ -27,6 +27,7 @@ implemented.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Optional
 
 import numpy as np
@@ -143,6 +144,7 @@ class SampledRobustTracking(RobustLaw):
             problems.append(f"one σ and one ω for all joints (got sigma={self.sigma.tolist()}, omega={self.omega.tolist()})")
         if problems:
             raise InvalidParameterError("the sampled-data certificate covers only " + "; ".join(problems))
+        self.certificate, self.tube_history = None, []  # a failed proof must not leave an older certificate in place
         if (E_bar is None) != (Ed_bar is None):
             raise InvalidParameterError(
                 f"give both E_bar and Ed_bar (a tube) or neither (the tube closed by iteration), got E_bar={E_bar!r}, "
@@ -151,18 +153,19 @@ class SampledRobustTracking(RobustLaw):
             freq = np.atleast_1d(np.asarray(getattr(reference, "frequency", 0.0), dtype=float))
             if not np.all(freq > 0):
                 raise InvalidParameterError(
-                    f"duration is needed: the reference {type(reference).__name__} has no period to default to")
+                    f"duration is needed: the reference {type(reference).__name__} has no period to default to "
+                    f"(a frequency > 0 on every joint)")
             duration = 1.0 / float(np.min(freq))
+        iterations = count("iterations", iterations, "the tube iteration's limit", minimum=1)
         if E_bar is not None:
-            self.tube_history = []
             return self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
-        if not (isinstance(margin, (int, float)) and margin > 1 and np.isfinite(margin)):
+        if not (isinstance(margin, (int, float, np.floating)) and margin > 1 and np.isfinite(margin)):
             raise InvalidParameterError(f"margin must be a finite number > 1 (the tube iteration's safety factor), "
                                         f"got {margin!r}")
         E_bar, Ed_bar, history = 0.01, 0.1, []
         self.tube_history = history
         zero = np.zeros(self.nv)
-        for _ in range(count("iterations", iterations, "the tube iteration's limit", minimum=1)):
+        for _ in range(iterations):
             try:
                 cert = self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
             except IdentificationError as exc:  # a lower bound on ψ_N that is not positive, too many cells...
@@ -183,8 +186,9 @@ class SampledRobustTracking(RobustLaw):
 
         constants = tube_constants(self.robot, self.uncertainty, reference, duration, E_bar, Ed_bar,
                                    half_width=half_width, max_cells=max_cells)
-        self.certificate = certify_sampled(constants, self.uncertainty.r0, float(self.sigma[0]), float(self.omega[0]),
-                                           self.period, mass_bounds=self.uncertainty.mass_interval)
+        cert = certify_sampled(constants, self.uncertainty.r0, float(self.sigma[0]), float(self.omega[0]),
+                               self.period, mass_bounds=self.uncertainty.mass_interval)
+        self.certificate = dataclasses.replace(cert, reference=reference)  # runs of another reference get no verdict
         return self.certificate
 
     @property

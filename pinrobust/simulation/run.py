@@ -112,7 +112,8 @@ def _run_steps(
     return k_done, stopped, stop_error
 
 
-def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: bool, h=None, limits=None) -> dict:
+def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: bool, h=None, limits=None,
+            reference=None) -> dict:
     """The guarantee along the recorded times ``rec["t"]`` [s], from the modal norm of the first recorded error.
 
     Returns the :class:`SimulationResult` fields ``guarantee`` (``None`` without
@@ -136,7 +137,7 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
         comp = np.full((len(tt), m), np.nan)
     exact = Guarantee(controller.sigma, controller.omega, theta, 1.0, float(v_start)).exact_bound(tt)
     r0 = controller.uncertainty.r0 if isinstance(controller, RobustLaw) else math.nan
-    certificate = _certificate(controller, rec, h, limits)
+    certificate = _certificate(controller, rec, h, limits, reference)
     if certificate is not None:
         comp = certificate.bound(tt, rec["e"][0])
         bound = np.linalg.norm(comp, axis=1)
@@ -144,12 +145,17 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
             "certificate": certificate}
 
 
-def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float, limits=None):
+def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float, limits=None, reference=None):
     """The sampled law's certificate when it covers this run: a ZOH run at its period (``h``, ``None`` for a
-    continuous run) whose start ``(|L_0ᵀs_0|, |L_0ᵀe_0|, e_0)`` it admits and, with torque ``limits`` [N·m] (a
-    saturating plant), whose torque bound stays within them; else ``None`` (logged: why not)."""
+    continuous run), of the reference it was proven for, whose start ``(|L_0ᵀs_0|, |L_0ᵀe_0|, e_0)`` it admits and,
+    with torque ``limits`` [N·m] (a saturating plant), whose torque bound stays within them; else ``None`` (logged:
+    why not)."""
     cert = getattr(controller, "certificate", None)
     if cert is None or not len(rec["t"]):
+        return None
+    if cert.reference is not None and reference is not cert.reference:
+        logger.warning("the sampled law's certificate was proven for another reference (its tube follows that one): "
+                       "no bound; certify the law for this reference")
         return None
     if h is None or abs(h - cert.period) > 1e-12 * cert.period:
         logger.warning("the sampled law's certificate is for a %g s ZOH loop; this run's control period is %s: "
@@ -165,8 +171,10 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
     L = np.linalg.cholesky(full_mass_matrix(controller.robot.model, controller.robot.model.createData(), rec["q"][0]))
     e0, s0 = rec["e"][0], rec["e_dot"][0] - controller.sigma * rec["e"][0]
     if not cert.admits(e0, float(np.linalg.norm(L.T @ s0)), float(np.linalg.norm(L.T @ e0))):
+        why = getattr(controller, "why_not_certified", "")
         logger.warning("the sampled law's certificate does not admit this run's initial state (outside its box, or "
-                       "the tube condition TC∞ fails: |e(0)| or the bound too large for the tube): no bound")
+                       "the tube condition TC∞ fails: |e(0)| or the bound too large for the tube)%s: no bound",
+                       f"; it admits no start at all: {why}" if why else "")
         return None
     if limits is not None:
         tau = cert.torque_bound()
@@ -298,7 +306,7 @@ def simulate(
                                              record_terms, bool(run.gain_every and robust), progress)
     rec = recorder.arrays(k_done, run.dt)
     result = SimulationResult(
-        **rec, **_bounds(controller, rec, robust, None if run.continuous else run.h, limits), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
+        **rec, **_bounds(controller, rec, robust, None if run.continuous else run.h, limits, reference), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
         controller=repr(controller), plant=run.plant.name, stopped=stopped, stop_error=stop_error, plant_engine=engine,
         error_function=controller.error,
         exact_bound_applies=exact_bound_applies(controller, run.plant, run.disturbance is not None,

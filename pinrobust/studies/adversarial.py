@@ -19,6 +19,7 @@ import pinocchio as pin
 from ..controllers import SampledRobustTracking
 from ..simulation import simulate
 from ..uncertainty.adversaries import JointTargeted
+from ..references import Sinusoid
 from .demo import Demo
 from .output import prepare_out, strict_row, write_atomic
 
@@ -46,9 +47,12 @@ def joint_targeted_study(robot_name: str = "ur5", scale: tuple[float, float] = (
                          dt: float = 1e-4) -> list[AdversarialRow]:
     """Rows per pole and joint: the demo's plant and proven bounds, the sampled law at ``rate`` [Hz],
     a sinusoid started on the reference, the adversary of size ``ψ̄_N(q, q̇)`` on each joint in turn."""
-    demo = Demo.build(robot_name, scale, seed)  # the demo's robot, plant, proven bounds and sinusoid
-    robot, plant, unc, ref = demo.robot, demo.plant, demo.uncertainty, demo.reference
+    demo = Demo.build(robot_name, scale, seed)  # the demo's robot, plant and proven bounds
+    robot, plant, unc = demo.robot, demo.plant, demo.uncertainty
+    # the demo's sinusoid at phase 0 (the demo's own starts at rest since 2026-12-25; these results are from this one)
+    ref = Sinusoid(center=demo.reference.center, amplitude=0.3, frequency=0.3)
     yd0, yd_dot0, _ = ref(0.0)
+    yd0 = robot.q_from_coordinates(yd0)
     h = 1.0 / rate
     data = robot.create_data()
     rows = []

@@ -92,7 +92,8 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0,
             peak = np.zeros(robot.nv)
             b = cert.ultimate
             for name, plant, dist in cases:
-                res = simulate(plant, law, ref, q0=yd0, v0=yd_dot0, duration=duration, dt=dt, mode="zoh",
+                res = simulate(plant, law, ref, q0=robot.q_from_coordinates(yd0), v0=yd_dot0, duration=duration, dt=dt,
+                               mode="zoh",
                                control_rate=rate, disturbance=dist)
                 row.runs += 1
                 verdict = res.verdict
@@ -107,7 +108,8 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0,
                     worst[i], which[i] = ratio[i], name
             row.worst_ratio, row.worst_case = worst.tolist(), which
             row.torque_bound = cert.torque_bound().tolist()
-            row.effort_limit = torque_limits(robot, "effort").tolist()
+            effort = np.asarray(robot.model.effortLimit, dtype=float)  # a URDF without limits: inf (no check)
+            row.effort_limit = torque_limits(robot, "effort").tolist() if np.all(effort > 0) else [float("inf")] * robot.nv
             row.peak_torque = peak.tolist()
         row.seconds = time.perf_counter() - start
         logger.info("rate %g Hz: closed %s, %d runs, %d held", rate, closed, row.runs, row.held)

@@ -6,6 +6,7 @@ the caller runs ``simulate(built["plant"], built["law"], built["reference"], **b
 
 from __future__ import annotations
 
+import logging
 import math
 
 from typing import Optional, Sequence, Union
@@ -19,6 +20,8 @@ from ..tuning import tune_theta
 from ..uncertainty import declared_bounds, perturb_inertia
 
 __all__ = ["build_single_run", "default_step", "DEFAULT_DT"]
+
+logger = logging.getLogger(__name__)
 
 
 #: Default integration step [s]: RK4 at 0.2 ms resolves the law's boundary layer at the default θ.
@@ -95,7 +98,7 @@ def build_single_run(
         InvalidParameterError: ``controller="sampled"`` without ``mode="zoh"``, ``certify`` for another controller,
             or a design the certificate does not cover.
     """
-    if controller == "sampled" and mode != "zoh":
+    if controller == "sampled" and (mode != "zoh" or rate is None):
         raise InvalidParameterError("controller 'sampled' is designed for a control period: give mode='zoh' and a rate "
                                     "(--mode zoh --rate R)")
     if certify and controller != "sampled":
@@ -129,6 +132,8 @@ def build_single_run(
         theta = None
         if certify:
             law.certify(ref)
+            if law.why_not_certified:  # simulate then gives n/a; say why here, where the proof ran
+                logger.warning("the sampled law is not certified for this run's reference: %s", law.why_not_certified)
     else:
         if isinstance(theta, str) and theta == "auto":
             theta = tune_theta(nominal, control_rate, ref, unc, sigma, omega, phi=phi, duration=duration,

@@ -33,7 +33,7 @@ from ..phi import Phi, as_phi
 from ..robot import Robot
 from .psi_bounds import ScalingPsiBound
 
-__all__ = ["Uncertainty", "PsiBound", "check_r0"]
+__all__ = ["Uncertainty", "PsiBound", "check_r0", "check_mass_bounds"]
 
 #: ψ̄_N as a function of (q [nq], q̇ [nv], t [s]) → bound (float, ≥ 0).
 PsiBound = Callable[[np.ndarray, np.ndarray, float], float]
@@ -59,7 +59,7 @@ def check_r0(r0, parts: Optional[Mapping[str, float]] = None) -> float:
     return float(r0)
 
 
-def _mass_bounds(bounds, r0: float) -> tuple[float, float]:
+def check_mass_bounds(bounds, r0: float) -> tuple[float, float]:
     """``(a, b)`` as floats with ``0 ≤ a, b ≤ r0``, or raise (what :attr:`Uncertainty.mass_bounds` means)."""
     try:
         a, b = (float(x) for x in bounds)
@@ -121,7 +121,7 @@ class Uncertainty:
     def __post_init__(self, q_weights) -> None:
         object.__setattr__(self, "r0", check_r0(self.r0))
         if self.mass_bounds is not None:
-            object.__setattr__(self, "mass_bounds", _mass_bounds(self.mass_bounds, self.r0))
+            object.__setattr__(self, "mass_bounds", check_mass_bounds(self.mass_bounds, self.r0))
         if self.confidence is not None and not (isinstance(self.confidence, (float, int)) and
                                                 0.0 < float(self.confidence) < 1.0):
             raise InvalidParameterError(

@@ -294,14 +294,17 @@ def plot_w(res: SimulationResult, path: Optional[str | Path] = None, ax=None):
     fig, ax = _axes(ax)
     has_w = bool(np.any(np.isfinite(res.w_norm) & (res.w_norm > 0)))
     ax.set_yscale("log")
-    if has_w:
-        ax.semilogy(res.t, res.w_norm, color="C4", label="|W|")
-    ax.axhline(1.0, color="k", ls="--", lw=1, label="|W| = 1: saturation (η = W/|W| above)")
+    sampled = res.controller.startswith("SampledRobustTracking")
+    if has_w:  # the sampled law's analogue: |Φ⁻¹v| / (h γ⁻¹ψ), its deadbeat step against the ball
+        ax.semilogy(res.t, res.w_norm, color="C4", label="|Φ⁻¹v|/(hγ⁻¹ψ)" if sampled else "|W|")
+    ax.axhline(1.0, color="k", ls="--", lw=1, label="1: the deadbeat step is clipped above" if sampled
+               else "|W| = 1: saturation (η = W/|W| above)")
     _log_limits(ax, [_tail_max(res.w_norm, res), 1.0], [res.w_norm, np.ones(1)])
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|W| [dimensionless]")
     name = res.controller.split("(")[0] or "this controller"
-    ax.set_title("boundary layer" if has_w else f"boundary layer: none ({name} has no W)")
+    ax.set_title(("robust term against its ball (thin layer)" if sampled else "boundary layer") if has_w
+                 else f"boundary layer: none ({name} has no W)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     return _finish(fig, path)
@@ -325,7 +328,8 @@ def plot_summary(res: SimulationResult, path: Optional[str | Path] = None):
     plot_w(res, ax=fig.add_subplot(gs[2, 0]))
     plot_torques(res, axes=[fig.add_subplot(gs[i, 1]) for i in range(3)])
     name = res.controller.split("(")[0]
+    which = "sampled-data certificate" if res.certificate is not None else "Theorem 2.1"
     fig.suptitle(f"{name} on {res.plant}: {res.mode}, dt = {res.dt:g} s, control period {res.control_period:g} s — "
-                 f"Theorem 2.1 verdict: {res.verdict}", fontsize=10)
+                 f"{which} verdict: {res.verdict}", fontsize=10)
     fig.tight_layout()
     return _finish(fig, path)

@@ -161,3 +161,19 @@ def test_noise_torque_gain_bounds_the_torque_s_response_to_velocity_noise(settin
                 worst = np.maximum(worst, du / (eps * G))
     assert np.all(worst <= 1.0), worst
     assert worst[:3].max() > 0.8, worst  # sharp where the deadbeat's M̂δ/h aligns with ‖L‖'s direction
+
+
+def test_the_summary_figure_names_the_certificate_and_the_thin_layer(setting, ur5):
+    pytest.importorskip("matplotlib")
+    import matplotlib.pyplot as plt
+
+    from pinrobust import plots
+
+    res = _run(setting, pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), duration=0.1)
+    assert res.verdict == "held"
+    fig = plots.plot_summary(res)
+    assert fig._suptitle.get_text().endswith("sampled-data certificate verdict: held")
+    ax_w = fig.axes[2]
+    assert ax_w.get_title() == "robust term against its ball (thin layer)"
+    assert [ln.get_label() for ln in ax_w.get_lines()] == ["|Φ⁻¹v|/(hγ⁻¹ψ)", "1: the deadbeat step is clipped above"]
+    plt.close(fig)

@@ -224,6 +224,7 @@ class PoleCandidate:
         torque_ratio: ``max_i`` of the certificate's torque bound over the effort limit, or ``None``.
         reason: Why it is not admissible (``""`` when it is): the conditions that fail, the tube proof's refusal,
             or the joint whose torque bound exceeds its limit.
+        torque_bound: The certificate's bound on ``|u_i|`` [N·m], or ``None`` (no certificate).
     """
 
     sigma: float
@@ -231,6 +232,7 @@ class PoleCandidate:
     ultimate: Optional[np.ndarray]
     torque_ratio: Optional[float]
     reason: str
+    torque_bound: Optional[np.ndarray] = None
 
     @property
     def admissible(self) -> bool:
@@ -324,7 +326,7 @@ def tune_sampled(
         law = SampledRobustTracking(robot, 1.0 / rate, sigma, -sigma, uncertainty, phi_norm="exact")
         cert = law.certify(reference, half_width=half_width)
         why = law.why_not_certified
-        ultimate = ratio = None
+        ultimate = ratio = tau = None
         if not why:
             ultimate = cert.ultimate
             tau = cert.torque_bound()
@@ -333,7 +335,7 @@ def tune_sampled(
                 j = int(np.argmax(tau / limits))
                 why = (f"torque bound {tau[j]:.4g} N·m exceeds the effort limit {limits[j]:.4g} N·m on joint {j + 1} "
                        f"({ratio:.3f}×)")
-        cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why)
+        cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why, tau)
         candidates.append(cand)
         laws[sigma] = law
         if log is not None:

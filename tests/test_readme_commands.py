@@ -48,6 +48,8 @@ SKIPPED = [
       "tests/test_cli.py runs the command's --help")),
     (r"^python bench/\w+\.py$",
      "regenerates bench/results/ (minutes); the studies it runs have their own tests"),
+    (r"^python examples/\w+\.py$",
+     "tests/test_cli.py::test_examples_run runs every example, as pasted, from another folder"),
     (r"^PINROBUST_FUZZ=long ",
      "the long fuzzing profile (minutes, random); the suite runs the CI profile of tests/test_properties.py"),
 ]

@@ -82,8 +82,8 @@ def test_a_binding_torque_limit_moves_the_choice_and_is_refined(ur5, demo_set, t
     slower chosen, and bisection on σ finds admissible poles in between."""
     tune, _ = tuned
     unc, ref = demo_set
-    t4, t8 = (pr.SampledRobustTracking(ur5, 1 / RATE, s, -s, unc, phi_norm="exact").certify(ref).torque_bound()
-              for s in (-4.0, -8.0))
+    t4, t8 = (c.torque_bound for c in tune.candidates)  # σ = −4, −8, against the URDF's limits
+    assert np.all(tune.candidates[1].torque_bound == tune.certificate.torque_bound())
     j = int(np.argmax(t8 - t4))
     assert t8[j] > t4[j]
     limits = np.maximum(t4, t8) * 1.01

@@ -264,20 +264,31 @@ def _static_commands(html: str) -> list[dict]:
     return [umsgpack.unpackb(base64.b64decode(b)) for b in re.findall(r"base64,([A-Za-z0-9+/=]+)\"", html)]
 
 
-def screenshot(url: str, out: Path) -> np.ndarray:
+def screenshot(url: str, out: Path, attempts: int = 3) -> np.ndarray:
+    """Chromium's headless ``--screenshot`` of ``url``. It sometimes never exits (seen once in CI on 2026-12-25: 180 s
+    on a page that takes ~10 s otherwise, and passed alone right after), which is the browser's, not what is tested:
+    a hung attempt is killed after 90 s and retried, a finished one without a file still fails at once."""
     import matplotlib.image as mpimg
 
-    # (chromium's helper processes may still write into the profile as it exits: not what is tested)
-    with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
-        proc = subprocess.run(
-            [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle", "--use-angle=swiftshader",
-             "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run", "--disable-background-networking",
-             "--disable-component-update", "--disable-sync", f"--user-data-dir={profile}", "--window-size=640,480",
-             "--virtual-time-budget=10000", f"--screenshot={out}", url],
-            capture_output=True, text=True, timeout=180,
-        )
-    assert out.is_file(), proc.stderr[-2000:]
-    return mpimg.imread(out)[..., :3]
+    for attempt in range(attempts):
+        # (chromium's helper processes may still write into the profile as it exits: not what is tested)
+        with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
+            try:
+                proc = subprocess.run(
+                    [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--use-gl=angle",
+                     "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-quic", "--no-first-run",
+                     "--disable-background-networking", "--disable-component-update", "--disable-sync",
+                     f"--user-data-dir={profile}", "--window-size=640,480", "--virtual-time-budget=10000",
+                     f"--screenshot={out}", url],
+                    capture_output=True, text=True, timeout=90,
+                )
+            except subprocess.TimeoutExpired:
+                if attempt == attempts - 1:
+                    raise
+                continue
+        assert out.is_file(), proc.stderr[-2000:]
+        return mpimg.imread(out)[..., :3]
+    raise AssertionError("unreachable")
 
 
 def live_capture(vis, out: Path) -> np.ndarray:

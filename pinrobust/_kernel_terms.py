@@ -42,6 +42,7 @@ from ._layout import (
     S_INV_GAMMA,
     S_NBLOCKS,
     S_PERIOD,
+    S_LAYER,
     S_PSI,
     S_PSI_M,
     S_PSI_N,
@@ -162,15 +163,16 @@ def _actuator_terms(M, work, sc, n):
 
 @nb.njit(cache=True)
 def _sampled_tail(law, M, work, sc, n, normU, phi_inv_norm) -> int:
-    """The sampled-data law in its thin-layer limit (spec §9.1), after ``U`` and ``‖Φ⁻¹‖``: ``acc = U + M̂⁻¹K2_k``.
+    """The sampled-data law (spec §9.1), after ``U`` and ``‖Φ⁻¹‖``: ``acc = U + M̂⁻¹K2_k``.
 
     With ``s = ė − σ ⊙ e`` and ``v = −D1E0⁻¹ s`` (the acceleration change that cancels ``s``
-    in one period ``h`` under the nominal model), the deadbeat correction ``K2 = M̂ v / h`` is
-    clipped to the Ha–Gilbert ball ``|Φ⁻¹M̂⁻¹K2| ≤ γ⁻¹ψ``:
+    in one period ``h`` under the nominal model), the correction ``K2 = M̂ v / (h + θ)`` (θ = ``S_LAYER``;
+    θ = 0: the thin layer's deadbeat) is clipped to the Ha–Gilbert ball ``|Φ⁻¹M̂⁻¹K2| ≤ γ⁻¹ψ``:
 
-        acc = U + min(1, γ⁻¹ψ h / |Φ⁻¹v|) v / h,   |Φ⁻¹v| = |v| (Φ = I), √(vᵀM̂v) (Cholesky), |Q⁻¹M̂v| (M̂⁻¹Q)
+        acc = U + min(1, γ⁻¹ψ τ / |Φ⁻¹v|) v / τ,   τ = h + θ,
+        |Φ⁻¹v| = |v| (Φ = I), √(vᵀM̂v) (Cholesky), |Q⁻¹M̂v| (M̂⁻¹Q)
 
-    ``S_WNORM`` gets ``|Φ⁻¹v| / (h γ⁻¹ψ)`` (above 1: clipped), the analogue of ``|W|``.
+    ``S_WNORM`` gets ``|Φ⁻¹v| / (τ γ⁻¹ψ)`` (above 1: clipped), the analogue of ``|W|``.
     """
     e, ed, sigma, U, acc = work[R_E], work[R_ED], work[R_SIGMA], work[R_U], work[R_ACC]
     s, v = work[R_X], work[R_P]
@@ -199,11 +201,11 @@ def _sampled_tail(law, M, work, sc, n, normU, phi_inv_norm) -> int:
             norm_v += v[i] * t if law == LAW_CHOLESKY else (t / Q[i]) ** 2
     psi = sc[S_PSI_M] * phi_inv_norm * normU + sc[S_PSI_N]  # ψ = ψ_M|U| + ψ_N   (3.24), (3.8)
     c = sc[S_INV_GAMMA] * psi  # radius γ⁻¹ψ of the Ha–Gilbert ball   (3.27)
-    h = sc[S_PERIOD]
-    ratio = math.sqrt(max(norm_v, 0.0)) / h  # |Φ⁻¹M̂⁻¹K2| of the unclipped deadbeat correction
+    tau = sc[S_PERIOD] + sc[S_LAYER]  # h + θ: the implicit Euler step of a layer of time constant θ
+    ratio = math.sqrt(max(norm_v, 0.0)) / tau  # |Φ⁻¹M̂⁻¹K2| of the unclipped correction
     scale = 1.0 if ratio <= c else c / ratio
     for i in range(n):
-        acc[i] = U[i] + scale * v[i] / h  # u = rnea(q, q̇, U + M̂⁻¹K2_k)
+        acc[i] = U[i] + scale * v[i] / tau  # u = rnea(q, q̇, U + M̂⁻¹K2_k)
     sc[S_PSI] = psi
     sc[S_WNORM] = ratio / c if c > 0.0 else (math.inf if ratio > 0.0 else 0.0)
     return OK if _all_finite(acc) else BAD_RESULT

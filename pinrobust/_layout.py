@@ -52,7 +52,8 @@ S_COND_LIMIT = 12  # largest κ₂(D1E0) accepted (in)
 S_WARM_DTD = 13  # λ_max(D1E0ᵀD1E0) of the last step (warm start)
 S_WARM_NDTD = 14  # λ_max(−D1E0ᵀD1E0) of the last step (warm start)
 S_PERIOD = 15  # control period h [s] of the sampled-data law (in; 0: the continuous law)
-NSCALARS = 16
+S_LAYER = 16  # its boundary layer θ [s] (in; 0: the thin layer): the robust term divides by h + θ
+NSCALARS = 17
 
 # -- the law's paths (one per Φ, named by the pinrobust.phi classes) ----------------
 LAW_CT = 0.0  # computed torque: K1 alone

@@ -211,7 +211,7 @@ def build_simulation(args: argparse.Namespace) -> dict:
         frequency=args.frequency, phase=args.phase, offset=args.offset, track=args.track, radius=args.radius,
         controller=args.controller, sigma=args.sigma,
         omega=args.omega, theta=args.theta, phi=args.phi, mode=args.mode, rate=args.rate, dt=args.dt,
-        duration=args.duration, monitor_every=args.monitor_every, certify=args.certify,
+        duration=args.duration, monitor_every=args.monitor_every, certify=args.certify, layer=args.layer,
     )
 
 
@@ -293,6 +293,12 @@ def _play_meshcat(res: SimulationResult, built: dict, speed: float) -> None:
 def _cmd_tune(args: argparse.Namespace) -> int:
     if args.sigmas and args.law != "sampled":
         raise InvalidParameterError("--sigmas is the sampled law's pole search: give it with --law sampled")
+    if (args.velocity_noise is not None or args.noise_torque is not None) and args.law != "sampled":
+        raise InvalidParameterError("--velocity-noise and --noise-torque are the sampled law's noise budget: give them "
+                                    "with --law sampled")
+    if (args.velocity_noise is None) != (args.noise_torque is None):
+        raise InvalidParameterError("give both --velocity-noise [rad/s] and --noise-torque [N·m] (a noise budget), or "
+                                    "neither")
     robot = load_robot(args.robot, locked_joints=args.lock or ())
     if args.law == "sampled":
         return _tune_sampled(robot, args)
@@ -374,6 +380,9 @@ def _add_simulate(sub) -> None:
     sim.add_argument("--certify", action="store_true",
                      help="with --controller sampled: prove its certificate first (10–30 s), so the run gets held or "
                           "violated when it admits the start (at rest on a reference at rest: --phase 1.5708 --offset 0)")
+    sim.add_argument("--layer", type=_nonnegative("layer"), default=0.0, metavar="SECONDS",
+                     help="with --controller sampled: its boundary layer θ ≥ 0 [s] (default 0, the thin layer); the "
+                          "torque then answers velocity noise δ with M̂δ/(h + θ) instead of M̂δ/h, for a larger bound")
     sim.add_argument("--sigma", type=_finite("sigma"), default=-4.0, help="σ < 0, real part of the poles [1/s] (default −4)")
     sim.add_argument("--omega", type=_positive("omega"), default=4.0, help="ω > 0, imaginary part of the poles [rad/s] (default 4)")
     sim.add_argument("--theta", type=_theta, default="auto",
@@ -420,6 +429,11 @@ def _add_tune(sub) -> None:
                            "chooses σ and ω itself, from --sigmas)")
     tune.add_argument("--sigmas", type=_finite("sigmas"), nargs="+", metavar="SIGMA",
                       help="--law sampled: the σ < 0 [1/s] to try, each with ω = |σ| (default -2 -3 -4 -6 -8 -12)")
+    tune.add_argument("--velocity-noise", type=_nonnegative("velocity-noise"), metavar="RAD_PER_S",
+                      help="--law sampled, with --noise-torque: a bound on the velocity measurement error [rad/s]; the "
+                           "tuner then picks per σ the smallest boundary layer θ whose torque answer fits the budget")
+    tune.add_argument("--noise-torque", type=_positive("noise-torque"), metavar="NM",
+                      help="--law sampled: the budget [N·m] on any joint's torque answer to --velocity-noise")
     tune.set_defaults(func=_cmd_tune)
 
 
@@ -435,12 +449,18 @@ def _tune_sampled(robot, args: argparse.Namespace) -> int:
           f"(one-sided {unc.mass_interval[0]:.3g}, {unc.mass_interval[1]:.3g}); certificates proven per design "
           f"(10–30 s each):", flush=True)
     tune = tune_sampled(robot, args.rate, ref, unc, sigmas=args.sigmas or SAMPLED_SIGMAS,
-                        log=lambda line: print(line, flush=True))
+                        log=lambda line: print(line, flush=True), velocity_noise=args.velocity_noise,
+                        noise_torque=args.noise_torque)
     cert = tune.certificate
-    print(f"chosen poles σ ± jω = {tune.sigma:g} ± {tune.omega:g}j")
+    print(f"chosen poles σ ± jω = {tune.sigma:g} ± {tune.omega:g}j"
+          + (f", boundary layer θ = {tune.theta * 1e3:.3g} ms (--layer {tune.theta:.3g})" if tune.theta else ""))
     print(f"  certified ultimate |e_i|   {np.array2string(cert.ultimate, precision=4)} rad")
     print(f"  torque bound               {np.array2string(cert.torque_bound(), precision=1)} N·m "
           f"(effort limits {np.array2string(robot.model.effortLimit, precision=1)})")
+    if args.velocity_noise is not None:
+        print(f"  torque answer to {args.velocity_noise:g} rad/s of velocity noise "
+              f"{np.array2string(cert.noise_torque_gain() * args.velocity_noise, precision=1)} N·m "
+              f"(budget {args.noise_torque:g} N·m)")
     return 0
 
 

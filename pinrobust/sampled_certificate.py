@@ -1,7 +1,7 @@
 """The discrete-time error certificate of the sampled-data law, as formulas (docs/sampled-data-certificate-draft.md).
 
 The draft certificate bounds the tracking error of :class:`~pinrobust.SampledRobustTracking` (joint space,
-Φ = Cholesky, one ``σ < 0`` and one ``ω > 0`` for all joints, thin layer) under zero-order hold at period
+Φ = Cholesky, one ``σ < 0`` and one ``ω > 0`` for all joints, thin layer or layer θ) under zero-order hold at period
 ``h``. Its inputs are **tube constants**: bounds over the tube ``𝒯 = {|yd(t) − q| ≤ Ē, |ẏd(t) − q̇| ≤ Ē_d}``
 on the nominal model and on ψ (assumption A5, :class:`TubeConstants`). From them :func:`certify_sampled`
 computes the derived constants of §2, the conditions C1–C6, the invariant box ``(X∞, Ξ∞)`` of Theorem 2 and the
@@ -179,36 +179,89 @@ class SampledCertificate:
 
     def torque_bound(self) -> Optional[np.ndarray]:
         """``|u_k,i|`` [N·m] per joint at every step of a run started in the box (so ``|x_k| ≤ X∞``,
-        ``|L_kᵀe_k| ≤ Ξ∞``): ``u_k = N̂_k + L_k(L_kᵀU_k + L_kᵀa_k)`` with (I9e) and ``|L_kᵀa_k| ≤ min(|x_k|/h, c_k)``
-        give ``sup|N̂_i| + √(sup M̂_ii)(ℓA + |ω² − σ²|Ξ∞ + 2|σ|X∞ + min(X∞/h, ĉ))``. ``None`` without a box or
+        ``|L_kᵀe_k| ≤ Ξ∞``): ``u_k = N̂_k + L_k(L_kᵀU_k + L_kᵀa_k)`` with (I9e) and ``|L_kᵀa_k| ≤ min(|x_k|/(h + θ), c_k)``
+        give ``sup|N̂_i| + √(sup M̂_ii)(ℓA + |ω² − σ²|Ξ∞ + 2|σ|X∞ + min(X∞/(h + θ), ĉ))``. ``None`` without a box or
         without the constants' torque data (``M_diag``, ``N_abs``)."""
         c = self.constants
         if c.M_diag is None or c.N_abs is None or not math.isfinite(self.X_inf):
             return None
         v = self.values
         whitened = (c.ell * c.A + abs(self.omega ** 2 - self.sigma ** 2) * self.Xi_inf + 2 * abs(self.sigma) * self.X_inf
-                    + min(self.X_inf / self.period, v["c_hat"]))
+                    + min(self.X_inf / (self.period + self.layer), v["c_hat"]))
         return np.asarray(c.N_abs) + np.sqrt(np.asarray(c.M_diag)) * whitened
 
-    def noise_torque_gain(self) -> Optional[np.ndarray]:
+    @property
+    def layer(self) -> float:
+        """The law's boundary layer θ [s] this certificate is for (0: the thin layer)."""
+        return self.values.get("layer", 0.0)
+
+    def torque_excess(self, limits) -> str:
+        """``""`` when :meth:`torque_bound` is within ``limits`` [N·m] on every joint; else one sentence naming the joint
+        with the largest bound-to-limit ratio (and every other joint over its limit), or saying that the constants
+        carry no torque data. ``limits`` may hold ``inf`` (no limit on that joint)."""
+        tau = self.torque_bound()
+        if tau is None:
+            return "no torque bound (the tube constants carry no torque data: M_diag, N_abs)"
+        lim = float_array("limits", limits)
+        if lim.shape != tau.shape or np.any(~(lim > 0)):
+            raise InvalidParameterError(f"limits must be {tau.size} per-joint torque limits > 0 [N·m], got {lim.tolist()}")
+        ratio = tau / lim
+        over = np.flatnonzero(ratio > 1)
+        if over.size == 0:
+            return ""
+        j = int(np.argmax(ratio))
+        others = [str(i + 1) for i in over if i != j]
+        return (f"torque bound {tau[j]:.4g} N·m exceeds the effort limit {lim[j]:.4g} N·m on joint {j + 1} "
+                f"({ratio[j]:.3f}×)" + (f"; also over on joint(s) {', '.join(others)}" if others else ""))
+
+    def noise_torque_gain(self, layer: Optional[float] = None) -> Optional[np.ndarray]:
         """Per joint, ``G_i`` [N·m per rad/s]: ``|u_k,i(q, q̇ + δ) − u_k,i(q, q̇)| ≤ G_i |δ|`` for a velocity measurement
         error ``δ`` at a sample in the tube whose measured velocity stays in it (``|q̇|, |q̇ + δ| ≤ V̄``: the segment
         between them is in that ball, where ℓ_Nv and ℓ_ψv hold). ``None`` without ``M_diag``.
 
         From ``u = N̂ + L(Lᵀ(U + a))`` at fixed q (so ``L = L_k``): ``|L⁻¹δN̂| ≤ ℓ_Nv|Lᵀδ|`` (mean value on the segment);
-        ``δU = 2σδ``; ``Lᵀa`` is the projection of ``x/h`` on the ball of radius ``c = ψ/γ``, 1-Lipschitz in ``x/h``
-        and in ``c``, with ``δx = −Lᵀδ`` and ``|δψ| ≤ κ0ℓ·2|σ||δ| + ℓ_ψv|Lᵀδ|``; ``|Lᵀδ| ≤ ℓ|δ|`` and
-        ``|row_i(L)| ≤ √(sup M̂_ii)``. Hence ``G_i = √(sup M̂_ii) ℓ (1/h + 2|σ| + ℓ_Nv + (2|σ|κ0 + ℓ_ψv)/γ)``. The
-        ``1/h`` is the thin layer's deadbeat, which passes velocity noise to the torque divided by the period (the
-        finite-θ mode that would bound it, docs/sampled-data.md, is not implemented). This bounds the torque's
-        response only; the error certificate itself assumes exact measurements (gap G6 of the derivation)."""
+        ``δU = 2σδ``; ``Lᵀa`` is the projection of ``x/(h + θ)`` on the ball of radius ``c = ψ/γ``, 1-Lipschitz in
+        ``x/(h + θ)`` and in ``c``, with ``δx = −Lᵀδ`` and ``|δψ| ≤ κ0ℓ·2|σ||δ| + ℓ_ψv|Lᵀδ|``; ``|Lᵀδ| ≤ ℓ|δ|`` and
+        ``|row_i(L)| ≤ √(sup M̂_ii)``. Hence ``G_i = √(sup M̂_ii) ℓ (1/(h + θ) + 2|σ| + ℓ_Nv + (2|σ|κ0 + ℓ_ψv)/γ)``.
+        The ``1/(h + θ)`` is the layer's: the thin layer (θ = 0) passes velocity noise to the torque divided by the
+        period; a layer θ ≫ h divides it by θ instead, at the price of a bound ∝ h + θ. This bounds the torque's
+        response only; the error certificate itself assumes exact measurements (gap G6 of the derivation).
+
+        ``layer``: the formula with another θ [s] (``math.inf``: the part that no layer removes) and these tube
+        constants — a what-if for :meth:`noise_layer`, not a certificate for that θ (its tube would differ)."""
         c = self.constants
         if c.M_diag is None:
             return None
         v = self.values
         k0, gam = v["kappa0"], v["gamma"]
         s2 = 2 * abs(self.sigma)
-        return np.sqrt(np.asarray(c.M_diag)) * c.ell * (1 / self.period + s2 + c.ell_Nv + (s2 * k0 + c.ell_psi_v) / gam)
+        if layer is None:
+            layer = self.layer
+        elif not (isinstance(layer, float) and layer == math.inf):
+            layer = nonnegative_number("layer", layer, "the boundary layer θ [s] of the what-if, or math.inf")
+        tau = self.period + layer
+        return np.sqrt(np.asarray(c.M_diag)) * c.ell * (1 / tau + s2 + c.ell_Nv + (s2 * k0 + c.ell_psi_v) / gam)
+
+    def noise_layer(self, velocity_noise: float, budget) -> float:
+        """The smallest θ ≥ 0 [s] with ``G_i(θ) n_v ≤ T_i`` on every joint, ``G`` from :meth:`noise_torque_gain`
+        with *these* tube constants (``inf`` when no θ does: the terms other than ``1/(h + θ)`` exceed the budget
+        alone). A law with that θ has its own, wider tube: re-prove it (``pinrobust.tune_sampled`` does).
+
+        Args:
+            velocity_noise: ``n_v ≥ 0`` [rad/s]. budget: ``T_i > 0`` [N·m], one number or one per joint.
+        """
+        n_v = nonnegative_number("velocity_noise", velocity_noise, "a bound on the velocity measurement error [rad/s]")
+        G_inf = self.noise_torque_gain(layer=math.inf)
+        if G_inf is None:
+            raise InvalidParameterError("noise_layer needs the tube constants' torque data (M_diag)")
+        T = np.broadcast_to(float_array("budget", budget), G_inf.shape)
+        if np.any(~(T > 0)):
+            raise InvalidParameterError(f"budget must be torques > 0 [N·m], got {np.asarray(budget).tolist()}")
+        if n_v == 0:
+            return 0.0
+        scale = np.sqrt(np.asarray(self.constants.M_diag)) * self.constants.ell  # G_i = scale_i/(h + θ) + G_inf_i
+        room = float(np.min((T - G_inf * n_v) / (scale * n_v)))  # ≥ 1/(h + θ)
+        return math.inf if room <= 0 else max(0.0, 1.0 / room - self.period)
 
     def H(self, X: float, Xi: float) -> float:
         """Lemma 7's bound on ``|x̃(t_{k+1})|`` from ``(|x_k|, |L_kᵀe_k|)``: the unsaturated branch (Lemma 5 with the
@@ -269,7 +322,8 @@ class SampledCertificate:
         b = self.ultimate
         lo, hi = (self.r0, self.r0) if self.mass_bounds is None else self.mass_bounds
         masses = f"r0 = {self.r0:g}" if lo == hi == self.r0 else f"r0 = {self.r0:g}, −{lo:g} M̂ ⪯ ΔM ⪯ {hi:g} M̂"
-        head = (f"sampled-data certificate (h = {self.period:g} s, σ = {self.sigma:g}, ω = {self.omega:g}, "
+        layer = f", θ = {self.layer:g} s" if self.layer else ""
+        head = (f"sampled-data certificate (h = {self.period:g} s{layer}, σ = {self.sigma:g}, ω = {self.omega:g}, "
                 f"{masses}; tube constants: {self.constants.source}): ")
         if not self.holds:
             return head + "does not apply: " + ", ".join(self.failed)
@@ -277,7 +331,7 @@ class SampledCertificate:
 
 
 def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: float, period: float,
-                    mass_bounds: Optional[tuple] = None) -> SampledCertificate:
+                    mass_bounds: Optional[tuple] = None, layer: float = 0.0) -> SampledCertificate:
     """The draft certificate's §2 constants and conditions for the design ``(σ, ω, h)`` (see the module docstring).
 
     Args:
@@ -290,10 +344,13 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
             (A2; :attr:`pinrobust.Uncertainty.mass_interval`); ``None``: ``(r0, r0)``. The law is the same; only the
             proof's frame bounds ``μ̲ = (1 − a)(1 − ρ̄)``, ``μ̄ = (1 + b)(1 + ρ̄)`` and the factor
             ``ζ = (1 − r0)/(1 − a)`` on ψ_N in (I7) use them.
+        layer: The law's boundary layer θ ≥ 0 [s] (``SampledRobustTracking(theta=)``; 0: the thin layer). Its
+            robust term is ``proj(Lᵀs_k/(h + θ))``: the unsaturated step contracts by
+            ``λ_u = max_p |e^{−z} − βλp|`` with the deadbeat fraction ``λ = h/(h + θ)`` (Lemma 5 with θ).
 
     Raises:
         InvalidParameterError: ``r0`` outside ``(0, ½)``, ``σ ≥ 0``, ``ω ≤ 0``, ``h ≤ 0`` or ``mass_bounds`` outside
-            ``[0, r0]``.
+            ``[0, r0]``, ``layer < 0``.
     """
     r0 = positive_number("r0", r0, "the declared relative inertia error", upper=None)
     if r0 >= 0.5:
@@ -306,6 +363,8 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
         raise InvalidParameterError(f"sigma must be a finite number < 0 [1/s], got {sigma}")
     omega = positive_number("omega", omega, "the error poles' imaginary part [rad/s]")
     h = positive_number("period", period, "the control period h [s]")
+    theta = nonnegative_number("layer", layer, "the law's boundary layer θ [s] (0: the thin layer)")
+    lam = h / (h + theta)  # the deadbeat fraction: L_kᵀa_k = min(λ|x_k|/h, c_k) x̂_k
     c = constants
     gam = (1 - 2 * r0) / (1 - r0)
     k0 = r0 / (1 - r0)
@@ -319,7 +378,8 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     rho = math.expm1(c.ell_W * Vbar * h)
     # (I7): ‖(I + L⁻¹ΔML⁻ᵀ)⁻¹‖ ≤ 1/(1 − a), against the law's ψ_N = ψ̄_N/(1 − r0): |r_N| ≤ ζ ψ_N/√(1 − ρ)
     zeta = (1 - r0) / (1 - a_m)
-    out = dict(gamma=gam, kappa0=k0, z=z, ez=ez, beta=beta, q2=q2, V_bar=Vbar, U_hat=Uhat, rho_bar=rho, zeta=zeta)
+    out = dict(gamma=gam, kappa0=k0, z=z, ez=ez, beta=beta, q2=q2, V_bar=Vbar, U_hat=Uhat, rho_bar=rho, zeta=zeta,
+               layer=theta, lam=lam)
     conds = {"A4 h ω β < 1": (h * omega * beta, 1.0), "C1 ρ̄ < 1": (rho, 1.0)}
     mb = (a_m, b_m)
     if rho >= 1:
@@ -328,7 +388,7 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     mu_lo, mu_hi = (1 - a_m) * (1 - rho), (1 + b_m) * (1 + rho)
     pm, pp = 1 / mu_hi, 1 / mu_lo
     kap = max(pp - 1, 1 - pm)
-    lam_u = max(abs(ez - beta * pm), abs(ez - beta * pp))
+    lam_u = max(abs(ez - beta * lam * pm), abs(ez - beta * lam * pp))  # Lemma 5: eigenvalues e^{−z} − βλp
     g = math.sqrt(1 + rho)
     chat = (k0 * c.ell * Uhat + c.psi_N_hat) / gam
     sr = math.sqrt(1 - rho)

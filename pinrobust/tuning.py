@@ -24,7 +24,7 @@ from .phi import as_phi
 from .error_functions import ErrorFunction, JointSpaceError
 from .controllers.base import pole_parameters
 from .exceptions import InvalidParameterError, MassMatrixError
-from ._validation import count, positive_number, real_number
+from ._validation import broadcast_parameter, count, nonnegative_number, positive_number, real_number
 from .guarantee import beta_h
 from .references import Reference
 from .robot import Robot
@@ -225,6 +225,9 @@ class PoleCandidate:
         reason: Why it is not admissible (``""`` when it is): the conditions that fail, the tube proof's refusal,
             or the joint whose torque bound exceeds its limit.
         torque_bound: The certificate's bound on ``|u_i|`` [N·m], or ``None`` (no certificate).
+        theta: The law's boundary layer θ [s] (0: the thin layer; > 0 only to meet a noise budget).
+        noise_torque: Per joint, the torque's certified answer ``G_i n_v`` [N·m] to the stated velocity noise
+            ``n_v``, or ``None`` (no noise stated, or no certificate).
     """
 
     sigma: float
@@ -233,6 +236,8 @@ class PoleCandidate:
     torque_ratio: Optional[float]
     reason: str
     torque_bound: Optional[np.ndarray] = None
+    theta: float = 0.0
+    noise_torque: Optional[np.ndarray] = None
 
     @property
     def admissible(self) -> bool:
@@ -241,8 +246,10 @@ class PoleCandidate:
     def row(self) -> str:
         b = "—" if self.ultimate is None else f"{float(np.max(self.ultimate)):.3g}"
         t = "—" if self.torque_ratio is None else f"{self.torque_ratio:.2f}"
-        return f"  σ = {self.sigma:6.3g}, ω = {self.omega:6.3g}: max b_i∞ {b:>8} rad, torque bound/limit {t:>5}  " + (
-            "admissible" if self.admissible else self.reason)
+        noise = "" if self.noise_torque is None else (
+            f", θ = {self.theta * 1e3:.3g} ms, noise torque ≤ {float(np.max(self.noise_torque)):.3g} N·m")
+        return (f"  σ = {self.sigma:6.3g}, ω = {self.omega:6.3g}: max b_i∞ {b:>8} rad, torque bound/limit {t:>5}{noise}  "
+                + ("admissible" if self.admissible else self.reason))
 
 
 @dataclass(frozen=True)
@@ -254,6 +261,7 @@ class SampledTuning:
     period: float
     law: object  #: the :class:`~pinrobust.SampledRobustTracking` with these poles, :attr:`certificate` set
     candidates: tuple
+    theta: float = 0.0  #: the law's boundary layer θ [s] (0: the thin layer)
 
     @property
     def certificate(self):
@@ -273,9 +281,12 @@ def tune_sampled(
     half_width: float = 0.05,
     refine: int = 3,
     log=None,
+    velocity_noise: Optional[float] = None,
+    noise_torque=None,
 ) -> SampledTuning:
-    """The poles ``σ ± j|σ|`` that minimise the sampled-data law's certified bound at ``control_rate``, subject to
-    its torque bound fitting the effort limits (issue 10, item 5).
+    """The poles ``σ ± j|σ|`` (and boundary layer θ) that minimise the sampled-data law's certified bound at
+    ``control_rate``, subject to its torque bound fitting the effort limits and, if given, a noise budget (issue 10,
+    item 5).
 
     For each ``σ`` in ``sigmas`` the law's certificate is proven with its tube closed by iteration
     (:meth:`~pinrobust.SampledRobustTracking.certify`, about 10–30 s each on a 6-joint arm at 1–2 kHz); a design is
@@ -284,6 +295,16 @@ def tune_sampled(
     roughly like ``1/|σ|`` (spec §9) while the O(h) inter-sample terms grow with ``σ²``, so the largest admissible
     ``|σ|`` is usually, not always, the best: all are proven and the smallest ``max_i b_i∞`` is chosen. Where the
     torque limit is what stops faster poles, ``refine`` bisection steps on ``σ`` find the edge.
+
+    **Noise budget.** With ``velocity_noise`` ``n_v`` and ``noise_torque`` ``T_i``, a design must also answer a
+    velocity measurement error ``|δ| ≤ n_v`` with at most ``T_i`` of torque on every joint:
+    ``G_i n_v ≤ T_i`` with ``G_i`` of
+    :meth:`~pinrobust.sampled_certificate.SampledCertificate.noise_torque_gain`,
+    ``G_i = √(sup M̂_ii) ℓ (1/(h + θ) + r)``. The bound grows with θ (about as ``h + θ``), so for each σ the
+    smallest θ that meets the budget is chosen: θ = 0 when the thin layer does, else ``1/(h + θ) = min_i T_i/(n_v
+    √M_ii ℓ) − r`` from the certificate's constants, re-proven (the tube, hence ``M_ii``, ``ℓ``, ``r``, grows with
+    θ) until the budget holds (at most four proofs per σ). A σ whose ``r`` alone exceeds the budget is refused
+    with that reason.
 
     Args:
         robot: Nominal model. control_rate: The loop's rate [Hz], ``h = 1/control_rate``.
@@ -296,6 +317,9 @@ def tune_sampled(
         refine: Bisection steps on σ between the fastest admissible poles and the next ones, when those fail only
             for torque (each step one more certificate).
         log: Called with one line per design tried (e.g. ``print``), or ``None``.
+        velocity_noise: ``n_v ≥ 0`` [rad/s], a bound on the velocity measurement error ``|δ|``; with
+            ``noise_torque``, or neither.
+        noise_torque: The budget ``T_i > 0`` [N·m] on the torque's answer to it (one number or one per joint).
 
     Returns:
         A :class:`SampledTuning` (its ``law`` carries the certificate, so :func:`pinrobust.simulate` checks runs
@@ -303,7 +327,8 @@ def tune_sampled(
 
     Raises:
         InvalidParameterError: a rate that is not positive, a ``σ`` that is not negative, effort limits missing
-            from the URDF (not all > 0).
+            from the URDF (not all > 0), a negative ``velocity_noise``, a budget that is not > 0, or only one of the
+            two.
         CertificationError: no design is admissible; the message says for each ``σ`` which condition or which
             joint's torque limit failed (``.candidates`` has them).
     """
@@ -320,22 +345,62 @@ def tune_sampled(
     if limits is None:  # no torque limit: every certified design is admissible
         limits = np.full(robot.nv, math.inf)
     refine = count("refine", refine, "bisection steps on σ where the torque limit binds", minimum=0)
+    if (velocity_noise is None) != (noise_torque is None):
+        raise InvalidParameterError(
+            f"give both velocity_noise [rad/s] and noise_torque [N·m] (a noise budget) or neither, got "
+            f"velocity_noise={velocity_noise!r}, noise_torque={noise_torque!r}")
+    budget = None
+    if velocity_noise is not None:
+        n_v = nonnegative_number("velocity_noise", velocity_noise, "a bound on the velocity measurement error [rad/s]")
+        budget = broadcast_parameter("noise_torque", noise_torque, robot.nv)
+        if np.any(~(budget > 0)) or not np.all(np.isfinite(budget)):
+            raise InvalidParameterError(
+                f"noise_torque must be finite budgets > 0 [N·m] on the torque's answer to velocity noise, got "
+                f"{budget.tolist()}")
+    h = 1.0 / rate
     candidates, laws = [], {}
 
+    def prove(sigma: float, theta: float):
+        law = SampledRobustTracking(robot, h, sigma, -sigma, uncertainty, phi_norm="exact", theta=theta)
+        return law, law.certify(reference, half_width=half_width)
+
+    def layer_for_budget(sigma: float):
+        """The law with the smallest θ [s] whose certificate meets the noise budget, its certificate, and why not
+        ("" when it does)."""
+        theta = 0.0
+        for _ in range(4):
+            law, cert = prove(sigma, theta)
+            if law.why_not_certified:
+                return law, cert, law.why_not_certified
+            noise = cert.noise_torque_gain() * n_v
+            if np.all(noise <= budget):
+                return law, cert, ""
+            need = cert.noise_layer(n_v, budget)  # with this tube's constants; the next tube is wider
+            if not math.isfinite(need):
+                floor = cert.noise_torque_gain(layer=math.inf) * n_v
+                j = int(np.argmax(floor / budget))
+                return law, cert, (
+                    f"the noise budget cannot be met: with {n_v:g} rad/s of velocity noise even θ → ∞ leaves "
+                    f"{floor[j]:.4g} N·m on joint {j + 1} (budget {budget[j]:.4g} N·m)")
+            theta = max(1.05 * theta, (h + need) * 1.03 - h)  # 3 % past the edge: the tube grows with θ
+        return law, cert, (f"the noise budget was not met in four proofs (last θ = {law.layer * 1e3:.3g} ms, "
+                           f"torque answer {float(np.max(noise)):.4g} N·m)")
+
     def attempt(sigma: float) -> PoleCandidate:
-        law = SampledRobustTracking(robot, 1.0 / rate, sigma, -sigma, uncertainty, phi_norm="exact")
-        cert = law.certify(reference, half_width=half_width)
-        why = law.why_not_certified
+        noise = None
+        if budget is None:
+            law, cert = prove(sigma, 0.0)
+            why = law.why_not_certified
+        else:
+            law, cert, why = layer_for_budget(sigma)
         ultimate = ratio = tau = None
         if not why:
             ultimate = cert.ultimate
             tau = cert.torque_bound()
             ratio = float(np.max(tau / limits))
-            if ratio > 1:
-                j = int(np.argmax(tau / limits))
-                why = (f"torque bound {tau[j]:.4g} N·m exceeds the effort limit {limits[j]:.4g} N·m on joint {j + 1} "
-                       f"({ratio:.3f}×)")
-        cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why, tau)
+            why = cert.torque_excess(limits)
+            noise = None if budget is None else cert.noise_torque_gain() * n_v
+        cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why, tau, law.layer, noise)
         candidates.append(cand)
         laws[sigma] = law
         if log is not None:
@@ -356,6 +421,9 @@ def tune_sampled(
     best = min(admissible, key=lambda c: float(np.max(c.ultimate))) if admissible else None
     if best is None:
         raise CertificationError(
-            f"no poles certify the sampled-data law at {rate:g} Hz within the effort limits: "
+            f"no poles certify the sampled-data law at {rate:g} Hz within the effort limits"
+            + ("" if budget is None else f" and the noise budget ({n_v:g} rad/s → ≤ {np.array2string(budget, precision=4)} N·m)")
+            + ": "
             + "; ".join(f"σ = {c.sigma:g}: {c.reason}" for c in candidates), candidates)
-    return SampledTuning(best.sigma, best.omega, 1.0 / rate, laws[best.sigma], tuple(sorted(candidates, key=lambda c: -c.sigma)))
+    return SampledTuning(best.sigma, best.omega, h, laws[best.sigma], tuple(sorted(candidates, key=lambda c: -c.sigma)),
+                         best.theta)

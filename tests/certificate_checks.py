@@ -145,8 +145,12 @@ def _box_checks(rep: Report, cert, Xs, Xis, t, e, ed, P: int, K: int, sig: float
 
 
 def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res, sigma: float, omega: float,
-             h: float, disturbance=None, law_phi=None) -> Report:
+             h: float, disturbance=None, law_phi=None, layer: float = 0.0) -> Report:
     """Evaluate E1–E3, I1–I21 (and §0's law, C1–C6) along ``res``; see the module docstring.
+
+    ``layer`` is the law's boundary layer θ [s] (``SampledRobustTracking(theta=)``; 0: the thin layer): its robust
+    term is ``α_k s_k`` with ``α_k = min(1/(h + θ), c_k/|x_k|)``, and Lemma 5's ``min(X, c_k h)`` becomes
+    ``min(λX, c_k h)``, ``λ = h/(h + θ)``.
 
     ``law_phi`` is the law's Φ (default ``Cholesky()``): ``‖L_k‖`` is evaluated as its ``inv_norm``, i.e. as
     the kernel does (the default certified upper bound on √λ_max(M̂); the draft's §0 notes every step only
@@ -243,7 +247,8 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         psi_N_hat=psiN.max(), psi_N_check=psiN.min(),
         # the rate of ψ_N along the run stands in for ℓ_ψq V̄ + g ℓ_ψv Q̄_w + ℓ_ψt
         ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), source="run maxima")
-    cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m))
+    cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m), layer=layer)
+    tau_l = h + layer  # the robust term's divisor h + θ
     cv = cert.values
     m_i, Vbar = tube.m, tube.V_bar
     rho_bar, g, kap_hat, pm = cv["rho_bar"], cv["g"], cv["kappa_hat"], cv["p_minus"]
@@ -268,8 +273,8 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         U0 = U[j0]
         psi0 = psi_k[k]
         c0 = psi0 / gam
-        alpha = 1 / h if X <= c0 * h else c0 / X
-        sat = X > c0 * h
+        alpha = 1 / tau_l if X <= c0 * tau_l else c0 / X
+        sat = X > c0 * tau_l
         rep.saturated += int(sat)
         a = alpha * s[j0]
         # §0: the recorded torque is the law's formula (rounding of a few solves with M̂, cond ≲ 1e3)
@@ -387,7 +392,7 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         # I11♯ / I11
         pkm, pkp = 1 / mup, 1 / mum
         Ysup = nxt.max()
-        Y = min(X, c0 * h)
+        Y = min(X * h / tau_l, c0 * h)  # α_k X h = min(λX, c_k h)
         Gam = max(abs(ez * X - beta * Y * pkm), abs(ez * X - beta * Y * pkp))
         F = h * beta * (om ** 2 * xibar + rbar)
         rep.ineq("I11# |xt(t_k+1)| <= Gamma_k + h beta F", nxt[-1], Gam + F, k)

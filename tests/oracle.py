@@ -65,10 +65,11 @@ def general_form(model, q, v, e, e_dot, D1E0, g, sigma, omega, theta, r0, psi_n_
     return K1 + K2, K1, K2, W, psi
 
 
-def sampled_thin_layer(model, q, v, e, e_dot, D1E0, g, sigma, omega, r0, psi_n_bar, phi, h, Q=None):
-    """Return ``(u, K1, K2, psi)`` of the sampled-data law's thin-layer limit (spec §9.1), explicitly.
+def sampled_thin_layer(model, q, v, e, e_dot, D1E0, g, sigma, omega, r0, psi_n_bar, phi, h, Q=None, theta=0.0):
+    """Return ``(u, K1, K2, psi)`` of the sampled-data law (spec §9.1), explicitly: thin layer (``theta = 0``) or
+    the boundary layer ``theta`` [s].
 
-    ``K2 = M̂ Φ ξ`` with ``ξ`` the Euclidean projection of ``Φ⁻¹(−D1E0⁻¹ s)/h`` on the ball of
+    ``K2 = M̂ Φ ξ`` with ``ξ`` the Euclidean projection of ``Φ⁻¹(−D1E0⁻¹ s)/(h + θ)`` on the ball of
     radius ``γ⁻¹ψ``, ``s = ė − σ ⊙ e``; ``K1`` and ``ψ`` as (2.14), (3.24), built from matrices.
     """
     data = model.createData()
@@ -88,7 +89,7 @@ def sampled_thin_layer(model, q, v, e, e_dot, D1E0, g, sigma, omega, r0, psi_n_b
     gamma = (1 - 2 * r0) / (1 - r0)
     psi = r0 * np.linalg.norm(np.linalg.inv(Phi), 2) / (1 - r0) * np.linalg.norm(U) + psi_n_bar / (1 - r0)
     s = e_dot - sigma * e
-    target = np.linalg.solve(Phi, -np.linalg.solve(D1E0, s)) / h  # Φ⁻¹M̂⁻¹ of the deadbeat K2
+    target = np.linalg.solve(Phi, -np.linalg.solve(D1E0, s)) / (h + theta)  # Φ⁻¹M̂⁻¹ of the unclipped K2
     radius = psi / gamma
     xi = target if np.linalg.norm(target) <= radius else radius * target / np.linalg.norm(target)
     K2 = M @ Phi @ xi

@@ -16,6 +16,8 @@ RK4's error at this dt is ~1e-12).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -44,9 +46,9 @@ def setting(ur5):
     return ur5, unc, ref
 
 
-def _run(setting, plant, start, duration, disturbance=None, law_unc=None):
+def _run(setting, plant, start, duration, disturbance=None, law_unc=None, layer=0.0):
     robot, unc, ref = setting
-    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, law_unc or unc)
+    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, law_unc or unc, theta=layer)
     # "ref": q(0) = yd(0), q̇(0) = ẏd(0) (x_0 = 0); "rest": q̇(0) = 0 (ė(0) ≠ 0: saturated first steps, as §8)
     v0 = ref(0.0)[1] if start == "ref" else None
     res = pr.simulate(plant, law, ref, v0=v0, dt=DT, mode="zoh", control_rate=1 / H, duration=duration,
@@ -66,17 +68,28 @@ CASES = {
     "joint5-ref": lambda s: (s[0], "ref", 0.5, JointTargeted(s[0], s[2], s[1].psi_n_bar_at, joint=5, sigma=SIGMA)),
     "alongerror-rest": lambda s: (s[0], "rest", 0.3, AlongError(s[0], s[2], s[1].psi_n_bar_at, sigma=SIGMA)),
 }
+#: The boundary layer θ = 1 ms (the robust term divides by h + θ = 2 ms, λ = ½): a vertex plant from rest (saturated
+#: first steps) and the joint-targeted adversary on the light wrist (joint index 5) from the reference.
+LAYER = 1e-3
+CASES |= {
+    "layer-vertex0.8-rest": lambda s: (*CASES["vertex0.8-rest"](s)[:3], None, LAYER),
+    "layer-joint5-ref": lambda s: (s[0], "ref", 0.5, JointTargeted(s[0], s[2], s[1].psi_n_bar_at, joint=5, sigma=SIGMA),
+                                   LAYER),
+}
 
 _reports: dict = {}
 
 
 def _report(setting, name):
     if name not in _reports:
-        plant, start, duration, dist = CASES[name](setting)
-        res = _run(setting, plant, start, duration, dist)
+        plant, start, duration, dist, *layer = CASES[name](setting)
+        layer = layer[0] if layer else 0.0
+        res = _run(setting, plant, start, duration, dist, layer=layer)
         assert res.assumptions_held, f"{name}: the declared bounds must hold for the certificate to apply"
         robot, unc, ref = setting
-        _reports[name] = (evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist), start)
+        rep = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist, layer=layer)
+        assert rep.certificate.layer == layer and rep.certificate.values["lam"] == H / (H + layer)
+        _reports[name] = (rep, start)
     return _reports[name]
 
 
@@ -156,6 +169,17 @@ def test_broken_law_is_detected(setting):
     assert failed["I11# |xt(t_k+1)| <= Gamma_k + h beta F"].raw > 1.01
     assert "§0 u_k = N̂ + M̂(U_k + a_k)" in failed
     assert "E1 s' = sigma s - w^2 e - a_k + eps" not in failed
+
+
+def test_a_layer_the_checks_are_not_told_is_detected(setting):
+    """A law with θ = 1 ms checked as if it were the thin layer: its recorded torque is not §0's deadbeat formula
+    (far beyond the identity's tolerance); checked with its θ, every step holds."""
+    robot, unc, ref = setting
+    plant = pr.perturb_inertia(robot, SCALE, seed=0)
+    res = _run(setting, plant, "rest", 0.05, layer=LAYER)
+    failed = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H).failures()
+    assert "§0 u_k = N̂ + M̂(U_k + a_k)" in failed and failed["§0 u_k = N̂ + M̂(U_k + a_k)"].ratio > 1e3
+    assert not evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, layer=LAYER).failures()
 
 
 def test_tampered_torque_record_is_detected(setting):
@@ -266,3 +290,73 @@ def test_one_sided_mass_bounds_sharpen_the_frame_constants():
 def test_certificate_refuses_bad_input(kw, args, message):
     with pytest.raises(pr.exceptions.InvalidParameterError, match=message):
         certify_sampled(_constants(**kw), *args)
+
+
+def test_a_boundary_layer_enters_the_contraction_the_torque_bound_and_the_noise_gain():
+    """θ > 0: λ = h/(h + θ) in Lemma 5's λ_u (by hand), the box grows about as (1 − λ_u(0))/(1 − λ_u(θ)) (the
+    forcing ψ̂₀⁺ does not depend on θ), the deadbeat part of the torque bound is min(X∞/(h + θ), ĉ), and the noise
+    gain's 1/h becomes 1/(h + θ) exactly."""
+    h, kw = 1e-3, dict(M_diag=[4.5, 4.2, 0.9, 0.26, 0.27, 0.02], N_abs=[20, 77, 24, 5.4, 5.4, 1.4])
+    thin = certify_sampled(_constants(**kw), 0.4, -4.0, 4.0, h, mass_bounds=(0.2, 0.4))
+    for theta in (1e-3, 4e-3):
+        c = certify_sampled(_constants(**kw), 0.4, -4.0, 4.0, h, mass_bounds=(0.2, 0.4), layer=theta)
+        v, lam = c.values, h / (h + theta)
+        assert c.holds and c.layer == theta and v["lam"] == lam
+        assert v["lam_u"] == max(abs(v["ez"] - v["beta"] * lam * v["p_minus"]), abs(v["ez"] - v["beta"] * lam * v["p_plus"]))
+        assert v["psi0_plus"] == thin.values["psi0_plus"]
+        assert c.X_inf / thin.X_inf == pytest.approx((1 - thin.values["lam_u"]) / (1 - v["lam_u"]), rel=0.05)
+        cc = c.constants
+        whitened = (cc.ell * cc.A + abs(c.omega ** 2 - c.sigma ** 2) * c.Xi_inf + 2 * abs(c.sigma) * c.X_inf
+                    + min(c.X_inf / (h + theta), v["c_hat"]))
+        assert np.allclose(c.torque_bound(), np.asarray(cc.N_abs) + np.sqrt(cc.M_diag) * whitened, rtol=1e-14)
+        rest = 2 * 4.0 + cc.ell_Nv + (2 * 4.0 * v["kappa0"] + cc.ell_psi_v) / v["gamma"]
+        assert np.allclose(c.noise_torque_gain(), np.sqrt(cc.M_diag) * cc.ell * (1 / (h + theta) + rest), rtol=1e-14)
+        assert np.all(c.noise_torque_gain() < thin.noise_torque_gain() * (h + rest * h * (h + theta)) / (h + theta))
+        assert "θ = " in c.describe()
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"layer must be ≥ 0 \(the law's boundary layer θ"):
+        certify_sampled(_constants(), 0.4, -4.0, 4.0, h, layer=-1e-3)
+
+
+def test_torque_excess_names_the_worst_joint_and_the_others_over():
+    """``torque_excess`` against limits built from the bound itself: all within (""), one joint over, two over (the
+    larger ratio is the one named first), no torque data (says so), limits of the wrong size (refused)."""
+    c = certify_sampled(_constants(M_diag=[4.5, 4.2, 0.9, 0.26, 0.27, 0.02], N_abs=[20, 77, 24, 5.4, 5.4, 1.4]),
+                        0.4, -4.0, 4.0, 1e-3, mass_bounds=(0.2, 0.4))
+    tau = c.torque_bound()
+    assert c.holds and tau is not None and c.torque_excess(tau) == "" and c.torque_excess(np.full(6, np.inf)) == ""
+    lim = tau.copy()
+    lim[1] = tau[1] / 1.25
+    assert c.torque_excess(lim) == (f"torque bound {tau[1]:.4g} N·m exceeds the effort limit {lim[1]:.4g} N·m on "
+                                    f"joint 2 (1.250×)")
+    lim[4] = tau[4] / 1.5
+    assert c.torque_excess(lim).startswith("torque bound") and "on joint 5 (1.500×); also over on joint(s) 2" in \
+        c.torque_excess(lim)
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"limits must be 6 per-joint torque limits > 0"):
+        c.torque_excess(tau[:3])
+    bare = certify_sampled(_constants(), 0.4, -4.0, 4.0, 1e-3)
+    assert bare.torque_excess(tau) == "no torque bound (the tube constants carry no torque data: M_diag, N_abs)"
+
+
+def test_urdf_effort_limits_are_none_when_the_urdf_gives_none(ur5):
+    from pinrobust.simulation.stepping import urdf_effort_limits
+    assert urdf_effort_limits(ur5).tolist() == [150.0, 150.0, 150.0, 28.0, 28.0, 28.0]
+    bare = ur5.copy()
+    bare.model.effortLimit[2] = 0.0
+    assert urdf_effort_limits(bare) is None
+
+
+def test_noise_layer_is_where_the_noise_gain_meets_the_budget():
+    """With these constants, G_i(θ) n_v = T on the binding joint at θ = noise_layer(n_v, T) (a what-if with the same
+    tube); a budget the thin layer meets needs no layer; one below the θ-independent part cannot be met."""
+    c = certify_sampled(_constants(M_diag=[4.5, 4.2, 0.9, 0.26, 0.27, 0.02]), 0.4, -4.0, 4.0, 1e-3,
+                        mass_bounds=(0.2, 0.4))
+    G0 = c.noise_torque_gain()
+    assert c.noise_layer(0.01, 1.01 * 0.01 * G0.max()) == 0.0 and c.noise_layer(0.0, 1.0) == 0.0
+    theta = c.noise_layer(0.01, 0.3 * 0.01 * G0.max())
+    assert theta > 0
+    assert np.max(c.noise_torque_gain(layer=theta)) * 0.01 == pytest.approx(0.3 * 0.01 * G0.max(), rel=1e-12)
+    assert c.noise_layer(0.01, 0.9 * 0.01 * np.max(c.noise_torque_gain(layer=math.inf))) == math.inf
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"budget must be torques > 0"):
+        c.noise_layer(0.01, 0.0)
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"velocity_noise must be ≥ 0"):
+        c.noise_layer(-0.01, 1.0)

@@ -29,6 +29,19 @@ def setting(ur5):
     return law, unc, ref, cert
 
 
+#: A boundary layer θ = 0.3 ms: the robust term divides by h + θ = 0.5 ms (λ = 0.4), the noise gain's 1/h by 2.5
+LAYER = 3e-4
+
+
+@pytest.fixture(scope="module")
+def layered(ur5):
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
+    law = pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc, phi_norm="exact", theta=LAYER)
+    cert = law.certify(ref, 1 / 0.3, 0.05, 0.4)
+    return law, unc, ref, cert
+
+
 def _run(setting, plant, duration=1.0, disturbance=None, start="ref"):
     law, unc, ref, _ = setting
     v0 = ref(0.0)[1] if start == "ref" else None
@@ -65,6 +78,38 @@ def test_runs_are_held_within_the_certificate(setting, ur5, case):
     assert np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())  # the certificate's torque bound
     print(f"\n[{case}] worst |e_i|/b_i(t) = {res.max_component_ratio:.3g}, max |e_6| = {np.abs(res.e[:, 5]).max():.3g} "
           f"rad (b_6∞ = {cert.ultimate[5]:.3g})")
+
+
+@pytest.mark.parametrize("case", ["demo", "joint5"])
+def test_boundary_layer_runs_are_held_within_their_larger_certificate(layered, setting, ur5, case):
+    """θ = 0.3 ms on the same tube: certified with a bound ~2.8× the thin layer's (the contraction 1 − λ_u falls from
+    0.71 to 0.29 with λ = 0.4), held on the demo plant and under the light wrist's adversary of the full declared size,
+    which reaches 0.36 of b_6∞ there (measured 2026-12-25; the thin layer's adversary: 0.38 of its own bound)."""
+    law, unc, ref, cert = layered
+    assert cert.holds and cert.layer == LAYER and cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
+    assert np.all(cert.ultimate > 2.5 * setting[3].ultimate)
+    plant = pr.perturb_inertia(ur5, (0.8, 1.4), seed=0) if case == "demo" else ur5
+    dist = JointTargeted(ur5, ref, unc.psi_n_bar_at, joint=5, sigma=SIGMA) if case == "joint5" else None
+    res = _run(layered, plant, disturbance=dist)
+    assert res.certificate is cert and res.verdict == "held"
+    assert res.max_component_ratio <= 1.0 and np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())
+    wrist = np.abs(res.e[:, 5]).max() / cert.ultimate[5]
+    print(f"\n[θ = {LAYER:g} s, {case}] worst |e_i|/b_i(t) = {res.max_component_ratio:.3g}, max |e_6|/b_6∞ = {wrist:.3g}")
+    if case == "joint5":
+        assert wrist > 0.3
+
+
+def test_a_certificate_for_another_layer_gives_no_verdict(layered, setting, ur5, caplog):
+    """The thin layer's certificate on the θ = 0.3 ms law (same period, same reference): no bound, and it says why."""
+    law, unc, ref, cert = layered
+    law.certificate = dataclasses.replace(setting[3], reference=ref)
+    try:
+        with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
+            res = _run(layered, pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), duration=0.05)
+    finally:
+        law.certificate = cert
+    assert res.certificate is None and res.verdict == "n/a"
+    assert "is for a boundary layer θ = 0 s; the law's is 0.0003 s: no bound" in caplog.text
 
 
 def test_a_start_outside_the_box_gets_no_verdict(setting, ur5, caplog):
@@ -133,18 +178,22 @@ def test_certify_refuses_a_design_it_does_not_cover(setting, ur5):
         pr.SampledRobustTracking(ur5, H, [-4.0] * 5 + [-8.0], OMEGA, unc, phi_norm="exact").certify(ref, 1.0, 0.05, 0.4)
 
 
-def test_noise_torque_gain_bounds_the_torque_s_response_to_velocity_noise(setting, ur5):
+@pytest.mark.parametrize("which", ["thin", "layered"])
+def test_noise_torque_gain_bounds_the_torque_s_response_to_velocity_noise(setting, layered, ur5, which):
     """At samples of a certified run, a velocity measurement error δ (|δ| = 1e-4 rad/s, random and along each row of
-    M̂, the worst direction for the deadbeat M̂δ/h) moves u_i by at most G_i|δ|; the bound is sharp on the heavy
-    joints (measured 2026-12-25 at 5 and 10 kHz: 0.87–0.93 of it on the shoulder and elbow). The 1/h term is most of
-    it: ~2.3e4 N·m per rad/s on the shoulder at 5 kHz."""
+    M̂, the worst direction for the deadbeat M̂δ/(h + θ)) moves u_i by at most G_i|δ|; the bound is sharp on the heavy
+    joints (measured 2026-12-25 at 5 and 10 kHz: 0.87–0.93 of it on the shoulder and elbow). The 1/(h + θ) term is
+    most of it: ~2.3e4 N·m per rad/s on the shoulder at 5 kHz with the thin layer, 2.4× less with θ = 0.3 ms."""
     import pinocchio as pin
 
-    law, unc, ref, cert = setting
+    law, unc, ref, cert = setting if which == "thin" else layered
     G = cert.noise_torque_gain()
     assert G.shape == (ur5.nv,) and np.all(G > 0)
-    assert G[1] > 0.9 * np.sqrt(cert.constants.M_diag[1]) * cert.constants.ell / H  # the deadbeat's 1/h dominates
-    res = _run(setting, pr.perturb_inertia(ur5, (0.8, 1.4), seed=1), duration=0.3)
+    tau = H + cert.layer
+    assert G[1] > 0.9 * np.sqrt(cert.constants.M_diag[1]) * cert.constants.ell / tau  # the layer's 1/(h + θ) dominates
+    if which == "layered":
+        assert np.all(G < setting[3].noise_torque_gain() / 2.3)
+    res = _run((law, unc, ref, cert), pr.perturb_inertia(ur5, (0.8, 1.4), seed=1), duration=0.3)
     rng = np.random.default_rng(0)
     data = ur5.create_data()
     eps, worst = 1e-4, np.zeros(ur5.nv)

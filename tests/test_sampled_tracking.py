@@ -20,20 +20,24 @@ def exact_norm(phi):
 
 
 @pytest.mark.parametrize("phi", ["identity", "cholesky", "actuator"])
-@pytest.mark.parametrize("scale_e, clipped_expected", [(1e-6, False), (1e-3, None), (1e-1, True)])
-def test_joint_space_torque_matches_the_explicit_form(ur5, rng, phi, scale_e, clipped_expected):
-    """Inside the ball, near its edge (either side), clipped: the same torque as the explicit form."""
+@pytest.mark.parametrize("scale_e, clipped_expected, theta", [(1e-6, False, 0.0), (1e-3, None, 0.0), (1e-1, True, 0.0),
+                                                              (1e-5, False, 9e-3), (1e-2, None, 9e-3)])
+def test_joint_space_torque_matches_the_explicit_form(ur5, rng, phi, scale_e, clipped_expected, theta):
+    """Inside the ball, near its edge (either side), clipped: the same torque as the explicit form; thin layer and a
+    boundary layer θ = 9 ms (the correction divided by h + θ = 10 ms; near the edge at a 10× larger error)."""
     # rounding: both sides are a few dense solves with M̂ (κ ≲ 1e4 on the UR5): 1e-9 relative is
     # ~1e4 × the rounding of either side, far below any difference of formula
     m = ur5.nv
     Q = np.linspace(5.0, 30.0, m) if phi == "actuator" else None
-    law = pr.SampledRobustTracking(ur5, H, -4.0, 4.0, pr.Uncertainty(0.2, 2.0), phi=exact_norm(phi), q_weights=Q)
+    law = pr.SampledRobustTracking(ur5, H, -4.0, 4.0, pr.Uncertainty(0.2, 2.0), phi=exact_norm(phi), q_weights=Q,
+                                   theta=theta or None)
+    assert law.layer == theta
     clipped = []
     for _ in range(20):
         q, v, yd, yd_dot, yd_ddot = random_state(ur5, rng, scale_e)
         u = np.array(law.torque(q, v, yd, yd_dot, yd_ddot))
         u_ref, K1, K2, psi = sampled_thin_layer(ur5.model, q, v, yd - q, yd_dot - v, -np.eye(m), yd_ddot,
-                                                [-4.0] * m, [4.0] * m, 0.2, 2.0, phi, H, Q)
+                                                [-4.0] * m, [4.0] * m, 0.2, 2.0, phi, H, Q, theta)
         np.testing.assert_allclose(u, u_ref, rtol=1e-9, atol=1e-9 * np.abs(u_ref).max())
         np.testing.assert_allclose(law.last.k1, K1, rtol=1e-9, atol=1e-9 * np.abs(K1).max())
         assert law.last.psi == pytest.approx(psi, rel=1e-9)
@@ -109,7 +113,11 @@ def test_the_loop_it_is_designed_for(ur5):
         (dict(period=float("nan")), pr.exceptions.InvalidParameterError, r"period must be a finite number"),
         (dict(period="1ms"), pr.exceptions.InvalidParameterError, r"period must be a number"),
         (dict(period=2.0), pr.exceptions.InvalidParameterError, r"period must be ≤ 1"),
-        (dict(theta=0.01), NotImplementedError, r"finite-θ implicit mode \(docs/sampled-data.md\) is not implemented"),
+        (dict(theta=-1e-3), pr.exceptions.InvalidParameterError,
+         r"theta must be ≥ 0 \(the sampled law's boundary-layer time constant θ \[s\] \(0 or None: the thin layer\)\), "
+         r"got -0.001"),
+        (dict(theta=float("inf")), pr.exceptions.InvalidParameterError, r"theta must be a finite number"),
+        (dict(theta=[1e-3, 2e-3]), pr.exceptions.InvalidParameterError, r"theta must be a number"),
         (dict(uncertainty=None), pr.exceptions.InvalidParameterError, r"uncertainty is required"),
     ],
 )

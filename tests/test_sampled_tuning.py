@@ -201,3 +201,66 @@ def test_tuner_without_torque_limits_and_with_repeated_poles(ur5, demo_set, tune
 def test_cli_refuses_with_one_line(capsys, argv, message):
     assert cli.main(argv) == 2
     assert capsys.readouterr().err.strip().splitlines()[-1] == f"pinrobust: error: {message}"
+
+
+def test_a_noise_budget_picks_the_smallest_layer_that_meets_it(ur5, demo_set, tuned):
+    """Velocity noise 1e-3 rad/s at 10 kHz: the thin layer answers with ~46 N·m on the shoulder (σ = −4, G ≈ √M̂_22 ℓ/h),
+    so a 100 N·m budget keeps θ = 0 (the same certificate as without a budget), and a 15 N·m budget needs a layer: the
+    tuner's θ meets it, and its certified bound is the larger one, about as (h + θ)/h."""
+    unc, ref = demo_set
+    thin = tuned[0].candidates[0]  # σ = −4, no budget
+    roomy = pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), velocity_noise=1e-3, noise_torque=100.0)
+    c = roomy.candidates[0]
+    assert roomy.theta == 0.0 and c.theta == 0.0 and np.all(c.noise_torque <= 100.0)
+    np.testing.assert_allclose(c.ultimate, thin.ultimate, rtol=1e-12)
+    assert np.max(c.noise_torque) > 40.0  # the thin layer's answer: the 15 N·m budget below binds
+    lines = []
+    tight = pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), velocity_noise=1e-3, noise_torque=15.0,
+                            log=lines.append)
+    c = tight.candidates[0]
+    assert c.admissible and tight.theta == c.theta > 0 and tight.law.layer == c.theta
+    assert tight.certificate.layer == c.theta and np.all(c.noise_torque <= 15.0)
+    assert np.max(c.noise_torque) > 0.8 * 15.0  # the smallest such θ: near the edge, not far past it
+    grow = np.max(c.ultimate) / np.max(thin.ultimate)
+    assert 1.5 < grow < 2.0 * (1 / RATE + c.theta) * RATE, grow
+    assert "θ = " in lines[0] and "noise torque ≤" in lines[0] and "admissible" in lines[0]
+
+
+def test_noise_budget_refusals_say_what_failed(ur5, demo_set):
+    unc, ref = demo_set
+    with pytest.raises(CertificationError, match=r"within the effort limits and the noise budget \(1 rad/s → ≤ .*: "
+                                                 r"σ = -4: the noise budget cannot be met: with 1 rad/s of velocity "
+                                                 r"noise even θ → ∞ leaves .* N·m on joint \d \(budget 1 N·m\)"):
+        pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), velocity_noise=1.0, noise_torque=1.0)
+    for kw, message in (
+            (dict(velocity_noise=1e-3), r"give both velocity_noise \[rad/s\] and noise_torque \[N·m\] \(a noise budget\) "
+                                        r"or neither, got velocity_noise=0.001, noise_torque=None"),
+            (dict(velocity_noise=-1e-3, noise_torque=10.0), r"velocity_noise must be ≥ 0"),
+            (dict(velocity_noise=1e-3, noise_torque=0.0), r"noise_torque must be finite budgets > 0 \[N·m\]")):
+        with pytest.raises(InvalidParameterError, match=message):
+            pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), **kw)
+
+
+def test_cli_tune_with_a_noise_budget_and_simulate_with_a_layer(capsys):
+    import json
+
+    assert cli.main(["tune", "--law", "sampled", "--rate", "10000", "--scale", "0.8", "1.4", "--sigmas", "-4",
+                     "--velocity-noise", "0.001", "--noise-torque", "15"]) == 0
+    out = capsys.readouterr().out
+    assert "boundary layer θ = " in out and "--layer " in out and "torque answer to 0.001 rad/s" in out
+    layer = out.split("--layer ")[1].split(")")[0]
+    assert cli.main(["simulate", "--controller", "sampled", "--mode", "zoh", "--rate", "10000", "--scale", "0.8", "1.4",
+                     "--certify", "--duration", "0.1", "--json", "--phase", "1.5708", "--offset", "0",
+                     "--layer", layer]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["verdict"] == "held" and f"theta={float(layer):g}" in summary["controller"]
+    for argv, message in (
+            (["tune", "--rate", "1000", "--velocity-noise", "0.01", "--noise-torque", "5"],
+             "--velocity-noise and --noise-torque are the sampled law's noise budget: give them with --law sampled"),
+            (["tune", "--law", "sampled", "--rate", "1000", "--velocity-noise", "0.01"],
+             "give both --velocity-noise [rad/s] and --noise-torque [N·m] (a noise budget), or neither"),
+            (["simulate", "--layer", "0.001", "--duration", "0.01"],
+             "layer is the sampled-data law's boundary layer θ [s]: it needs controller 'sampled', got 'robust' (the "
+             "continuous law's is theta)")):
+        assert cli.main(argv) == 2
+        assert capsys.readouterr().err.strip() == f"pinrobust: error: {message}"

@@ -4,25 +4,30 @@ The report's law (3.25)–(3.29) is a continuous-time law: held for a period ``h
 its boundary layer is stable only if ``λ_max(G) h ≲ 1``, so θ must grow with ``h``
 and the guarantee with it (spec §8). The sampled-data law keeps ``K1`` and replaces
 ``K2`` by the *implicit* robust term: η is evaluated at the end of the period
-instead of its start, which is stable at any rate. In its thin-layer limit
-(θ → 0) it is the deadbeat correction of ``s = ė − σ ⊙ e`` under the nominal model,
-clipped to the Ha–Gilbert ball:
+instead of its start, which is stable at any rate. With a boundary layer of time constant θ
+[s] (θ = 0: the thin layer, the deadbeat correction of ``s = ė − σ ⊙ e`` under the nominal
+model) it is clipped to the Ha–Gilbert ball:
 
 .. code-block:: text
 
-    v    = −D1E0⁻¹ s                           (the q̈ change that cancels s in one period)
-    K2_k = M̂ v / h · min(1, γ⁻¹ψ h / |Φ⁻¹v|)   so that |Φ⁻¹M̂⁻¹K2_k| ≤ γ⁻¹ψ   (3.27)
-    u_k  = K1 + K2_k = N̂ + M̂ (U + min(…) v / h)                              (3.25)
+    v    = −D1E0⁻¹ s                              (the q̈ change that cancels s in one period)
+    K2_k = M̂ v / τ · min(1, γ⁻¹ψ τ / |Φ⁻¹v|),  τ = h + θ,  so that |Φ⁻¹M̂⁻¹K2_k| ≤ γ⁻¹ψ   (3.27)
+    u_k  = K1 + K2_k = N̂ + M̂ (U + min(…) v / τ)                                       (3.25)
 
 with ``ψ = ψ_M|U| + ψ_N`` (3.24) and ``γ`` from (3.8), exactly as in the continuous law.
-Joint space (``D1E0 = −I``, Φ = Cholesky) this is ``L⁻¹K2_k = proj_{|·| ≤ γ⁻¹ψ}(Lᵀ s_k / h)``.
+Joint space (``D1E0 = −I``, Φ = Cholesky) this is ``L⁻¹K2_k = proj_{|·| ≤ γ⁻¹ψ}(Lᵀ s_k / (h + θ))``: the
+implicit (end-of-period) Euler step of the layer ``x = Lᵀs``, ``L⁻¹K2 = γ⁻¹ψ η(x/(γ⁻¹ψ θ))``, whose nominal
+dynamics ``ẋ = −L⁻¹K2`` have the one time constant θ in every direction of ``M̂``'s metric (spec §9.1's
+``Ĝ = I/θ`` there; its ``Λ = diag(1/(θ²ω²))`` would make ``Ĝ ∝ M̂⁻¹``, stiff on a light link). A finite θ
+trades a larger certified bound (``X∞ ∝ h + θ``) for a torque that answers velocity noise ``δ`` with
+``M̂δ/(h + θ)`` instead of ``M̂δ/h`` (docs/sampled-data.md, noise).
 The arithmetic is ``_sampled_tail`` in :mod:`pinrobust._kernel`; the step is one CRBA
 (for Φ ≠ I), the kernel and one RNEA, like the continuous law's.
 
 A **draft** discrete-time certificate covers it (docs/sampled-data-certificate-draft.md): :meth:`certify`
 proves its constants over a tube and :func:`pinrobust.simulate` checks ZOH runs against it (without
-one, the verdict is ``n/a``). The finite-θ implicit mode (``(I + hĜ)⁻¹`` and its scalar root) is not
-implemented.
+one, the verdict is ``n/a``); the certificate covers every θ ≥ 0 (the layer's deadbeat fraction
+``λ = h/(h + θ)`` enters its contraction, the draft's "Changes of 2026-12-25 (2)").
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ from typing import Optional
 import numpy as np
 
 from .. import _kernel as K
-from .._validation import count, positive_number
+from .._validation import count, nonnegative_number, positive_number
 from ..error_functions import ErrorFunction
 from ..robot import Robot
 from ..uncertainty import Uncertainty
@@ -44,7 +49,7 @@ __all__ = ["SampledRobustTracking"]
 
 
 class SampledRobustTracking(RobustLaw):
-    """The sampled-data Ha–Gilbert law for a loop of period ``h``, thin-layer limit (spec §9.1).
+    """The sampled-data Ha–Gilbert law for a loop of period ``h`` (spec §9.1), thin layer or boundary layer θ.
 
     Args:
         robot: Nominal model (``M̂``, ``N̂``).
@@ -55,16 +60,17 @@ class SampledRobustTracking(RobustLaw):
             term is ``γ⁻¹ψ`` as in (3.27).
         phi: A :class:`~pinrobust.phi.Phi` or its name (``"cholesky"`` default, ``"identity"``,
             ``"actuator"``): the ball ``|Φ⁻¹M̂⁻¹K2| ≤ γ⁻¹ψ`` is measured in Φ's coordinates.
-        theta: ``None``: the thin-layer limit (the only mode so far).
+        theta: The boundary layer's time constant θ ≥ 0 [s]: the robust term divides ``Lᵀs`` by ``h + θ``;
+            ``None`` or 0: the thin layer (deadbeat). A larger θ lowers the torque's answer to velocity noise
+            (:meth:`~pinrobust.sampled_certificate.SampledCertificate.noise_torque_gain`) and raises the bound.
         error: Tracking-error function (default joint space).
         phi_norm: As :class:`~pinrobust.RobustTracking`.
         cond_limit: As :class:`~pinrobust.RobustTracking`.
         q_weights: As :class:`~pinrobust.RobustTracking`.
 
     Raises:
-        InvalidParameterError: a period that is not a positive number, or any argument the
-            continuous law refuses.
-        NotImplementedError: a finite ``theta`` (the finite-θ implicit mode of spec §9.1).
+        InvalidParameterError: a period that is not a positive number, a ``theta`` that is not a finite
+            number ≥ 0, or any argument the continuous law refuses.
     """
 
     def __init__(
@@ -82,13 +88,14 @@ class SampledRobustTracking(RobustLaw):
         q_weights=None,
     ):
         self.period = positive_number("period", period, "the control period h, [s]", upper=1.0)
-        if theta is not None:
-            raise NotImplementedError(
-                "SampledRobustTracking(theta=...): the finite-θ implicit mode (docs/sampled-data.md) is not implemented "
-                "yet (issue 10); theta=None is the thin-layer limit"
-            )
+        layer = 0.0 if theta is None else nonnegative_number(
+            "theta", theta, "the sampled law's boundary-layer time constant θ [s] (0 or None: the thin layer)")
         super().__init__(robot, sigma, omega, phi, error, phi_norm, cond_limit, q_weights)
         self._sc[K.S_PERIOD] = self.period
+        #: θ [s], the boundary layer's time constant (0: the thin layer); ``theta`` stays the base class's modal
+        #: scaling (ones), which this law does not use
+        self.layer = layer
+        self._sc[K.S_LAYER] = layer
         self._use_uncertainty(uncertainty)
         self.certificate = None  #: the :class:`~pinrobust.sampled_certificate.SampledCertificate` of :meth:`certify`
         self.tube_history: list = []  #: :meth:`certify`'s tube iteration, ``(Ē, Ē_d, holds, |b∞|, failed)`` per step
@@ -187,7 +194,7 @@ class SampledRobustTracking(RobustLaw):
         constants = tube_constants(self.robot, self.uncertainty, reference, duration, E_bar, Ed_bar,
                                    half_width=half_width, max_cells=max_cells)
         cert = certify_sampled(constants, self.uncertainty.r0, float(self.sigma[0]), float(self.omega[0]),
-                               self.period, mass_bounds=self.uncertainty.mass_interval)
+                               self.period, mass_bounds=self.uncertainty.mass_interval, layer=self.layer)
         self.certificate = dataclasses.replace(cert, reference=reference)  # runs of another reference get no verdict
         return self.certificate
 
@@ -216,5 +223,6 @@ class SampledRobustTracking(RobustLaw):
     def __repr__(self) -> str:
         return (
             f"SampledRobustTracking({self.robot.name!r}, period={self.period:g}, phi={self.phi.name!r}, "
-            f"r0={self.uncertainty.r0}, sigma={self.sigma.tolist()}, omega={self.omega.tolist()})"
+            f"r0={self.uncertainty.r0}, sigma={self.sigma.tolist()}, omega={self.omega.tolist()}"
+            + (f", theta={self.layer:g})" if self.layer else ")")
         )

@@ -161,6 +161,10 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
         logger.warning("the sampled law's certificate is for a %g s ZOH loop; this run's control period is %s: "
                        "no bound", cert.period, h)
         return None
+    if abs(cert.layer - getattr(controller, "layer", 0.0)) > 1e-12 * (cert.period + cert.layer):
+        logger.warning("the sampled law's certificate is for a boundary layer θ = %g s; the law's is %g s: no bound",
+                       cert.layer, getattr(controller, "layer", 0.0))
+        return None
     if not cert.holds:
         logger.warning("the sampled law's certificate does not apply (%s): no bound", ", ".join(cert.failed))
         return None
@@ -176,14 +180,11 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
                        "the tube condition TC∞ fails: |e(0)| or the bound too large for the tube)%s: no bound",
                        f"; it admits no start at all: {why}" if why else "")
         return None
-    if limits is not None:
-        tau = cert.torque_bound()
-        if tau is None or np.any(tau > limits):
-            over = "unknown (its constants carry no torque data)" if tau is None else \
-                f"{np.round(tau, 1).tolist()} N·m against {np.round(limits, 1).tolist()}"
-            logger.warning("the sampled law's certificate bounds the torque by %s: the loop may saturate, which no "
-                           "certificate covers: no bound", over)
-            return None
+    excess = "" if limits is None else cert.torque_excess(limits)
+    if excess:
+        logger.warning("the sampled law's certificate: %s: the loop may saturate, which no certificate covers: no bound",
+                       excess)
+        return None
     return cert
 
 

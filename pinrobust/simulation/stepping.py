@@ -69,6 +69,13 @@ def torque_limits(plant: Robot, torque_limit: TorqueLimit) -> Optional[np.ndarra
     return lim
 
 
+def urdf_effort_limits(plant: Robot) -> Optional[np.ndarray]:
+    """The URDF's effort limits [N·m] per joint, or ``None`` when the URDF gives none (any entry ≤ 0 or not finite):
+    for checks that report "not checked" rather than refuse, unlike :func:`torque_limits` with ``"effort"``."""
+    lim = np.asarray(plant.model.effortLimit, dtype=float)
+    return lim.copy() if lim.size and np.all(np.isfinite(lim)) and np.all(lim > 0) else None
+
+
 def _limited_torque(controller: TrackingController, plant: Robot, torque_limit: TorqueLimit) -> Torque:
     """``controller.torque``, clipped to ``±torque_limit`` [N·m] when one is given (``"effort"``: the URDF's)."""
     lim = torque_limits(plant, torque_limit)

@@ -23,7 +23,7 @@ from ..exceptions import PinrobustError
 from ..references import Sinusoid
 from ..robot import Robot, load_robot
 from ..simulation import SimulationResult, simulate
-from ..simulation.stepping import torque_limits
+from ..simulation.stepping import urdf_effort_limits
 from ..tuning import ThetaTuning, tune_theta
 from ..uncertainty import TruePlant, Uncertainty, perturb_inertia
 
@@ -187,15 +187,11 @@ class Demo:
         if res.certificate is None:
             reason = refused or law.why_not_certified or "the run is not covered (simulate logged why)"
             return None, f"sampled law at {rate / 1e3:g} kHz: no certificate ({reason}).", res
-        tb = cert.torque_bound()
-        if not np.all(np.asarray(robot.model.effortLimit) > 0):
-            fits = "not checked: the URDF gives no effort limits"
-        else:
-            lim = torque_limits(robot, "effort")
-            over = np.flatnonzero(tb > lim)
-            fits = ("within the URDF effort limits" if over.size == 0 else
-                    f"ABOVE the URDF effort limits on joint(s) {', '.join(str(i + 1) for i in over)} "
-                    f"(up to {np.max(tb / lim):.2f}×): a loop that saturates there is outside the certificate")
+        tb, lim = cert.torque_bound(), urdf_effort_limits(robot)
+        excess = "" if lim is None else cert.torque_excess(lim)
+        fits = ("not checked: the URDF gives no effort limits" if lim is None else
+                f"ABOVE the URDF effort limits ({excess}): a loop that saturates there is outside the certificate"
+                if excess else "within the URDF effort limits")
         note = (f"sampled law at {rate / 1e3:g} kHz: proven certificate (docs/sampled-data.md) b_i∞ = "
                 f"{np.array2string(cert.ultimate, precision=3)} rad; its torque bound "
                 f"{np.array2string(tb, precision=0)} N·m is {fits}. It assumes exact measurements: a velocity "

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..controllers import SampledRobustTracking
 from ..simulation import simulate
-from ..simulation.stepping import torque_limits
+from ..simulation.stepping import urdf_effort_limits
 from ..uncertainty import perturb_inertia
 from ..uncertainty.adversaries import AlongError, BangBang, JointTargeted
 from .demo import Demo
@@ -108,8 +108,8 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0,
                     worst[i], which[i] = ratio[i], name
             row.worst_ratio, row.worst_case = worst.tolist(), which
             row.torque_bound = cert.torque_bound().tolist()
-            effort = np.asarray(robot.model.effortLimit, dtype=float)  # a URDF without limits: inf (no check)
-            row.effort_limit = torque_limits(robot, "effort").tolist() if np.all(effort > 0) else [float("inf")] * robot.nv
+            effort = urdf_effort_limits(robot)  # a URDF without limits: inf (no check)
+            row.effort_limit = [float("inf")] * robot.nv if effort is None else effort.tolist()
             row.peak_torque = peak.tolist()
         row.seconds = time.perf_counter() - start
         logger.info("rate %g Hz: closed %s, %d runs, %d held", rate, closed, row.runs, row.held)

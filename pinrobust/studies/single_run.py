@@ -64,6 +64,7 @@ def build_single_run(
     duration: float = 3.0,
     monitor_every: int = 5,
     certify: bool = False,
+    layer: float = 0.0,
 ) -> dict:
     """The objects of one run, by name: ``robot``, ``plant``, ``uncertainty``, ``reference``, ``law``,
     ``theta`` (``None`` for computed torque) and ``simulate_kwargs``.
@@ -93,10 +94,12 @@ def build_single_run(
             (:meth:`~pinrobust.SampledRobustTracking.certify`, 10–30 s at 1–2 kHz on a 6-joint arm), so that the run
             gets ``held``/``violated`` when the certificate admits its start (at rest on a reference that starts at
             rest: ``phase=π/2``, ``offset=0``), ``n/a`` with the reason logged otherwise.
+        layer: With ``controller="sampled"``, its boundary layer θ ≥ 0 [s] (0: the thin layer; ``theta`` is the
+            continuous law's, a different quantity).
 
     Raises:
-        InvalidParameterError: ``controller="sampled"`` without ``mode="zoh"``, ``certify`` for another controller,
-            or a design the certificate does not cover.
+        InvalidParameterError: ``controller="sampled"`` without ``mode="zoh"``, ``certify`` or a ``layer`` for another
+            controller, or a design the certificate does not cover.
     """
     if controller == "sampled" and (mode != "zoh" or rate is None):
         raise InvalidParameterError("controller 'sampled' is designed for a control period: give mode='zoh' and a rate "
@@ -104,6 +107,9 @@ def build_single_run(
     if certify and controller != "sampled":
         raise InvalidParameterError(f"certify proves the sampled-data law's certificate: it needs controller 'sampled', "
                                     f"got {controller!r}")
+    if layer and controller != "sampled":
+        raise InvalidParameterError(f"layer is the sampled-data law's boundary layer θ [s]: it needs controller "
+                                    f"'sampled', got {controller!r} (the continuous law's is theta)")
     nominal = load_robot(robot, locked_joints=lock or ())
     if payload:
         nominal = add_payload(nominal, payload_frame, payload)
@@ -128,7 +134,7 @@ def build_single_run(
         theta = None
     elif controller == "sampled":
         law = SampledRobustTracking(nominal, 1.0 / rate, sigma, omega, unc, phi=phi, error=error,
-                                    phi_norm="exact" if phi == "cholesky" else None)
+                                    phi_norm="exact" if phi == "cholesky" else None, theta=layer)
         theta = None
         if certify:
             law.certify(ref)

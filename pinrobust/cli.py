@@ -203,15 +203,30 @@ def _theta(text: str):
     return values[0] if len(values) == 1 else values
 
 
+def simulate_defaults(args: argparse.Namespace) -> dict:
+    """The choices ``pinrobust simulate`` makes when they are not given: the controller (the sampled-data law for a
+    zero-order-hold loop, the report's law otherwise), whether to prove its certificate (yes for the sampled law in
+    joint space with Φ = Cholesky, which it covers), and where the reference and the run start (for the sampled law:
+    a reference at rest, phase π/2, and the run at rest on it, a start its certificate admits)."""
+    controller = args.controller or ("sampled" if args.mode == "zoh" else "robust")
+    sampled = controller == "sampled"
+    coverable = sampled and not args.track and args.phi == "cholesky"
+    return dict(
+        controller=controller,
+        certify=coverable if args.certify is None else args.certify,
+        phase=(math.pi / 2 if sampled and not args.track else 0.0) if args.phase is None else args.phase,
+        offset=(0.0 if sampled else 0.05) if args.offset is None else args.offset,
+    )
+
+
 def build_simulation(args: argparse.Namespace) -> dict:
     """The objects ``pinrobust simulate`` runs, from its arguments (shared with tests)."""
     return build_single_run(
         args.robot, lock=args.lock or (), payload=args.payload, payload_frame=args.payload_frame,
         scale=args.scale, declared=args.declared, exact=args.exact, seed=args.seed, amplitude=args.amplitude,
-        frequency=args.frequency, phase=args.phase, offset=args.offset, track=args.track, radius=args.radius,
-        controller=args.controller, sigma=args.sigma,
+        frequency=args.frequency, track=args.track, radius=args.radius, sigma=args.sigma,
         omega=args.omega, theta=args.theta, phi=args.phi, mode=args.mode, rate=args.rate, dt=args.dt,
-        duration=args.duration, monitor_every=args.monitor_every, certify=args.certify, layer=args.layer,
+        duration=args.duration, monitor_every=args.monitor_every, layer=args.layer, **simulate_defaults(args),
     )
 
 
@@ -230,7 +245,7 @@ def _check_extras(plot: bool = False, viz: bool = False, mujoco: bool = False) -
 def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.mode == "zoh" and args.rate is None:
         raise InvalidParameterError("--mode zoh needs --rate [Hz]")
-    if args.phase and args.track:
+    if args.phase is not None and args.track:
         raise InvalidParameterError("--phase is the joint sinusoid's; --track follows a circle, which starts at its "
                                     "frame's position")
     if (args.plot or args.html) and not args.out:
@@ -275,6 +290,8 @@ def _print_summary(robot_name: str, res: SimulationResult, summary: dict) -> Non
     for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
                 "max_gain_step", "verdict", "stopped"):
         print(f"  {key:<18} {summary[key]}")
+    if res.certificate is not None:  # the sampled law's: what the verdict was checked against
+        print(f"  {'certificate':<18} {res.certificate.describe()}")
 
 
 def _play_meshcat(res: SimulationResult, built: dict, speed: float) -> None:
@@ -291,6 +308,9 @@ def _play_meshcat(res: SimulationResult, built: dict, speed: float) -> None:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    if args.law == "sampled" and (args.sigma is not None or args.omega is not None):
+        raise InvalidParameterError("--sigma and --omega are the continuous law's (--law continuous); the sampled law's "
+                                    "tuner chooses the poles itself from --sigmas")
     if args.sigmas and args.law != "sampled":
         raise InvalidParameterError("--sigmas is the sampled law's pole search: give it with --law sampled")
     if (args.velocity_noise is not None or args.noise_torque is not None) and args.law != "sampled":
@@ -301,10 +321,16 @@ def _cmd_tune(args: argparse.Namespace) -> int:
                                     "neither")
     robot = load_robot(args.robot, locked_joints=args.lock or ())
     if args.law == "sampled":
-        return _tune_sampled(robot, args)
+        try:
+            return _tune_sampled(robot, args)
+        except NotImplementedError as err:  # a robot the certificate's tube proof does not cover yet
+            raise NotImplementedError(f"{err} (pinrobust tune --law continuous tunes θ of the continuous law "
+                                      f"instead)") from err
     unc = declared_bounds(robot, tuple(args.scale), args.phi)
     ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=args.amplitude, frequency=args.frequency)
-    tune = tune_theta(robot, args.rate, ref, unc, args.sigma, args.omega, phi=args.phi, duration=args.duration)
+    sigma = -4.0 if args.sigma is None else args.sigma
+    omega = 4.0 if args.omega is None else args.omega
+    tune = tune_theta(robot, args.rate, ref, unc, sigma, omega, phi=args.phi, duration=args.duration)
     print(f"{robot.name}: control rate {args.rate:g} Hz (h = {1e3 / args.rate:g} ms), declared r0 = {unc.r0:.3g}, "
           f"phi = {args.phi}")
     print(f"  theta per joint            {np.array2string(tune.theta, precision=4)}")
@@ -364,22 +390,27 @@ def _add_simulate(sub) -> None:
     sim.add_argument("--seed", type=_count("seed", 0), default=0, help="seed of the true plant (default 0)")
     sim.add_argument("--amplitude", type=_finite("amplitude"), default=0.3, help="sinusoid amplitude [rad] (default 0.3)")
     sim.add_argument("--frequency", type=_finite("frequency"), default=0.3, help="sinusoid frequency [Hz] (default 0.3)")
-    sim.add_argument("--phase", type=_finite("phase"), default=0.0,
-                     help="sinusoid phase [rad] (default 0; 1.5708 starts the reference at rest)")
-    sim.add_argument("--offset", type=_finite("offset"), default=0.05,
-                     help="initial offset from the reference [rad] (the run starts at rest there)")
+    sim.add_argument("--phase", type=_finite("phase"), default=None,
+                     help="sinusoid phase [rad] (1.5708 starts the reference at rest; default: that for the sampled "
+                          "law, whose certificate admits a start at rest on it, else 0)")
+    sim.add_argument("--offset", type=_finite("offset"), default=None,
+                     help="initial offset from the reference [rad] (the run starts at rest there; default 0 for the "
+                          "sampled law, else 0.05)")
     sim.add_argument("--track", metavar="FRAME",
                      help="track this frame's position along a horizontal circle instead of a joint sinusoid "
                           "(needs 3 moving joints, e.g. --robot ur5 --lock wrist_1_joint wrist_2_joint "
                           "wrist_3_joint --track ee_link); --html/--meshcat then draw the error tube")
     sim.add_argument("--radius", type=_positive("radius"), default=0.05,
                      help="radius of the --track circle [m] (default 0.05; it turns at --frequency)")
-    sim.add_argument("--controller", choices=("robust", "computed-torque", "sampled"), default="robust",
-                     help="robust: the report's law (default); computed-torque; sampled: the sampled-data law for the "
-                          "period of --rate (needs --mode zoh)")
-    sim.add_argument("--certify", action="store_true",
+    sim.add_argument("--controller", choices=("robust", "computed-torque", "sampled"), default=None,
+                     help="robust: the report's law (the default with --mode continuous); computed-torque; sampled: the "
+                          "sampled-data law for the period of --rate, whose certificate covers the zero-order-hold loop "
+                          "(the default with --mode zoh)")
+    sim.add_argument("--certify", action=argparse.BooleanOptionalAction, default=None,
                      help="with --controller sampled: prove its certificate first (10–30 s), so the run gets held or "
-                          "violated when it admits the start (at rest on a reference at rest: --phase 1.5708 --offset 0)")
+                          "violated when it admits the start (at rest on a reference at rest: --phase 1.5708 --offset 0, "
+                          "the sampled law's defaults); on by default for it (joint space, Φ = Cholesky); "
+                          "--no-certify skips the proof (verdict n/a)")
     sim.add_argument("--layer", type=_nonnegative("layer"), default=0.0, metavar="SECONDS",
                      help="with --controller sampled: its boundary layer θ ≥ 0 [s] (default 0, the thin layer); the "
                           "torque then answers velocity noise δ with M̂δ/(h + θ) instead of M̂δ/h, for a larger bound")
@@ -417,16 +448,17 @@ def _add_tune(sub) -> None:
     tune.add_argument("--lock", nargs="*", metavar="JOINT", help="joints to lock")
     tune.add_argument("--rate", type=_positive("rate"), required=True, help="control rate [Hz]")
     _add_scale(tune, (0.8, 1.2), "declared per-body inertia factor range (default 0.8 1.2)")
-    tune.add_argument("--sigma", type=_finite("sigma"), default=-4.0, help="σ < 0 [1/s]")
-    tune.add_argument("--omega", type=_positive("omega"), default=4.0, help="ω > 0 [rad/s]")
+    tune.add_argument("--sigma", type=_finite("sigma"), default=None, help="--law continuous: σ < 0 [1/s] (default −4)")
+    tune.add_argument("--omega", type=_positive("omega"), default=None, help="--law continuous: ω > 0 [rad/s] (default 4)")
     tune.add_argument("--phi", choices=("identity", "cholesky"), default="cholesky")
     tune.add_argument("--amplitude", type=_finite("amplitude"), default=0.3, help="reference sinusoid amplitude [rad]")
     tune.add_argument("--frequency", type=_finite("frequency"), default=0.3, help="reference sinusoid frequency [Hz]")
     tune.add_argument("--duration", type=_positive("duration"), default=3.0, help="time span sampled [s]")
-    tune.add_argument("--law", choices=("continuous", "sampled"), default="continuous",
-                      help="continuous (default): θ of the report's law for the rate; sampled: the poles of the "
-                           "sampled-data law that minimise its certified bound within the effort limits (minutes; it "
-                           "chooses σ and ω itself, from --sigmas)")
+    tune.add_argument("--law", choices=("continuous", "sampled"), default="sampled",
+                      help="sampled (default): the poles of the sampled-data law, whose certificate covers the "
+                           "zero-order-hold loop, that minimise its certified bound within the effort limits (minutes; "
+                           "it chooses σ and ω itself, from --sigmas); continuous: θ of the report's law for the rate "
+                           "(with --sigma, --omega; Theorem 2.1 covers it in continuous time only)")
     tune.add_argument("--sigmas", type=_finite("sigmas"), nargs="+", metavar="SIGMA",
                       help="--law sampled: the σ < 0 [1/s] to try, each with ω = |σ| (default -2 -3 -4 -6 -8 -12)")
     tune.add_argument("--velocity-noise", type=_nonnegative("velocity-noise"), metavar="RAD_PER_S",
@@ -453,7 +485,9 @@ def _tune_sampled(robot, args: argparse.Namespace) -> int:
                         noise_torque=args.noise_torque)
     cert = tune.certificate
     print(f"chosen poles σ ± jω = {tune.sigma:g} ± {tune.omega:g}j"
-          + (f", boundary layer θ = {tune.theta * 1e3:.3g} ms (--layer {tune.theta:.3g})" if tune.theta else ""))
+          + (f", boundary layer θ = {tune.theta * 1e3:.3g} ms (--layer {tune.theta:.3g})" if tune.theta else "")
+          + (f", design radius r0 = {tune.r0:.3g} (declared {unc.r0:.3g}: the saturated steps' margin needed more)"
+             if tune.r0 is not None and tune.r0 > unc.r0 + 1e-9 else ""))
     print(f"  certified ultimate |e_i|   {np.array2string(cert.ultimate, precision=4)} rad")
     print(f"  torque bound               {np.array2string(cert.torque_bound(), precision=1)} N·m "
           f"(effort limits {np.array2string(robot.model.effortLimit, precision=1)})")

@@ -34,6 +34,11 @@ __all__ = ["tune_theta", "ThetaTuning", "states_along", "LoopState", "tune_sampl
 
 #: The poles :func:`tune_sampled` tries by default: ``σ`` [1/s], each with ``ω = |σ|``.
 SAMPLED_SIGMAS = (-2.0, -3.0, -4.0, -6.0, -8.0, -12.0)
+#: The law's design radii :func:`tune_sampled` tries, above the declared r0, where the saturated steps' margin fails
+#: (C3, C3b, C6): :meth:`pinrobust.Uncertainty.widened`.
+DESIGN_RADII = (0.3, 0.4, 0.45)
+#: The conditions a wider design radius relaxes (the saturated steps' margin m̄′ and C3b's room).
+_MARGIN_CONDITIONS = ("C3 ", "C3b", "C6 ")
 
 
 @dataclass(frozen=True)
@@ -226,6 +231,7 @@ class PoleCandidate:
             or the joint whose torque bound exceeds its limit.
         torque_bound: The certificate's bound on ``|u_i|`` [N·m], or ``None`` (no certificate).
         theta: The law's boundary layer θ [s] (0: the thin layer; > 0 only to meet a noise budget).
+        r0: The law's design radius (the declared r0, or a wider one where the saturated steps' margin needed it).
         noise_torque: Per joint, the torque's certified answer ``G_i n_v`` [N·m] to the stated velocity noise
             ``n_v``, or ``None`` (no noise stated, or no certificate).
     """
@@ -238,6 +244,7 @@ class PoleCandidate:
     torque_bound: Optional[np.ndarray] = None
     theta: float = 0.0
     noise_torque: Optional[np.ndarray] = None
+    r0: Optional[float] = None
 
     @property
     def admissible(self) -> bool:
@@ -248,6 +255,8 @@ class PoleCandidate:
         t = "—" if self.torque_ratio is None else f"{self.torque_ratio:.2f}"
         noise = "" if self.noise_torque is None else (
             f", θ = {self.theta * 1e3:.3g} ms, noise torque ≤ {float(np.max(self.noise_torque)):.3g} N·m")
+        if self.r0 is not None:
+            noise += f", design r0 = {self.r0:.3g}"
         return (f"  σ = {self.sigma:6.3g}, ω = {self.omega:6.3g}: max b_i∞ {b:>8} rad, torque bound/limit {t:>5}{noise}  "
                 + ("admissible" if self.admissible else self.reason))
 
@@ -262,6 +271,7 @@ class SampledTuning:
     law: object  #: the :class:`~pinrobust.SampledRobustTracking` with these poles, :attr:`certificate` set
     candidates: tuple
     theta: float = 0.0  #: the law's boundary layer θ [s] (0: the thin layer)
+    r0: Optional[float] = None  #: the law's design radius (its ``uncertainty.r0``)
 
     @property
     def certificate(self):
@@ -283,6 +293,7 @@ def tune_sampled(
     log=None,
     velocity_noise: Optional[float] = None,
     noise_torque=None,
+    widen: bool = True,
 ) -> SampledTuning:
     """The poles ``σ ± j|σ|`` (and boundary layer θ) that minimise the sampled-data law's certified bound at
     ``control_rate``, subject to its torque bound fitting the effort limits and, if given, a noise budget (issue 10,
@@ -295,6 +306,10 @@ def tune_sampled(
     roughly like ``1/|σ|`` (spec §9) while the O(h) inter-sample terms grow with ``σ²``, so the largest admissible
     ``|σ|`` is usually, not always, the best: all are proven and the smallest ``max_i b_i∞`` is chosen. Where the
     torque limit is what stops faster poles, ``refine`` bisection steps on ``σ`` find the edge.
+
+    **Design radius.** A σ that fails only on the saturated steps' margin (C3, C3b or C6; it vanishes as the declared
+    r0 → 0, gap G2 of the derivation) is retried with the law designed for a wider r0 (``widen``): the bounds stay
+    true, the certified box is still set by the plant's one-sided bounds, and the margin grows.
 
     **Noise budget.** With ``velocity_noise`` ``n_v`` and ``noise_torque`` ``T_i``, a design must also answer a
     velocity measurement error ``|δ| ≤ n_v`` with at most ``T_i`` of torque on every joint:
@@ -320,6 +335,10 @@ def tune_sampled(
         velocity_noise: ``n_v ≥ 0`` [rad/s], a bound on the velocity measurement error ``|δ|``; with
             ``noise_torque``, or neither.
         noise_torque: The budget ``T_i > 0`` [N·m] on the torque's answer to it (one number or one per joint).
+        widen: Where a σ fails only on the saturated steps' margin (C3, C3b, C6), retry it with a wider design radius
+            (:data:`DESIGN_RADII` above the declared r0, :meth:`~pinrobust.Uncertainty.widened`): the law's robust
+            radius grows, the certified box barely does (it is set by the plant's one-sided bounds). ``False``: the
+            declared r0 only.
 
     Returns:
         A :class:`SampledTuning` (its ``law`` carries the certificate, so :func:`pinrobust.simulate` checks runs
@@ -358,18 +377,19 @@ def tune_sampled(
                 f"noise_torque must be finite budgets > 0 [N·m] on the torque's answer to velocity noise, got "
                 f"{budget.tolist()}")
     h = 1.0 / rate
+    radii = [uncertainty.r0] + ([r for r in DESIGN_RADII if r > uncertainty.r0 + 1e-9] if widen else [])
     candidates, laws = [], {}
 
-    def prove(sigma: float, theta: float):
-        law = SampledRobustTracking(robot, h, sigma, -sigma, uncertainty, phi_norm="exact", theta=theta)
+    def prove(sigma: float, theta: float, design: Uncertainty):
+        law = SampledRobustTracking(robot, h, sigma, -sigma, design, phi_norm="exact", theta=theta)
         return law, law.certify(reference, half_width=half_width)
 
-    def layer_for_budget(sigma: float):
+    def layer_for_budget(sigma: float, design: Uncertainty):
         """The law with the smallest θ [s] whose certificate meets the noise budget, its certificate, and why not
         ("" when it does)."""
         theta = 0.0
         for _ in range(4):
-            law, cert = prove(sigma, theta)
+            law, cert = prove(sigma, theta, design)
             if law.why_not_certified:
                 return law, cert, law.why_not_certified
             noise = cert.noise_torque_gain() * n_v
@@ -388,11 +408,15 @@ def tune_sampled(
 
     def attempt(sigma: float) -> PoleCandidate:
         noise = None
-        if budget is None:
-            law, cert = prove(sigma, 0.0)
-            why = law.why_not_certified
-        else:
-            law, cert, why = layer_for_budget(sigma)
+        for radius in radii:  # the declared r0 first; wider ones only where the saturated steps' margin fails
+            design = uncertainty if radius == uncertainty.r0 else uncertainty.widened(radius)
+            if budget is None:
+                law, cert = prove(sigma, 0.0, design)
+                why = law.why_not_certified
+            else:
+                law, cert, why = layer_for_budget(sigma, design)
+            if not any(label in why for label in _MARGIN_CONDITIONS):
+                break
         ultimate = ratio = tau = None
         if not why:
             ultimate = cert.ultimate
@@ -400,7 +424,7 @@ def tune_sampled(
             ratio = float(np.max(tau / limits))
             why = cert.torque_excess(limits)
             noise = None if budget is None else cert.noise_torque_gain() * n_v
-        cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why, tau, law.layer, noise)
+        cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why, tau, law.layer, noise, law.uncertainty.r0)
         candidates.append(cand)
         laws[sigma] = law
         if log is not None:
@@ -426,4 +450,4 @@ def tune_sampled(
             + ": "
             + "; ".join(f"σ = {c.sigma:g}: {c.reason}" for c in candidates), candidates)
     return SampledTuning(best.sigma, best.omega, h, laws[best.sigma], tuple(sorted(candidates, key=lambda c: -c.sigma)),
-                         best.theta)
+                         best.theta, best.r0)

@@ -109,16 +109,27 @@ def test_simulate_json_matches_the_python_api(capsys):
 
 
 def test_zoh_without_dt_picks_a_step_that_divides_the_period(capsys):
-    """The README's zoh command at 2 kHz: the default 2e-4 s does not divide 5e-4 s, so 5e-4/3 is used;
-    an explicit --dt that does not divide it is still refused (test_bad_cli_arguments...)."""
+    """The docs' zoh command at 2 kHz: the default 2e-4 s does not divide 5e-4 s, so 5e-4/3 is used;
+    an explicit --dt that does not divide it is still refused (test_bad_cli_arguments...). With --mode zoh the
+    default controller is the sampled-data law, its certificate proven (10 s) and the run started at rest on a
+    reference at rest, so the verdict is the certificate's (held); --no-certify skips the proof (n/a), and
+    --controller robust is the continuous law held for the period (sampled: no theorem covers it)."""
     import json
 
     from pinrobust.studies import default_step
 
-    assert cli.main(["simulate", "--robot", "ur5", "--scale", "0.8", "1.3", "--mode", "zoh", "--rate", "2000",
-                     "--duration", "0.05", "--json"]) == 0
+    base = ["simulate", "--robot", "ur5", "--scale", "0.8", "1.3", "--mode", "zoh", "--rate", "2000", "--duration",
+            "0.05", "--json"]
+    assert cli.main(base) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["control_period"] == pytest.approx(5e-4) and summary["dt"] == pytest.approx(5e-4 / 3)
+    assert summary["controller"].startswith("SampledRobustTracking(") and summary["verdict"] == "held"
+    assert summary["max_error"] < summary["ultimate_bound"] < 0.05
+    assert cli.main(base + ["--no-certify"]) == 0
+    assert json.loads(capsys.readouterr().out)["verdict"] == "n/a"
+    assert cli.main(base + ["--controller", "robust"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["controller"].startswith("RobustTracking(") and summary["verdict"] == "sampled"
     assert default_step("zoh", 1000.0) == pytest.approx(2e-4) and default_step("zoh", 3000.0) == pytest.approx(1 / 6000)
     assert default_step("continuous", None) == 2e-4
 
@@ -183,12 +194,12 @@ def test_identity_phi_gets_bounds_estimated_for_identity(capsys):
     unc = built["uncertainty"]
     assert unc.phi.name == "identity" and not unc.proven and "ESTIMATED" in unc.description
     assert built["law"].phi.name == "identity"
-    assert cli.main(["tune", "--phi", "identity", "--scale", "0.95", "1.05", "--rate", "1000"]) == 0
+    assert cli.main(["tune", "--law", "continuous", "--phi", "identity", "--scale", "0.95", "1.05", "--rate", "1000"]) == 0
     assert "phi = identity" in capsys.readouterr().out
 
 
 def test_tune_prints_theta_and_bound(capsys):
-    assert cli.main(["tune", "--robot", "ur5", "--rate", "1000"]) == 0
+    assert cli.main(["tune", "--law", "continuous", "--robot", "ur5", "--rate", "1000"]) == 0
     out = capsys.readouterr().out
     assert "theta per joint" in out and "guaranteed δ_H" in out
 

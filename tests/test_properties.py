@@ -299,14 +299,16 @@ def argv(draw):
         args += [opt, *value]
     if command in ("simulate", "demo"):
         args += ["--dt", "1e-3"] if "--dt" not in args else []
-    if command == "simulate":
-        args += ["--duration", "0.01", "--json"]
+    if command == "simulate":  # --no-certify: the sampled law's proof (its default under --mode zoh) takes 10–30 s
+        args += ["--duration", "0.01", "--json", "--no-certify"]
     if command == "demo":
         args += ["--duration", "0.01", "--no-certificate"]  # the certificate's proof takes ~30 s (test_cli runs it)
     if command == "compare":
         args = ["compare", "--quick", "--duration", draw(st.sampled_from(["nan", "-1", "0", "abc", "inf"]))]
     if command == "tune" and "--rate" not in args:
         args += ["--rate", "1000"]
+    if command == "tune":  # the default, --law sampled, proves certificates for minutes (tested in test_sampled_tuning)
+        args += ["--law", "continuous"]
     return args
 
 

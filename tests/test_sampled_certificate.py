@@ -148,6 +148,21 @@ def test_every_labelled_step_holds_on_other_robots(robots, name):
         assert rep.items["I2a rho(t) <= exp(int |L^-1 M^' L^-T|) - 1"].ratio > 0.999
 
 
+def test_every_labelled_step_holds_for_a_law_with_a_wider_design_radius(setting):
+    """The law designed for r0 = 0.45 on the declared × [0.8, 1.4] set (Uncertainty.widened: the plant's a = 0.2,
+    b = 0.4 and ψ̄_N kept): the proof needs only a, b ≤ r0, so every step holds along the wrist adversary's run of the
+    full declared size, and the checks' certificate is the widened law's (larger radius, same one-sided bounds)."""
+    robot, unc, ref = setting
+    wide = unc.widened(0.45)
+    dist = JointTargeted(robot, ref, unc.psi_n_bar_at, joint=5, sigma=SIGMA)
+    res = _run(setting, robot, "rest", 0.3, dist, law_unc=wide)
+    rep = evaluate(robot, robot, wide, ref, res, SIGMA, OMEGA, H, disturbance=dist)
+    assert rep.certificate.r0 == 0.45 and rep.certificate.mass_bounds == unc.mass_interval
+    assert rep.saturated > 0 and any(lab.startswith("I11 sat") for lab in rep.items)
+    failed = rep.failures()
+    assert not failed, "\n".join(f"  {k}: ratio {v.ratio:.6g}" for k, v in failed.items())
+
+
 def test_vertex_plant_attains_the_inertia_bound(setting):
     """On M = 1.4 M̂ the I1 bound μ⁺ ≤ (1 + b)(1 + ρ_k) (b = 0.4) is an equality up to ρ_k ~ 1e-4: the check is sharp."""
     rep, _ = _report(setting, "vertex1.4-ref")

@@ -114,17 +114,24 @@ def test_tuner_refusals_say_what_failed(ur5, demo_set):
 
 
 def test_cli_tune_law_sampled(capsys):
-    assert cli.main(["tune", "--law", "sampled", "--rate", "10000", "--scale", "0.8", "1.4", "--sigmas", "-4"]) == 0
+    """`pinrobust tune` tunes the sampled law by default (--law sampled is the default); --sigma/--omega are the
+    continuous law's and are refused with it."""
+    assert cli.main(["tune", "--rate", "10000", "--scale", "0.8", "1.4", "--sigmas", "-4"]) == 0
     out = capsys.readouterr().out
     assert "sampled-data law at 10000 Hz" in out and "one-sided 0.2, 0.4" in out
     assert "chosen poles σ ± jω = -4 ± 4j" in out and "certified ultimate |e_i|" in out and "torque bound" in out
     assert cli.main(["tune", "--law", "sampled", "--rate", "10000", "--phi", "identity"]) == 2
     assert "the certificate is for Φ = Cholesky" in capsys.readouterr().err
+    assert cli.main(["tune", "--rate", "10000", "--sigma", "-8"]) == 2
+    assert capsys.readouterr().err.strip() == ("pinrobust: error: --sigma and --omega are the continuous law's (--law "
+                                               "continuous); the sampled law's tuner chooses the poles itself from "
+                                               "--sigmas")
 
 
 def test_cli_simulate_the_sampled_law_with_its_certificate(capsys, caplog):
-    """`pinrobust simulate --controller sampled --certify`: from rest on a reference that starts at rest the run is
-    admitted and held; from the default 0.05 rad off it is not admitted (n/a, the reason logged)."""
+    """`pinrobust simulate --controller sampled --certify`: from rest on a reference that starts at rest (the sampled
+    law's defaults, given here explicitly) the run is admitted and held; from 0.05 rad off a moving one it is not
+    admitted (n/a, the reason logged)."""
     import json
 
     base = ["simulate", "--controller", "sampled", "--mode", "zoh", "--rate", "10000", "--scale", "0.8", "1.4",
@@ -135,7 +142,7 @@ def test_cli_simulate_the_sampled_law_with_its_certificate(capsys, caplog):
     assert summary["controller"].startswith("SampledRobustTracking('ur5', period=0.0001")
     assert 0 < summary["ultimate_bound"] < 0.01
     with caplog.at_level("WARNING", logger="pinrobust.simulation"):
-        assert cli.main(base) == 0
+        assert cli.main(base + ["--phase", "0", "--offset", "0.05"]) == 0
     assert json.loads(capsys.readouterr().out)["verdict"] == "n/a"
     assert "does not admit this run's initial state" in caplog.text
 
@@ -191,12 +198,13 @@ def test_tuner_without_torque_limits_and_with_repeated_poles(ur5, demo_set, tune
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["tune", "--rate", "1000", "--sigmas", "-4"], "--sigmas is the sampled law's pole search: give it with --law sampled"),
+    (["tune", "--law", "continuous", "--rate", "1000", "--sigmas", "-4"],
+     "--sigmas is the sampled law's pole search: give it with --law sampled"),
     (["simulate", "--track", "ee_link", "--phase", "1", "--duration", "0.01"],
      "--phase is the joint sinusoid's; --track follows a circle, which starts at its frame's position"),
     (["tune", "--law", "sampled", "--robot", "planar_2link", "--rate", "1000", "--sigmas", "-4"],
      "not implemented yet: joint 0 (a root joint) changes the gravity torques: proven tube constants do not cover it "
-     "yet"),
+     "yet (pinrobust tune --law continuous tunes θ of the continuous law instead)"),
 ])
 def test_cli_refuses_with_one_line(capsys, argv, message):
     assert cli.main(argv) == 2
@@ -255,7 +263,7 @@ def test_cli_tune_with_a_noise_budget_and_simulate_with_a_layer(capsys):
     summary = json.loads(capsys.readouterr().out)
     assert summary["verdict"] == "held" and f"theta={float(layer):g}" in summary["controller"]
     for argv, message in (
-            (["tune", "--rate", "1000", "--velocity-noise", "0.01", "--noise-torque", "5"],
+            (["tune", "--law", "continuous", "--rate", "1000", "--velocity-noise", "0.01", "--noise-torque", "5"],
              "--velocity-noise and --noise-torque are the sampled law's noise budget: give them with --law sampled"),
             (["tune", "--law", "sampled", "--rate", "1000", "--velocity-noise", "0.01"],
              "give both --velocity-noise [rad/s] and --noise-torque [N·m] (a noise budget), or neither"),
@@ -264,3 +272,35 @@ def test_cli_tune_with_a_noise_budget_and_simulate_with_a_layer(capsys):
              "continuous law's is theta)")):
         assert cli.main(argv) == 2
         assert capsys.readouterr().err.strip() == f"pinrobust: error: {message}"
+
+
+def test_a_wider_design_radius_closes_the_margin_a_small_set_lacks(ur5, robots):
+    """UR5 at 1 kHz, set × [0.8, 1.2] (r0 = a = b = 0.2): the saturated steps' margin m̄′ = p⁻/γ − ζ is only ~0.1 and
+    C6 fails; the law designed for r0 = 0.3 (Uncertainty.widened: the same ψ̄_N and (a, b)) certifies, its box barely
+    wider than the margin-free part suggests, its torque bound within the UR5's limits (measured 2026-12-25: max b_i∞
+    0.036 rad, shoulder 117 of 150 N·m), and a run of a plant of the set is held against it."""
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.2))
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3, phase=math.pi / 2)
+    with pytest.raises(CertificationError, match=r"σ = -4: C6 saturated steps do not push out of the box"):
+        pr.tune_sampled(ur5, 1000.0, ref, unc, sigmas=(-4.0,), widen=False)
+    out = pr.tune_sampled(ur5, 1000.0, ref, unc, sigmas=(-4.0,))
+    c = out.candidates[0]
+    assert c.admissible and out.r0 == c.r0 == 0.3 and out.law.uncertainty.r0 == 0.3
+    assert out.law.uncertainty.mass_interval == unc.mass_interval and out.law.uncertainty.proven
+    assert np.max(c.ultimate) < 0.05 and np.all(c.torque_bound <= ur5.model.effortLimit)
+    assert "design r0 = 0.3" in c.row()
+    plant = pr.perturb_inertia(ur5, (0.8, 1.2), seed=4)
+    res = pr.simulate(plant, out.law, ref, q0=ref(0.0)[0], dt=1e-4, mode="zoh", control_rate=1000.0, duration=0.5)
+    assert res.certificate is out.certificate and res.verdict == "held" and res.assumptions_held
+
+
+def test_widened_refuses_a_radius_that_no_longer_bounds_the_error(ur5):
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.2))
+    wide = unc.widened(0.3)
+    assert wide.r0 == 0.3 and wide.mass_interval == unc.mass_interval and wide.psi_n_bar is unc.psi_n_bar
+    assert "design radius widened from r0 = 0.2 to 0.3" in wide.description
+    with pytest.raises(InvalidParameterError, match=r"a widened design radius must be ≥ the declared r0 = 0.2 \(a "
+                                                    r"smaller one no longer bounds the model error\), got 0.1"):
+        unc.widened(0.1)
+    with pytest.raises(pr.exceptions.UncertaintyTooLargeError, match=r"r0 = 0.5 is outside \[0, 0.5\)"):
+        unc.widened(0.5)

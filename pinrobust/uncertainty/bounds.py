@@ -21,6 +21,7 @@ and (3.8) turns them into the constants the law uses:
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import InitVar, dataclass
 from typing import Callable, Mapping, Optional, Union
@@ -144,6 +145,31 @@ class Uncertainty:
         """Bounds computed by the library for ``robot`` and ``phi`` (they remember both)."""
         return cls(r0, psi_n_bar, proven=proven, description=description, phi=phi, robot_name=robot.name,
                    joints=tuple(robot.joint_names), mass_bounds=mass_bounds)
+
+    def widened(self, r0: float) -> "Uncertainty":
+        """The same declared set with a larger **design radius** ``r0`` for the law: ``ψ̄_N`` and the plant's one-sided
+        bounds ``(a, b)`` (:attr:`mass_interval`) are kept, so the bounds stay true (``‖L⁻¹ΔML⁻ᵀ‖ ≤ max(a, b) ≤ r0``)
+        and stay proven if they were.
+
+        A law designed with a larger r0 has a larger robust radius ``γ⁻¹ψ``. For the sampled-data certificate that
+        is a margin, not a cost: its box is set by the plant's ``(a, b)`` and ``ψ̄_N/(1 − a)``, which do not change,
+        while the saturated steps' margin ``m̄′ = p⁻/γ − ζ/√(1 − ρ̄)`` and C3b's room ``p⁻κ0/γ − κ̂`` grow with r0
+        (on the UR5 at 1 kHz, set × [0.8, 1.2]: C6 fails at r0 = 0.2 for every σ, closes at 0.3). For the continuous
+        law's Theorem 2.1 a larger r0 only loosens the bound.
+
+        Raises:
+            InvalidParameterError: ``r0`` below the declared one (it would no longer bound the error) or ≥ 0.5.
+        """
+        r0 = check_r0(r0)
+        if r0 < self.r0:
+            raise InvalidParameterError(
+                f"a widened design radius must be ≥ the declared r0 = {self.r0:.6g} (a smaller one no longer bounds "
+                f"the model error), got {r0:.6g}")
+        note = (f"{self.description}; " if self.description else "") + (
+            f"the law's design radius widened from r0 = {self.r0:.4g} to {r0:.4g} (ψ̄_N and the plant's "
+            f"−{self.mass_interval[0]:.4g} M̂ ⪯ ΔM ⪯ {self.mass_interval[1]:.4g} M̂ unchanged)")
+        return dataclasses.replace(self, r0=r0, mass_bounds=self.mass_interval, description=note,
+                                   q_weights=None)
 
     @property
     def mass_interval(self) -> tuple[float, float]:

@@ -99,15 +99,21 @@ def test_boundary_layer_runs_are_held_within_their_larger_certificate(layered, s
         assert wrist > 0.3
 
 
-def test_a_certificate_for_another_layer_gives_no_verdict(layered, setting, ur5, caplog):
-    """The thin layer's certificate on the θ = 0.3 ms law (same period, same reference): no bound, and it says why."""
-    law, unc, ref, cert = layered
-    law.certificate = dataclasses.replace(setting[3], reference=ref)
+def _run_with_certificate(setting, certificate, caplog, duration):
+    """A run of the demo plant with the law's certificate swapped for ``certificate`` (restored after), warnings
+    captured."""
+    law, cert = setting[0], setting[3]
+    law.certificate = certificate
     try:
         with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
-            res = _run(layered, pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), duration=0.05)
+            return _run(setting, pr.perturb_inertia(setting[0].robot, (0.8, 1.4), seed=0), duration=duration)
     finally:
         law.certificate = cert
+
+
+def test_a_certificate_for_another_layer_gives_no_verdict(layered, setting, ur5, caplog):
+    """The thin layer's certificate on the θ = 0.3 ms law (same period, same reference): no bound, and it says why."""
+    res = _run_with_certificate(layered, dataclasses.replace(setting[3], reference=layered[2]), caplog, 0.05)
     assert res.certificate is None and res.verdict == "n/a"
     assert "is for a boundary layer θ = 0 s; the law's is 0.0003 s: no bound" in caplog.text
 
@@ -127,12 +133,7 @@ def test_a_run_longer_than_the_certificate_s_span_gets_no_verdict(setting, ur5, 
     assert cert.constants.span == float("inf")
     short = tube_constants(ur5, unc, ref, 0.05, 0.05, 0.4)
     assert short.span == 0.05
-    law.certificate = certify_sampled(short, unc.r0, SIGMA, OMEGA, H)
-    try:
-        with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
-            res = _run(setting, pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), duration=0.1)
-    finally:
-        law.certificate = cert
+    res = _run_with_certificate(setting, certify_sampled(short, unc.r0, SIGMA, OMEGA, H), caplog, 0.1)
     assert res.certificate is None and res.verdict == "n/a"
     assert "covers t ∈ [0, 0.05] s" in caplog.text
 

@@ -487,7 +487,7 @@ def _tune_sampled(robot, args: argparse.Namespace) -> int:
     print(f"chosen poles σ ± jω = {tune.sigma:g} ± {tune.omega:g}j"
           + (f", boundary layer θ = {tune.theta * 1e3:.3g} ms (--layer {tune.theta:.3g})" if tune.theta else "")
           + (f", design radius r0 = {tune.r0:.3g} (declared {unc.r0:.3g}: the saturated steps' margin needed more)"
-             if tune.r0 is not None and tune.r0 > unc.r0 + 1e-9 else ""))
+             if tune.r0 is not None else ""))
     print(f"  certified ultimate |e_i|   {np.array2string(cert.ultimate, precision=4)} rad")
     print(f"  torque bound               {np.array2string(cert.torque_bound(), precision=1)} N·m "
           f"(effort limits {np.array2string(robot.model.effortLimit, precision=1)})")

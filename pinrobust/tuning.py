@@ -231,7 +231,8 @@ class PoleCandidate:
             or the joint whose torque bound exceeds its limit.
         torque_bound: The certificate's bound on ``|u_i|`` [N·m], or ``None`` (no certificate).
         theta: The law's boundary layer θ [s] (0: the thin layer; > 0 only to meet a noise budget).
-        r0: The law's design radius (the declared r0, or a wider one where the saturated steps' margin needed it).
+        r0: The law's widened design radius where the saturated steps' margin needed one
+            (:meth:`~pinrobust.Uncertainty.widened`), or ``None`` (the declared r0).
         noise_torque: Per joint, the torque's certified answer ``G_i n_v`` [N·m] to the stated velocity noise
             ``n_v``, or ``None`` (no noise stated, or no certificate).
     """
@@ -271,7 +272,7 @@ class SampledTuning:
     law: object  #: the :class:`~pinrobust.SampledRobustTracking` with these poles, :attr:`certificate` set
     candidates: tuple
     theta: float = 0.0  #: the law's boundary layer θ [s] (0: the thin layer)
-    r0: Optional[float] = None  #: the law's design radius (its ``uncertainty.r0``)
+    r0: Optional[float] = None  #: the law's widened design radius (its ``uncertainty.r0``), ``None``: the declared
 
     @property
     def certificate(self):
@@ -424,7 +425,8 @@ def tune_sampled(
             ratio = float(np.max(tau / limits))
             why = cert.torque_excess(limits)
             noise = None if budget is None else cert.noise_torque_gain() * n_v
-        cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why, tau, law.layer, noise, law.uncertainty.r0)
+        cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why, tau, law.layer, noise,
+                             None if law.uncertainty is uncertainty else law.uncertainty.r0)
         candidates.append(cand)
         laws[sigma] = law
         if log is not None:

@@ -227,6 +227,7 @@ def test_a_noise_budget_picks_the_smallest_layer_that_meets_it(ur5, demo_set, tu
                             log=lines.append)
     c = tight.candidates[0]
     assert c.admissible and tight.theta == c.theta > 0 and tight.law.layer == c.theta
+    assert c.r0 is None and tight.r0 is None and "design r0" not in c.row()  # the declared radius sufficed
     assert tight.certificate.layer == c.theta and np.all(c.noise_torque <= 15.0)
     assert np.max(c.noise_torque) > 0.8 * 15.0  # the smallest such θ: near the edge, not far past it
     grow = np.max(c.ultimate) / np.max(thin.ultimate)

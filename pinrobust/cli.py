@@ -56,7 +56,7 @@ def run_demo(
         dt: RK4 step [s] of the continuous-mode run.
         zoh_rate: Control rate [Hz] of the zero-order-hold runs (None: skip).
         out: Stream the table is written to (default: ``sys.stdout`` at the time of the call).
-        certify: Also run the sampled-data law at ``zoh_rate`` with its certificate proven first (about 30 s at
+        certify: Also run the sampled-data law at ``zoh_rate`` with its certificate proven first (about 10 s at
             1 kHz).
 
     Returns:
@@ -373,7 +373,7 @@ def _add_demo(sub) -> None:
     demo.add_argument("--duration", type=_positive("duration"), default=3.0, help="simulated time [s] (default 3)")
     demo.add_argument("--dt", type=_positive("dt"), default=2e-4, help="RK4 step [s] (default 2e-4)")
     demo.add_argument("--no-certificate", action="store_true",
-                      help="skip the sampled-data law's run, whose certificate takes about 30 s to prove")
+                      help="skip the sampled-data law's run, whose certificate takes about 10 s to prove")
     demo.set_defaults(func=_cmd_demo)
 
 
@@ -407,7 +407,7 @@ def _add_simulate(sub) -> None:
                           "sampled-data law for the period of --rate, whose certificate covers the zero-order-hold loop "
                           "(the default with --mode zoh)")
     sim.add_argument("--certify", action=argparse.BooleanOptionalAction, default=None,
-                     help="with --controller sampled: prove its certificate first (10–30 s), so the run gets held or "
+                     help="with --controller sampled: prove its certificate first (5–10 s), so the run gets held or "
                           "violated when it admits the start (at rest on a reference at rest: --phase 1.5708 --offset 0, "
                           "the sampled law's defaults); on by default for it (joint space, Φ = Cholesky); "
                           "--no-certify skips the proof (verdict n/a)")
@@ -479,7 +479,7 @@ def _tune_sampled(robot, args: argparse.Namespace) -> int:
                    phase=math.pi / 2)
     print(f"{robot.name}: sampled-data law at {args.rate:g} Hz (h = {1e3 / args.rate:g} ms), declared r0 = {unc.r0:.3g} "
           f"(one-sided {unc.mass_interval[0]:.3g}, {unc.mass_interval[1]:.3g}); certificates proven per design "
-          f"(10–30 s each):", flush=True)
+          f"(5–10 s each):", flush=True)
     tune = tune_sampled(robot, args.rate, ref, unc, sigmas=args.sigmas or SAMPLED_SIGMAS,
                         log=lambda line: print(line, flush=True), velocity_noise=args.velocity_noise,
                         noise_torque=args.noise_torque)

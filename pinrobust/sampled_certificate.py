@@ -78,6 +78,9 @@ class TubeConstants:
             of a periodic reference); a run longer than that is not covered.
         M_diag: ``≥ M̂_ii`` over 𝒯 per joint [kg·m²], or ``None`` (then no torque bound).
         N_abs: ``≥ |N̂_i|`` over 𝒯 per joint [N·m], or ``None``.
+        E_box: For the box tube ``|yd_i(t) − q_i| ≤ Ē_i``, the radii ``Ē_i`` [rad] per joint (then ``E_bar`` is
+            ``≥ |Ē|₂``, what the certificate needs wherever it bounds ``|e|``, and the tube condition is per joint);
+            ``None``: the ball tube ``|yd(t) − q| ≤ Ē``.
     """
 
     E_bar: float
@@ -99,6 +102,7 @@ class TubeConstants:
     span: float = math.inf
     M_diag: Optional[np.ndarray] = None
     N_abs: Optional[np.ndarray] = None
+    E_box: Optional[np.ndarray] = None
 
     def __post_init__(self) -> None:
         for name, meaning in _MEANINGS.items():
@@ -109,6 +113,14 @@ class TubeConstants:
             raise InvalidParameterError(
                 f"m must be a vector of positive bounds on (M̂⁻¹)_ii [1/(kg·m²)], one per joint, got {m.tolist()}")
         object.__setattr__(self, "m", m)
+        if self.E_box is not None:
+            box = float_array("E_box", self.E_box)
+            if box.shape != m.shape or not np.all(np.isfinite(box)) or np.any(box <= 0):
+                raise InvalidParameterError(f"E_box must be {m.size} per-joint tube radii > 0 [rad], got {box.tolist()}")
+            if self.E_bar < float(np.linalg.norm(box)):  # Ē enters only Û, so a larger one is conservative
+                raise InvalidParameterError(f"E_bar must be ≥ |E_box|₂ = {np.linalg.norm(box):.9g} for a box tube, got "
+                                            f"{self.E_bar!r}")
+            object.__setattr__(self, "E_box", box)
 
     @property
     def V_bar(self) -> float:
@@ -162,14 +174,14 @@ class SampledCertificate:
 
     def admits(self, e0, X0: float, Xi0: float) -> bool:
         """Theorem 2 applies from this initial state: ``(|x_0|, |L_0ᵀe_0|) = (X0, Xi0)`` lies in the box ``B∞`` and
-        the tube condition (TC∞) holds strictly, ``(Σ ē_i²)^½ < Ē`` and ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d`` with
-        ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
+        the tube condition (TC∞) holds strictly, ``(Σ ē_i²)^½ < Ē`` (box tube: ``ē_i < Ē_i`` on every joint) and
+        ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d`` with ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
         if not self.holds or X0 > self.X_inf or Xi0 > self.Xi_inf:
             return False
         e_bar = np.maximum(np.abs(float_array("e0", e0)), self.ultimate)
         c = self.constants
-        return bool(np.linalg.norm(e_bar) < c.E_bar
-                    and np.linalg.norm(np.sqrt(c.m) * self.X_inf + abs(self.sigma) * e_bar) < c.Ed_bar)
+        inside = bool(np.all(e_bar < c.E_box)) if c.E_box is not None else bool(np.linalg.norm(e_bar) < c.E_bar)
+        return inside and bool(np.linalg.norm(np.sqrt(c.m) * self.X_inf + abs(self.sigma) * e_bar) < c.Ed_bar)
 
     def bound(self, t, e0) -> np.ndarray:
         """(I21): ``|e_i(t)| ≤ e^{σt}|e_i(0)| + (1 − e^{σt}) b_i∞`` [rad], shape ``(len(t), m)``, for a state it

@@ -45,10 +45,11 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
-from ._validation import nonnegative_number, positive_number
+from ._validation import float_array, nonnegative_number, positive_number
 from .exceptions import IdentificationError, InvalidParameterError
 from .identification.region import (ConfigurationTube, _dependent_joints, _fourier, _inverse_factor, _lattice_cover,
                                     _lattice_ranges, angle_derivatives, angle_hessian, frame_drift, nominal_triples)
@@ -140,12 +141,14 @@ def _cell(nominal, dep: list[int], centre: np.ndarray, widths: np.ndarray, verti
                     (top + float(np.linalg.norm(E))) / (1.0 - rho))
 
 
-def _cover(robot: Robot, tube: ConfigurationTube, half_width: float, max_cells: int, ball: bool = False):
+def _cover(robot: Robot, tube: ConfigurationTube, half_width: float, max_cells: int, ball: bool = False,
+           box: Optional[np.ndarray] = None):
     """The lattice cells covering ``tube`` in the joints ``M̂`` depends on: ``(dep, anchor, centres, widths)``.
 
     ``ball``: cover only ``|q − yd(t)|₂ ≤ w`` (the certificate's tube) instead of the box ``|q_i − yd_i(t)| ≤ w``:
     of the box's cells, those within ``w`` plus the samples' spacing (a 2-norm bound, ``√n`` times the per-joint
-    one) of a sample, in the 2-norm distance from the sample to the cell's box."""
+    one) of a sample, in the 2-norm distance from the sample to the cell's box. ``box``: per-joint half-widths
+    ``w_i`` [rad] instead of ``tube.width`` (the box tube ``|q_i − yd_i(t)| ≤ w_i``; not with ``ball``)."""
     yd, slack = tube.points()
     Q = np.array([robot.q_from_coordinates(y) for y in yd])
     dep = _dependent_joints(robot)
@@ -153,7 +156,7 @@ def _cover(robot: Robot, tube: ConfigurationTube, half_width: float, max_cells: 
     if not dep:
         return dep, anchor, np.zeros((1, 0)), np.zeros((1, 0))
     d = len(dep)
-    lattice = (Q[:, dep], tube.width + slack, anchor[dep], half_width)
+    lattice = (Q[:, dep], (tube.width if box is None else box[dep]) + slack, anchor[dep], half_width)
     ranges, group = _lattice_ranges(*lattice)
     one_box = int(np.max(np.prod(ranges[:, d:] - ranges[:, :d] + 1, axis=1)))
     needed = f"at least {one_box}"
@@ -177,14 +180,15 @@ def _cover(robot: Robot, tube: ConfigurationTube, half_width: float, max_cells: 
     return dep, anchor, centres, widths
 
 
-def _cells(robot: Robot, tube: ConfigurationTube, half_width: float, max_cells: int, ball: bool = False):
+def _cells(robot: Robot, tube: ConfigurationTube, half_width: float, max_cells: int, ball: bool = False,
+           box: Optional[np.ndarray] = None):
     """Yield every :class:`MassCell` of the cover (and the shared data), refusing a cell that is too wide."""
     model, data = robot.model, robot.model.createData()
 
     def nominal(q: np.ndarray) -> np.ndarray:
         return full_mass_matrix(model, data, q)
 
-    dep, anchor, centres, widths = _cover(robot, tube, half_width, max_cells, ball)
+    dep, anchor, centres, widths = _cover(robot, tube, half_width, max_cells, ball, box)
     d = len(dep)
     L_a = np.linalg.cholesky(nominal(anchor))
     if not d:  # M̂ does not depend on q: one exact "cell"
@@ -319,14 +323,17 @@ def _reference_bounds(reference) -> tuple[float, float, float]:
     return tuple(float(np.linalg.norm(a * w ** k)) for k in (1, 2, 3))
 
 
-def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: float, E_bar: float, Ed_bar: float,
+def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: float, E_bar, Ed_bar: float,
                    half_width: float = 0.05, max_cells: int = 20000) -> TubeConstants:
     """Every tube constant of the sampled-data certificate, proven over ``𝒯 = {|yd(t) − q| ≤ Ē, |ẏd(t) − q̇| ≤ Ē_d}``
-    for ``t ∈ [0, duration]`` (see the module docstring; ``source="proven"``).
+    for ``t ∈ [0, duration]`` (see the module docstring; ``source="proven"``), or over the **box tube**
+    ``{|yd_i(t) − q_i| ≤ Ē_i, |ẏd(t) − q̇| ≤ Ē_d}`` when ``E_bar`` is a per-joint vector.
 
-    The configurations are covered by the cells of the box tube ``|q_i − yd_i(t)| ≤ Ē`` that come within ``Ē``
-    (plus the samples' spacing) of a sample in the 2-norm, which cover the ball tube ``|q − yd(t)| ≤ Ē``; the
-    velocities by ``|q̇| ≤ V̄ = V_d + Ē_d``. A periodic reference is covered for all t by one period. ``ell``
+    A scalar Ē: the configurations are covered by the cells of the box tube ``|q_i − yd_i(t)| ≤ Ē`` that come within
+    ``Ē`` (plus the samples' spacing) of a sample in the 2-norm, which cover the ball tube ``|q − yd(t)| ≤ Ē``. A
+    vector: by the cells of the box itself, so a wide joint widens the cover along that joint only (and not at all
+    when M̂ and ψ̄_N do not depend on it, e.g. a base joint whose axis is along gravity) — the tube for a light wrist
+    whose bound is much wider than the others'. The velocities by ``|q̇| ≤ V̄ = V_d + Ē_d`` either way. A periodic reference is covered for all t by one period. ``ell``
     bounds ``√λ_max(M̂)``: it covers a law whose ``‖Φ⁻¹‖`` is exact (``phi_norm="exact"``), which
     :meth:`~pinrobust.SampledRobustTracking.certify` requires.
 
@@ -335,7 +342,7 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
         uncertainty: A scaling set (:meth:`~pinrobust.Uncertainty.from_scaling`) whose ψ̄_N is exact.
         reference: A :class:`~pinrobust.Sinusoid` (its derivative bounds are known in closed form).
         duration: The time span [s].
-        E_bar: Ē [rad].
+        E_bar: Ē [rad] (the ball tube), or one ``Ē_i`` [rad] per joint (the box tube; ``TubeConstants.E_box``).
         Ed_bar: Ē_d [rad/s].
         half_width: The cells' half-width [rad].
         max_cells: The most cells the cover may have.
@@ -346,6 +353,16 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
         IdentificationError: as :func:`mass_bounds_over`.
     """
     start = time.perf_counter()
+    e_box = None
+    if np.ndim(E_bar):
+        e_box = float_array("E_bar", E_bar)
+        if e_box.shape != (robot.nv,) or not np.all(np.isfinite(e_box)) or np.any(e_box <= 0):
+            raise InvalidParameterError(f"E_bar must be a radius > 0 [rad] or {robot.nv} per-joint radii > 0 (the box "
+                                        f"tube), got {e_box.tolist()}")
+        if robot.nq != robot.nv:
+            raise NotImplementedError("the box tube indexes its radii by joint; a robot with continuous joints (nq ≠ nv) "
+                                      "needs the ball tube (one E_bar, tube='ball') for now")
+        E_bar = float(np.linalg.norm(e_box))  # |e| ≤ |Ē|₂ on the box: where the certificate needs a 2-norm
     E_bar = positive_number("E_bar", E_bar, "the tube's radius in q [rad]")
     Ed_bar = nonnegative_number("Ed_bar", Ed_bar, "the tube's radius in q̇ [rad/s]")
     half_width = positive_number("half_width", half_width, "the cells' half-width [rad]")
@@ -362,7 +379,7 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
     periodic = bool(np.all(freq == freq[0]) and freq[0] > 0 and duration >= 1.0 / freq[0])
     span = math.inf if periodic else float(duration)
     Vbar = V_d + Ed_bar
-    tube = ConfigurationTube(reference, duration, width=E_bar)
+    tube = ConfigurationTube(reference, duration, width=E_bar if e_box is None else float(e_box.max()))
     r0 = uncertainty.r0
     box = bound._box
     deltas = _box_vertices(box)  # (2^K, K)
@@ -371,7 +388,7 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
     psi_hi, psi_lo, ell_Nq, ell_Nv, lpq, lpv = 0.0, math.inf, 0.0, 0.0, 0.0, 0.0
     M_diag, N_abs = np.zeros(robot.nv), np.zeros(robot.nv)
     expansion = None
-    for cell, dep, anchor, L_a, vertices in _cells(robot, tube, half_width, max_cells, ball=True):
+    for cell, dep, anchor, L_a, vertices in _cells(robot, tube, half_width, max_cells, ball=e_box is None, box=e_box):
         if expansion is None:
             _gravity_free_roots(robot, bound, dep, anchor)
             expansion = _BiasExpansion(robot, bound, dep, anchor, np.linalg.inv(L_a))
@@ -430,7 +447,7 @@ def tube_constants(robot: Robot, uncertainty: Uncertainty, reference, duration: 
             f"pass a smaller half_width")
     out = TubeConstants(E_bar=E_bar, Ed_bar=Ed_bar, V_d=V_d, A=A, J=J, ell=math.sqrt(lam), m=minv, ell_W=ell_W,
                         ell_Nq=ell_Nq, ell_Nv=ell_Nv, psi_N_hat=psiN_hat, psi_N_check=psiN_check, ell_psi_q=ell_psi_q,
-                        ell_psi_v=ell_psi_v, ell_psi_t=0.0, span=span, M_diag=M_diag, N_abs=N_abs,
+                        ell_psi_v=ell_psi_v, ell_psi_t=0.0, span=span, M_diag=M_diag, N_abs=N_abs, E_box=e_box,
                         source=f"proven ({cells} cells, {time.perf_counter() - start:.0f} s)")
     logger.info("tube constants proven over %s: %s", tube.describe(), out)
     return out

@@ -301,7 +301,7 @@ def tune_sampled(
     item 5).
 
     For each ``σ`` in ``sigmas`` the law's certificate is proven with its tube closed by iteration
-    (:meth:`~pinrobust.SampledRobustTracking.certify`, about 10–30 s each on a 6-joint arm at 1–2 kHz); a design is
+    (:meth:`~pinrobust.SampledRobustTracking.certify`, about 5–10 s each on a 6-joint arm at 1–2 kHz); a design is
     admissible when the certificate admits a start on the reference and
     :meth:`~pinrobust.sampled_certificate.SampledCertificate.torque_bound` stays within the limits. The bound falls
     roughly like ``1/|σ|`` (spec §9) while the O(h) inter-sample terms grow with ``σ²``, so the largest admissible

@@ -9,6 +9,8 @@ itself) to 1e-9."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -29,22 +31,35 @@ def setting(ur5):
     return unc, ref, tube_constants(ur5, unc, ref, DURATION, E_BAR, ED_BAR, half_width=0.05)
 
 
+#: A box tube (per-joint radii, 2-norm 0.088 rad): narrow on the heavy joints, wide on the light wrist's last joint.
+E_BOX = np.array([0.005, 0.01, 0.02, 0.02, 0.02, 0.08])
+
+
+@pytest.fixture(scope="module")
+def box_setting(ur5, setting):
+    unc, ref, _ = setting
+    return unc, ref, tube_constants(ur5, unc, ref, DURATION, E_BOX, ED_BAR, half_width=0.05)
+
+
 def _M(robot, q):
     M = pin.crba(robot.model, robot.model.createData(), q)
     return np.triu(M) + np.triu(M, 1).T
 
 
-def _points(robot, ref, rng, count, Vbar):
-    """Random (q, q̇) of the tube: q in the ball |q − yd(t)| ≤ Ē (a third on its sphere), |q̇| ≤ V̄ (a third on the
-    sphere |q̇| = V̄)."""
+def _points(robot, ref, rng, count, Vbar, box=None):
+    """Random (q, q̇) of the tube: q in the ball |q − yd(t)| ≤ Ē (a third on its sphere), or with ``box`` in the box
+    |q_i − yd_i(t)| ≤ Ē_i (a third at its corners); |q̇| ≤ V̄ (a third on the sphere |q̇| = V̄)."""
     out = []
     for k in range(count):
         yd = np.asarray(ref(float(rng.uniform(0, DURATION)))[0])
-        off = rng.normal(size=yd.size)
-        off *= (1.0 if k % 3 == 0 else rng.uniform(0, 1) ** (1 / yd.size)) / np.linalg.norm(off)
+        if box is None:
+            off = rng.normal(size=yd.size)
+            off *= E_BAR * (1.0 if k % 3 == 0 else rng.uniform(0, 1) ** (1 / yd.size)) / np.linalg.norm(off)
+        else:
+            off = box * (rng.choice((-1.0, 1.0), yd.size) if k % 3 == 0 else rng.uniform(-1, 1, yd.size))
         v = rng.normal(size=yd.size)
         v *= Vbar / np.linalg.norm(v) * (1.0 if k % 3 == 1 else rng.uniform(0, 1))
-        out.append((yd + E_BAR * off, v))
+        out.append((yd + off, v))
     return out
 
 
@@ -86,13 +101,17 @@ def _ratio(value: np.ndarray, bound: np.ndarray, atol: float = 1e-6) -> float:
     return float((excess[pos] / bound[pos]).max()) if np.any(pos) else 0.0
 
 
-def test_every_proven_constant_holds_at_random_tube_points(ur5, setting):
-    unc, ref, tc = setting
+@pytest.mark.parametrize("shape", ["ball", "box"])
+def test_every_proven_constant_holds_at_random_tube_points(ur5, setting, box_setting, shape):
+    """Both tube shapes: the ball |q − yd| ≤ 0.02 rad and the box E_BOX (whose corners reach 0.088 rad: a wider set,
+    covered by its own cells)."""
+    unc, ref, tc = setting if shape == "ball" else box_setting
+    assert (tc.E_box is None) == (shape == "ball")
     r0 = unc.r0
     m, d = ur5.model, ur5.model.createData()
     rng = np.random.default_rng(9)
     seen = dict(psi_hi=0.0, psi_lo=np.inf, Nq=0.0, Nv=0.0, pq=0.0, pv=0.0)
-    for q, v in _points(ur5, ref, rng, 120, tc.V_bar):
+    for q, v in _points(ur5, ref, rng, 120, tc.V_bar, None if shape == "ball" else E_BOX):
         psi = unc.psi_n_bar_at(q, v) / (1 - r0)
         seen["psi_hi"], seen["psi_lo"] = max(seen["psi_hi"], psi), min(seen["psi_lo"], psi)
         Li = np.linalg.inv(np.linalg.cholesky(_M(ur5, q)))
@@ -136,3 +155,23 @@ def test_refusals_name_what_is_missing(ur5, setting):
         tube_constants(ur5, unc, pr.Setpoint(np.array(ur5.q0)), 1.0, E_BAR, ED_BAR)
     with pytest.raises(NotImplementedError, match="need ψ̄_N from Uncertainty.from_scaling"):
         tube_constants(ur5, pr.Uncertainty(0.3, 5.0), ref, 1.0, E_BAR, ED_BAR)
+
+
+def test_a_box_tube_is_per_joint_in_the_certificate(ur5, setting, box_setting):
+    """TubeConstants.E_box: E_bar is its 2-norm (where the certificate bounds |e|); TC∞ is per joint, so a start
+    whose error reaches a joint's radius is not admitted even where the 2-norm has room; and the box's constants over
+    the wide last joint are no larger than the ball's of the same 2-norm would allow (M̂ and ψ̄_N do not depend on
+    that joint)."""
+    unc, ref, tc = box_setting
+    assert tc.E_bar == pytest.approx(np.linalg.norm(E_BOX), rel=1e-12) and np.all(tc.E_box == E_BOX)
+    cert = certify_sampled(tc, unc.r0, -4.0, 4.0, 1e-4, mass_bounds=unc.mass_interval)
+    assert cert.holds and np.all(cert.ultimate < E_BOX)
+    assert cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
+    e0 = np.zeros(ur5.nv)
+    e0[0] = 1.01 * E_BOX[0]  # over joint 1's radius, while |e0| is far below |E_BOX|
+    assert np.linalg.norm(np.maximum(e0, cert.ultimate)) < tc.E_bar and not cert.admits(e0, 0.0, 0.0)
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"E_bar must be ≥ \|E_box\|₂"):
+        dataclasses.replace(tc, E_bar=0.08)
+    assert dataclasses.replace(tc, E_bar=0.1).E_bar == 0.1  # a larger Ē only enlarges Û: conservative, accepted
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=r"E_bar must be a radius > 0 \[rad\] or 6 per-joint"):
+        tube_constants(ur5, unc, ref, DURATION, E_BOX[:3], ED_BAR)

@@ -40,6 +40,8 @@ def test_certify_closes_the_tube_by_iteration(ur5, demo_set):
     E, Ed = law.tube_history[-1][:2]
     assert (cert.constants.E_bar, cert.constants.Ed_bar) == (E, Ed)
     assert np.linalg.norm(cert.ultimate) < E and cert.constants.span == math.inf
+    box = cert.constants.E_box  # the default tube is the per-joint box, each radius from that joint's bound
+    assert box is not None and np.all(cert.ultimate < box) and E == pytest.approx(np.linalg.norm(box), rel=1e-12)
     with pytest.raises(InvalidParameterError, match=r"give both E_bar and Ed_bar \(a tube\) or neither"):
         law.certify(ref, E_bar=0.05)
     with pytest.raises(InvalidParameterError, match=r"margin must be a finite number > 1"):
@@ -49,14 +51,18 @@ def test_certify_closes_the_tube_by_iteration(ur5, demo_set):
 
 
 def test_a_tube_that_does_not_close_says_why(ur5, demo_set):
-    """At 2 kHz the box (|b∞| ≈ 0.036 rad) is wider than the narrow start tube (0.01 rad): one iteration does not
-    close it, and a given tube that small does not hold what it certifies."""
+    """At 2 kHz the box (|b∞| ≈ 0.036 rad) is wider than the narrow start tube (0.01 rad per joint, the box
+    tube's, or 0.01 rad in the 2-norm, the ball's): one iteration does not close it, and a given tube that small does
+    not hold what it certifies."""
     unc, ref = demo_set
     law = pr.SampledRobustTracking(ur5, 1 / 2000.0, -4.0, 4.0, unc, phi_norm="exact")
-    cert = law.certify(ref, iterations=1)
-    assert cert.holds and not cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
-    assert law.why_not_certified == ("the tube condition does not close in 1 iterations (last tube 0.01 rad, "
-                                     "0.1 rad/s)")
+    for tube, first in (("box", "0.0245"), ("ball", "0.01")):  # |(0.01, …, 0.01)|₂ = 0.0245
+        cert = law.certify(ref, iterations=1, tube=tube)
+        assert cert.holds and not cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
+        assert law.why_not_certified == (f"the tube condition does not close in 1 iterations (last tube |Ē| = {first} "
+                                         f"rad, Ē_d = 0.1 rad/s)")
+    with pytest.raises(InvalidParameterError, match=r"tube must be 'ball' \(\|yd − q\| ≤ Ē\) or 'box'"):
+        law.certify(ref, tube="cube")
     law.certify(ref, E_bar=0.01, Ed_bar=0.1)
     assert law.tube_history == [] and law.why_not_certified == "the tube condition (TC∞) does not hold"
 

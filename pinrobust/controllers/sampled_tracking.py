@@ -102,19 +102,20 @@ class SampledRobustTracking(RobustLaw):
 
     def certify(self, reference, duration: Optional[float] = None, E_bar: Optional[float] = None,
                 Ed_bar: Optional[float] = None, half_width: float = 0.05, max_cells: int = 20000,
-                iterations: int = 8, margin: float = 1.1):
+                iterations: int = 8, margin: float = 1.1, tube: Optional[str] = None):
         """Prove the draft discrete-time certificate for this law, its period and ``reference`` (docs/sampled-data.md).
 
-        Proves every tube constant over ``𝒯 = {|yd(t) − q| ≤ Ē, |ẏd(t) − q̇| ≤ Ē_d}``, ``t ∈ [0, duration]``
+        Proves every tube constant over ``𝒯 = {|yd_i(t) − q_i| ≤ Ē_i, |ẏd(t) − q̇| ≤ Ē_d}`` (the box tube, default) or
+        ``{|yd(t) − q| ≤ Ē, |ẏd(t) − q̇| ≤ Ē_d}`` (``tube="ball"``), ``t ∈ [0, duration]``
         (:func:`pinrobust.sampled_tube.tube_constants`), computes the certificate
         (:func:`pinrobust.sampled_certificate.certify_sampled`) and keeps it as :attr:`certificate`, which
         :func:`pinrobust.simulate` then checks ZOH runs at this period against (verdict ``held``/``violated``
         when the run's initial state is admitted, see :meth:`~pinrobust.sampled_certificate.SampledCertificate.admits`).
 
         Without ``E_bar`` and ``Ed_bar`` the tube is **closed by iteration**: start from a narrow one (0.01 rad,
-        0.1 rad/s, cheap to prove), and set the next to ``margin`` × what the tube condition (TC∞) needs for a start on
+        0.1 rad/s; per joint for the box), and set the next to ``margin`` × what the tube condition (TC∞) needs for a start on
         the reference, until the certificate admits that start (or fails, or ``iterations`` run out). Each step is
-        kept in :attr:`tube_history` as ``(Ē, Ē_d, holds, |b∞|, failed conditions)``. About 10 s at 2 kHz and 30 s at
+        kept in :attr:`tube_history` as ``(Ē, Ē_d, holds, |b∞|, failed conditions)``. About 5 s at 2 kHz and 10 s at
         1 kHz on the UR5 (more cells as the tube widens).
 
         Args:
@@ -126,6 +127,11 @@ class SampledRobustTracking(RobustLaw):
             half_width: The proof's cells [rad]. max_cells: The most cells it may use.
             iterations: The tube iteration's limit.
             margin: Its safety factor (> 1) on what the tube condition needs.
+            tube: ``"box"`` (``|yd_i(t) − q_i| ≤ Ē_i``, each joint's radius from its own bound ``b_i∞``; the default,
+                ``None``, unless the robot has continuous joints) or ``"ball"`` (``|yd(t) − q| ≤ Ē``, one radius). The box with radii ∝ b_i lies inside the ball of the
+                same 2-norm, so its constants are never larger; for an arm whose light wrist's bound is far wider
+                than the others' it widens the proof's cover along that joint only (UR5 at 1 kHz: 273 cells
+                against 1357, max b_i∞ 0.079 rad against 0.086). With a given tube, an ``E_bar`` vector is a box.
 
         Returns:
             The certificate (check :attr:`~pinrobust.sampled_certificate.SampledCertificate.holds` and
@@ -142,6 +148,11 @@ class SampledRobustTracking(RobustLaw):
         from ..error_functions import JointSpaceError
         from ..exceptions import IdentificationError, InvalidParameterError
 
+        if tube is None:
+            tube = "box" if self.robot.nq == self.robot.nv else "ball"  # the box indexes its radii by joint
+        if tube not in ("ball", "box"):
+            raise InvalidParameterError(f"tube must be 'ball' (|yd − q| ≤ Ē) or 'box' (|yd_i − q_i| ≤ Ē_i per joint), "
+                                        f"got {tube!r}")
         problems = []
         if not isinstance(self.error, JointSpaceError):
             problems.append(f"a joint-space error (got {type(self.error).__name__})")
@@ -169,21 +180,23 @@ class SampledRobustTracking(RobustLaw):
         if not (isinstance(margin, (int, float, np.floating)) and margin > 1 and np.isfinite(margin)):
             raise InvalidParameterError(f"margin must be a finite number > 1 (the tube iteration's safety factor), "
                                         f"got {margin!r}")
-        E_bar, Ed_bar, history = 0.01, 0.1, []
+        E_bar, Ed_bar, history = (0.01 if tube == "ball" else np.full(self.nv, 0.01)), 0.1, []
         self.tube_history = history
         zero = np.zeros(self.nv)
         for _ in range(iterations):
             try:
                 cert = self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
             except IdentificationError as exc:  # a lower bound on ψ_N that is not positive, too many cells...
-                history.append((E_bar, Ed_bar, False, float("nan"), str(exc)))
+                history.append((float(np.linalg.norm(E_bar)), Ed_bar, False, float("nan"), str(exc)))
                 self.certificate = None
                 return None
             b = cert.ultimate
-            history.append((E_bar, Ed_bar, cert.holds, float(np.linalg.norm(b)), ", ".join(cert.failed)))
+            history.append((float(np.linalg.norm(E_bar)), Ed_bar, cert.holds, float(np.linalg.norm(b)),
+                            ", ".join(cert.failed)))
             if not cert.holds or cert.admits(zero, 0.0, 0.0):
                 break
-            E_bar = margin * float(np.linalg.norm(b))
+            # the next tube: margin × what TC∞ needs for a start on the reference (per joint for the box)
+            E_bar = margin * float(np.linalg.norm(b)) if tube == "ball" else np.maximum(margin * b, 1e-4)
             Ed_bar = margin * float(np.linalg.norm(np.sqrt(cert.constants.m) * cert.X_inf + abs(cert.sigma) * b))
         return self.certificate
 
@@ -213,7 +226,7 @@ class SampledRobustTracking(RobustLaw):
         if not self.certificate.holds:  # a given tube whose conditions fail
             return ", ".join(self.certificate.failed)
         return (f"the tube condition does not close in {len(self.tube_history)} iterations (last tube "
-                f"{last[0]:.3g} rad, {last[1]:.3g} rad/s)" if last else "the tube condition (TC∞) does not hold")
+                f"|Ē| = {last[0]:.3g} rad, Ē_d = {last[1]:.3g} rad/s)" if last else "the tube condition (TC∞) does not hold")
 
     @property
     def control_rate(self) -> float:

@@ -146,7 +146,7 @@ class Demo:
             certify: bool = True) -> DemoRuns:
         """Robust law (θ from :func:`tune_theta`) in continuous mode and, unless ``zoh_rate`` is ``None``,
         under zero-order hold at ``zoh_rate`` [Hz] and (``certify``) the sampled-data law at that rate with its
-        certificate proven first (:meth:`~pinrobust.SampledRobustTracking.certify`: about 30 s at 1 kHz);
+        certificate proven first (:meth:`~pinrobust.SampledRobustTracking.certify`: about 10 s at 1 kHz);
         then computed torque. ``dt`` is the RK4 step [s]."""
         robot, plant, unc, ref, q0 = self.robot, self.plant, self.uncertainty, self.reference, self.q0
         sigma, omega = self.sigma, self.omega

@@ -91,7 +91,7 @@ def build_single_run(
         dt, duration, monitor_every: Integration step [s] (default :data:`DEFAULT_DT`, or in zoh mode the
             largest step ≤ it that divides the control period), simulated time [s], monitor period [steps].
         certify: With ``controller="sampled"``, prove its certificate first
-            (:meth:`~pinrobust.SampledRobustTracking.certify`, 10–30 s at 1–2 kHz on a 6-joint arm), so that the run
+            (:meth:`~pinrobust.SampledRobustTracking.certify`, 5–10 s at 1–2 kHz on a 6-joint arm), so that the run
             gets ``held``/``violated`` when the certificate admits its start (at rest on a reference that starts at
             rest: ``phase=π/2``, ``offset=0``), ``n/a`` with the reason logged otherwise.
         layer: With ``controller="sampled"``, its boundary layer θ ≥ 0 [s] (0: the thin layer; ``theta`` is the

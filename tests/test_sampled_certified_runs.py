@@ -227,3 +227,23 @@ def test_the_summary_figure_names_the_certificate_and_the_thin_layer(setting, ur
     assert ax_w.get_title() == "robust term against its ball (thin layer)"
     assert [ln.get_label() for ln in ax_w.get_lines()] == ["|Φ⁻¹v|/(hγ⁻¹ψ)", "1: the deadbeat step is clipped above"]
     plt.close(fig)
+
+
+def test_a_plant_outside_the_one_sided_bounds_is_not_monitored_as_within(setting, ur5):
+    """Found in review of the design radius (2026-12-25): the monitor checked only ‖L⁻¹ΔML⁻ᵀ‖ ≤ r0, but the certificate's
+    proof uses the one-sided −a M̂ ⪯ ΔM ⪯ b M̂. Every body × 0.7 has r = 0.3 ≤ r0 = 0.4 yet ΔM = −0.3 M̂ < −a M̂ (a = 0.2):
+    outside the set the certificate was proven for, so its assumptions did not hold and the run cannot be 'held'; the
+    continuous law's Theorem 2.1, which uses r0 alone, still counts it as within."""
+    law, unc, ref, cert = setting
+    assert cert.mass_bounds == (pytest.approx(0.2), pytest.approx(0.4))
+    res = _run(setting, pr.perturb_inertia(ur5, scale=0.7), duration=0.2)
+    assert res.certificate is cert
+    assert np.nanmax(res.r_actual) == pytest.approx(0.3, rel=1e-6) and np.nanmin(res.mass_spectrum[:, 0]) == \
+        pytest.approx(-0.3, rel=1e-6)
+    assert not res.assumptions_held and res.verdict != "held"
+    ok = _run(setting, pr.perturb_inertia(ur5, scale=0.8), duration=0.2)  # the vertex a = 0.2 itself: within
+    assert ok.assumptions_held and ok.verdict == "held"
+    robust = pr.simulate(pr.perturb_inertia(ur5, scale=0.7), pr.RobustTracking(ur5, -4.0, 4.0, 10.0, unc), ref,
+                         duration=0.05, dt=2e-4)
+    assert robust.assumptions_held  # r ≤ r0 is all Theorem 2.1 asks
+    print(f"\n[× 0.7] verdict {res.verdict!r}")

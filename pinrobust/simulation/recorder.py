@@ -16,7 +16,8 @@ class _Recorder:
 
     ``R`` holds ``[q | v | u | e | ė]`` per row (written by the compiled
     :func:`~pinrobust.simulation._integrate.record`); ``k1``, ``w_norm``, ``psi``,
-    ``gain`` (``gain × h``) and ``mon`` (the monitor: ``r``, ``ψ_N``, declared ``ψ̄_N``) beside it.
+    ``gain`` (``gain × h``) and ``mon`` (the monitor: ``r``, ``ψ_N``, declared ``ψ̄_N``, the extreme eigenvalues of
+    ``L⁻¹ΔML⁻ᵀ``) beside it.
     With a joint-space error on a Euclidean configuration the error is computed
     in the compiled record (``e = yd − q``); otherwise by ``error.evaluate``.
     """
@@ -30,7 +31,7 @@ class _Recorder:
         self.w_norm = np.zeros(steps)
         self.psi = np.zeros(steps)
         self.gain = np.full(steps, np.nan)
-        self.mon = np.full((steps, 3), np.nan)
+        self.mon = np.full((steps, 5), np.nan)
         self.zero_e = np.zeros(m)
 
     def record(self, k: int, q: np.ndarray, v: np.ndarray, u: np.ndarray, ref: _ReferenceSample, k1: np.ndarray,
@@ -67,4 +68,5 @@ class _Recorder:
             "r_actual": self.mon[:n, 0],
             "psi_actual": self.mon[:n, 1],
             "psi_declared": self.mon[:n, 2],
+            "mass_spectrum": self.mon[:n, 3:5],
         }

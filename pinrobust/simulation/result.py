@@ -158,6 +158,8 @@ class SimulationResult:
         component_bound: Remark 3.2 per-component bounds, ``(T, m)``.
         gain_step: ``λ_max(G) × h`` where evaluated (``nan`` elsewhere), ``(T,)``.
         r_actual, psi_actual, psi_declared: Assumption monitor along the run.
+        mass_spectrum: The monitor's extreme eigenvalues ``(λ_lo, λ_hi)`` of ``L⁻¹ΔML⁻ᵀ`` per step, ``(T, 2)``: for the
+            sampled-data certificate's one-sided bounds ``−a M̂ ⪯ ΔM ⪯ b M̂``.
         stopped: Why the run stopped early (``None`` if it ran to the end); the
             arrays hold the steps before the stop.
         stop_error: The package exception that stopped it (e.g.
@@ -208,6 +210,7 @@ class SimulationResult:
     exact_bound_applies: Optional[bool] = None
     plant_engine: str = "pinocchio"
     certificate: Optional[object] = None
+    mass_spectrum: Optional[np.ndarray] = None  #: monitor: ``(λ_lo, λ_hi)`` of ``L⁻¹ΔML⁻ᵀ`` per step, ``(T, 2)``
 
     @property
     def joint_space(self) -> bool:
@@ -300,7 +303,9 @@ class SimulationResult:
 
     @property
     def assumptions_held(self) -> bool:
-        """The declared ``r0`` and ``ψ̄_N`` bounded the actual model error at every monitored step.
+        """The declared ``r0`` and ``ψ̄_N`` bounded the actual model error at every monitored step — and, for a run
+        checked against a sampled-data certificate, its one-sided bounds ``−a M̂ ⪯ ΔM ⪯ b M̂`` too (the proof uses
+        ``(a, b)``, which ``r ≤ r0`` does not imply when ``a < r0`` or the law's r0 was widened).
 
         False when the monitor never ran (``monitor_every=0``) or a monitored value is not finite.
         """
@@ -310,7 +315,15 @@ class SimulationResult:
         slack = MONITOR_RTOL  # the monitor's own comparison (AssumptionSample.held)
         ok_r = self.r_actual[mask] <= self.r0 * (1 + slack) + slack
         ok_p = self.psi_actual[mask] <= self.psi_declared[mask] * (1 + slack) + slack
-        return bool(np.all(ok_r) and np.all(ok_p))
+        ok = bool(np.all(ok_r) and np.all(ok_p))
+        bounds = getattr(self.certificate, "mass_bounds", None)
+        if ok and self.certificate is not None:
+            a, b = (self.certificate.r0, self.certificate.r0) if bounds is None else bounds
+            if self.mass_spectrum is None:
+                return False  # not monitored: nothing shows the proof's (a, b) held
+            lo, hi = self.mass_spectrum[mask, 0], self.mass_spectrum[mask, 1]
+            ok = bool(np.all(lo >= -(a * (1 + slack) + slack)) and np.all(hi <= b * (1 + slack) + slack))
+        return ok
 
     @property
     def max_gain_step(self) -> float:

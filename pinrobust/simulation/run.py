@@ -95,7 +95,7 @@ def _run_steps(
             record(k, q, v, u_held, ref0, k1_held, w_held, psi_held)
             if monitor is not None and k % monitor_every == 0:
                 smp = monitor.sample(q, v, t)
-                mon_rec[k] = (smp.r, smp.psi, smp.psi_declared)
+                mon_rec[k] = (smp.r, smp.psi, smp.psi_declared, smp.lam_lo, smp.lam_hi)
             # -- integrate one step
             q, ok = step(q, v, t, u_held, ref1)
             ref0, ref1 = ref1, ref0

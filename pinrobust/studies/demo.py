@@ -196,5 +196,6 @@ class Demo:
                 f"{np.array2string(cert.ultimate, precision=3)} rad; its torque bound "
                 f"{np.array2string(tb, precision=0)} N·m is {fits}. It assumes exact measurements: a velocity "
                 f"error of 0.01 rad/s moves the torque by up to {0.01 * np.max(cert.noise_torque_gain()):.0f} N·m "
-                f"(the thin layer passes noise divided by h).")
+                f"(the thin layer passes noise divided by h; a boundary layer θ, theta=θ or --layer, divides it by "
+                f"h + θ for a bound about (h + θ)/h wider).")
         return cert, note, res

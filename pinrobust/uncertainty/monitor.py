@@ -6,7 +6,10 @@ computes at a state the actual
 * ``r = ‖Φ⁻¹ M̂⁻¹ ΔM Φ‖`` (spectral norm), ``ΔM = M − M̂``, and
 * ``ψ = |Φ⁻¹ M̂⁻¹ ΔN|``, ``ΔN = N + D − N̂``,
 
-and compares them with the declared ``r0`` and ``ψ̄_N(q, q̇, t)``.
+and compares them with the declared ``r0`` and ``ψ̄_N(q, q̇, t)``. It also records the extreme eigenvalues
+``λ_lo ≤ λ_hi`` of ``L⁻¹ΔML⁻ᵀ`` (``M̂ = LLᵀ``; Φ-independent: the spectrum of ``M̂⁻¹ΔM``), which the one-sided
+bounds ``−a M̂ ⪯ ΔM ⪯ b M̂`` of the sampled-data certificate need: ``λ_lo ≥ −a``, ``λ_hi ≤ b``. ``r ≤ r0`` alone
+does not imply them when ``a < r0`` (the demo's ``a = 0.2``, ``r0 = 0.4``), nor for a law designed with a wider r0.
 """
 
 from __future__ import annotations
@@ -39,11 +42,17 @@ class AssumptionSample:
     r0: float
     psi: float
     psi_declared: float
+    lam_lo: float = float("nan")  #: smallest eigenvalue of L⁻¹ΔML⁻ᵀ
+    lam_hi: float = float("nan")  #: largest
 
     @property
     def held(self) -> bool:
         """Both (3.6) and (3.7) hold (with :data:`RTOL` relative slack)."""
         return self.r <= self.r0 * (1 + RTOL) + RTOL and self.psi <= self.psi_declared * (1 + RTOL) + RTOL
+
+    def within_mass_bounds(self, a: float, b: float) -> bool:
+        """``−a M̂ ⪯ ΔM ⪯ b M̂`` at this state (with :data:`RTOL` slack): ``λ_lo ≥ −a``, ``λ_hi ≤ b``."""
+        return self.lam_lo >= -(a * (1 + RTOL) + RTOL) and self.lam_hi <= b * (1 + RTOL) + RTOL
 
 
 class AssumptionMonitor:
@@ -90,6 +99,11 @@ class AssumptionMonitor:
             dN = dN + np.asarray(d(t, q, v), dtype=float)
         try:
             r, psi = self.phi.whiten(Mh, dM, dN)
+            Mh_sym = np.triu(Mh) + np.triu(Mh, 1).T
+            Li = np.linalg.inv(np.linalg.cholesky(Mh_sym))
+            dM_sym = np.triu(dM) + np.triu(dM, 1).T
+            lam = np.linalg.eigvalsh(Li @ dM_sym @ Li.T)
         except np.linalg.LinAlgError as err:
             raise MassMatrixError(q, float(np.linalg.eigvalsh(Mh)[0]), "the assumption monitor") from err
-        return AssumptionSample(r, self.uncertainty.r0, psi, self.uncertainty.psi_n_bar_at(q, v, t))
+        return AssumptionSample(r, self.uncertainty.r0, psi, self.uncertainty.psi_n_bar_at(q, v, t), float(lam[0]),
+                                float(lam[-1]))

@@ -213,7 +213,7 @@ def simulate_defaults(args: argparse.Namespace) -> dict:
     coverable = sampled and not args.track and args.phi == "cholesky"
     return dict(
         controller=controller,
-        certify=coverable if args.certify is None else args.certify,
+        certify=("auto" if coverable else False) if args.certify is None else args.certify,
         phase=(math.pi / 2 if sampled and not args.track else 0.0) if args.phase is None else args.phase,
         offset=(0.0 if sampled else 0.05) if args.offset is None else args.offset,
     )

@@ -311,3 +311,20 @@ def test_widened_refuses_a_radius_that_no_longer_bounds_the_error(ur5):
         unc.widened(0.1)
     with pytest.raises(pr.exceptions.UncertaintyTooLargeError, match=r"r0 = 0.5 is outside \[0, 0.5\)"):
         unc.widened(0.5)
+
+
+def test_cli_zoh_default_on_a_robot_the_proof_does_not_cover_runs_without_a_verdict(capsys, caplog):
+    """`pinrobust simulate --mode zoh` proves the sampled law's certificate by default; on a robot the tube proof does
+    not cover yet (the planar arm: its root joint changes gravity) the run goes on with no verdict and a warning
+    saying why, while an explicit --certify is refused with that reason."""
+    import json
+
+    base = ["simulate", "--robot", "planar_2link", "--mode", "zoh", "--rate", "1000", "--duration", "0.05", "--json"]
+    with caplog.at_level("WARNING", logger="pinrobust.studies"):
+        assert cli.main(base) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["controller"].startswith("SampledRobustTracking(") and summary["verdict"] == "n/a"
+    assert "the sampled law's certificate does not cover this run (joint 0 (a root joint) changes the gravity" in \
+        caplog.text
+    assert cli.main(base + ["--certify"]) == 2
+    assert "not implemented yet: joint 0 (a root joint) changes the gravity torques" in capsys.readouterr().err

@@ -12,7 +12,7 @@ import math
 from typing import Optional, Sequence, Union
 
 from ..controllers import ComputedTorque, RobustTracking, SampledRobustTracking
-from ..exceptions import InvalidParameterError
+from ..exceptions import InvalidParameterError, PinrobustError
 from ..error_functions import FramePosition
 from ..references import Circle, Sinusoid
 from ..robot import add_payload, load_robot
@@ -93,7 +93,9 @@ def build_single_run(
         certify: With ``controller="sampled"``, prove its certificate first
             (:meth:`~pinrobust.SampledRobustTracking.certify`, 5–10 s at 1–2 kHz on a 6-joint arm), so that the run
             gets ``held``/``violated`` when the certificate admits its start (at rest on a reference that starts at
-            rest: ``phase=π/2``, ``offset=0``), ``n/a`` with the reason logged otherwise.
+            rest: ``phase=π/2``, ``offset=0``), ``n/a`` with the reason logged otherwise. ``"auto"`` (the CLI's
+            default): the same, but a robot or set the proof does not cover yet gets a logged warning and no verdict
+            instead of an error.
         layer: With ``controller="sampled"``, its boundary layer θ ≥ 0 [s] (0: the thin layer; ``theta`` is the
             continuous law's, a different quantity).
 
@@ -137,9 +139,17 @@ def build_single_run(
                                     phi_norm="exact" if phi == "cholesky" else None, theta=layer)
         theta = None
         if certify:
-            law.certify(ref)
-            if law.why_not_certified:  # simulate then gives n/a; say why here, where the proof ran
-                logger.warning("the sampled law is not certified for this run's reference: %s", law.why_not_certified)
+            try:
+                law.certify(ref)
+            except (NotImplementedError, PinrobustError) as exc:
+                if certify != "auto":  # asked for: a refusal is the answer
+                    raise
+                # the default proof: a robot or set it does not cover yet runs without a verdict, and says why
+                logger.warning("the sampled law's certificate does not cover this run (%s): the run gets no verdict", exc)
+            else:
+                if law.why_not_certified:  # simulate then gives n/a; say why here, where the proof ran
+                    logger.warning("the sampled law is not certified for this run's reference: %s",
+                                   law.why_not_certified)
     else:
         if isinstance(theta, str) and theta == "auto":
             theta = tune_theta(nominal, control_rate, ref, unc, sigma, omega, phi=phi, duration=duration,

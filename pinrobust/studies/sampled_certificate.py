@@ -122,7 +122,7 @@ def certified_markdown(rows: list[CertifiedRate], robot_name: str, plants: int, 
     lines = [
         f"The sampled law's proven certificate ({robot_name}, body inertias × [0.8, 1.4], poles −4 ± 4j):",
         "`python bench/sampled_certificate.py` (pinrobust.studies.sampled_certificate). Every tube constant is proven",
-        "(pinrobust.sampled_tube); the tube is closed by iteration; the reference starts at rest and each run starts "
+        "(pinrobust.sampled_tube); the tube, a per-joint box, is closed by iteration; the reference starts at rest and each run starts "
         "at rest on it, and lasts "
         f"{duration:g} s ({plants} random plants of the set, the two vertex plants ×0.8 and ×1.4, a",
         "JointTargeted adversary of the full declared size on each joint, AlongError and BangBang). The plant's mass",
@@ -156,7 +156,7 @@ def certified_markdown(rows: list[CertifiedRate], robot_name: str, plants: int, 
     others = [f"{r.rate / 1000:g} kHz {name}: {v}" for r in rows for name, v in r.other_verdicts]
     if others:
         lines += ["", "Runs neither held nor violated: " + "; ".join(others) + "."]
-    lines += ["", "Tube iterations (Ē, Ē_d, holds, |b∞|):", ""]
+    lines += ["", "Tube iterations (|Ē|₂ of the box, Ē_d, holds, |b∞|):", ""]
     for r in rows:
         steps = "; ".join(f"({e:.3g}, {ed:.3g}, {'yes' if ok else 'no'}, {b:.3g})" for e, ed, ok, b, _ in r.history)
         lines.append(f"- {r.rate / 1000:g} kHz: {steps}")

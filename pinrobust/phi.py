@@ -179,10 +179,8 @@ class Cholesky(Phi):
         return math.sqrt(float(np.max(np.sum(np.abs(M), axis=1))))
 
     def whiten(self, M, dM, dN):
-        L = np.linalg.cholesky(M)
-        S = np.linalg.solve(L, np.linalg.solve(L, dM).T)  # L⁻¹ ΔM L⁻ᵀ (ΔM symmetric)
-        r = float(np.max(np.abs(np.linalg.eigvalsh(0.5 * (S + S.T)))))
-        return r, float(np.linalg.norm(np.linalg.solve(L, dN)))
+        L, lam = whitened_mass_error(M, dM)
+        return float(max(-lam[0], lam[-1])), float(np.linalg.norm(np.linalg.solve(L, dN)))
 
     # (equal to every Cholesky: the norm changes how ψ is evaluated, not the coordinates of the bounds)
 
@@ -244,6 +242,19 @@ class Actuator(Phi):
 
     def __repr__(self) -> str:
         return f"Actuator(q_weights={self.q_weights.tolist()})"
+
+
+def whitened_mass_error(M: np.ndarray, dM: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(L, λ)``: the Cholesky factor of ``M = LLᵀ`` and the ascending eigenvalues of ``L⁻¹ΔML⁻ᵀ`` (ΔM symmetric),
+    i.e. the spectrum of ``M⁻¹ΔM``, which no choice of Φ changes: ``r`` of Φ = Cholesky is ``max |λ|``, and the
+    one-sided bounds ``−a M̂ ⪯ ΔM ⪯ b M̂`` are ``λ_min ≥ −a``, ``λ_max ≤ b``.
+
+    Raises:
+        numpy.linalg.LinAlgError: ``M`` is not positive definite.
+    """
+    L = np.linalg.cholesky(M)
+    S = np.linalg.solve(L, np.linalg.solve(L, dM).T)  # L⁻¹ ΔM L⁻ᵀ
+    return L, np.linalg.eigvalsh(0.5 * (S + S.T))
 
 
 def as_phi(phi: Union[str, Phi], q_weights=None, norm: Optional[str] = None) -> Phi:

@@ -316,11 +316,10 @@ class SimulationResult:
         ok_r = self.r_actual[mask] <= self.r0 * (1 + slack) + slack
         ok_p = self.psi_actual[mask] <= self.psi_declared[mask] * (1 + slack) + slack
         ok = bool(np.all(ok_r) and np.all(ok_p))
-        bounds = getattr(self.certificate, "mass_bounds", None)
         if ok and self.certificate is not None:
-            a, b = (self.certificate.r0, self.certificate.r0) if bounds is None else bounds
             if self.mass_spectrum is None:
                 return False  # not monitored: nothing shows the proof's (a, b) held
+            a, b = self.certificate.mass_bounds or (self.certificate.r0, self.certificate.r0)
             lo, hi = self.mass_spectrum[mask, 0], self.mass_spectrum[mask, 1]
             ok = bool(np.all(lo >= -(a * (1 + slack) + slack)) and np.all(hi <= b * (1 + slack) + slack))
         return ok

@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import MassMatrixError
-from ..phi import as_phi
+from ..phi import as_phi, whitened_mass_error
 from ..robot import Robot
 from .bounds import Uncertainty
 from .true_plant import TruePlant
@@ -50,9 +50,6 @@ class AssumptionSample:
         """Both (3.6) and (3.7) hold (with :data:`RTOL` relative slack)."""
         return self.r <= self.r0 * (1 + RTOL) + RTOL and self.psi <= self.psi_declared * (1 + RTOL) + RTOL
 
-    def within_mass_bounds(self, a: float, b: float) -> bool:
-        """``−a M̂ ⪯ ΔM ⪯ b M̂`` at this state (with :data:`RTOL` slack): ``λ_lo ≥ −a``, ``λ_hi ≤ b``."""
-        return self.lam_lo >= -(a * (1 + RTOL) + RTOL) and self.lam_hi <= b * (1 + RTOL) + RTOL
 
 
 class AssumptionMonitor:
@@ -99,10 +96,7 @@ class AssumptionMonitor:
             dN = dN + np.asarray(d(t, q, v), dtype=float)
         try:
             r, psi = self.phi.whiten(Mh, dM, dN)
-            Mh_sym = np.triu(Mh) + np.triu(Mh, 1).T
-            Li = np.linalg.inv(np.linalg.cholesky(Mh_sym))
-            dM_sym = np.triu(dM) + np.triu(dM, 1).T
-            lam = np.linalg.eigvalsh(Li @ dM_sym @ Li.T)
+            lam = whitened_mass_error(Mh, dM)[1]  # Φ-independent; for Φ = Cholesky, whiten's r is max |λ|
         except np.linalg.LinAlgError as err:
             raise MassMatrixError(q, float(np.linalg.eigvalsh(Mh)[0]), "the assumption monitor") from err
         return AssumptionSample(r, self.uncertainty.r0, psi, self.uncertainty.psi_n_bar_at(q, v, t), float(lam[0]),

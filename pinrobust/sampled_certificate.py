@@ -241,18 +241,25 @@ class SampledCertificate:
 
         ``layer``: the formula with another θ [s] (``math.inf``: the part that no layer removes) and these tube
         constants — a what-if for :meth:`noise_layer`, not a certificate for that θ (its tube would differ)."""
+        parts = self._noise_parts()
+        if parts is None:
+            return None
+        scale, floor = parts
+        if layer is None:
+            layer = self.layer
+        elif not (isinstance(layer, float) and layer == math.inf):  # (an array would not compare to one number)
+            layer = nonnegative_number("layer", layer, "the boundary layer θ [s] of the what-if, or math.inf")
+        return scale / (self.period + layer) + floor
+
+    def _noise_parts(self) -> Optional[tuple[np.ndarray, np.ndarray]]:
+        """``(s_i, f_i)`` with ``G_i = s_i/(h + θ) + f_i``: ``s_i = √(sup M̂_ii) ℓ`` and the part no layer removes,
+        ``f_i = s_i (2|σ| + ℓ_Nv + (2|σ|κ0 + ℓ_ψv)/γ)``; ``None`` without ``M_diag``."""
         c = self.constants
         if c.M_diag is None:
             return None
-        v = self.values
-        k0, gam = v["kappa0"], v["gamma"]
-        s2 = 2 * abs(self.sigma)
-        if layer is None:
-            layer = self.layer
-        elif not (isinstance(layer, float) and layer == math.inf):
-            layer = nonnegative_number("layer", layer, "the boundary layer θ [s] of the what-if, or math.inf")
-        tau = self.period + layer
-        return np.sqrt(np.asarray(c.M_diag)) * c.ell * (1 / tau + s2 + c.ell_Nv + (s2 * k0 + c.ell_psi_v) / gam)
+        v, s2 = self.values, 2 * abs(self.sigma)
+        scale = np.sqrt(np.asarray(c.M_diag)) * c.ell
+        return scale, scale * (s2 + c.ell_Nv + (s2 * v["kappa0"] + c.ell_psi_v) / v["gamma"])
 
     def noise_layer(self, velocity_noise: float, budget) -> float:
         """The smallest θ ≥ 0 [s] with ``G_i(θ) n_v ≤ T_i`` on every joint, ``G`` from :meth:`noise_torque_gain`
@@ -263,16 +270,16 @@ class SampledCertificate:
             velocity_noise: ``n_v ≥ 0`` [rad/s]. budget: ``T_i > 0`` [N·m], one number or one per joint.
         """
         n_v = nonnegative_number("velocity_noise", velocity_noise, "a bound on the velocity measurement error [rad/s]")
-        G_inf = self.noise_torque_gain(layer=math.inf)
-        if G_inf is None:
+        parts = self._noise_parts()
+        if parts is None:
             raise InvalidParameterError("noise_layer needs the tube constants' torque data (M_diag)")
-        T = np.broadcast_to(float_array("budget", budget), G_inf.shape)
+        scale, floor = parts
+        T = np.broadcast_to(float_array("budget", budget), floor.shape)
         if np.any(~(T > 0)):
             raise InvalidParameterError(f"budget must be torques > 0 [N·m], got {np.asarray(budget).tolist()}")
         if n_v == 0:
             return 0.0
-        scale = np.sqrt(np.asarray(self.constants.M_diag)) * self.constants.ell  # G_i = scale_i/(h + θ) + G_inf_i
-        room = float(np.min((T - G_inf * n_v) / (scale * n_v)))  # ≥ 1/(h + θ)
+        room = float(np.min((T - floor * n_v) / (scale * n_v)))  # ≥ 1/(h + θ)
         return math.inf if room <= 0 else max(0.0, 1.0 / room - self.period)
 
     def H(self, X: float, Xi: float) -> float:

@@ -295,15 +295,18 @@ def plot_w(res: SimulationResult, path: Optional[str | Path] = None, ax=None):
     has_w = bool(np.any(np.isfinite(res.w_norm) & (res.w_norm > 0)))
     ax.set_yscale("log")
     sampled = res.controller.startswith("SampledRobustTracking")
-    if has_w:  # the sampled law's analogue: |Φ⁻¹v| / (h γ⁻¹ψ), its deadbeat step against the ball
-        ax.semilogy(res.t, res.w_norm, color="C4", label="|Φ⁻¹v|/(hγ⁻¹ψ)" if sampled else "|W|")
-    ax.axhline(1.0, color="k", ls="--", lw=1, label="1: the deadbeat step is clipped above" if sampled
-               else "|W| = 1: saturation (η = W/|W| above)")
+    layered = sampled and ", theta=" in res.controller  # its repr names a boundary layer θ > 0
+    if has_w:  # the sampled law's analogue: |Φ⁻¹v| / ((h + θ) γ⁻¹ψ), its correction against the ball
+        label = ("|Φ⁻¹v|/((h + θ)γ⁻¹ψ)" if layered else "|Φ⁻¹v|/(hγ⁻¹ψ)") if sampled else "|W|"
+        ax.semilogy(res.t, res.w_norm, color="C4", label=label)
+    ax.axhline(1.0, color="k", ls="--", lw=1, label="1: the correction is clipped above" if layered else
+               "1: the deadbeat step is clipped above" if sampled else "|W| = 1: saturation (η = W/|W| above)")
     _log_limits(ax, [_tail_max(res.w_norm, res), 1.0], [res.w_norm, np.ones(1)])
     ax.set_xlabel("t [s]")
     ax.set_ylabel("|W| [dimensionless]")
     name = res.controller.split("(")[0] or "this controller"
-    ax.set_title(("robust term against its ball (thin layer)" if sampled else "boundary layer") if has_w
+    kind = "boundary layer θ" if layered else "thin layer"
+    ax.set_title((f"robust term against its ball ({kind})" if sampled else "boundary layer") if has_w
                  else f"boundary layer: none ({name} has no W)")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)

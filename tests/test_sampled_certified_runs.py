@@ -213,6 +213,22 @@ def test_noise_torque_gain_bounds_the_torque_s_response_to_velocity_noise(settin
     assert worst[:3].max() > 0.8, worst  # sharp where the deadbeat's M̂δ/h aligns with ‖L‖'s direction
 
 
+def test_the_summary_figure_names_the_boundary_layer(layered, ur5):
+    """With θ > 0 the |W| panel's ratio is the kernel's |Φ⁻¹v|/((h + θ)γ⁻¹ψ) (found reading the change: it was
+    labelled with h and 'thin layer')."""
+    pytest.importorskip("matplotlib")
+    import matplotlib.pyplot as plt
+
+    from pinrobust import plots
+
+    res = _run(layered, pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), duration=0.1)
+    fig = plots.plot_summary(res)
+    ax_w = fig.axes[2]
+    assert ax_w.get_title() == "robust term against its ball (boundary layer θ)"
+    assert [ln.get_label() for ln in ax_w.get_lines()] == ["|Φ⁻¹v|/((h + θ)γ⁻¹ψ)", "1: the correction is clipped above"]
+    plt.close(fig)
+
+
 def test_the_summary_figure_names_the_certificate_and_the_thin_layer(setting, ur5):
     pytest.importorskip("matplotlib")
     import matplotlib.pyplot as plt

@@ -443,7 +443,8 @@ def _add_simulate(sub) -> None:
 
 
 def _add_tune(sub) -> None:
-    tune = sub.add_parser("tune", help="suggest θ for a control rate (the law is stiff: docs/guarantee.md) and the bound it guarantees")
+    tune = sub.add_parser("tune", help="the sampled-data law's poles for a control rate, with the bound they certify within the "
+                                            "effort limits (--law continuous: θ of the report's law, docs/guarantee.md)")
     tune.add_argument("--robot", default="ur5", help="robot name or URDF path (default ur5)")
     tune.add_argument("--lock", nargs="*", metavar="JOINT", help="joints to lock")
     tune.add_argument("--rate", type=_positive("rate"), required=True, help="control rate [Hz]")

@@ -42,7 +42,8 @@ from .guarantee import Guarantee
 from .realtime import RealTimeLoop
 from .references import Circle, Quintic, Reference, Setpoint, Sinusoid
 from .robot import Robot, add_payload, available_robots, load_robot, write_urdf
-from .simulation import SimulationResult, simulate
+from .simulation import (HidingVelocityNoise, RandomVelocityNoise, SimulationResult, SquareWaveVelocityNoise,
+                         simulate)
 from .tuning import tune_sampled, tune_theta
 from .uncertainty import (
     AssumptionMonitor,
@@ -96,6 +97,9 @@ __all__ = [
     "Guarantee",
     "simulate",
     "SimulationResult",
+    "RandomVelocityNoise",
+    "SquareWaveVelocityNoise",
+    "HidingVelocityNoise",
     "RealTimeLoop",
     # errors (every one, with its data, in pinrobust.exceptions)
     "PinrobustError",

@@ -175,13 +175,24 @@ class SampledCertificate:
     def admits(self, e0, X0: float, Xi0: float) -> bool:
         """Theorem 2 applies from this initial state: ``(|x_0|, |L_0ᵀe_0|) = (X0, Xi0)`` lies in the box ``B∞`` and
         the tube condition (TC∞) holds strictly, ``(Σ ē_i²)^½ < Ē`` (box tube: ``ē_i < Ē_i`` on every joint) and
-        ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d`` with ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
+        ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d − ε_v`` (:attr:`Ed_room`) with ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
         if not self.holds or X0 > self.X_inf or Xi0 > self.Xi_inf:
             return False
         e_bar = np.maximum(np.abs(float_array("e0", e0)), self.ultimate)
         c = self.constants
         inside = bool(np.all(e_bar < c.E_box)) if c.E_box is not None else bool(np.linalg.norm(e_bar) < c.E_bar)
-        return inside and bool(np.linalg.norm(np.sqrt(c.m) * self.X_inf + abs(self.sigma) * e_bar) < c.Ed_bar)
+        return inside and bool(np.linalg.norm(np.sqrt(c.m) * self.X_inf + abs(self.sigma) * e_bar) < self.Ed_room)
+
+    @property
+    def velocity_noise(self) -> float:
+        """``ε_v`` [rad/s]: the bound on the velocity measurement error ``|n_k|`` this certificate allows (0: exact)."""
+        return self.values.get("velocity_noise", 0.0)
+
+    @property
+    def Ed_room(self) -> float:
+        """``Ē_d − ε_v`` [rad/s]: the radius the true velocity error must stay within so that the measured one,
+        ``ė_k − n_k``, stays in the tube (the tube condition's velocity half is checked against it)."""
+        return self.constants.Ed_bar - self.velocity_noise
 
     def bound(self, t, e0) -> np.ndarray:
         """(I21): ``|e_i(t)| ≤ e^{σt}|e_i(0)| + (1 − e^{σt}) b_i∞`` [rad], shape ``(len(t), m)``, for a state it
@@ -192,14 +203,17 @@ class SampledCertificate:
     def torque_bound(self) -> Optional[np.ndarray]:
         """``|u_k,i|`` [N·m] per joint at every step of a run started in the box (so ``|x_k| ≤ X∞``,
         ``|L_kᵀe_k| ≤ Ξ∞``): ``u_k = N̂_k + L_k(L_kᵀU_k + L_kᵀa_k)`` with (I9e) and ``|L_kᵀa_k| ≤ min(|x_k|/(h + θ), c_k)``
-        give ``sup|N̂_i| + √(sup M̂_ii)(ℓA + |ω² − σ²|Ξ∞ + 2|σ|X∞ + min(X∞/(h + θ), ĉ))``. ``None`` without a box or
-        without the constants' torque data (``M_diag``, ``N_abs``)."""
+        give ``sup|N̂_i| + √(sup M̂_ii)(ℓA + |ω² − σ²|Ξ∞ + 2|σ|X∞ + min(X∞/(h + θ), ĉ))``. With velocity noise the law
+        sees ``x̃_k = x_k − L_kᵀn_k``, ``|x̃_k| ≤ X∞ + ε_x``, in place of ``x_k`` (and N̂ at the measured velocity, which
+        the tube condition keeps in 𝒯): ``X∞ → X∞ + ε_x`` in both places. ``None`` without a box or without the
+        constants' torque data (``M_diag``, ``N_abs``)."""
         c = self.constants
         if c.M_diag is None or c.N_abs is None or not math.isfinite(self.X_inf):
             return None
         v = self.values
-        whitened = (c.ell * c.A + abs(self.omega ** 2 - self.sigma ** 2) * self.Xi_inf + 2 * abs(self.sigma) * self.X_inf
-                    + min(self.X_inf / (self.period + self.layer), v["c_hat"]))
+        x_meas = self.X_inf + v.get("eps_x", 0.0)
+        whitened = (c.ell * c.A + abs(self.omega ** 2 - self.sigma ** 2) * self.Xi_inf + 2 * abs(self.sigma) * x_meas
+                    + min(x_meas / (self.period + self.layer), v["c_hat"]))
         return np.asarray(c.N_abs) + np.sqrt(np.asarray(c.M_diag)) * whitened
 
     @property
@@ -237,7 +251,8 @@ class SampledCertificate:
         ``|row_i(L)| ≤ √(sup M̂_ii)``. Hence ``G_i = √(sup M̂_ii) ℓ (1/(h + θ) + 2|σ| + ℓ_Nv + (2|σ|κ0 + ℓ_ψv)/γ)``.
         The ``1/(h + θ)`` is the layer's: the thin layer (θ = 0) passes velocity noise to the torque divided by the
         period; a layer θ ≫ h divides it by θ instead, at the price of a bound ∝ h + θ. This bounds the torque's
-        response only; the error certificate itself assumes exact measurements (gap G6 of the derivation).
+        response only; the error certificate covers velocity noise when it is given it (``certify_sampled(...,
+        velocity_noise=ε_v)``, §10 of the derivation), and its :meth:`torque_bound` then includes it.
 
         ``layer``: the formula with another θ [s] (``math.inf``: the part that no layer removes) and these tube
         constants — a what-if for :meth:`noise_layer`, not a certificate for that θ (its tube would differ)."""
@@ -342,6 +357,8 @@ class SampledCertificate:
         lo, hi = (self.r0, self.r0) if self.mass_bounds is None else self.mass_bounds
         masses = f"r0 = {self.r0:g}" if lo == hi == self.r0 else f"r0 = {self.r0:g}, −{lo:g} M̂ ⪯ ΔM ⪯ {hi:g} M̂"
         layer = f", θ = {self.layer:g} s" if self.layer else ""
+        if self.velocity_noise:
+            layer += f", velocity noise ≤ {self.velocity_noise:g} rad/s"
         head = (f"sampled-data certificate (h = {self.period:g} s{layer}, σ = {self.sigma:g}, ω = {self.omega:g}, "
                 f"{masses}; tube constants: {self.constants.source}): ")
         if not self.holds:
@@ -350,7 +367,8 @@ class SampledCertificate:
 
 
 def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: float, period: float,
-                    mass_bounds: Optional[tuple] = None, layer: float = 0.0) -> SampledCertificate:
+                    mass_bounds: Optional[tuple] = None, layer: float = 0.0,
+                    velocity_noise: float = 0.0) -> SampledCertificate:
     """The draft certificate's §2 constants and conditions for the design ``(σ, ω, h)`` (see the module docstring).
 
     Args:
@@ -366,10 +384,17 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
         layer: The law's boundary layer θ ≥ 0 [s] (``SampledRobustTracking(theta=)``; 0: the thin layer). Its
             robust term is ``proj(Lᵀs_k/(h + θ))``: the unsaturated step contracts by
             ``λ_u = max_p |e^{−z} − βλp|`` with the deadbeat fraction ``λ = h/(h + θ)`` (Lemma 5 with θ).
+        velocity_noise: ``ε_v ≥ 0`` [rad/s], a bound on the velocity measurement error ``|n_k|`` (Euclidean) at
+            every sample; positions exact (§10 of the draft: the law is fed ``q̇_k + n_k``). With ``ε_x = ℓε_v``
+            (``≥ |L_kᵀn_k|``) the forcing gains ``ψ_n = p⁺ε_x(1/(h + θ) + 2|σ| + ℓ_Nv)`` (I22), the saturated steps'
+            margin loses ``ψ_n + p⁻(δc + ε_x/(h + θ))`` with ``δc = (2|σ|κ0ℓε_v + ℓ_ψv ε_x)/γ`` (I23–I25), Q̄_w's
+            numerator gains ``p⁺ℓ_Nv ε_x``, and the tube condition is checked against ``Ē_d − ε_v`` (the measured
+            velocity must stay in 𝒯 too). 0: exact measurements, the certificate of §2–§5 unchanged.
 
     Raises:
         InvalidParameterError: ``r0`` outside ``(0, ½)``, ``σ ≥ 0``, ``ω ≤ 0``, ``h ≤ 0`` or ``mass_bounds`` outside
-            ``[0, r0]``, ``layer < 0``.
+            ``[0, r0]``, ``layer < 0``, ``velocity_noise < 0`` or ``≥ Ē_d`` (no measured velocity could stay in the
+            tube).
     """
     r0 = positive_number("r0", r0, "the declared relative inertia error", upper=None)
     if r0 >= 0.5:
@@ -385,6 +410,13 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     theta = nonnegative_number("layer", layer, "the law's boundary layer θ [s] (0: the thin layer)")
     lam = h / (h + theta)  # the deadbeat fraction: L_kᵀa_k = min(λ|x_k|/h, c_k) x̂_k
     c = constants
+    eps_v = nonnegative_number("velocity_noise", velocity_noise,
+                               "a bound on the velocity measurement error |n_k| [rad/s] (0: exact measurements)")
+    if eps_v >= c.Ed_bar:
+        raise InvalidParameterError(
+            f"velocity_noise must be < the tube's velocity radius Ē_d = {c.Ed_bar:.6g} rad/s (the measured velocity "
+            f"q̇ + n must stay in the tube), got {eps_v!r}")
+    eps_x = c.ell * eps_v  # ≥ |L_kᵀn_k|
     gam = (1 - 2 * r0) / (1 - r0)
     k0 = r0 / (1 - r0)
     z = abs(sigma) * h
@@ -398,7 +430,7 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     # (I7): ‖(I + L⁻¹ΔML⁻ᵀ)⁻¹‖ ≤ 1/(1 − a), against the law's ψ_N = ψ̄_N/(1 − r0): |r_N| ≤ ζ ψ_N/√(1 − ρ)
     zeta = (1 - r0) / (1 - a_m)
     out = dict(gamma=gam, kappa0=k0, z=z, ez=ez, beta=beta, q2=q2, V_bar=Vbar, U_hat=Uhat, rho_bar=rho, zeta=zeta,
-               layer=theta, lam=lam)
+               layer=theta, lam=lam, velocity_noise=eps_v, eps_x=eps_x)
     conds = {"A4 h ω β < 1": (h * omega * beta, 1.0), "C1 ρ̄ < 1": (rho, 1.0)}
     mb = (a_m, b_m)
     if rho >= 1:
@@ -417,20 +449,28 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     out.update(mu_lo=mu_lo, mu_hi=mu_hi, p_minus=pm, p_plus=pp, kappa_hat=kap, lam_u=lam_u, g=g, c_hat=chat)
     if c2 <= 0:
         return SampledCertificate(c, r0, sigma, omega, h, out, conds, mb)
-    Qw = (pp * (c.ell * Uhat + chat) + zeta * c.psi_N_hat / sr + pp * h * g * c.ell_Nq * Vbar) / c2
+    # (with noise: + p⁺|L_k⁻¹(N̂(q_k, q̇_k + n) − N̂_k)| ≤ p⁺ℓ_Nv ε_x; Ũ_k, c̃_k of the measured state are within Û, ĉ)
+    Qw = (pp * (c.ell * Uhat + chat) + zeta * c.psi_N_hat / sr + pp * h * g * c.ell_Nq * Vbar
+          + pp * c.ell_Nv * eps_x) / c2
     # (I5): |L_kᵀ U̇| ≤ Û′_w a.e.;  (I8): |r_V(t)| ≤ p⁺ τ (g ℓ_Nq V̄ + (1+ρ̄) ℓ_Nv Q̄_w)
     Udw = c.ell * (c.J + (sigma ** 2 + omega ** 2) * c.Ed_bar + 2 * abs(sigma) * c.A) + 2 * abs(sigma) * Qw
     nu = h * (Udw + pp * (g * c.ell_Nq * Vbar + (1 + rho) * c.ell_Nv * Qw))
     # (I9): r̄_k ≤ ψ̂₀⁺ + 2|σ|κ̂ |x_k| + |ω² − σ²| κ̂ |L_kᵀe_k|, from L_kᵀU_k = L_kᵀÿd + (ω² − σ²)L_kᵀe_k − 2σ x_k
-    psi0 = kap * c.ell * c.A + zeta * c.psi_N_hat / sr + nu
+    # (I22): the measurement's forcing r_n = B⁻¹[(α̃_k + 2|σ|)L_kᵀn + L_k⁻¹(N̂_k − N̂(q_k, q̇_k + n))], |r_n| ≤ ψ_n
+    psi_n = pp * eps_x * (1 / (h + theta) + 2 * abs(sigma) + c.ell_Nv)
+    # (I23): c̃_k ≥ c_k − δc, the measured radius against the true one
+    dc = (2 * abs(sigma) * k0 * c.ell * eps_v + c.ell_psi_v * eps_x) / gam
+    psi0 = kap * c.ell * c.A + zeta * c.psi_N_hat / sr + nu + psi_n
     lam_p = lam_u + h * beta * 2 * abs(sigma) * kap
     a_xi = abs(omega ** 2 - sigma ** 2) * kap
     # saturated steps: ψ⁺_k − p⁻c_k ≤ Δψ̂ − m̄′ψ_N,k when κ̂ ≤ p⁻κ0/γ (the U-parts pair off)
     m_p = pm / gam - zeta / sr
-    dpsi = zeta * h * (c.ell_psi_q * Vbar + g * c.ell_psi_v * Qw + c.ell_psi_t) / sr + nu
+    # (I24)–(I25): a saturated step with noise loses ψ_n + p⁻(δc + ε_x/(h + θ)) of its margin
+    dpsi = (zeta * h * (c.ell_psi_q * Vbar + g * c.ell_psi_v * Qw + c.ell_psi_t) / sr + nu
+            + psi_n + pm * (dc + eps_x / (h + theta)))
     den = (1 - g * lam_p - g * q2 - g * g * (h * beta) ** 2 * (omega ** 2 + a_xi) / (1 - g * ez)
            if g * ez < 1 else -math.inf)
-    out.update(Q_w=Qw, U_dot_w=Udw, nu=nu, psi0_plus=psi0, lam_prime=lam_p, a_xi=a_xi, m_prime=m_p, dpsi=dpsi,
+    out.update(Q_w=Qw, U_dot_w=Udw, nu=nu, psi_n=psi_n, delta_c=dc, psi0_plus=psi0, lam_prime=lam_p, a_xi=a_xi, m_prime=m_p, dpsi=dpsi,
                den=den)
     conds["C3 m̄′ = p⁻/γ − ζ(1 − ρ̄)^{−½} ≥ 0"] = (-m_p, 0.0)
     conds["C3b κ̂ ≤ p⁻κ0/γ"] = (kap, pm * k0 / gam)
@@ -442,6 +482,7 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
         out.update(X_inf=X_inf, Xi_inf=Xi_inf)
         conds["C6 saturated steps do not push out of the box"] = (
             (ez - lam_p) * X_inf, h * beta * (psi0 + a_xi * Xi_inf + m_p * c.psi_N_check - dpsi))
+
     cert = SampledCertificate(c, r0, sigma, omega, h, out, conds, mb)
     logger.debug("%s", cert.describe() if den > 0 else "sampled-data certificate: C5 fails")
     return cert

@@ -155,6 +155,12 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     ``law_phi`` is the law's Φ (default ``Cholesky()``): ``‖L_k‖`` is evaluated as its ``inv_norm``, i.e. as
     the kernel does (the default certified upper bound on √λ_max(M̂); the draft's §0 notes every step only
     needs ``ψ_k ≥ κ0‖L_k‖|U_k| + ψ_N``, so an upper bound in place of ``‖L_k‖`` leaves each inequality valid).
+
+    A run with velocity measurement noise (``res.velocity_noise``, §10 of the draft) is evaluated with the law fed
+    the measured state: §0 with ``(q_k, q̇_k + n_k)``, E2 with ``r + r_n``, and the noise's own steps (I22–I25); the
+    certificate is computed for ``ε_v = max_k |n_k|``. Its run stand-ins then cover the measured states too
+    (Ē_d, ψ̂_N, ψ̌_N, ℓ_Nv), and ℓ_ψv is the run's largest ``|ψ_N(q_k, q̇_k + n_k) − ψ_N(q_k, q̇_k)| / |L_kᵀn_k|``
+    (like ``ell_psi_t``, a stand-in: it makes I23's ψ part an equality at the worst sample, not a test of it).
     """
     law_phi = pr.phi.Cholesky() if law_phi is None else law_phi
     rep = Report()
@@ -193,6 +199,12 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     Dj = np.array([D(j) for j in range(T)])
     dN = np.array([pin.nonLinearEffects(mt, dtr, q[j], v[j]) for j in range(T)]) + Dj - Nh  # ΔN = N + D − N̂
     psiN = np.array([unc.psi_n_bar_at(q[j], v[j], t[j]) for j in range(T)]) / (1 - r0)
+    # velocity measurement noise (held per period; zero without): the law saw (q_k, q̇_k + n_k)
+    noise = np.zeros((T, n)) if res.velocity_noise is None else np.asarray(res.velocity_noise)
+    eps_v = float(np.linalg.norm(noise, axis=1).max())
+    vm = v + noise
+    psiN_m = np.array([unc.psi_n_bar_at(q[j], vm[j], t[j]) for j in range(T)]) / (1 - r0) if eps_v else psiN
+    Nh_m = np.array([pin.nonLinearEffects(mn, dn, q[j], vm[j]).copy() for j in range(T)]) if eps_v else Nh
     refs = [ref(t[j]) for j in range(T)]
     ydd = np.array([r_[2] for r_ in refs])
     arg = ref._w[None, :] * t[:, None] + ref.phase[None, :]
@@ -216,6 +228,9 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     for j in range(T):
         dq_, dv_, _ = pin.computeRNEADerivatives(mn, dn, q[j], v[j], a0)
         lNq_t[j], lNv_t[j] = _spec(Linv[j] @ dq_), _spec(Linv[j] @ dv_ @ Linv[j].T)
+        if eps_v:  # ∂N̂/∂q̇ is affine in q̇, so its norm on the segment to the measured velocity peaks at an end
+            dv_m = pin.computeRNEADerivatives(mn, dn, q[j], vm[j], a0)[1]
+            lNv_t[j] = max(lNv_t[j], _spec(Linv[j] @ dv_m @ Linv[j].T))
         dMj = np.array([(_sym(pin.crba(mn, dn, q[j] + 1e-6 * w)) - _sym(pin.crba(mn, dn, q[j] - 1e-6 * w))) / 2e-6
                         for w in unit])
         Aj = np.einsum("ab,jbc,dc->jad", Linv[j], dMj, Linv[j])
@@ -239,20 +254,28 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     # computed from them by the library (pinrobust.sampled_certificate): its conditions C1–C6 are asserted ----
     arg = ref._w[None, :] * t[:, None] + ref.phase[None, :]
     psi_k = np.array([k0 * nLt[P * k] * np.linalg.norm(U[P * k]) + psiN[P * k] for k in range(K)])  # ψ_k at the samples
+    # (noise) the stand-in for ℓ_ψv: ψ_N's change to the measured velocity per |L_kᵀn_k| (see the docstring)
+    nx = np.linalg.norm(np.einsum("jab,ja->jb", Lc, noise), axis=1)  # |L_kᵀ n_k|
+    lpv = float(np.max(np.abs(psiN_m - psiN)[nx > 0] / nx[nx > 0])) if eps_v else 0.0
     tube = TubeConstants(
-        E_bar=np.linalg.norm(e, axis=1).max(), Ed_bar=np.linalg.norm(ed, axis=1).max(),
+        E_bar=np.linalg.norm(e, axis=1).max(),
+        Ed_bar=max(np.linalg.norm(ed, axis=1).max(), np.linalg.norm(ed - noise, axis=1).max()),
         V_d=np.linalg.norm(ref.amplitude * ref._w * np.cos(arg), axis=1).max(),
         A=np.linalg.norm(ydd, axis=1).max(), J=np.linalg.norm(yddd, axis=1).max(),
         ell=nLt.max(), m=Minv_d.max(0), ell_W=lW, ell_Nq=lNq_t.max(), ell_Nv=lNv_t.max(),
-        psi_N_hat=psiN.max(), psi_N_check=psiN.min(),
+        psi_N_hat=max(psiN.max(), psiN_m.max()), psi_N_check=min(psiN.min(), psiN_m.min()),
         # the rate of ψ_N along the run stands in for ℓ_ψq V̄ + g ℓ_ψv Q̄_w + ℓ_ψt
-        ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), source="run maxima")
-    cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m), layer=layer)
+        # (noise) ℓ_ψv's stand-in; with it Δψ̂ counts ψ_N's rate twice (ell_psi_t covers it): conservative
+        ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), ell_psi_v=lpv, source="run maxima")
+    cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m), layer=layer, velocity_noise=eps_v)
+    dc = cert.values["delta_c"]
     tau_l = h + layer  # the robust term's divisor h + θ
     cv = cert.values
     m_i, Vbar = tube.m, tube.V_bar
     rho_bar, g, kap_hat, pm = cv["rho_bar"], cv["g"], cv["kappa_hat"], cv["p_minus"]
     Qw, Udw, lam_u = cv["Q_w"], cv["U_dot_w"], cv["lam_u"]
+    eps_x, psi_n = cv["eps_x"], cv["psi_n"]
+    dpsi_exact = cv["dpsi"] - (psi_n + pm * (cv["delta_c"] + eps_x / (h + layer)))  # Δψ̂ of exact measurements
     m_crude = max(1.0, cv["p_plus"] - ez)
 
     wS, wT = _simpson_weights(P, dt), _trap_weights(P, dt)
@@ -272,13 +295,18 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         X, xik = nxt[0], nxi[0]
         U0 = U[j0]
         psi0 = psi_k[k]
-        c0 = psi0 / gam
-        alpha = 1 / tau_l if X <= c0 * tau_l else c0 / X
-        sat = X > c0 * tau_l
+        c0 = psi0 / gam  # c_k of the true state
+        # the law's own quantities, from the measured state (q_k, q̇_k + n_k): s̃ = s − n, Ũ = U + 2σn
+        nk = noise[j0]
+        s_m, U_m = s[j0] - nk, U0 + 2 * sig * nk
+        c_m = (k0 * nL * np.linalg.norm(U_m) + psiN_m[j0]) / gam
+        X_m = float(np.linalg.norm(L0.T @ s_m))
+        alpha = 1 / tau_l if X_m <= c_m * tau_l else c_m / X_m
+        sat = X_m > c_m * tau_l
         rep.saturated += int(sat)
-        a = alpha * s[j0]
+        a = alpha * s_m
         # §0: the recorded torque is the law's formula (rounding of a few solves with M̂, cond ≲ 1e3)
-        ulaw = Nh[j0] + M0 @ (U0 + a)
+        ulaw = Nh_m[j0] + M0 @ (U_m + a)
         rep.ident("§0 u_k = N̂ + M̂(U_k + a_k)", np.abs(ulaw - u[j0]).max(), 1e-9 * (1 + np.abs(u[j0]).max()), k)
         # frame quantities at every sub-step
         B = np.einsum("ab,jbc,dc->jad", Li, Mt[j0:j1 + 1], Li)
@@ -330,8 +358,13 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         x0 = xt[0]
         r_def = (U[j0:j1 + 1] - qdd[k]) @ L0 + alpha * np.linalg.solve(B, np.broadcast_to(x0, (P + 1, n))[..., None])[..., 0]
         r = rU + rM + rN + rV
+        # (E2 with noise) r_n = B⁻¹[(α̃ − 2σ)L_kᵀn + L_k⁻¹(N̂_k − N̂(q_k, q̇_k + n))], constant but for B(t)
+        rn_in = (alpha - 2 * sig) * (L0.T @ nk) + Li @ (Nh[j0] - Nh_m[j0])
+        rn = np.linalg.solve(B, np.broadcast_to(rn_in, (P + 1, n))[..., None])[..., 0]
+        r_exact = r  # the forcing of exact measurements (I5–I9 bound it)
+        r = r + rn
         scale = 1 + np.abs((U[j0:j1 + 1] - qdd[k]) @ L0).max() + alpha * np.linalg.norm(x0)
-        rep.ident("E2 r(true qdd) = r_U + r_M + r_N + r_V", np.abs(r_def - r).max(), 1e-9 * scale, k)
+        rep.ident("E2 r(true qdd) = r_U + r_M + r_N + r_V (+ r_n)", np.abs(r_def - r).max(), 1e-9 * scale, k)
         # E2, the x̃ equation: d/dt x̃ = σx̃ − ω²ξ − α B⁻¹ x_k + r (central differences, as E1)
         xdot = sig * xt - om ** 2 * xi - alpha * np.linalg.solve(B, np.broadcast_to(x0, (P + 1, n))[..., None])[..., 0] + r
         fdx = (xt[2:] - xt[:-2]) / (2 * dt)
@@ -339,7 +372,14 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         rep.ident("E2 xt' = sigma xt - w^2 xi - alpha B^-1 x_k + r",
                   (np.abs(fdx - xdot[1:-1]) / (d2x + 1e-6 * max(1.0, np.abs(xdot).max()))).max(), 1.0, k)
         nr = np.linalg.norm(r, axis=1)
-        rbar = nr.max()
+        rbar = nr.max()  # the whole forcing, r + r_n, which E3 and Lemma 5 see
+        rbar_x = np.linalg.norm(r_exact, axis=1).max()  # the part of exact measurements, which (I9) bounds
+        if eps_v:  # §10: the noise's own steps
+            nrn = np.linalg.norm(rn, axis=1).max()
+            rep.ineq("I22a |L_k^T n_k| <= eps_x", np.linalg.norm(L0.T @ nk), eps_x, k)
+            rep.ineq("I22 |r_n| <= psi_n", nrn, psi_n, k)
+            rep.ineq("I23 c_k - c~_k <= delta_c", c0 - c_m, dc, k)
+            rep.ineq("I22b |x~_k| <= |x_k| + eps_x", X_m, X + eps_x, k)
         xibar = nxi.max()
         # I5′–I8′ (local form: actual inter-sample differences; then the a-priori form with run constants)
         pkp_ = 1 / mum  # p_k⁺ ≥ ‖B⁻¹‖
@@ -362,18 +402,21 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         rep.ineq("I6b kappa_k <= kappa_hat", kap, kap_hat, k)
         nu_k = rUn.max() + pkp_ * dNw.max()
         psi_plus = kap * nL * np.linalg.norm(U0) + zeta * psiN[j0:j1 + 1].max() / math.sqrt(1 - rho) + nu_k
-        rep.ineq("I9a rbar_k <= psi+_k", rbar, psi_plus, k)
+        rep.ineq("I9a rbar_k <= psi+_k", rbar_x, psi_plus, k)
         # the same with the a-priori κ̂ = max(p⁺ − 1, 1 − p⁻) in place of the measured κ_k: what a
         # certificate can use (G7); its max over the run is the ψ̂⁺ of the comparison below (as in §8)
         # the model-error part in the frozen frame: L_kᵀU_k = L_kᵀÿd + (ω² − σ²)ξ_k − 2σ x_k
         LU = np.linalg.norm(L0.T @ U0)
         rep.ineq("I9e |L_k^T U_k| <= l A + |w^2-s^2||xi_k| + 2|s||x_k|", LU,
                  nL * np.linalg.norm(ydd[j0]) + abs(om ** 2 - sig ** 2) * xik + 2 * abs(sig) * X, k)
-        rep.ineq("I9c rbar_k <= psi0+ + 2|s|kappa_hat|x_k| + |w^2-s^2|kappa_hat|xi_k|", rbar,
-                 cv["psi0_plus"] + 2 * abs(sig) * kap_hat * X + cv["a_xi"] * xik, k)
+        rep.ineq("I9c rbar_k <= psi0+ + 2|s|kappa_hat|x_k| + |w^2-s^2|kappa_hat|xi_k|", rbar_x,
+                 cv["psi0_plus"] - psi_n + 2 * abs(sig) * kap_hat * X + cv["a_xi"] * xik, k)
         if sat:  # the saturated pairing: ψ⁺_k − p⁻c_k ≤ Δψ̂ − m̄′ψ_N,k (the U-parts cancel: C3b)
             rep.ineq("I9d psi+_k - p^- c_k <= dpsi - m' psi_N,k", psi_plus - pm * c0 + cv["m_prime"] * psiN[j0],
-                     cv["dpsi"], k)
+                     dpsi_exact, k)
+            if eps_v:  # (I24): the same with the noise: ψ⁺_k + ψ_n − p⁻(c̃_k − λε_x/h) against the noise's Δψ̂
+                rep.ineq("I24 psi+_k + psi_n - p^-(c~_k - eps_x/(h+theta)) <= dpsi - m' psi_N,k",
+                         psi_plus + psi_n - pm * (c_m - eps_x / tau_l) + cv["m_prime"] * psiN[j0], cv["dpsi"], k)
         # E3 at τ = h: Simpson over the sub-steps; tolerance 2|Simpson − trapezoid| + rounding
         Binv = np.linalg.inv(B)
         Pk_S = np.einsum("j,jab->ab", wS * kern, Binv) / (h * beta)
@@ -392,12 +435,14 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         # I11♯ / I11
         pkm, pkp = 1 / mup, 1 / mum
         Ysup = nxt.max()
-        Y = min(X * h / tau_l, c0 * h)  # α_k X h = min(λX, c_k h)
+        Y = alpha * h * X  # α_k X h = min(λX, c_k h) (noise: c̃_k h X/|x̃_k| when saturated)
+        if sat and eps_v:  # (I25): Y′ ≥ c̃_k h − λε_x
+            rep.ineq("I25 c~_k h - lam eps_x <= alpha h X", c_m * h - h / tau_l * eps_x, Y, k)
         Gam = max(abs(ez * X - beta * Y * pkm), abs(ez * X - beta * Y * pkp))
         F = h * beta * (om ** 2 * xibar + rbar)
         rep.ineq("I11# |xt(t_k+1)| <= Gamma_k + h beta F", nxt[-1], Gam + F, k)
         per.append(dict(X=X, xik=xik, x1=np.linalg.norm(x1), xi1=np.linalg.norm(xi1), Ysup=Ysup, Gam=Gam, c0=c0,
-                        sat=sat, rho=rho, F=F, xt1=nxt[-1]))
+                        c_m=c_m, sat=sat, rho=rho, F=F, xt1=nxt[-1]))
         # I12♯ (τ > 0 only: at τ = 0 it is trivially an equality, review finding 9), I12, I13
         for i in range(1, P + 1):
             tau = i * dt
@@ -430,9 +475,9 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         X, Gam, c0 = p_["X"], p_["Gam"], p_["c0"]
         if not p_["sat"]:
             rep.ineq("I11 unsat: Gamma_k <= lam_u X", Gam, lam_u * X, k)
-        else:
+        else:  # (noise: c̃_k h − λε_x in place of c_k h)
             rep.ineq("I11 sat: Gamma_k <= max(lam_u X, e^-z X - beta p^- c_k h)", Gam,
-                     max(lam_u * X, ez * X - beta * pm * c0 * h), k)
+                     max(lam_u * X, ez * X - beta * pm * (p_["c_m"] * h - h / tau_l * eps_x)), k)
         Tx, Txi = cert.T(X, p_["xik"])
         rep.ineq("I17a |x_k+1| <= T_1(|x_k|, |xi_k|)", p_["x1"], Tx, k)
         rep.ineq("I17b |L_k+1^T e_k+1| <= T_2(|x_k|, |xi_k|)", p_["xi1"], Txi, k)

@@ -46,13 +46,13 @@ def setting(ur5):
     return ur5, unc, ref
 
 
-def _run(setting, plant, start, duration, disturbance=None, law_unc=None, layer=0.0):
+def _run(setting, plant, start, duration, disturbance=None, law_unc=None, layer=0.0, noise=None):
     robot, unc, ref = setting
     law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, law_unc or unc, theta=layer)
     # "ref": q(0) = yd(0), q̇(0) = ẏd(0) (x_0 = 0); "rest": q̇(0) = 0 (ė(0) ≠ 0: saturated first steps, as §8)
     v0 = ref(0.0)[1] if start == "ref" else None
     res = pr.simulate(plant, law, ref, v0=v0, dt=DT, mode="zoh", control_rate=1 / H, duration=duration,
-                      disturbance=disturbance, gain_every=0)
+                      disturbance=disturbance, gain_every=0, velocity_noise=noise)
     assert res.stopped is None
     return res
 
@@ -146,6 +146,62 @@ def test_every_labelled_step_holds_on_other_robots(robots, name):
         f"  {k}: ratio {v.ratio:.6g} (lhs {v.lhs:.6g}, rhs {v.rhs:.6g}, period {v.period})" for k, v in failed.items())
     if robot_name == "planar_2link":  # I2a's first form is sharp there (an equality up to the quadrature)
         assert rep.items["I2a rho(t) <= exp(int |L^-1 M^' L^-T|) - 1"].ratio > 0.999
+
+
+#: Velocity measurement noise of the full size ε_v (§10 of the draft): a constant bias and a bang-bang (sign flipped
+#: every sample) on the light wrist's velocity, the adversary that hides the error from the robust term (n along s),
+#: and random noise in the ball with the wrist adversary of the full declared ψ̄_N; thin layer and θ = 1 ms, from the
+#: reference and from rest (saturated first steps: I11's noisy saturated branch, I24, I25).
+EPS_V = 3e-3
+WRIST = np.eye(6)[5]
+NOISE = {
+    "bias-wrist-ref": (lambda s: pr.perturb_inertia(s[0], SCALE, seed=0), "ref", None,
+                       lambda s: pr.SquareWaveVelocityNoise(EPS_V, WRIST), 0.0),
+    "bangbang-wrist-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
+                            lambda s: pr.SquareWaveVelocityNoise(EPS_V, WRIST, flip_every=H), 0.0),
+    "hiding-vertex1.4-rest": (lambda s: pr.perturb_inertia(s[0], scale=1.4), "rest", None,
+                              lambda s: pr.HidingVelocityNoise(EPS_V, s[2], SIGMA), 0.0),
+    "random-joint5-ref": (lambda s: s[0], "ref", lambda s: JointTargeted(s[0], s[2], s[1].psi_n_bar_at, joint=5,
+                                                                         sigma=SIGMA),
+                          lambda s: pr.RandomVelocityNoise(EPS_V, 6, seed=1), 0.0),
+    "layer-hiding-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
+                          lambda s: pr.HidingVelocityNoise(EPS_V, s[2], SIGMA), LAYER),
+}
+
+
+@pytest.mark.parametrize("name", list(NOISE))
+def test_every_labelled_step_holds_with_velocity_noise(setting, name):
+    """Every labelled step, and the noise's own (I22–I25), along ZOH runs whose law is fed ``q̇_k + n_k`` with
+    ``|n_k| = ε_v`` (the full size at every sample but where the hiding adversary meets s = 0)."""
+    plant_of, start, dist_of, noise_of, layer = NOISE[name]
+    plant, dist, noise = plant_of(setting), dist_of and dist_of(setting), noise_of(setting)
+    res = _run(setting, plant, start, 0.3, dist, layer=layer, noise=noise)
+    assert res.velocity_noise is not None and np.linalg.norm(res.velocity_noise, axis=1).max() > 0.99 * EPS_V
+    robot, unc, ref = setting
+    rep = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist, layer=layer)
+    print(f"\n[{name}] {rep.periods} periods, {rep.saturated} saturated\n{rep.table()}")
+    assert rep.certificate.velocity_noise > 0.99 * EPS_V
+    labels = list(rep.items)
+    for prefix in ALWAYS + ["I22a", "I22 ", "I22b", "I23"]:
+        assert any(lab.startswith(prefix) for lab in labels), f"{name}: {prefix!r} was not evaluated"
+    if start == "rest":
+        assert rep.saturated > 0 and all(any(lab.startswith(p) for lab in labels)
+                                         for p in ("I11 sat", "I24", "I25"))
+    failed = rep.failures()
+    assert not failed, f"{name}: violated:\n" + "\n".join(
+        f"  {k}: ratio {v.ratio:.6g} (lhs {v.lhs:.6g}, rhs {v.rhs:.6g}, period {v.period})" for k, v in failed.items())
+
+
+def test_noise_the_checks_are_not_told_is_detected(setting):
+    """The checks can fail on noise: a run whose law was fed the hiding adversary's ``q̇ + n``, checked as if the law
+    had seen the true state (its record's noise wiped), breaks §0 (the torque is not the true state's formula) and
+    E2 (the forcing without r_n)."""
+    robot, unc, ref = setting
+    plant = pr.perturb_inertia(robot, scale=0.8)
+    res = _run(setting, plant, "rest", 0.05, noise=pr.HidingVelocityNoise(EPS_V, ref, SIGMA))
+    res.velocity_noise = None
+    failed = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H).failures()
+    assert "§0 u_k = N̂ + M̂(U_k + a_k)" in failed and "E2 r(true qdd) = r_U + r_M + r_N + r_V (+ r_n)" in failed
 
 
 def test_every_labelled_step_holds_for_a_law_with_a_wider_design_radius(setting):

@@ -263,3 +263,90 @@ def test_a_plant_outside_the_one_sided_bounds_is_not_monitored_as_within(setting
                          duration=0.05, dt=2e-4)
     assert robust.assumptions_held  # r ≤ r0 is all Theorem 2.1 asks
     print(f"\n[× 0.7] verdict {res.verdict!r}")
+
+
+# ---- velocity measurement noise (§10 of the draft): the law fed q̇_k + n_k, |n_k| ≤ ε_v ----
+#: rad/s: at 5 kHz the thin layer's wrist bound grows from 0.014 to 0.018 rad with it; 1e-3 rad/s breaks C6 (the
+#: saturated steps' margin loses p⁻ε_x/h to the noise), which a layer θ restores (test below)
+EPS_V = 5e-4
+
+
+@pytest.fixture(scope="module")
+def noisy(ur5):
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
+    law = pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc, phi_norm="exact")
+    cert = law.certify(ref, 1 / 0.3, 0.05, 0.4, velocity_noise=EPS_V)
+    return law, unc, ref, cert
+
+
+def _noisy_run(setting, noise, plant=None, duration=1.0, disturbance=None):
+    law, unc, ref, _ = setting
+    return pr.simulate(plant or law.robot, law, ref, v0=ref(0.0)[1], dt=1e-4, mode="zoh", control_rate=1 / H,
+                       duration=duration, disturbance=disturbance, velocity_noise=noise)
+
+
+def test_a_noise_certificate_is_wider_and_keeps_room_for_the_measured_velocity(noisy, setting, ur5):
+    """ε_v enters the forcing (ψ_n), the saturated margin and the tube's velocity half (Ē_d − ε_v)."""
+    cert, exact = noisy[3], setting[3]
+    assert cert.holds and cert.velocity_noise == EPS_V and cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
+    assert np.all(cert.ultimate > exact.ultimate) and np.all(cert.ultimate < 1.5 * exact.ultimate)
+    assert cert.values["psi_n"] == pytest.approx(
+        cert.values["p_plus"] * cert.constants.ell * EPS_V * (1 / H + 2 * abs(SIGMA) + cert.constants.ell_Nv))
+    assert cert.Ed_room == pytest.approx(0.4 - EPS_V)
+    assert np.all(cert.torque_bound() > exact.torque_bound())
+    assert "velocity noise ≤ 0.0005 rad/s" in cert.describe()
+
+
+@pytest.mark.parametrize("case", ["random", "bangbang-wrist", "bias-shoulder", "hiding-joint5"])
+def test_noisy_runs_are_held_within_the_noise_certificate(noisy, ur5, case):
+    """Noise of the full size ε_v at every sample (random in the ball, ±ε_v on the wrist flipped every sample, a
+    constant bias on the heavy shoulder's velocity, the adversary that hides s from the robust term together with the
+    wrist's disturbance of the full declared ψ̄_N): held, within the per-joint bound and the torque bound."""
+    law, unc, ref, cert = noisy
+    plant, dist = pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), None
+    noise = {"random": lambda: pr.RandomVelocityNoise(EPS_V, ur5.nv, seed=0),
+             "bangbang-wrist": lambda: pr.SquareWaveVelocityNoise(EPS_V, np.eye(6)[5], flip_every=H),
+             "bias-shoulder": lambda: pr.SquareWaveVelocityNoise(EPS_V, np.eye(6)[1]),
+             "hiding-joint5": lambda: pr.HidingVelocityNoise(EPS_V, ref, SIGMA)}[case]()
+    if case == "hiding-joint5":
+        plant, dist = ur5, JointTargeted(ur5, ref, unc.psi_n_bar_at, joint=5, sigma=SIGMA)
+    res = _noisy_run(noisy, noise, plant, disturbance=dist)
+    assert res.velocity_noise.shape == res.v.shape
+    assert np.linalg.norm(res.velocity_noise, axis=1).max() <= EPS_V * (1 + 1e-12)
+    assert res.certificate is cert and res.verdict == "held", case
+    assert res.max_component_ratio <= 1.0
+    assert np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())
+    print(f"\n[{case}] worst |e_i|/b_i(t) = {res.max_component_ratio:.3g}")
+
+
+def test_noise_beyond_what_the_certificate_allows_gets_no_verdict(noisy, setting, ur5, caplog):
+    """The exact-measurement certificate does not cover a noisy run, nor a noise certificate a run with more noise
+    than its ε_v: no bound, and the warning says by how much."""
+    with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
+        res = _noisy_run(setting, pr.RandomVelocityNoise(1e-4, ur5.nv), duration=0.05)
+    assert res.certificate is None and res.verdict == "n/a"
+    assert "allows velocity noise |n_k| ≤ 0 rad/s; this run's reaches" in caplog.text
+    caplog.clear()
+    with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
+        res = _noisy_run(noisy, pr.SquareWaveVelocityNoise(1.01 * EPS_V, np.ones(6)), duration=0.05)
+    assert res.certificate is None and res.verdict == "n/a"
+    assert "allows velocity noise |n_k| ≤ 0.0005 rad/s; this run's reaches 0.000505 rad/s" in caplog.text
+
+
+def test_velocity_noise_is_refused_where_it_means_nothing(setting, ur5):
+    law, unc, ref, _ = setting
+    ct = pr.RobustTracking(ur5, SIGMA, OMEGA, 0.05, unc)
+    with pytest.raises(InvalidParameterError, match="measurement error at the control samples of a zero-order-hold "
+                                                    "loop; expected mode='zoh'"):
+        pr.simulate(ur5, ct, ref, duration=0.01, velocity_noise=pr.RandomVelocityNoise(1e-3, ur5.nv))
+    with pytest.raises(InvalidParameterError, match="velocity_noise must be a callable"):
+        _noisy_run(setting, 1e-3, duration=0.01)
+    with pytest.raises(pr.exceptions.ShapeError, match=r"velocity_noise\(t, q, v\) output"):
+        _noisy_run(setting, lambda t, q, v: np.zeros(3), duration=0.01)
+    with pytest.raises(pr.exceptions.NonFiniteError, match=r"velocity_noise\(t, q, v\) output"):
+        _noisy_run(setting, lambda t, q, v: np.full(6, np.nan), duration=0.01)
+    with pytest.raises(InvalidParameterError, match=r"velocity_noise must be < the tube's velocity radius Ē_d = 0.4"):
+        certify_sampled(setting[3].constants, unc.r0, SIGMA, OMEGA, H, velocity_noise=0.4)
+    with pytest.raises(InvalidParameterError, match="velocity_noise"):
+        law.certify(ref, 1 / 0.3, 0.05, 0.4, velocity_noise=-1e-3)

@@ -102,7 +102,7 @@ class SampledRobustTracking(RobustLaw):
 
     def certify(self, reference, duration: Optional[float] = None, E_bar: Optional[float] = None,
                 Ed_bar: Optional[float] = None, half_width: float = 0.05, max_cells: int = 20000,
-                iterations: int = 8, margin: float = 1.1, tube: Optional[str] = None):
+                iterations: int = 8, margin: float = 1.1, tube: Optional[str] = None, velocity_noise: float = 0.0):
         """Prove the draft discrete-time certificate for this law, its period and ``reference`` (docs/sampled-data.md).
 
         Proves every tube constant over ``𝒯 = {|yd_i(t) − q_i| ≤ Ē_i, |ẏd(t) − q̇| ≤ Ē_d}`` (the box tube, default) or
@@ -132,6 +132,10 @@ class SampledRobustTracking(RobustLaw):
                 same 2-norm, so its constants are never larger; for an arm whose light wrist's bound is far wider
                 than the others' it widens the proof's cover along that joint only (UR5 at 1 kHz: 273 cells
                 against 1357, max b_i∞ 0.079 rad against 0.086). With a given tube, an ``E_bar`` vector is a box.
+            velocity_noise: ``ε_v ≥ 0`` [rad/s]: the certificate allows a velocity measurement error ``|n_k| ≤ ε_v``
+                at every sample (positions exact; §10 of the derivation). The tube's velocity radius then holds
+                ``ε_v`` more than the bound needs, so that the measured velocity stays in it; a run whose recorded
+                noise exceeds ``ε_v`` at some sample gets no verdict (:func:`pinrobust.simulate`, ``velocity_noise``).
 
         Returns:
             The certificate (check :attr:`~pinrobust.sampled_certificate.SampledCertificate.holds` and
@@ -175,17 +179,20 @@ class SampledRobustTracking(RobustLaw):
                     f"(a frequency > 0 on every joint)")
             duration = 1.0 / float(np.min(freq))
         iterations = count("iterations", iterations, "the tube iteration's limit", minimum=1)
+        from .._validation import nonnegative_number
+
+        eps_v = nonnegative_number("velocity_noise", velocity_noise, "a bound on the velocity measurement error [rad/s]")
         if E_bar is not None:
-            return self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
+            return self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells, eps_v)
         if not (isinstance(margin, (int, float, np.floating)) and margin > 1 and np.isfinite(margin)):
             raise InvalidParameterError(f"margin must be a finite number > 1 (the tube iteration's safety factor), "
                                         f"got {margin!r}")
-        E_bar, Ed_bar, history = (0.01 if tube == "ball" else np.full(self.nv, 0.01)), 0.1, []
+        E_bar, Ed_bar, history = (0.01 if tube == "ball" else np.full(self.nv, 0.01)), 0.1 + eps_v, []
         self.tube_history = history
         zero = np.zeros(self.nv)
         for _ in range(iterations):
             try:
-                cert = self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
+                cert = self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells, eps_v)
             except IdentificationError as exc:  # a lower bound on ψ_N that is not positive, too many cells...
                 history.append((float(np.linalg.norm(E_bar)), Ed_bar, False, float("nan"), str(exc)))
                 self.certificate = None
@@ -197,17 +204,18 @@ class SampledRobustTracking(RobustLaw):
                 break
             # the next tube: margin × what TC∞ needs for a start on the reference (per joint for the box)
             E_bar = margin * float(np.linalg.norm(b)) if tube == "ball" else np.maximum(margin * b, 1e-4)
-            Ed_bar = margin * float(np.linalg.norm(np.sqrt(cert.constants.m) * cert.X_inf + abs(cert.sigma) * b))
+            Ed_bar = margin * float(np.linalg.norm(np.sqrt(cert.constants.m) * cert.X_inf + abs(cert.sigma) * b)) + eps_v
         return self.certificate
 
-    def _certify_tube(self, reference, duration, E_bar, Ed_bar, half_width, max_cells):
+    def _certify_tube(self, reference, duration, E_bar, Ed_bar, half_width, max_cells, velocity_noise=0.0):
         from ..sampled_certificate import certify_sampled
         from ..sampled_tube import tube_constants
 
         constants = tube_constants(self.robot, self.uncertainty, reference, duration, E_bar, Ed_bar,
                                    half_width=half_width, max_cells=max_cells)
         cert = certify_sampled(constants, self.uncertainty.r0, float(self.sigma[0]), float(self.omega[0]),
-                               self.period, mass_bounds=self.uncertainty.mass_interval, layer=self.layer)
+                               self.period, mass_bounds=self.uncertainty.mass_interval, layer=self.layer,
+                               velocity_noise=velocity_noise)
         self.certificate = dataclasses.replace(cert, reference=reference)  # runs of another reference get no verdict
         return self.certificate
 

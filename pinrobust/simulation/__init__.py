@@ -12,6 +12,7 @@ Modules:
 * :mod:`.mujoco_plant`: MuJoCo as the plant engine (``plant_engine="mujoco"``):
   :class:`~.mujoco_plant.MujocoPlant`, the true plant's URDF in MuJoCo with its
   inertias, damping and armature, checked against Pinocchio's dynamics;
+* :mod:`.noise`: velocity measurement noise of a ZOH run (the law fed ``q̇_k + n_k``) and its models;
 * :mod:`.recorder`: the record arrays of a run, one row per integrator step;
 * :mod:`.result`: :class:`SimulationResult`, the record of a run and its
   summaries, and :data:`BOUND_RTOL`;
@@ -23,8 +24,10 @@ Modules:
 from __future__ import annotations
 
 from .arguments import MAX_RECORD_BYTES, Disturbance  # noqa: F401  (importable from here; not in __all__)
+from .noise import HidingVelocityNoise, RandomVelocityNoise, SquareWaveVelocityNoise, VelocityNoise
 from .result import BOUND_RTOL, SimulationResult
 from .run import simulate
 from .verdict import VERDICTS, theorem_verdict
 
-__all__ = ["simulate", "SimulationResult", "BOUND_RTOL", "theorem_verdict", "VERDICTS"]
+__all__ = ["simulate", "SimulationResult", "BOUND_RTOL", "theorem_verdict", "VERDICTS", "VelocityNoise",
+           "RandomVelocityNoise", "SquareWaveVelocityNoise", "HidingVelocityNoise"]

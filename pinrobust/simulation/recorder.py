@@ -32,6 +32,7 @@ class _Recorder:
         self.psi = np.zeros(steps)
         self.gain = np.full(steps, np.nan)
         self.mon = np.full((steps, 5), np.nan)
+        self.noise = None  # (steps, nv) velocity measurement noise held over each step, when the run has some
         self.zero_e = np.zeros(m)
 
     def record(self, k: int, q: np.ndarray, v: np.ndarray, u: np.ndarray, ref: _ReferenceSample, k1: np.ndarray,
@@ -69,4 +70,5 @@ class _Recorder:
             "psi_actual": self.mon[:n, 1],
             "psi_declared": self.mon[:n, 2],
             "mass_spectrum": self.mon[:n, 3:5],
+            "velocity_noise": None if self.noise is None else self.noise[:n],
         }

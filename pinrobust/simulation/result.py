@@ -158,6 +158,7 @@ class SimulationResult:
         component_bound: Remark 3.2 per-component bounds, ``(T, m)``.
         gain_step: ``λ_max(G) × h`` where evaluated (``nan`` elsewhere), ``(T,)``.
         r_actual, psi_actual, psi_declared: Assumption monitor along the run.
+        velocity_noise: The velocity measurement noise the law was fed, per step, or ``None``.
         mass_spectrum: The monitor's extreme eigenvalues ``(λ_lo, λ_hi)`` of ``L⁻¹ΔML⁻ᵀ`` per step, ``(T, 2)``: for the
             sampled-data certificate's one-sided bounds ``−a M̂ ⪯ ΔM ⪯ b M̂``.
         stopped: Why the run stopped early (``None`` if it ran to the end); the
@@ -211,6 +212,9 @@ class SimulationResult:
     plant_engine: str = "pinocchio"
     certificate: Optional[object] = None
     mass_spectrum: Optional[np.ndarray] = None  #: monitor: ``(λ_lo, λ_hi)`` of ``L⁻¹ΔML⁻ᵀ`` per step, ``(T, 2)``
+    #: The velocity measurement noise ``n_k`` [rad/s] the controller was fed at the sample each step belongs to,
+    #: ``(T, nv)``, or ``None`` for a run without noise (``simulate(velocity_noise=)``).
+    velocity_noise: Optional[np.ndarray] = None
 
     @property
     def joint_space(self) -> bool:

@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from ..controllers import SAFE_GAIN_STEP, RobustLaw, RobustTracking, TrackingController
 from ..error_functions import JointSpaceError
-from ..exceptions import PinrobustError, StiffnessWarning
+from ..exceptions import InvalidParameterError, PinrobustError, StiffnessWarning
 from ..guarantee import Guarantee, modal_norm
 from ..robot.checks import full_mass_matrix
 from ..references import Reference
@@ -40,6 +40,7 @@ from ..robot import Robot
 from ..uncertainty import AssumptionMonitor, TruePlant
 from .arguments import Disturbance, _check_arguments, _Run
 from .mujoco_plant import MujocoPlant, check_plant_engine
+from .noise import VelocityNoise, _CheckedNoise
 from .recorder import _Recorder
 from .result import SimulationResult, exact_bound_applies
 from .stepping import Step, Torque, TorqueLimit, _euler_stepper, _limited_torque, _ReferenceSample, _rk4_stepper, torque_limits
@@ -61,8 +62,11 @@ def _run_steps(
     record_terms: bool,
     check_gain: bool,
     progress: Optional[Callable[[int, int], None]],
+    noise: Optional[_CheckedNoise] = None,
 ) -> tuple[int, Optional[str], Optional[PinrobustError]]:
     """The loop: torque, record, monitor and one integrator step per step ``dt``.
+
+    With ``noise`` (ZOH only), the controller is fed ``(q_k, q̇_k + n_k)`` at each sample and ``n_k`` is recorded.
 
     Returns the steps done, why the run stopped early (``None`` if it ran to the
     end) and the package error that stopped it (``None`` if none did).
@@ -70,7 +74,7 @@ def _run_steps(
     q, v, dt, steps, n_hold, h = run.q, run.v, run.dt, run.steps, run.n_hold, run.h
     cont, gain_every, monitor_every = run.continuous, run.gain_every, run.monitor_every
     last = controller.last  # the terms of the last control step (StepTerms)
-    record, gain_rec, mon_rec = recorder.record, recorder.gain, recorder.mon
+    record, gain_rec, mon_rec, noise_rec = recorder.record, recorder.gain, recorder.mon, recorder.noise
     # reference samples at t and t + dt (the two swap after each step)
     ref0, ref1 = _ReferenceSample(controller.m), _ReferenceSample(controller.m)
     reference.sample_into(0.0, ref0.rows)
@@ -85,7 +89,11 @@ def _run_steps(
             t = k * dt
             # -- torque at the start of the step (controller at the state at t)
             if cont or k % n_hold == 0:
-                u_held = torque(q, v, ref0.yd, ref0.yd_dot, ref0.yd_ddot, t)
+                if noise is None:
+                    u_held = torque(q, v, ref0.yd, ref0.yd_dot, ref0.yd_ddot, t)
+                else:
+                    n_held = noise(t, q, v)
+                    u_held = torque(q, v + n_held, ref0.yd, ref0.yd_dot, ref0.yd_ddot, t)
                 if record_terms:
                     k1_held = last.k1.copy()
                 w_held, psi_held = last.w_norm, last.psi
@@ -93,6 +101,8 @@ def _run_steps(
                     gain_rec[k] = controller.boundary_layer_gain() * h
             # -- record the state at t
             record(k, q, v, u_held, ref0, k1_held, w_held, psi_held)
+            if noise is not None:
+                noise_rec[k] = n_held
             if monitor is not None and k % monitor_every == 0:
                 smp = monitor.sample(q, v, t)
                 mon_rec[k] = (smp.r, smp.psi, smp.psi_declared, smp.lam_lo, smp.lam_hi)
@@ -168,6 +178,12 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
     if not cert.holds:
         logger.warning("the sampled law's certificate does not apply (%s): no bound", ", ".join(cert.failed))
         return None
+    noise = rec.get("velocity_noise")
+    worst = 0.0 if noise is None or not len(noise) else float(np.linalg.norm(noise, axis=1).max())
+    if worst > cert.velocity_noise * (1 + 1e-12):
+        logger.warning("the sampled law's certificate allows velocity noise |n_k| ≤ %g rad/s; this run's reaches %g "
+                       "rad/s: no bound (certify with velocity_noise=)", cert.velocity_noise, worst)
+        return None
     if rec["t"][-1] > cert.constants.span:
         logger.warning("the sampled law's certificate covers t ∈ [0, %g] s; this run lasts %g s: no bound",
                        cert.constants.span, rec["t"][-1])
@@ -219,6 +235,7 @@ def simulate(
     torque_limit: TorqueLimit = None,
     progress: Optional[Callable[[int, int], None]] = None,
     plant_engine: str = "pinocchio",
+    velocity_noise: Optional[VelocityNoise] = None,
 ) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
@@ -253,6 +270,10 @@ def simulate(
             joint damping and armature, checked against Pinocchio's at load; pinrobust's own RK4 /
             Euler steps it, so modes and verdicts mean the same). See
             :mod:`pinrobust.simulation.mujoco_plant`; needs ``pip install -e ".[mujoco]"``.
+        velocity_noise: ``n(t, q, v) -> n_k`` [rad/s], the velocity measurement error at each control sample
+            (``mode="zoh"`` only): the controller is fed ``(q_k, q̇_k + n_k)``, positions exact, and ``n_k`` is
+            recorded (``result.velocity_noise``). Models in :mod:`pinrobust.simulation.noise`. The sampled law's
+            certificate covers the run only if it allows ``|n_k|`` at every sample (``certify(velocity_noise=)``).
 
     Returns:
         The :class:`SimulationResult`.
@@ -272,7 +293,8 @@ def simulate(
             that is not numbers; a ``q0`` whose continuous joints' ``(cos, sin)`` pairs
             are not of unit norm; a run shorter than one step, or whose record would
             exceed :data:`~pinrobust.simulation.arguments.MAX_RECORD_BYTES`; a
-            ``torque_limit`` that is not ``None``, ``"effort"`` or finite bounds > 0.
+            ``torque_limit`` that is not ``None``, ``"effort"`` or finite bounds > 0; a ``velocity_noise`` that is not
+            callable, or given with ``mode="continuous"``.
         RobotLoadError: ``plant_engine="mujoco"`` and MuJoCo cannot load the plant's URDF, or its
             ``M(q)`` and bias differ from Pinocchio's (:class:`~pinrobust.simulation.mujoco_plant.MujocoPlant`).
         ShapeError: a ``q0``, ``v0``, ``reference(0.0)`` vector, ``disturbance(0, q0, v0)``
@@ -289,6 +311,14 @@ def simulate(
     engine = check_plant_engine(plant_engine)
     run = _check_arguments(plant, controller, reference, q0, v0, duration, dt, mode, control_rate, integrator,
                            disturbance, monitor_every, gain_every)
+    noise = None
+    if velocity_noise is not None:
+        if run.continuous:
+            raise InvalidParameterError(
+                "velocity_noise is a measurement error at the control samples of a zero-order-hold loop; expected "
+                "mode='zoh' with a control_rate, got mode='continuous'")
+        noise = _CheckedNoise(velocity_noise, run.plant.nv)
+        noise(0.0, run.q, run.v)  # a wrong shape or type is reported here, before the run
     step_run, aba = run, pin.aba  # what the plant's integrator steps, and with whose forward dynamics
     if engine == "mujoco":
         mujoco_plant = MujocoPlant(plant)
@@ -302,9 +332,11 @@ def simulate(
     limits = torque_limits(run.plant, torque_limit)
     joint = isinstance(controller.error, JointSpaceError) and run.plant.euclidean
     recorder = _Recorder(run.steps, run.plant.nq, run.plant.nv, controller.m, controller.error, joint)
+    if noise is not None:
+        recorder.noise = np.zeros((run.steps, run.plant.nv))
     step = (_rk4_stepper if integrator == "rk4" else _euler_stepper)(step_run, torque, reference, controller.m, aba)
     k_done, stopped, stop_error = _run_steps(run, controller, torque, reference, step, recorder, monitor,
-                                             record_terms, bool(run.gain_every and robust), progress)
+                                             record_terms, bool(run.gain_every and robust), progress, noise)
     rec = recorder.arrays(k_done, run.dt)
     result = SimulationResult(
         **rec, **_bounds(controller, rec, robust, None if run.continuous else run.h, limits, reference), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,

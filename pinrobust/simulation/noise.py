@@ -1,0 +1,90 @@
+"""Velocity measurement noise for zero-order-hold runs: what the law is fed is ``q̇(t_k) + n_k``.
+
+:func:`pinrobust.simulate` (``velocity_noise=``) calls a noise model once per control sample, as
+``n_k = noise(t_k, q_k, q̇_k)`` [rad/s] with the *true* state, feeds the controller ``(q_k, q̇_k + n_k)`` (positions
+exact, as with encoders whose velocity is differentiated) and records ``n_k`` (:attr:`SimulationResult.velocity_noise
+<pinrobust.simulation.SimulationResult.velocity_noise>`). The sampled law's certificate covers the run when it was
+proven for a bound ``ε_v`` with ``|n_k| ≤ ε_v`` at every recorded sample (``SampledRobustTracking.certify(...,
+velocity_noise=ε_v)``; §10 of docs/sampled-data-certificate-draft.md).
+
+Models here: :class:`RandomVelocityNoise` (uniform in the ball ``|n| ≤ ε_v``), :class:`SquareWaveVelocityNoise`
+(``±ε_v`` along one direction, the sign flipped every ``flip_every`` seconds: a constant bias with ``math.inf``,
+bang-bang with the control period) and :class:`HidingVelocityNoise` (``ε_v`` along ``s = ė − σe``, so the law
+sees ``|s| − ε_v``: the adversary that hides the error from the robust term). Any callable ``(t, q, v) -> n`` of
+shape ``(nv,)`` is accepted; a wrong shape or a non-finite value is a package error at the sample it occurs.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import numpy as np
+
+from .._validation import check_vector, float_array, nonnegative_number, positive_number
+from ..exceptions import InvalidParameterError
+
+__all__ = ["VelocityNoise", "RandomVelocityNoise", "SquareWaveVelocityNoise", "HidingVelocityNoise"]
+
+#: ``noise(t, q, v) -> n`` [rad/s], called once per control sample with the true state.
+VelocityNoise = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+class _CheckedNoise:
+    """``noise(t, q, v)`` with its output checked: shape ``(nv,)``, finite (a package error otherwise)."""
+
+    def __init__(self, noise: VelocityNoise, nv: int):
+        if not callable(noise):
+            raise InvalidParameterError(
+                f"velocity_noise must be a callable (t, q, v) -> n [rad/s] (e.g. pinrobust.RandomVelocityNoise), "
+                f"got {type(noise).__name__}")
+        self.noise, self.nv = noise, nv
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return check_vector("velocity_noise(t, q, v) output [rad/s]", self.noise(t, q, v), self.nv)
+
+
+class RandomVelocityNoise:
+    """``n_k`` uniform in the ball ``|n| ≤ bound`` [rad/s], independent per sample (seeded)."""
+
+    def __init__(self, bound: float, nv: int, seed: int = 0):
+        self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
+        self.nv, self._rng = int(nv), np.random.default_rng(seed)
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        d = self._rng.standard_normal(self.nv)
+        return self.bound * self._rng.uniform() ** (1.0 / self.nv) * d / np.linalg.norm(d)
+
+
+class SquareWaveVelocityNoise:
+    """``n(t) = ±bound · d/|d|`` [rad/s], the sign ``(−1)^⌊t/flip_every⌋``: a constant bias for ``math.inf``,
+    bang-bang at every sample for ``flip_every = h`` (the sign is read at ``t + 1e-9 flip_every``, so a sample time
+    that is a multiple of ``flip_every`` up to rounding starts its half-wave)."""
+
+    def __init__(self, bound: float, direction, flip_every: float = math.inf):
+        self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
+        d = float_array("direction", direction)
+        if d.ndim != 1 or not np.all(np.isfinite(d)) or not np.linalg.norm(d) > 0:
+            raise InvalidParameterError(f"direction must be a finite nonzero vector, got {d.tolist()}")
+        self.direction = d / np.linalg.norm(d)
+        self.flip_every = (math.inf if flip_every == math.inf else
+                           positive_number("flip_every", flip_every, "the half-period of the sign [s] (inf: a bias)"))
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        sign = 1.0 if self.flip_every == math.inf else (-1.0) ** (math.floor(t / self.flip_every + 1e-9) % 2)
+        return sign * self.bound * self.direction
+
+
+class HidingVelocityNoise:
+    """``n = bound · s/|s|`` with ``s = ė − σe`` of the true state against ``reference`` (joint space): the measured
+    ``s̃ = s − n`` is ``|s| − bound`` long, so the robust term sees less error than there is (0 where ``s = 0``)."""
+
+    def __init__(self, bound: float, reference, sigma: float):
+        self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
+        self.reference, self.sigma = reference, float(sigma)
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        yd, yd_dot, _ = self.reference(t)
+        s = (np.asarray(yd_dot) - v) - self.sigma * (np.asarray(yd) - q)
+        ns = float(np.linalg.norm(s))
+        return np.zeros_like(s) if ns == 0 else self.bound * s / ns

@@ -1,0 +1,59 @@
+"""The velocity measurement noise models of pinrobust.simulation.noise: their size, sign pattern and direction, and
+their refusals."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import pinrobust as pr
+from pinrobust.exceptions import InvalidParameterError
+
+Z = np.zeros(6)
+
+
+def test_random_noise_fills_the_ball_and_never_leaves_it():
+    noise = pr.RandomVelocityNoise(2e-3, 6, seed=3)
+    n = np.array([noise(0.0, Z, Z) for _ in range(4000)])
+    norms = np.linalg.norm(n, axis=1)
+    assert norms.max() <= 2e-3 * (1 + 1e-12) and norms.max() > 0.99 * 2e-3
+    assert abs(np.quantile(norms, 0.5) - 2e-3 * 0.5 ** (1 / 6)) < 1e-4  # uniform in the 6-ball: |n|⁶ is uniform
+    again = pr.RandomVelocityNoise(2e-3, 6, seed=3)
+    assert np.array_equal(n[:50], [again(0.0, Z, Z) for _ in range(50)])  # seeded: the same sequence
+
+
+def test_square_wave_is_a_bias_or_flips_every_half_period():
+    d = np.array([0, 3.0, 4.0, 0, 0, 0])
+    bias = pr.SquareWaveVelocityNoise(1e-2, d)
+    assert np.allclose(bias(7.3, Z, Z), 1e-2 * d / 5)
+    h = 1e-3
+    bang = pr.SquareWaveVelocityNoise(1e-2, d, flip_every=h)
+    signs = [np.sign(bang(k * h, Z, Z)[1]) for k in range(6)]  # k h is a multiple of h only up to rounding
+    assert signs == [1, -1, 1, -1, 1, -1]
+
+
+def test_hiding_noise_points_along_s_so_the_law_sees_less_error():
+    ref = pr.Sinusoid(np.zeros(2), 0.3, 0.5)
+    noise = pr.HidingVelocityNoise(1e-2, ref, -4.0)
+    q, v = np.array([0.01, -0.02]), np.array([0.3, 0.1])
+    yd, yd_dot, _ = ref(0.2)
+    s = (yd_dot - v) + 4.0 * (yd - q)
+    n = noise(0.2, q, v)
+    assert np.linalg.norm(n) == pytest.approx(1e-2) and np.allclose(n / 1e-2, s / np.linalg.norm(s))
+    # the measured s̃ = s − n is shorter by exactly the bound
+    assert np.linalg.norm(s - n) == pytest.approx(np.linalg.norm(s) - 1e-2)
+    on = ref(0.0)
+    assert np.all(noise(0.0, on[0], on[1]) == 0)  # s = 0: no direction to hide
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: pr.RandomVelocityNoise(-1e-3, 6), "bound must be"),
+    (lambda: pr.SquareWaveVelocityNoise(1e-3, np.zeros(6)), "direction must be a finite nonzero vector"),
+    (lambda: pr.SquareWaveVelocityNoise(1e-3, np.ones(6), flip_every=0.0), "flip_every must be"),
+    (lambda: pr.HidingVelocityNoise(math.nan, None, -4.0), "bound must be"),
+])
+def test_noise_models_refuse_bad_input(make, message):
+    with pytest.raises(InvalidParameterError, match=message):
+        make()

@@ -226,7 +226,8 @@ def build_simulation(args: argparse.Namespace) -> dict:
         scale=args.scale, declared=args.declared, exact=args.exact, seed=args.seed, amplitude=args.amplitude,
         frequency=args.frequency, track=args.track, radius=args.radius, sigma=args.sigma,
         omega=args.omega, theta=args.theta, phi=args.phi, mode=args.mode, rate=args.rate, dt=args.dt,
-        duration=args.duration, monitor_every=args.monitor_every, layer=args.layer, **simulate_defaults(args),
+        duration=args.duration, monitor_every=args.monitor_every, layer=args.layer, velocity_noise=args.velocity_noise,
+        **simulate_defaults(args),
     )
 
 
@@ -414,6 +415,9 @@ def _add_simulate(sub) -> None:
     sim.add_argument("--layer", type=_nonnegative("layer"), default=0.0, metavar="SECONDS",
                      help="with --controller sampled: its boundary layer θ ≥ 0 [s] (default 0, the thin layer); the "
                           "torque then answers velocity noise δ with M̂δ/(h + θ) instead of M̂δ/h, for a larger bound")
+    sim.add_argument("--velocity-noise", type=_nonnegative("velocity-noise"), default=0.0, metavar="RAD_PER_S",
+                     help="--mode zoh: feed the law q̇ + n with n uniform in the ball |n| ≤ this [rad/s] (seeded by "
+                          "--seed); the sampled law's certificate is proven for it (default 0: exact measurements)")
     sim.add_argument("--sigma", type=_finite("sigma"), default=-4.0, help="σ < 0, real part of the poles [1/s] (default −4)")
     sim.add_argument("--omega", type=_positive("omega"), default=4.0, help="ω > 0, imaginary part of the poles [rad/s] (default 4)")
     sim.add_argument("--theta", type=_theta, default="auto",

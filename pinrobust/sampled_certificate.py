@@ -320,7 +320,8 @@ class SampledCertificate:
         """Iterate ``T`` from ``(|x_0|, |L_0ᵀe_0|)`` and the per-joint bound ``b_i`` (I17–I18) for ``steps`` periods.
 
         Returns arrays ``X`` (steps + 1), ``Xi``, ``Y`` (steps, one per period) and ``b`` (steps + 1, m): ``b_i(t_k)``;
-        between samples ``|e_i(t)| ≤ max(b_i(t_k), b_i(t_{k+1}))``. Valid while the state stays in 𝒯 (Theorem 1).
+        between samples ``|e_i(t)| ≤ max(b_i(t_k), b_i(t_{k+1}))``. Valid while the state stays in 𝒯 (Theorem 1), with
+        the velocity half of the tube condition against :attr:`Ed_room` when the certificate allows velocity noise.
         """
         v = self.values
         sq = np.sqrt(self.constants.m)

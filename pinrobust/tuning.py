@@ -319,8 +319,13 @@ def tune_sampled(
     ``G_i = √(sup M̂_ii) ℓ (1/(h + θ) + r)``. The bound grows with θ (about as ``h + θ``), so for each σ the
     smallest θ that meets the budget is chosen: θ = 0 when the thin layer does, else ``1/(h + θ) = min_i T_i/(n_v
     √M_ii ℓ) − r`` from the certificate's constants, re-proven (the tube, hence ``M_ii``, ``ℓ``, ``r``, grows with
-    θ) until the budget holds (at most four proofs per σ). A σ whose ``r`` alone exceeds the budget is refused
-    with that reason.
+    θ) until the budget holds. A σ whose ``r`` alone exceeds the budget is refused
+    with that reason. Each certificate is proven for that noise (``certify(velocity_noise=n_v)``): its error bound
+    includes what ``n_v`` does to the error, not only to the torque (§10 of the derivation). Where the noise breaks the
+    saturated steps' margin (C6: it loses ``≈ 2ℓn_v/(h + θ)``), θ is doubled from ``h`` until it holds (five proofs
+    per σ in all). (The torque bound's noise share ``√M̂_ii ℓn_v/(h + θ)`` falls with θ too, but the tube, hence
+    ``sup M̂_ii`` and ``sup|N̂_i|``, grows with it: on the UR5 at 10 kHz, 1e-3 rad/s, θ from 0.23 to 0.9 ms left the
+    shoulder's bound at 1.12× its limit, so θ is not raised for torque.)
 
     Args:
         robot: Nominal model. control_rate: The loop's rate [Hz], ``h = 1/control_rate``.
@@ -369,7 +374,7 @@ def tune_sampled(
         raise InvalidParameterError(
             f"give both velocity_noise [rad/s] and noise_torque [N·m] (a noise budget) or neither, got "
             f"velocity_noise={velocity_noise!r}, noise_torque={noise_torque!r}")
-    budget = None
+    budget, n_v = None, 0.0
     if velocity_noise is not None:
         n_v = nonnegative_number("velocity_noise", velocity_noise, "a bound on the velocity measurement error [rad/s]")
         budget = broadcast_parameter("noise_torque", noise_torque, robot.nv)
@@ -383,15 +388,18 @@ def tune_sampled(
 
     def prove(sigma: float, theta: float, design: Uncertainty):
         law = SampledRobustTracking(robot, h, sigma, -sigma, design, phi_norm="exact", theta=theta)
-        return law, law.certify(reference, half_width=half_width)
+        return law, law.certify(reference, half_width=half_width, velocity_noise=n_v)
 
     def layer_for_budget(sigma: float, design: Uncertainty):
         """The law with the smallest θ [s] whose certificate meets the noise budget, its certificate, and why not
         ("" when it does)."""
         theta = 0.0
-        for _ in range(4):
+        for _ in range(5):
             law, cert = prove(sigma, theta, design)
             if law.why_not_certified:
+                if n_v > 0 and "C6" in law.why_not_certified:  # the noise's share of the saturated steps' margin
+                    theta = max(2.0 * theta, h)  # falls like 1/(h + θ) (§10 of the derivation): a layer restores it
+                    continue
                 return law, cert, law.why_not_certified
             noise = cert.noise_torque_gain() * n_v
             if np.all(noise <= budget):
@@ -404,7 +412,9 @@ def tune_sampled(
                     f"the noise budget cannot be met: with {n_v:g} rad/s of velocity noise even θ → ∞ leaves "
                     f"{floor[j]:.4g} N·m on joint {j + 1} (budget {budget[j]:.4g} N·m)")
             theta = max(1.05 * theta, (h + need) * 1.03 - h)  # 3 % past the edge: the tube grows with θ
-        return law, cert, (f"the noise budget was not met in four proofs (last θ = {law.layer * 1e3:.3g} ms, "
+        if law.why_not_certified:
+            return law, cert, f"{law.why_not_certified} (with the noise, up to θ = {law.layer * 1e3:.3g} ms)"
+        return law, cert, (f"the noise budget was not met in five proofs (last θ = {law.layer * 1e3:.3g} ms, "
                            f"torque answer {float(np.max(noise)):.4g} N·m)")
 
     def attempt(sigma: float) -> PoleCandidate:

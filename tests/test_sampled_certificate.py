@@ -151,9 +151,29 @@ def test_every_labelled_step_holds_on_other_robots(robots, name):
 #: Velocity measurement noise of the full size ε_v (§10 of the draft): a constant bias and a bang-bang (sign flipped
 #: every sample) on the light wrist's velocity, the adversary that hides the error from the robust term (n along s),
 #: and random noise in the ball with the wrist adversary of the full declared ψ̄_N; thin layer and θ = 1 ms, from the
-#: reference and from rest (saturated first steps: I11's noisy saturated branch, I24, I25).
+#: reference and from rest (saturated first steps: I11's noisy saturated branch, I24, I25); and the heavy-direction
+#: adversary (along M̂'s top eigenvector, against x_k), for which ε_x = ℓε_v is sharp.
 EPS_V = 3e-3
 WRIST = np.eye(6)[5]
+
+
+class _HeavyNoise:
+    """``n = ±ε_v v₁(M̂(q))``, v₁ the top eigenvector, the sign that aligns ``L_kᵀn`` with ``x_k`` (``(L_kᵀv₁)·x_k =
+    λ₁ v₁·s``): the law's measured ``x_k^m = x_k − L_kᵀn`` shrinks by up to ``ℓε_v``, the size I22a allows."""
+
+    def __init__(self, robot, ref, eps, sigma):
+        self.robot, self.data, self.ref, self.eps, self.sigma = robot, robot.create_data(), ref, eps, sigma
+
+    def __call__(self, t, q, v):
+        import pinocchio as pin
+
+        M = pin.crba(self.robot.model, self.data, q)
+        v1 = np.linalg.eigh(np.triu(M) + np.triu(M, 1).T)[1][:, -1]
+        yd, yd_dot, _ = self.ref(t)
+        s = (yd_dot - v) - self.sigma * (yd - q)
+        return (self.eps if v1 @ s >= 0 else -self.eps) * v1
+
+
 NOISE = {
     "bias-wrist-ref": (lambda s: pr.perturb_inertia(s[0], SCALE, seed=0), "ref", None,
                        lambda s: pr.SquareWaveVelocityNoise(EPS_V, WRIST), 0.0),
@@ -164,6 +184,8 @@ NOISE = {
     "random-joint5-ref": (lambda s: s[0], "ref", lambda s: JointTargeted(s[0], s[2], s[1].psi_n_bar_at, joint=5,
                                                                          sigma=SIGMA),
                           lambda s: pr.RandomVelocityNoise(EPS_V, 6, seed=1), 0.0),
+    "heavy-vertex0.8-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
+                             lambda s: _HeavyNoise(s[0], s[2], EPS_V, SIGMA), 0.0),
     "layer-hiding-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
                           lambda s: pr.HidingVelocityNoise(EPS_V, s[2], SIGMA), LAYER),
 }

@@ -218,19 +218,24 @@ def test_cli_refuses_with_one_line(capsys, argv, message):
 
 
 def test_a_noise_budget_picks_the_smallest_layer_that_meets_it(ur5, demo_set, tuned):
-    """Velocity noise 1e-3 rad/s at 10 kHz: the thin layer answers with ~46 N·m on the shoulder (σ = −4, G ≈ √M̂_22 ℓ/h),
-    so a 100 N·m budget keeps θ = 0 (the same certificate as without a budget), and a 15 N·m budget needs a layer: the
-    tuner's θ meets it, and its certified bound is the larger one, about as (h + θ)/h."""
+    """Velocity noise 1e-3 rad/s at 10 kHz, every certificate proven for it (§10 of the derivation). The thin layer
+    cannot carry that noise (its saturated steps' margin, C6, loses ≈ 2ℓ·1e-3/h), so even a 100 N·m budget gets a layer,
+    θ = h (doubled from h until C6 holds), whose torque answer (~23 N·m) is within it and whose bound is the noise
+    certificate's (wider than the exact-measurement one). A 15 N·m budget needs a wider layer: the tuner's θ meets it,
+    and its certified bound is the larger one, about as (h + θ)/h."""
     unc, ref = demo_set
-    thin = tuned[0].candidates[0]  # σ = −4, no budget
-    roomy = pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), velocity_noise=1e-3, noise_torque=100.0)
+    thin = tuned[0].candidates[0]  # σ = −4, no budget, exact measurements
+    # no effort limit here: with the noise this set's torque bound exceeds the UR5 shoulder's 150 N·m at 10 kHz
+    # (166 N·m at θ = 0.8 ms: the tube, hence sup M̂_ii and sup|N̂_i|, grows with θ), a refusal of its own
+    roomy = pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), velocity_noise=1e-3, noise_torque=100.0,
+                            torque_limit=None)
     c = roomy.candidates[0]
-    assert roomy.theta == 0.0 and c.theta == 0.0 and np.all(c.noise_torque <= 100.0)
-    np.testing.assert_allclose(c.ultimate, thin.ultimate, rtol=1e-12)
-    assert np.max(c.noise_torque) > 40.0  # the thin layer's answer: the 15 N·m budget below binds
+    assert c.admissible and roomy.theta == c.theta == pytest.approx(1 / RATE) and np.all(c.noise_torque <= 100.0)
+    assert roomy.certificate.velocity_noise == 1e-3 and np.all(c.ultimate > thin.ultimate)
+    assert np.max(c.noise_torque) > 20.0  # θ = h's answer: the 15 N·m budget below binds
     lines = []
     tight = pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), velocity_noise=1e-3, noise_torque=15.0,
-                            log=lines.append)
+                            torque_limit=None, log=lines.append)
     c = tight.candidates[0]
     assert c.admissible and tight.theta == c.theta > 0 and tight.law.layer == c.theta
     assert c.r0 is None and tight.r0 is None and "design r0" not in c.row()  # the declared radius sufficed
@@ -243,10 +248,11 @@ def test_a_noise_budget_picks_the_smallest_layer_that_meets_it(ur5, demo_set, tu
 
 def test_noise_budget_refusals_say_what_failed(ur5, demo_set):
     unc, ref = demo_set
-    with pytest.raises(CertificationError, match=r"within the effort limits and the noise budget \(1 rad/s → ≤ .*: "
-                                                 r"σ = -4: the noise budget cannot be met: with 1 rad/s of velocity "
-                                                 r"noise even θ → ∞ leaves .* N·m on joint \d \(budget 1 N·m\)"):
-        pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), velocity_noise=1.0, noise_torque=1.0)
+    with pytest.raises(CertificationError, match=r"within the effort limits and the noise budget \(0.001 rad/s → ≤ "
+                                                 r".*: σ = -4: the noise budget cannot be met: with 0.001 rad/s of "
+                                                 r"velocity noise even θ → ∞ leaves .* N·m on joint \d \(budget 0.05 "
+                                                 r"N·m\)"):
+        pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-4.0,), velocity_noise=1e-3, noise_torque=0.05)
     for kw, message in (
             (dict(velocity_noise=1e-3), r"give both velocity_noise \[rad/s\] and noise_torque \[N·m\] \(a noise budget\) "
                                         r"or neither, got velocity_noise=0.001, noise_torque=None"),
@@ -259,16 +265,23 @@ def test_noise_budget_refusals_say_what_failed(ur5, demo_set):
 def test_cli_tune_with_a_noise_budget_and_simulate_with_a_layer(capsys):
     import json
 
+    # with its certificate proven for the noise, the demo set's torque bound exceeds the UR5 shoulder's 150 N·m at
+    # 10 kHz (the noise's own share, ≈ √M̂_22 ℓ·1e-3/(h + θ), is most of the 15 N·m budget): the tuner refuses, and
+    # says so with the θ it found for the budget (measured 2026-12-25: θ = 0.22 ms, 1.09× at amplitude 0.2)
     assert cli.main(["tune", "--law", "sampled", "--rate", "10000", "--scale", "0.8", "1.4", "--sigmas", "-4",
-                     "--velocity-noise", "0.001", "--noise-torque", "15"]) == 0
-    out = capsys.readouterr().out
-    assert "boundary layer θ = " in out and "--layer " in out and "torque answer to 0.001 rad/s" in out
-    layer = out.split("--layer ")[1].split(")")[0]
+                     "--velocity-noise", "0.001", "--noise-torque", "15"]) == 2
+    captured = capsys.readouterr()
+    row = captured.out.strip().splitlines()[-1]
+    assert "θ = " in row and "noise torque ≤ " in row and "exceeds the effort limit 150 N·m on joint 2" in row
+    assert "within the effort limits and the noise budget (0.001 rad/s" in captured.err
+    layer = row.split("θ = ")[1].split(" ms")[0]
+    # the same law, run with that much noise (random in the ball): held against its noise certificate (the run is
+    # not saturated, so the torque bound's excess does not void it)
     assert cli.main(["simulate", "--controller", "sampled", "--mode", "zoh", "--rate", "10000", "--scale", "0.8", "1.4",
                      "--certify", "--duration", "0.1", "--json", "--phase", "1.5708", "--offset", "0",
-                     "--layer", layer]) == 0
+                     "--layer", str(float(layer) * 1e-3), "--velocity-noise", "0.001"]) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert summary["verdict"] == "held" and f"theta={float(layer):g}" in summary["controller"]
+    assert summary["verdict"] == "held" and f"theta={float(layer) * 1e-3:g}" in summary["controller"]
     for argv, message in (
             (["tune", "--law", "continuous", "--rate", "1000", "--velocity-noise", "0.01", "--noise-torque", "5"],
              "--velocity-noise and --noise-torque are the sampled law's noise budget: give them with --law sampled"),

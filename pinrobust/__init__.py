@@ -42,8 +42,8 @@ from .guarantee import Guarantee
 from .realtime import RealTimeLoop
 from .references import Circle, Quintic, Reference, Setpoint, Sinusoid
 from .robot import Robot, add_payload, available_robots, load_robot, write_urdf
-from .simulation import (HidingVelocityNoise, RandomVelocityNoise, SimulationResult, SquareWaveVelocityNoise,
-                         simulate)
+from .simulation import (HeavyVelocityNoise, HidingVelocityNoise, RandomVelocityNoise, SimulationResult,
+                         SquareWaveVelocityNoise, simulate)
 from .tuning import tune_sampled, tune_theta
 from .uncertainty import (
     AssumptionMonitor,
@@ -100,6 +100,7 @@ __all__ = [
     "RandomVelocityNoise",
     "SquareWaveVelocityNoise",
     "HidingVelocityNoise",
+    "HeavyVelocityNoise",
     "RealTimeLoop",
     # errors (every one, with its data, in pinrobust.exceptions)
     "PinrobustError",

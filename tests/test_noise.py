@@ -57,3 +57,23 @@ def test_hiding_noise_points_along_s_so_the_law_sees_less_error():
 def test_noise_models_refuse_bad_input(make, message):
     with pytest.raises(InvalidParameterError, match=message):
         make()
+
+
+def test_heavy_noise_lies_along_the_heavy_direction_against_x(ur5):
+    """|Lᵀn| = √λ_max(M̂) ε_v (the most a noise of size ε_v can be in M̂'s metric), and Lᵀn points with x = Lᵀs."""
+    import pinocchio as pin
+
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
+    noise = pr.HeavyVelocityNoise(1e-2, ur5, ref, -4.0)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q, v = np.array(ur5.q0) + 0.3 * rng.standard_normal(6), rng.standard_normal(6)
+        n = noise(0.1, q, v)
+        M = pin.crba(ur5.model, ur5.create_data(), q)
+        M = np.triu(M) + np.triu(M, 1).T
+        L = np.linalg.cholesky(M)
+        assert np.linalg.norm(n) == pytest.approx(1e-2)
+        assert np.linalg.norm(L.T @ n) == pytest.approx(np.sqrt(np.linalg.eigvalsh(M)[-1]) * 1e-2, rel=1e-9)
+        yd, yd_dot, _ = ref(0.1)
+        s = (yd_dot - v) + 4.0 * (yd - q)
+        assert (L.T @ n) @ (L.T @ s) >= 0

@@ -157,23 +157,6 @@ EPS_V = 3e-3
 WRIST = np.eye(6)[5]
 
 
-class _HeavyNoise:
-    """``n = ±ε_v v₁(M̂(q))``, v₁ the top eigenvector, the sign that aligns ``L_kᵀn`` with ``x_k`` (``(L_kᵀv₁)·x_k =
-    λ₁ v₁·s``): the law's measured ``x_k^m = x_k − L_kᵀn`` shrinks by up to ``ℓε_v``, the size I22a allows."""
-
-    def __init__(self, robot, ref, eps, sigma):
-        self.robot, self.data, self.ref, self.eps, self.sigma = robot, robot.create_data(), ref, eps, sigma
-
-    def __call__(self, t, q, v):
-        import pinocchio as pin
-
-        M = pin.crba(self.robot.model, self.data, q)
-        v1 = np.linalg.eigh(np.triu(M) + np.triu(M, 1).T)[1][:, -1]
-        yd, yd_dot, _ = self.ref(t)
-        s = (yd_dot - v) - self.sigma * (yd - q)
-        return (self.eps if v1 @ s >= 0 else -self.eps) * v1
-
-
 NOISE = {
     "bias-wrist-ref": (lambda s: pr.perturb_inertia(s[0], SCALE, seed=0), "ref", None,
                        lambda s: pr.SquareWaveVelocityNoise(EPS_V, WRIST), 0.0),
@@ -185,7 +168,7 @@ NOISE = {
                                                                          sigma=SIGMA),
                           lambda s: pr.RandomVelocityNoise(EPS_V, 6, seed=1), 0.0),
     "heavy-vertex0.8-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
-                             lambda s: _HeavyNoise(s[0], s[2], EPS_V, SIGMA), 0.0),
+                             lambda s: pr.HeavyVelocityNoise(EPS_V, s[0], s[2], SIGMA), 0.0),
     "layer-hiding-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
                           lambda s: pr.HidingVelocityNoise(EPS_V, s[2], SIGMA), LAYER),
 }

@@ -9,8 +9,10 @@ velocity_noise=ε_v)``; §10 of docs/sampled-data-certificate-draft.md).
 
 Models here: :class:`RandomVelocityNoise` (uniform in the ball ``|n| ≤ ε_v``), :class:`SquareWaveVelocityNoise`
 (``±ε_v`` along one direction, the sign flipped every ``flip_every`` seconds: a constant bias with ``math.inf``,
-bang-bang with the control period) and :class:`HidingVelocityNoise` (``ε_v`` along ``s = ė − σe``, so the law
-sees ``|s| − ε_v``: the adversary that hides the error from the robust term). Any callable ``(t, q, v) -> n`` of
+bang-bang with the control period), :class:`HidingVelocityNoise` (``ε_v`` along ``s = ė − σe``, so the law
+sees ``|s| − ε_v``: the adversary that hides the error from the robust term) and :class:`HeavyVelocityNoise`
+(``±ε_v`` along ``M̂(q)``'s top eigenvector, against ``x = Lᵀs``: the largest ``|Lᵀn| = ℓε_v`` the certificate
+allows). Any callable ``(t, q, v) -> n`` of
 shape ``(nv,)`` is accepted; a wrong shape or a non-finite value is a package error at the sample it occurs.
 """
 
@@ -24,7 +26,8 @@ import numpy as np
 from .._validation import check_vector, float_array, nonnegative_number, positive_number
 from ..exceptions import InvalidParameterError
 
-__all__ = ["VelocityNoise", "RandomVelocityNoise", "SquareWaveVelocityNoise", "HidingVelocityNoise"]
+__all__ = ["VelocityNoise", "RandomVelocityNoise", "SquareWaveVelocityNoise", "HidingVelocityNoise",
+           "HeavyVelocityNoise"]
 
 #: ``noise(t, q, v) -> n`` [rad/s], called once per control sample with the true state.
 VelocityNoise = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
@@ -88,3 +91,23 @@ class HidingVelocityNoise:
         s = (np.asarray(yd_dot) - v) - self.sigma * (np.asarray(yd) - q)
         ns = float(np.linalg.norm(s))
         return np.zeros_like(s) if ns == 0 else self.bound * s / ns
+
+
+class HeavyVelocityNoise:
+    """``n = ±bound · v₁`` with ``v₁`` the top eigenvector of the nominal ``M̂(q)`` (``robot``'s), the sign that aligns
+    ``Lᵀn`` with ``x = Lᵀs`` (``(Lᵀv₁)·(Lᵀs) = λ₁ v₁·s``), ``s = ė − σe`` of the true state against ``reference``: the
+    measured ``x − Lᵀn`` shrinks by up to ``√λ₁ bound``, the most a noise of that size can hide in the metric of M̂."""
+
+    def __init__(self, bound: float, robot, reference, sigma: float):
+        self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
+        self.robot, self.reference, self.sigma = robot, reference, float(sigma)
+        self._data = robot.create_data()
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        import pinocchio as pin
+
+        M = pin.crba(self.robot.model, self._data, q)
+        v1 = np.linalg.eigh(np.triu(M) + np.triu(M, 1).T)[1][:, -1]
+        yd, yd_dot, _ = self.reference(t)
+        s = (np.asarray(yd_dot) - v) - self.sigma * (np.asarray(yd) - q)
+        return (self.bound if float(v1 @ s) >= 0 else -self.bound) * v1

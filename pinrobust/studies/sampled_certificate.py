@@ -8,6 +8,12 @@ declared size are checked against it: every verdict must be ``held``; the worst 
 says how much of the bound they use. The certificate's torque bound (:meth:`~pinrobust.sampled_certificate.
 SampledCertificate.torque_bound`) is compared with the URDF effort limits, and the runs' peak torques are recorded:
 the runs are not clipped, so where the bound exceeds a limit the real (saturating) loop is outside the certificate.
+
+With ``velocity_noise`` the certificate is proven for a velocity measurement error ``ε_v = velocity_noise × (1 kHz /
+rate)`` (what the thin layer's saturated margin can carry scales with h) and every run's law is fed ``q̇_k + n_k``
+with ``|n_k| ≤ ε_v``: random noise on the random plants, the hiding adversary on the vertex plants and under the
+BangBang disturbance, a bang-bang on joint i's velocity under JointTargeted(i), and the heavy-direction adversary
+under AlongError (:mod:`pinrobust.simulation.noise`).
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import numpy as np
 
 from ..controllers import SampledRobustTracking
 from ..simulation import simulate
+from ..simulation.noise import HeavyVelocityNoise, HidingVelocityNoise, RandomVelocityNoise, SquareWaveVelocityNoise
 from ..simulation.stepping import urdf_effort_limits
 from ..uncertainty import perturb_inertia
 from ..uncertainty.adversaries import AlongError, BangBang, JointTargeted
@@ -54,6 +61,7 @@ class CertifiedRate:
     worst_ratio: list = field(default_factory=list)  #: per joint, max over runs of max_t |e_i| / b_i∞
     worst_case: list = field(default_factory=list)  #: which run gave it
     seconds: float = 0.0
+    velocity_noise: float = 0.0  #: ε_v [rad/s] the certificate allows and the runs are fed (0: exact)
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -62,8 +70,8 @@ class CertifiedRate:
 def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0, 2000.0, 5000.0, 10000.0),
                        plants: int = 50,
                        duration: float = 1.0, sigma: float = -4.0, omega: float = 4.0, dt: float = 1e-4,
-                       half_width: float = 0.05) -> list[CertifiedRate]:
-    """One :class:`CertifiedRate` per rate [Hz] (see the module docstring)."""
+                       half_width: float = 0.05, velocity_noise: float = 0.0) -> list[CertifiedRate]:
+    """One :class:`CertifiedRate` per rate [Hz] (see the module docstring; ``velocity_noise`` [rad/s] at 1 kHz)."""
     demo = Demo.build(robot_name, scale, 0)
     robot, unc, ref = demo.robot, demo.uncertainty, demo.reference
     yd0, yd_dot0, _ = ref(0.0)
@@ -72,29 +80,36 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0,
     for rate in rates:
         start = time.perf_counter()
         h = 1.0 / rate
+        eps = velocity_noise * 1000.0 / rate
         law = SampledRobustTracking(robot, h, sigma, omega, unc, phi_norm="exact")
-        cert = law.certify(ref, period, half_width=half_width)  # the tube closed by iteration from a narrow one
+        # the tube closed by iteration from a narrow one
+        cert = law.certify(ref, period, half_width=half_width, velocity_noise=eps)
         history = law.tube_history
         closed = cert is not None and cert.admits(np.zeros(robot.nv), 0.0, 0.0)
-        row = CertifiedRate(rate, closed, history)
+        row = CertifiedRate(rate, closed, history, velocity_noise=eps)
         if closed:
             row.E_bar, row.Ed_bar = cert.constants.E_bar, cert.constants.Ed_bar
             row.ultimate = cert.ultimate.tolist()
-            cases = [(f"plant seed {k}", perturb_inertia(robot, scale, seed=k), None) for k in range(plants)]
+            noisy = eps > 0
+            cases = [(f"plant seed {k}", perturb_inertia(robot, scale, seed=k), None,
+                      RandomVelocityNoise(eps, robot.nv, seed=k) if noisy else None) for k in range(plants)]
             # a vertex plant uses the whole declared set by itself (an adversary on top would leave it: n/a)
-            cases += [(f"vertex ×{s}", perturb_inertia(robot, scale=s), None) for s in scale]
-            cases += [(f"JointTargeted({i})", robot, JointTargeted(robot, ref, unc.psi_n_bar_at, joint=i, sigma=sigma))
+            cases += [(f"vertex ×{s}", perturb_inertia(robot, scale=s), None,
+                       HidingVelocityNoise(eps, ref, sigma) if noisy else None) for s in scale]
+            cases += [(f"JointTargeted({i})", robot, JointTargeted(robot, ref, unc.psi_n_bar_at, joint=i, sigma=sigma),
+                       SquareWaveVelocityNoise(eps, np.eye(robot.nv)[i], flip_every=h) if noisy else None)
                       for i in range(robot.nv)]
-            cases += [("AlongError", robot, AlongError(robot, ref, unc.psi_n_bar_at, sigma=sigma)),
-                      ("BangBang", robot, BangBang(robot, ref, unc.psi_n_bar_at, sigma=sigma))]
+            cases += [("AlongError", robot, AlongError(robot, ref, unc.psi_n_bar_at, sigma=sigma),
+                       HeavyVelocityNoise(eps, robot, ref, sigma) if noisy else None),
+                      ("BangBang", robot, BangBang(robot, ref, unc.psi_n_bar_at, sigma=sigma),
+                       HidingVelocityNoise(eps, ref, sigma) if noisy else None)]
             worst = np.zeros(robot.nv)
             which = [""] * robot.nv
             peak = np.zeros(robot.nv)
             b = cert.ultimate
-            for name, plant, dist in cases:
+            for name, plant, dist, noise in cases:
                 res = simulate(plant, law, ref, q0=robot.q_from_coordinates(yd0), v0=yd_dot0, duration=duration, dt=dt,
-                               mode="zoh",
-                               control_rate=rate, disturbance=dist)
+                               mode="zoh", control_rate=rate, disturbance=dist, velocity_noise=noise)
                 row.runs += 1
                 verdict = res.verdict
                 row.held += verdict == "held"
@@ -118,8 +133,17 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0,
 
 
 def certified_markdown(rows: list[CertifiedRate], robot_name: str, plants: int, duration: float) -> str:
-    """The rows as the results page (``sampled_certificate.md``)."""
-    lines = [
+    """The rows as the results page (``sampled_certificate.md``, ``sampled_certificate_noise.md`` with noise)."""
+    noise = [r.velocity_noise for r in rows if r.velocity_noise]
+    lines = [] if not noise else [
+        "**With velocity measurement noise**: each certificate is proven for `|n_k| ≤ ε_v` (positions exact) and every run's",
+        "law is fed `q̇_k + n_k` of that size: random noise on the random plants, the hiding adversary (`n` along `s`) on",
+        "the vertex plants and under BangBang, a bang-bang on joint i's velocity under JointTargeted(i), and the",
+        "heavy-direction adversary (along M̂'s top eigenvector) under AlongError. ε_v per rate: "
+        + ", ".join(f"{r.rate / 1000:g} kHz {r.velocity_noise:g} rad/s" for r in rows) + ".",
+        "",
+    ]
+    lines += [
         f"The sampled law's proven certificate ({robot_name}, body inertias × [0.8, 1.4], poles −4 ± 4j):",
         "`python bench/sampled_certificate.py` (pinrobust.studies.sampled_certificate). Every tube constant is proven",
         "(pinrobust.sampled_tube); the tube, a per-joint box, is closed by iteration; the reference starts at rest and each run starts "
@@ -164,14 +188,18 @@ def certified_markdown(rows: list[CertifiedRate], robot_name: str, plants: int, 
 
 
 def run_certified_campaign(out: str, robot_name: str = "ur5", plants: int = 50, duration: float = 1.0,
-                           rates=(1000.0, 2000.0, 5000.0, 10000.0), half_width: float = 0.05) -> str:
-    """Run :func:`certified_campaign` and write ``sampled_certificate.md`` / ``.json`` into ``out``."""
+                           rates=(1000.0, 2000.0, 5000.0, 10000.0), half_width: float = 0.05,
+                           velocity_noise: float = 0.0) -> str:
+    """Run :func:`certified_campaign` and write ``sampled_certificate.md`` / ``.json`` into ``out``
+    (``sampled_certificate_noise.*`` with ``velocity_noise`` [rad/s at 1 kHz] > 0)."""
     folder = prepare_out(out)
-    rows = certified_campaign(robot_name, plants=plants, duration=duration, rates=rates, half_width=half_width)
+    rows = certified_campaign(robot_name, plants=plants, duration=duration, rates=rates, half_width=half_width,
+                              velocity_noise=velocity_noise)
     text = certified_markdown(rows, robot_name, plants, duration)
-    write_atomic(Path(folder) / "sampled_certificate.md", text)
+    stem = "sampled_certificate_noise" if velocity_noise else "sampled_certificate"
+    write_atomic(Path(folder) / f"{stem}.md", text)
     for r in rows:  # strict JSON: no NaN in the history either
         r.history = [[None if isinstance(x, float) and not np.isfinite(x) else x for x in step] for step in r.history]
-    write_atomic(Path(folder) / "sampled_certificate.json",
+    write_atomic(Path(folder) / f"{stem}.json",
                  json.dumps([strict_row(r.as_dict()) for r in rows], indent=1))
     return text

@@ -291,6 +291,8 @@ def _print_summary(robot_name: str, res: SimulationResult, summary: dict) -> Non
     for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
                 "max_gain_step", "verdict", "stopped"):
         print(f"  {key:<18} {summary[key]}")
+    if summary["max_velocity_noise"]:  # the law was fed q̇ + n (--velocity-noise)
+        print(f"  {'max_velocity_noise':<18} {summary['max_velocity_noise']:.3g} rad/s")
     if res.certificate is not None:  # the sampled law's: what the verdict was checked against
         print(f"  {'certificate':<18} {res.certificate.describe()}")
 

@@ -314,6 +314,7 @@ def test_noisy_runs_are_held_within_the_noise_certificate(noisy, ur5, case):
     res = _noisy_run(noisy, noise, plant, disturbance=dist)
     assert res.velocity_noise.shape == res.v.shape
     assert np.linalg.norm(res.velocity_noise, axis=1).max() <= EPS_V * (1 + 1e-12)
+    assert res.summary()["max_velocity_noise"] == pytest.approx(np.linalg.norm(res.velocity_noise, axis=1).max())
     assert res.certificate is cert and res.verdict == "held", case
     assert res.max_component_ratio <= 1.0
     assert np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())

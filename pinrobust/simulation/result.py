@@ -413,4 +413,6 @@ class SimulationResult:
             "monitored": self.monitored,
             "verdict": self.verdict,
             "stopped": self.stopped,
+            "max_velocity_noise": (0.0 if self.velocity_noise is None or not len(self.velocity_noise)
+                                   else float(np.linalg.norm(self.velocity_noise, axis=1).max())),
         }

@@ -294,3 +294,13 @@ def test_a_wheel_ships_the_urdfs_and_loads_them_outside_the_checkout(tmp_path):
     package, urdf, nv = run.stdout.split()
     assert Path(package).is_relative_to(site) and Path(urdf) == site / "pinrobust" / "urdf" / "planar_2link.urdf"
     assert nv == "2"
+
+
+def test_ur3_is_the_ur3_not_the_ur5_that_example_robot_data_maps_it_to():
+    """Upstream, example-robot-data's ROBOTS["ur3"] is UR5Loader (ur5_robot.urdf): load_robot corrects it, so a
+    "ur3" has the UR3's own masses (the UR5's are 3.7, 8.39, 2.28, ... kg)."""
+    ur3, ur5 = pr.load_robot("ur3"), pr.load_robot("ur5")
+    assert ur3.urdf_path.name == "ur3_robot.urdf" and ur5.urdf_path.name == "ur5_robot.urdf"
+    m3 = [inertia.mass for inertia in ur3.model.inertias][1:]
+    m5 = [inertia.mass for inertia in ur5.model.inertias][1:]
+    assert ur3.nv == 6 and m3 != m5 and sum(m3) < sum(m5)

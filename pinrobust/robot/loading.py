@@ -118,11 +118,31 @@ def _load_urdf(path: Path, package_dirs: Sequence[str]) -> Robot:
     )
 
 
+#: example-robot-data names whose entry loads another robot's URDF, and the loader class that loads the named one
+#: (upstream maps "ur3" to UR5Loader, i.e. ur5_robot.urdf: a "ur3" would silently be a UR5, masses and limits).
+_ERD_CORRECTIONS = {"ur3": "UR3Loader"}
+
+
+def _erd_loader_class(erd, name: str):
+    """``erd.ROBOTS[name]``, or the loader that loads the named robot where the upstream entry does not."""
+    cls = erd.ROBOTS[name]
+    fix = _ERD_CORRECTIONS.get(name)
+    if fix is not None:
+        from example_robot_data import robots_loader
+
+        right = getattr(robots_loader, fix, None)
+        if right is not None and cls is not right:
+            logger.info("example-robot-data maps %r to %s (%s); loading %s (%s) instead", name, cls.__name__,
+                        getattr(cls, "urdf_filename", "?"), fix, getattr(right, "urdf_filename", "?"))
+            cls = right
+    return cls
+
+
 def _load_erd(name: str) -> Robot:
     import example_robot_data as erd
 
     try:
-        loader = erd.ROBOTS[name]()
+        loader = _erd_loader_class(erd, name)()
     except ImportError as err:
         raise URDFError(f"example-robot-data cannot build {name!r} here: {err}") from err
     wrapper = loader.robot

@@ -53,6 +53,12 @@ def test_hiding_noise_points_along_s_so_the_law_sees_less_error():
     (lambda: pr.SquareWaveVelocityNoise(1e-3, np.zeros(6)), "direction must be a finite nonzero vector"),
     (lambda: pr.SquareWaveVelocityNoise(1e-3, np.ones(6), flip_every=0.0), "flip_every must be"),
     (lambda: pr.HidingVelocityNoise(math.nan, None, -4.0), "bound must be"),
+    (lambda: pr.HidingVelocityNoise(1e-3, pr.Sinusoid(np.zeros(2), 0.3, 0.5), 4.0),
+     r"sigma must be the law's σ, a finite number < 0 \[1/s\] \(the adversary reads s = ė − σe\), got 4.0"),
+    (lambda: pr.HidingVelocityNoise(1e-3, 0.3, -4.0), "reference must be the run's reference"),
+    (lambda: pr.HeavyVelocityNoise(1e-3, pr.Sinusoid(np.zeros(2), 0.3, 0.5), -4.0, "ur5"),
+     "robot must be the nominal pinrobust.Robot .* got str"),
+    (lambda: pr.RandomVelocityNoise(1e-3, 0), "nv must be the robot's velocity dimension"),
 ])
 def test_noise_models_refuse_bad_input(make, message):
     with pytest.raises(InvalidParameterError, match=message):
@@ -64,7 +70,7 @@ def test_heavy_noise_lies_along_the_heavy_direction_against_x(ur5):
     import pinocchio as pin
 
     ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
-    noise = pr.HeavyVelocityNoise(1e-2, ur5, ref, -4.0)
+    noise = pr.HeavyVelocityNoise(1e-2, ref, -4.0, ur5)
     rng = np.random.default_rng(0)
     for _ in range(5):
         q, v = np.array(ur5.q0) + 0.3 * rng.standard_normal(6), rng.standard_normal(6)

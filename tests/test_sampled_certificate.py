@@ -168,7 +168,7 @@ NOISE = {
                                                                          sigma=SIGMA),
                           lambda s: pr.RandomVelocityNoise(EPS_V, 6, seed=1), 0.0),
     "heavy-vertex0.8-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
-                             lambda s: pr.HeavyVelocityNoise(EPS_V, s[0], s[2], SIGMA), 0.0),
+                             lambda s: pr.HeavyVelocityNoise(EPS_V, s[2], SIGMA, s[0]), 0.0),
     "layer-hiding-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
                           lambda s: pr.HidingVelocityNoise(EPS_V, s[2], SIGMA), LAYER),
 }

@@ -315,6 +315,7 @@ def test_noisy_runs_are_held_within_the_noise_certificate(noisy, ur5, case):
     assert res.velocity_noise.shape == res.v.shape
     assert np.linalg.norm(res.velocity_noise, axis=1).max() <= EPS_V * (1 + 1e-12)
     assert res.summary()["max_velocity_noise"] == pytest.approx(np.linalg.norm(res.velocity_noise, axis=1).max())
+    assert "max velocity noise |n_k|" in str(res.summary())  # the printed table says the law was fed noise
     assert res.certificate is cert and res.verdict == "held", case
     assert res.max_component_ratio <= 1.0
     assert np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())
@@ -351,3 +352,17 @@ def test_velocity_noise_is_refused_where_it_means_nothing(setting, ur5):
         certify_sampled(setting[3].constants, unc.r0, SIGMA, OMEGA, H, velocity_noise=0.4)
     with pytest.raises(InvalidParameterError, match="velocity_noise"):
         law.certify(ref, 1 / 0.3, 0.05, 0.4, velocity_noise=-1e-3)
+
+
+def test_a_certificate_the_noise_breaks_says_so_and_what_to_try(ur5):
+    """5 kHz with 5e-3 rad/s of velocity noise on the demo set: the tube iteration ends on C6, and the reason names the
+    noise's share of the saturated steps' margin and the remedies (measured 2026-12-25; 1e-3 rad/s is carried)."""
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3, phase=np.pi / 2)
+    law = pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc, phi_norm="exact")
+    law.certify(ref, velocity_noise=5e-3)
+    why = law.why_not_certified
+    assert why.startswith("C6 saturated steps do not push out of the box")
+    assert "with velocity noise 0.005 rad/s: the saturated steps' margin loses about 2ℓε_v/(h + θ)" in why
+    law.certify(ref)  # the same law without noise: certified, and the reason is gone
+    assert law.why_not_certified == ""

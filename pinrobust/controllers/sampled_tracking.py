@@ -98,6 +98,7 @@ class SampledRobustTracking(RobustLaw):
         self._sc[K.S_LAYER] = layer
         self._use_uncertainty(uncertainty)
         self.certificate = None  #: the :class:`~pinrobust.sampled_certificate.SampledCertificate` of :meth:`certify`
+        self._velocity_noise = 0.0  # the ε_v [rad/s] the last certify() was asked for
         self.tube_history: list = []  #: :meth:`certify`'s tube iteration, ``(Ē, Ē_d, holds, |b∞|, failed)`` per step
 
     def certify(self, reference, duration: Optional[float] = None, E_bar: Optional[float] = None,
@@ -182,6 +183,7 @@ class SampledRobustTracking(RobustLaw):
         from .._validation import nonnegative_number
 
         eps_v = nonnegative_number("velocity_noise", velocity_noise, "a bound on the velocity measurement error [rad/s]")
+        self._velocity_noise = eps_v  # why_not_certified names the noise when it is what breaks the margin
         if E_bar is not None:
             return self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells, eps_v)
         if not (isinstance(margin, (int, float, np.floating)) and margin > 1 and np.isfinite(margin)):
@@ -222,7 +224,17 @@ class SampledRobustTracking(RobustLaw):
     @property
     def why_not_certified(self) -> str:
         """Why :attr:`certificate` does not admit a start on the reference ("" when it does): the conditions that
-        fail, the tube proof's refusal, or a tube condition that did not close."""
+        fail, the tube proof's refusal, or a tube condition that did not close; with velocity noise whose share of
+        the saturated steps' margin breaks C6, what to try."""
+        why = self._why_not_certified()
+        eps = self._velocity_noise
+        if eps and "C6" in why:
+            why += (f" (with velocity noise {eps:g} rad/s: the saturated steps' margin loses about 2ℓε_v/(h + θ) to "
+                    f"it; a higher rate, a smaller declared set, or pinrobust tune --velocity-noise V --noise-torque T "
+                    f"may carry it)")
+        return why
+
+    def _why_not_certified(self) -> str:
         zero = np.zeros(self.nv)
         if self.certificate is not None and self.certificate.admits(zero, 0.0, 0.0):
             return ""

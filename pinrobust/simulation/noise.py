@@ -47,11 +47,28 @@ class _CheckedNoise:
         return check_vector("velocity_noise(t, q, v) output [rad/s]", self.noise(t, q, v), self.nv)
 
 
+def _sigma(sigma) -> float:
+    """``σ < 0`` [1/s], the law's: the adversaries read ``s = ė − σe`` with it."""
+    value = float(sigma) if isinstance(sigma, (int, float, np.floating)) else math.nan
+    if not (value < 0 and math.isfinite(value)):
+        raise InvalidParameterError(f"sigma must be the law's σ, a finite number < 0 [1/s] (the adversary reads "
+                                    f"s = ė − σe), got {sigma!r}")
+    return value
+
+
 class RandomVelocityNoise:
-    """``n_k`` uniform in the ball ``|n| ≤ bound`` [rad/s], independent per sample (seeded)."""
+    """``n_k`` uniform in the ball ``|n| ≤ bound`` [rad/s], independent per sample (seeded).
+
+    Args:
+        bound: ``ε_v ≥ 0`` [rad/s], the Euclidean bound over the joints.
+        nv: The robot's velocity dimension (``robot.nv``).
+        seed: Seed of the generator (the same seed, the same sequence).
+    """
 
     def __init__(self, bound: float, nv: int, seed: int = 0):
         self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
+        if not (isinstance(nv, (int, np.integer)) and nv > 0):
+            raise InvalidParameterError(f"nv must be the robot's velocity dimension, an integer > 0, got {nv!r}")
         self.nv, self._rng = int(nv), np.random.default_rng(seed)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -62,7 +79,13 @@ class RandomVelocityNoise:
 class SquareWaveVelocityNoise:
     """``n(t) = ±bound · d/|d|`` [rad/s], the sign ``(−1)^⌊t/flip_every⌋``: a constant bias for ``math.inf``,
     bang-bang at every sample for ``flip_every = h`` (the sign is read at ``t + 1e-9 flip_every``, so a sample time
-    that is a multiple of ``flip_every`` up to rounding starts its half-wave)."""
+    that is a multiple of ``flip_every`` up to rounding starts its half-wave).
+
+    Args:
+        bound: ``ε_v ≥ 0`` [rad/s]: ``|n| = bound`` at every sample.
+        direction: A nonzero vector of the robot's velocity dimension (e.g. ``np.eye(robot.nv)[5]``: one joint).
+        flip_every: The half-period of the sign [s] (``math.inf``: a constant bias).
+    """
 
     def __init__(self, bound: float, direction, flip_every: float = math.inf):
         self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
@@ -80,11 +103,19 @@ class SquareWaveVelocityNoise:
 
 class HidingVelocityNoise:
     """``n = bound · s/|s|`` with ``s = ė − σe`` of the true state against ``reference`` (joint space): the measured
-    ``s̃ = s − n`` is ``|s| − bound`` long, so the robust term sees less error than there is (0 where ``s = 0``)."""
+    ``s̃ = s − n`` is ``|s| − bound`` long, so the robust term sees less error than there is (0 where ``s = 0``).
+
+    Args:
+        bound: ``ε_v ≥ 0`` [rad/s]. reference: The run's reference (``t ↦ (yd, ẏd, ÿd)``).
+        sigma: The law's ``σ < 0`` [1/s] (one number: the sampled law's certificate has one σ).
+    """
 
     def __init__(self, bound: float, reference, sigma: float):
         self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
-        self.reference, self.sigma = reference, float(sigma)
+        if not callable(reference):
+            raise InvalidParameterError(f"reference must be the run's reference, t ↦ (yd, ẏd, ÿd), got "
+                                        f"{type(reference).__name__}")
+        self.reference, self.sigma = reference, _sigma(sigma)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         yd, yd_dot, _ = self.reference(t)
@@ -96,11 +127,24 @@ class HidingVelocityNoise:
 class HeavyVelocityNoise:
     """``n = ±bound · v₁`` with ``v₁`` the top eigenvector of the nominal ``M̂(q)`` (``robot``'s), the sign that aligns
     ``Lᵀn`` with ``x = Lᵀs`` (``(Lᵀv₁)·(Lᵀs) = λ₁ v₁·s``), ``s = ė − σe`` of the true state against ``reference``: the
-    measured ``x − Lᵀn`` shrinks by up to ``√λ₁ bound``, the most a noise of that size can hide in the metric of M̂."""
+    measured ``x − Lᵀn`` shrinks by up to ``√λ₁ bound``, the most a noise of that size can hide in the metric of M̂.
 
-    def __init__(self, bound: float, robot, reference, sigma: float):
+    Args:
+        bound: ``ε_v ≥ 0`` [rad/s]. reference: The run's reference. sigma: The law's ``σ < 0`` [1/s].
+        robot: The nominal :class:`~pinrobust.Robot` (the controller's model, whose ``M̂`` the law uses).
+    """
+
+    def __init__(self, bound: float, reference, sigma: float, robot):
+        from ..robot import Robot
+
         self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
-        self.robot, self.reference, self.sigma = robot, reference, float(sigma)
+        if not callable(reference):
+            raise InvalidParameterError(f"reference must be the run's reference, t ↦ (yd, ẏd, ÿd), got "
+                                        f"{type(reference).__name__}")
+        if not isinstance(robot, Robot):
+            raise InvalidParameterError(f"robot must be the nominal pinrobust.Robot (the controller's model, whose M̂ "
+                                        f"the law uses), got {type(robot).__name__}")
+        self.robot, self.reference, self.sigma = robot, reference, _sigma(sigma)
         self._data = robot.create_data()
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:

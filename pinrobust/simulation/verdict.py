@@ -21,8 +21,9 @@ VERDICTS = {
                  "so nothing says the run tested the theorem",
     "unresolved": "the step did not resolve the boundary layer (gain × h > SAFE_GAIN_STEP): the error is a "
                   "numerical artefact, not a test of the theorem (docs/guarantee.md, stiffness)",
-    "n/a": "no guarantee: the controller has none (the sampled law without a certificate that admits the run's "
-           "start), or the monitor found the declared bounds false for this plant",
+    "n/a": "no guarantee: the controller has none (the sampled law without a certificate that covers the run: its "
+           "start, span, layer, torque limit or velocity noise; simulate logs which), or the monitor found the "
+           "declared bounds false for this plant",
     "sampled": "zero-order hold: the continuous theorem does not cover the sampled loop (docs/sampled-data.md)",
 }
 

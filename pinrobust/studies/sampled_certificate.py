@@ -100,7 +100,7 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0,
                        SquareWaveVelocityNoise(eps, np.eye(robot.nv)[i], flip_every=h) if noisy else None)
                       for i in range(robot.nv)]
             cases += [("AlongError", robot, AlongError(robot, ref, unc.psi_n_bar_at, sigma=sigma),
-                       HeavyVelocityNoise(eps, robot, ref, sigma) if noisy else None),
+                       HeavyVelocityNoise(eps, ref, sigma, robot) if noisy else None),
                       ("BangBang", robot, BangBang(robot, ref, unc.psi_n_bar_at, sigma=sigma),
                        HidingVelocityNoise(eps, ref, sigma) if noisy else None)]
             worst = np.zeros(robot.nv)

@@ -315,7 +315,9 @@ def test_noisy_runs_are_held_within_the_noise_certificate(noisy, ur5, case):
     assert res.velocity_noise.shape == res.v.shape
     assert np.linalg.norm(res.velocity_noise, axis=1).max() <= EPS_V * (1 + 1e-12)
     assert res.summary()["max_velocity_noise"] == pytest.approx(np.linalg.norm(res.velocity_noise, axis=1).max())
-    assert "max velocity noise |n_k|" in str(res.summary())  # the printed table says the law was fed noise
+    table = str(res.summary())
+    assert "max velocity noise |n_k|" in table  # the printed table says the law was fed noise
+    assert "certificate verdict" in table and "Theorem 2.1 verdict" not in table  # the sampled law's words
     assert res.certificate is cert and res.verdict == "held", case
     assert res.max_component_ratio <= 1.0
     assert np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())

@@ -107,6 +107,9 @@ class RunSummary(dict):
         if not self.get("monitored", True):  # "no" would read as "the plant broke them"
             rows = [(label, "— (not monitored)" if key == "assumptions_held" else value)
                     for (label, value), (key, _, _) in zip(rows, self.ROWS)]
+        if str(self.get("controller", "")).startswith("SampledRobustTracking"):  # its guarantee is the certificate's
+            names = {"max_ratio": "max |e| / bound (I21)", "verdict": "certificate verdict"}
+            rows = [(names.get(key, label), value) for (label, value), (key, _, _) in zip(rows, self.ROWS)]
         if self.get("max_velocity_noise"):  # the law was fed q̇ + n: say how much
             rows.append(("max velocity noise |n_k|", f"{_fmt(self['max_velocity_noise'])} rad/s"))
         return rows

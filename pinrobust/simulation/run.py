@@ -176,7 +176,8 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
                        cert.layer, getattr(controller, "layer", 0.0))
         return None
     if not cert.holds:
-        logger.warning("the sampled law's certificate does not apply (%s): no bound", ", ".join(cert.failed))
+        logger.warning("the sampled law's certificate does not apply (%s): no bound",
+                       getattr(controller, "why_not_certified", "") or ", ".join(cert.failed))
         return None
     noise = rec.get("velocity_noise")
     worst = 0.0 if noise is None or not len(noise) else float(np.linalg.norm(noise, axis=1).max())

@@ -155,7 +155,7 @@ def build_single_run(
                 # the default proof: a robot or set it does not cover yet runs without a verdict, and says why
                 logger.warning("the sampled law's certificate does not cover this run (%s): the run gets no verdict", exc)
             else:
-                if law.why_not_certified:  # simulate then gives n/a; say why here, where the proof ran
+                if law.why_not_certified and law.certificate is None:  # simulate gives n/a without a word: say why
                     logger.warning("the sampled law is not certified for this run's reference: %s",
                                    law.why_not_certified)
     else:

@@ -288,9 +288,11 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
 def _print_summary(robot_name: str, res: SimulationResult, summary: dict) -> None:
     print(f"{robot_name}: {summary['controller']}")
     print(f"plant: {res.plant}, {summary['mode']}, dt = {res.dt:g} s, control period {res.control_period:g} s")
+    no_bound = summary["ultimate_bound"] is None  # no guarantee to hold (computed torque, an uncertified law)
     for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
                 "max_gain_step", "verdict", "stopped"):
-        print(f"  {key:<18} {summary[key]}")
+        value = "— (no bound to hold)" if key == "bound_held" and no_bound else summary[key]
+        print(f"  {key:<18} {value}")
     if summary["max_velocity_noise"]:  # the law was fed q̇ + n (--velocity-noise)
         print(f"  {'max_velocity_noise':<18} {summary['max_velocity_noise']:.3g} rad/s")
     if res.certificate is not None:  # the sampled law's: what the verdict was checked against

@@ -380,3 +380,11 @@ def test_demo_on_robots_the_certificate_does_not_cover_says_why(robot, reason):
     assert sampled.certificate is None and sampled.verdict == "n/a" and sampled.stopped is None
     assert f"sampled law at 1 kHz: no certificate ({reason}" in out.getvalue()
     assert runs["robust, continuous (RK4 0.2 ms)"].verdict == "held"
+
+
+def test_a_run_with_no_bound_does_not_print_bound_held_false(capsys):
+    """An uncertified sampled-law run (--no-certify) has no bound: the table says so instead of 'False', which would
+    read like a violation; the JSON keeps the boolean."""
+    assert cli.main(["simulate", "--mode", "zoh", "--rate", "1000", "--no-certify", "--duration", "0.02"]) == 0
+    out = capsys.readouterr().out
+    assert "bound_held         — (no bound to hold)" in out and "verdict            n/a" in out

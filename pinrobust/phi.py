@@ -84,6 +84,16 @@ class Phi(abc.ABC):
             numpy.linalg.LinAlgError: ``M̂`` is not positive definite.
         """
 
+    def whiten_with_spectrum(self, M: np.ndarray, dM: np.ndarray, dN: np.ndarray) -> tuple[float, float, np.ndarray]:
+        """:meth:`whiten`'s ``(r, ψ)`` and the ascending eigenvalues of ``L⁻¹ΔML⁻ᵀ`` (:func:`whitened_mass_error`, the
+        one-sided mass bounds' test), which Φ = Cholesky gets from the same factorisation.
+
+        Raises:
+            numpy.linalg.LinAlgError: ``M̂`` is not positive definite.
+        """
+        r, psi = self.whiten(M, dM, dN)
+        return r, psi, whitened_mass_error(M, dM)[1]
+
     def sized(self, nv: int) -> "Phi":
         """This Φ for a robot with ``nv`` joints (parameters broadcast, or a ShapeError)."""
         return self
@@ -179,8 +189,11 @@ class Cholesky(Phi):
         return math.sqrt(float(np.max(np.sum(np.abs(M), axis=1))))
 
     def whiten(self, M, dM, dN):
-        L, lam = whitened_mass_error(M, dM)
-        return float(max(-lam[0], lam[-1])), float(np.linalg.norm(np.linalg.solve(L, dN)))
+        return self.whiten_with_spectrum(M, dM, dN)[:2]
+
+    def whiten_with_spectrum(self, M, dM, dN):
+        L, lam = whitened_mass_error(M, dM)  # r = ‖L⁻¹ΔML⁻ᵀ‖ = max |λ|: one factorisation for all three
+        return float(max(-lam[0], lam[-1])), float(np.linalg.norm(np.linalg.solve(L, dN))), lam
 
     # (equal to every Cholesky: the norm changes how ψ is evaluated, not the coordinates of the bounds)
 

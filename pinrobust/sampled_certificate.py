@@ -204,7 +204,7 @@ class SampledCertificate:
         """``|u_k,i|`` [N·m] per joint at every step of a run started in the box (so ``|x_k| ≤ X∞``,
         ``|L_kᵀe_k| ≤ Ξ∞``): ``u_k = N̂_k + L_k(L_kᵀU_k + L_kᵀa_k)`` with (I9e) and ``|L_kᵀa_k| ≤ min(|x_k|/(h + θ), c_k)``
         give ``sup|N̂_i| + √(sup M̂_ii)(ℓA + |ω² − σ²|Ξ∞ + 2|σ|X∞ + min(X∞/(h + θ), ĉ))``. With velocity noise the law
-        sees ``x̃_k = x_k − L_kᵀn_k``, ``|x̃_k| ≤ X∞ + ε_x``, in place of ``x_k`` (and N̂ at the measured velocity, which
+        sees ``x_k^m = x_k − L_kᵀn_k``, ``|x_k^m| ≤ X∞ + ε_x``, in place of ``x_k`` (and N̂ at the measured velocity, which
         the tube condition keeps in 𝒯): ``X∞ → X∞ + ε_x`` in both places. ``None`` without a box or without the
         constants' torque data (``M_diag``, ``N_abs``)."""
         c = self.constants
@@ -471,8 +471,8 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
             + psi_n + pm * (dc + eps_x / (h + theta)))
     den = (1 - g * lam_p - g * q2 - g * g * (h * beta) ** 2 * (omega ** 2 + a_xi) / (1 - g * ez)
            if g * ez < 1 else -math.inf)
-    out.update(Q_w=Qw, U_dot_w=Udw, nu=nu, psi_n=psi_n, delta_c=dc, psi0_plus=psi0, lam_prime=lam_p, a_xi=a_xi, m_prime=m_p, dpsi=dpsi,
-               den=den)
+    out.update(Q_w=Qw, U_dot_w=Udw, nu=nu, psi_n=psi_n, delta_c=dc, psi0_plus=psi0, lam_prime=lam_p, a_xi=a_xi,
+               m_prime=m_p, dpsi=dpsi, den=den)
     conds["C3 m̄′ = p⁻/γ − ζ(1 − ρ̄)^{−½} ≥ 0"] = (-m_p, 0.0)
     conds["C3b κ̂ ≤ p⁻κ0/γ"] = (kap, pm * k0 / gam)
     conds["C4 g e^{−z} < 1"] = (g * ez, 1.0)
@@ -483,7 +483,6 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
         out.update(X_inf=X_inf, Xi_inf=Xi_inf)
         conds["C6 saturated steps do not push out of the box"] = (
             (ez - lam_p) * X_inf, h * beta * (psi0 + a_xi * Xi_inf + m_p * c.psi_N_check - dpsi))
-
     cert = SampledCertificate(c, r0, sigma, omega, h, out, conds, mb)
     logger.debug("%s", cert.describe() if den > 0 else "sampled-data certificate: C5 fails")
     return cert

@@ -398,7 +398,7 @@ def tune_sampled(
             law, cert = prove(sigma, theta, design)
             if law.why_not_certified:
                 if n_v > 0 and "C6" in law.why_not_certified:  # the noise's share of the saturated steps' margin
-                    theta = max(2.0 * theta, h)  # falls like 1/(h + θ) (§10 of the derivation): a layer restores it
+                    theta = max(2.0 * theta, h)  # falls like 1/(h + θ) (§10 of the derivation): try a wider layer
                     continue
                 return law, cert, law.why_not_certified
             noise = cert.noise_torque_gain() * n_v

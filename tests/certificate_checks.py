@@ -268,14 +268,13 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         # (noise) ℓ_ψv's stand-in; with it Δψ̂ counts ψ_N's rate twice (ell_psi_t covers it): conservative
         ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), ell_psi_v=lpv, source="run maxima")
     cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m), layer=layer, velocity_noise=eps_v)
-    dc = cert.values["delta_c"]
     tau_l = h + layer  # the robust term's divisor h + θ
     cv = cert.values
     m_i, Vbar = tube.m, tube.V_bar
     rho_bar, g, kap_hat, pm = cv["rho_bar"], cv["g"], cv["kappa_hat"], cv["p_minus"]
     Qw, Udw, lam_u = cv["Q_w"], cv["U_dot_w"], cv["lam_u"]
-    eps_x, psi_n = cv["eps_x"], cv["psi_n"]
-    dpsi_exact = cv["dpsi"] - (psi_n + pm * (cv["delta_c"] + eps_x / (h + layer)))  # Δψ̂ of exact measurements
+    eps_x, psi_n, dc = cv["eps_x"], cv["psi_n"], cv["delta_c"]
+    dpsi_exact = cv["dpsi"] - (psi_n + pm * (dc + eps_x / (h + layer)))  # Δψ̂ of exact measurements
     m_crude = max(1.0, cv["p_plus"] - ez)
 
     wS, wT = _simpson_weights(P, dt), _trap_weights(P, dt)

@@ -36,6 +36,10 @@ def test_each_phi_is_consistent_with_its_matrix(ur5, rng, phi):
         r, psi = phi.whiten(M, dM, dN)
         assert r == pytest.approx(np.linalg.norm(Pi @ Minv @ dM @ P, 2), rel=1e-8)
         assert psi == pytest.approx(np.linalg.norm(Pi @ Minv @ dN), rel=1e-8)
+        # the same two with the spectrum of M̂⁻¹ΔM (Φ-independent), from one call
+        r2, psi2, lam = phi.whiten_with_spectrum(M, dM, dN)
+        assert (r2, psi2) == pytest.approx((r, psi), rel=1e-12)
+        np.testing.assert_allclose(lam, np.sort(np.linalg.eigvals(Minv @ dM).real), rtol=1e-8, atol=1e-12)
 
 
 def test_as_phi_accepts_names_and_objects():

@@ -180,8 +180,6 @@ class SampledRobustTracking(RobustLaw):
                     f"(a frequency > 0 on every joint)")
             duration = 1.0 / float(np.min(freq))
         iterations = count("iterations", iterations, "the tube iteration's limit", minimum=1)
-        from .._validation import nonnegative_number
-
         eps_v = nonnegative_number("velocity_noise", velocity_noise, "a bound on the velocity measurement error [rad/s]")
         self._velocity_noise = eps_v  # why_not_certified names the noise when it is what breaks the margin
         if E_bar is not None:

@@ -22,6 +22,7 @@ from ..exceptions import InvalidParameterError, PinrobustError
 from ..references import Reference
 from ..robot import Robot
 from ..uncertainty import TruePlant
+from .noise import VelocityNoise
 
 __all__ = ["MAX_RECORD_BYTES", "Disturbance"]
 
@@ -31,6 +32,21 @@ Disturbance = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 #: Largest record a run may allocate [bytes]: a longer run is refused up front
 #: instead of failing with a MemoryError (or swapping) part-way.
 MAX_RECORD_BYTES = 2 * 1024**3
+
+
+class _CheckedNoise:
+    """``noise(t, q, v)`` (the velocity measurement error, :mod:`.noise`) with its output checked: shape ``(nv,)``,
+    finite (a package error otherwise)."""
+
+    def __init__(self, noise: VelocityNoise, nv: int):
+        if not callable(noise):
+            raise InvalidParameterError(
+                f"velocity_noise must be a callable (t, q, v) -> n [rad/s] (e.g. pinrobust.RandomVelocityNoise), "
+                f"got {type(noise).__name__}")
+        self.noise, self.nv = noise, nv
+
+    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        return check_vector("velocity_noise(t, q, v) output [rad/s]", self.noise(t, q, v), self.nv)
 
 
 class _CheckedDisturbance:
@@ -63,6 +79,8 @@ class _Run:
         continuous: ``mode == "continuous"`` (the controller at every stage).
         monitor_every: Assumption-monitor period in steps (0: off).
         gain_every: Stiffness-check period in control steps (0: off).
+        noise: The velocity measurement noise ``n(t, q, v)`` fed to the controller at each sample (ZOH only),
+            checked, or ``None``.
     """
 
     plant: Robot
@@ -76,6 +94,7 @@ class _Run:
     continuous: bool
     monitor_every: int
     gain_every: int
+    noise: Optional[_CheckedNoise] = None
 
 
 def _check_mode(mode: str, dt: float, control_rate: Optional[float], integrator: str, duration: float) -> int:
@@ -205,6 +224,7 @@ def _check_arguments(
     disturbance: Optional[Disturbance],
     monitor_every: int,
     gain_every: int,
+    velocity_noise: Optional[VelocityNoise] = None,
 ) -> _Run:
     """Every argument check of :func:`simulate` (but ``torque_limit``), in the order its errors are reported."""
     n_hold = _check_mode(mode, dt, control_rate, integrator, duration)
@@ -227,4 +247,12 @@ def _check_arguments(
             f"expected mode='zoh', control_rate={controller.control_rate:g}, got mode={mode!r}"
             f"{'' if continuous else f', control period {h:g} s'}"
         )
-    return _Run(robot, checked, q, v, steps, n_hold, dt, h, continuous, monitor_every, gain_every)
+    noise = None
+    if velocity_noise is not None:
+        if continuous:
+            raise InvalidParameterError(
+                "velocity_noise is a measurement error at the control samples of a zero-order-hold loop; expected "
+                "mode='zoh' with a control_rate, got mode='continuous'")
+        noise = _CheckedNoise(velocity_noise, robot.nv)
+        noise(0.0, q, v)  # a wrong shape or type is reported here, before the run
+    return _Run(robot, checked, q, v, steps, n_hold, dt, h, continuous, monitor_every, gain_every, noise)

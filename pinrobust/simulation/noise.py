@@ -23,7 +23,7 @@ from typing import Callable
 
 import numpy as np
 
-from .._validation import check_vector, float_array, nonnegative_number, positive_number
+from .._validation import float_array, nonnegative_number, positive_number
 from ..exceptions import InvalidParameterError
 
 __all__ = ["VelocityNoise", "RandomVelocityNoise", "SquareWaveVelocityNoise", "HidingVelocityNoise",
@@ -33,18 +33,23 @@ __all__ = ["VelocityNoise", "RandomVelocityNoise", "SquareWaveVelocityNoise", "H
 VelocityNoise = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
 
 
-class _CheckedNoise:
-    """``noise(t, q, v)`` with its output checked: shape ``(nv,)``, finite (a package error otherwise)."""
+def largest_noise(noise) -> float:
+    """``max_k |n_k|`` [rad/s] of a recorded noise ``(T, nv)`` (0 for ``None`` or an empty record)."""
+    return 0.0 if noise is None or not len(noise) else float(np.linalg.norm(noise, axis=1).max())
 
-    def __init__(self, noise: VelocityNoise, nv: int):
-        if not callable(noise):
-            raise InvalidParameterError(
-                f"velocity_noise must be a callable (t, q, v) -> n [rad/s] (e.g. pinrobust.RandomVelocityNoise), "
-                f"got {type(noise).__name__}")
-        self.noise, self.nv = noise, nv
 
-    def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return check_vector("velocity_noise(t, q, v) output [rad/s]", self.noise(t, q, v), self.nv)
+def _reference(reference):
+    """The run's reference, checked callable (the adversaries read the error against it)."""
+    if not callable(reference):
+        raise InvalidParameterError(f"reference must be the run's reference, t ↦ (yd, ẏd, ÿd), got "
+                                    f"{type(reference).__name__}")
+    return reference
+
+
+def _s(reference, sigma: float, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``s = ė − σe`` of the true state ``(q, v)`` against ``reference`` at ``t`` (joint space)."""
+    yd, yd_dot, _ = reference(t)
+    return (np.asarray(yd_dot) - v) - sigma * (np.asarray(yd) - q)
 
 
 def _sigma(sigma) -> float:
@@ -112,14 +117,10 @@ class HidingVelocityNoise:
 
     def __init__(self, bound: float, reference, sigma: float):
         self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
-        if not callable(reference):
-            raise InvalidParameterError(f"reference must be the run's reference, t ↦ (yd, ẏd, ÿd), got "
-                                        f"{type(reference).__name__}")
-        self.reference, self.sigma = reference, _sigma(sigma)
+        self.reference, self.sigma = _reference(reference), _sigma(sigma)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        yd, yd_dot, _ = self.reference(t)
-        s = (np.asarray(yd_dot) - v) - self.sigma * (np.asarray(yd) - q)
+        s = _s(self.reference, self.sigma, t, q, v)
         ns = float(np.linalg.norm(s))
         return np.zeros_like(s) if ns == 0 else self.bound * s / ns
 
@@ -138,9 +139,7 @@ class HeavyVelocityNoise:
         from ..robot import Robot
 
         self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
-        if not callable(reference):
-            raise InvalidParameterError(f"reference must be the run's reference, t ↦ (yd, ẏd, ÿd), got "
-                                        f"{type(reference).__name__}")
+        reference = _reference(reference)
         if not isinstance(robot, Robot):
             raise InvalidParameterError(f"robot must be the nominal pinrobust.Robot (the controller's model, whose M̂ "
                                         f"the law uses), got {type(robot).__name__}")
@@ -148,10 +147,8 @@ class HeavyVelocityNoise:
         self._data = robot.create_data()
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        import pinocchio as pin
+        from ..robot.checks import full_mass_matrix
 
-        M = pin.crba(self.robot.model, self._data, q)
-        v1 = np.linalg.eigh(np.triu(M) + np.triu(M, 1).T)[1][:, -1]
-        yd, yd_dot, _ = self.reference(t)
-        s = (np.asarray(yd_dot) - v) - self.sigma * (np.asarray(yd) - q)
+        v1 = np.linalg.eigh(full_mass_matrix(self.robot.model, self._data, q))[1][:, -1]
+        s = _s(self.reference, self.sigma, t, q, v)
         return (self.bound if float(v1 @ s) >= 0 else -self.bound) * v1

@@ -22,7 +22,7 @@ class _Recorder:
     in the compiled record (``e = yd − q``); otherwise by ``error.evaluate``.
     """
 
-    def __init__(self, steps: int, nq: int, nv: int, m: int, error: ErrorFunction, joint: bool):
+    def __init__(self, steps: int, nq: int, nv: int, m: int, error: ErrorFunction, joint: bool, noise: bool = False):
         self.nq, self.nv, self.m = nq, nv, m
         self.error, self.joint = error, joint
         # record matrix: one row per step, columns [q | v | u | e | ė]
@@ -32,7 +32,8 @@ class _Recorder:
         self.psi = np.zeros(steps)
         self.gain = np.full(steps, np.nan)
         self.mon = np.full((steps, 5), np.nan)
-        self.noise = None  # (steps, nv) velocity measurement noise held over each step, when the run has some
+        # (steps, nv) velocity measurement noise held over each step, when the run has some (``noise``)
+        self.noise = np.zeros((steps, nv)) if noise else None
         self.zero_e = np.zeros(m)
 
     def record(self, k: int, q: np.ndarray, v: np.ndarray, u: np.ndarray, ref: _ReferenceSample, k1: np.ndarray,

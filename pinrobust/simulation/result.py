@@ -23,6 +23,7 @@ from ..error_functions import JointSpaceError
 from ..guarantee import Guarantee
 from ..robot import Robot
 from ..uncertainty.monitor import RTOL as MONITOR_RTOL
+from .noise import largest_noise
 from .verdict import VERDICTS, theorem_verdict
 
 __all__ = ["SimulationResult", "RunSummary", "BOUND_RTOL", "exact_bound_applies"]
@@ -418,6 +419,5 @@ class SimulationResult:
             "monitored": self.monitored,
             "verdict": self.verdict,
             "stopped": self.stopped,
-            "max_velocity_noise": (0.0 if self.velocity_noise is None or not len(self.velocity_noise)
-                                   else float(np.linalg.norm(self.velocity_noise, axis=1).max())),
+            "max_velocity_noise": largest_noise(self.velocity_noise),
         }

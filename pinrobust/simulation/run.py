@@ -32,7 +32,7 @@ import pinocchio as pin
 
 from ..controllers import SAFE_GAIN_STEP, RobustLaw, RobustTracking, TrackingController
 from ..error_functions import JointSpaceError
-from ..exceptions import InvalidParameterError, PinrobustError, StiffnessWarning
+from ..exceptions import PinrobustError, StiffnessWarning
 from ..guarantee import Guarantee, modal_norm
 from ..robot.checks import full_mass_matrix
 from ..references import Reference
@@ -40,7 +40,7 @@ from ..robot import Robot
 from ..uncertainty import AssumptionMonitor, TruePlant
 from .arguments import Disturbance, _check_arguments, _Run
 from .mujoco_plant import MujocoPlant, check_plant_engine
-from .noise import VelocityNoise, _CheckedNoise
+from .noise import VelocityNoise, largest_noise
 from .recorder import _Recorder
 from .result import SimulationResult, exact_bound_applies
 from .stepping import Step, Torque, TorqueLimit, _euler_stepper, _limited_torque, _ReferenceSample, _rk4_stepper, torque_limits
@@ -62,17 +62,16 @@ def _run_steps(
     record_terms: bool,
     check_gain: bool,
     progress: Optional[Callable[[int, int], None]],
-    noise: Optional[_CheckedNoise] = None,
 ) -> tuple[int, Optional[str], Optional[PinrobustError]]:
     """The loop: torque, record, monitor and one integrator step per step ``dt``.
 
-    With ``noise`` (ZOH only), the controller is fed ``(q_k, q̇_k + n_k)`` at each sample and ``n_k`` is recorded.
+    With ``run.noise`` (ZOH only), the controller is fed ``(q_k, q̇_k + n_k)`` at each sample and ``n_k`` is recorded.
 
     Returns the steps done, why the run stopped early (``None`` if it ran to the
     end) and the package error that stopped it (``None`` if none did).
     """
     q, v, dt, steps, n_hold, h = run.q, run.v, run.dt, run.steps, run.n_hold, run.h
-    cont, gain_every, monitor_every = run.continuous, run.gain_every, run.monitor_every
+    cont, gain_every, monitor_every, noise = run.continuous, run.gain_every, run.monitor_every, run.noise
     last = controller.last  # the terms of the last control step (StepTerms)
     record, gain_rec, mon_rec, noise_rec = recorder.record, recorder.gain, recorder.mon, recorder.noise
     # reference samples at t and t + dt (the two swap after each step)
@@ -179,8 +178,7 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
         logger.warning("the sampled law's certificate does not apply (%s): no bound",
                        getattr(controller, "why_not_certified", "") or ", ".join(cert.failed))
         return None
-    noise = rec.get("velocity_noise")
-    worst = 0.0 if noise is None or not len(noise) else float(np.linalg.norm(noise, axis=1).max())
+    worst = largest_noise(rec.get("velocity_noise"))
     if worst > cert.velocity_noise * (1 + 1e-12):
         logger.warning("the sampled law's certificate allows velocity noise |n_k| ≤ %g rad/s; this run's reaches %g "
                        "rad/s: no bound (certify with velocity_noise=)", cert.velocity_noise, worst)
@@ -311,15 +309,7 @@ def simulate(
     """
     engine = check_plant_engine(plant_engine)
     run = _check_arguments(plant, controller, reference, q0, v0, duration, dt, mode, control_rate, integrator,
-                           disturbance, monitor_every, gain_every)
-    noise = None
-    if velocity_noise is not None:
-        if run.continuous:
-            raise InvalidParameterError(
-                "velocity_noise is a measurement error at the control samples of a zero-order-hold loop; expected "
-                "mode='zoh' with a control_rate, got mode='continuous'")
-        noise = _CheckedNoise(velocity_noise, run.plant.nv)
-        noise(0.0, run.q, run.v)  # a wrong shape or type is reported here, before the run
+                           disturbance, monitor_every, gain_every, velocity_noise)
     step_run, aba = run, pin.aba  # what the plant's integrator steps, and with whose forward dynamics
     if engine == "mujoco":
         mujoco_plant = MujocoPlant(plant)
@@ -332,12 +322,11 @@ def simulate(
     torque = _limited_torque(controller, run.plant, torque_limit)
     limits = torque_limits(run.plant, torque_limit)
     joint = isinstance(controller.error, JointSpaceError) and run.plant.euclidean
-    recorder = _Recorder(run.steps, run.plant.nq, run.plant.nv, controller.m, controller.error, joint)
-    if noise is not None:
-        recorder.noise = np.zeros((run.steps, run.plant.nv))
+    recorder = _Recorder(run.steps, run.plant.nq, run.plant.nv, controller.m, controller.error, joint,
+                         noise=run.noise is not None)
     step = (_rk4_stepper if integrator == "rk4" else _euler_stepper)(step_run, torque, reference, controller.m, aba)
     k_done, stopped, stop_error = _run_steps(run, controller, torque, reference, step, recorder, monitor,
-                                             record_terms, bool(run.gain_every and robust), progress, noise)
+                                             record_terms, bool(run.gain_every and robust), progress)
     rec = recorder.arrays(k_done, run.dt)
     result = SimulationResult(
         **rec, **_bounds(controller, rec, robust, None if run.continuous else run.h, limits, reference), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,

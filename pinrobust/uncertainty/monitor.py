@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..exceptions import MassMatrixError
-from ..phi import as_phi, whitened_mass_error
+from ..phi import as_phi
 from ..robot import Robot
 from .bounds import Uncertainty
 from .true_plant import TruePlant
@@ -95,8 +95,7 @@ class AssumptionMonitor:
         for d in self._parts:
             dN = dN + np.asarray(d(t, q, v), dtype=float)
         try:
-            r, psi = self.phi.whiten(Mh, dM, dN)
-            lam = whitened_mass_error(Mh, dM)[1]  # Φ-independent; for Φ = Cholesky, whiten's r is max |λ|
+            r, psi, lam = self.phi.whiten_with_spectrum(Mh, dM, dN)  # λ: Φ-independent; one factorisation for Cholesky
         except np.linalg.LinAlgError as err:
             raise MassMatrixError(q, float(np.linalg.eigvalsh(Mh)[0]), "the assumption monitor") from err
         return AssumptionSample(r, self.uncertainty.r0, psi, self.uncertainty.psi_n_bar_at(q, v, t), float(lam[0]),

@@ -37,7 +37,7 @@ SETUP = re.compile(r"^python3 -m venv \.venv && \. \.venv/bin/activate && pip in
 
 #: Commands recognised but not run, by a regular expression on the command, and why.
 SKIPPED = [
-    (r"^python -m pytest -q$",
+    (r"^python -m pytest -q -n auto$",
      "the whole test suite, which this test is part of (.ci/run runs it)"),
     (r"^pip install ",
      "installs packages; the checkout's environment already has what the docs use"),

@@ -42,8 +42,8 @@ from .guarantee import Guarantee
 from .realtime import RealTimeLoop
 from .references import Circle, Quintic, Reference, Setpoint, Sinusoid
 from .robot import Robot, add_payload, available_robots, load_robot, write_urdf
-from .simulation import (HeavyVelocityNoise, HidingVelocityNoise, RandomVelocityNoise, SimulationResult,
-                         SquareWaveVelocityNoise, simulate)
+from .simulation import (HeavyNoise, HidingNoise, RandomNoise, SimulationResult,
+                         SquareWaveNoise, simulate)
 from .tuning import tune_sampled, tune_theta
 from .uncertainty import (
     AssumptionMonitor,
@@ -97,10 +97,10 @@ __all__ = [
     "Guarantee",
     "simulate",
     "SimulationResult",
-    "RandomVelocityNoise",
-    "SquareWaveVelocityNoise",
-    "HidingVelocityNoise",
-    "HeavyVelocityNoise",
+    "RandomNoise",
+    "SquareWaveNoise",
+    "HidingNoise",
+    "HeavyNoise",
     "RealTimeLoop",
     # errors (every one, with its data, in pinrobust.exceptions)
     "PinrobustError",

@@ -227,7 +227,7 @@ def build_simulation(args: argparse.Namespace) -> dict:
         frequency=args.frequency, track=args.track, radius=args.radius, sigma=args.sigma,
         omega=args.omega, theta=args.theta, phi=args.phi, mode=args.mode, rate=args.rate, dt=args.dt,
         duration=args.duration, monitor_every=args.monitor_every, layer=args.layer, velocity_noise=args.velocity_noise,
-        **simulate_defaults(args),
+        position_noise=args.position_noise, **simulate_defaults(args),
     )
 
 
@@ -295,6 +295,8 @@ def _print_summary(robot_name: str, res: SimulationResult, summary: dict) -> Non
         print(f"  {key:<18} {value}")
     if summary["max_velocity_noise"]:  # the law was fed q̇ + n (--velocity-noise)
         print(f"  {'max_velocity_noise':<18} {summary['max_velocity_noise']:.3g} rad/s")
+    if summary["max_position_noise"]:  # the law was fed q + δ (--position-noise)
+        print(f"  {'max_position_noise':<18} {summary['max_position_noise']:.3g} rad")
     if res.certificate is not None:  # the sampled law's: what the verdict was checked against
         print(f"  {'certificate':<18} {res.certificate.describe()}")
 
@@ -324,6 +326,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if (args.velocity_noise is None) != (args.noise_torque is None):
         raise InvalidParameterError("give both --velocity-noise [rad/s] and --noise-torque [N·m] (a noise budget), or "
                                     "neither")
+    if args.position_noise and args.law != "sampled":
+        raise InvalidParameterError("--position-noise is a bound the sampled law's certificates are proven for: give it "
+                                    "with --law sampled")
     robot = load_robot(args.robot, locked_joints=args.lock or ())
     if args.law == "sampled":
         try:
@@ -422,6 +427,9 @@ def _add_simulate(sub) -> None:
     sim.add_argument("--velocity-noise", type=_nonnegative("velocity-noise"), default=0.0, metavar="RAD_PER_S",
                      help="--mode zoh: feed the law q̇ + n with n uniform in the ball |n| ≤ this [rad/s] (seeded by "
                           "--seed); the sampled law's certificate is proven for it (default 0: exact measurements)")
+    sim.add_argument("--position-noise", type=_nonnegative("position-noise"), default=0.0, metavar="RAD",
+                     help="--mode zoh: feed the law q + δ with δ uniform in the ball |δ| ≤ this [rad] (an encoder's "
+                          "resolution is ~1e-5 rad); the sampled law's certificate is proven for it (default 0)")
     sim.add_argument("--sigma", type=_finite("sigma"), default=-4.0, help="σ < 0, real part of the poles [1/s] (default −4)")
     sim.add_argument("--omega", type=_positive("omega"), default=4.0, help="ω > 0, imaginary part of the poles [rad/s] (default 4)")
     sim.add_argument("--theta", type=_theta, default="auto",
@@ -475,6 +483,9 @@ def _add_tune(sub) -> None:
                            "tuner then picks per σ the smallest boundary layer θ whose torque answer fits the budget")
     tune.add_argument("--noise-torque", type=_positive("noise-torque"), metavar="NM",
                       help="--law sampled: the budget [N·m] on any joint's torque answer to --velocity-noise")
+    tune.add_argument("--position-noise", type=_nonnegative("position-noise"), default=0.0, metavar="RAD",
+                      help="--law sampled: a bound on the position measurement error [rad] every certificate is proven "
+                           "for (default 0: exact positions)")
     tune.set_defaults(func=_cmd_tune)
 
 
@@ -491,7 +502,7 @@ def _tune_sampled(robot, args: argparse.Namespace) -> int:
           f"(5–10 s each):", flush=True)
     tune = tune_sampled(robot, args.rate, ref, unc, sigmas=args.sigmas or SAMPLED_SIGMAS,
                         log=lambda line: print(line, flush=True), velocity_noise=args.velocity_noise,
-                        noise_torque=args.noise_torque)
+                        noise_torque=args.noise_torque, position_noise=args.position_noise)
     cert = tune.certificate
     print(f"chosen poles σ ± jω = {tune.sigma:g} ± {tune.omega:g}j"
           + (f", boundary layer θ = {tune.theta * 1e3:.3g} ms (--layer {tune.theta:.3g})" if tune.theta else "")

@@ -174,19 +174,32 @@ class SampledCertificate:
 
     def admits(self, e0, X0: float, Xi0: float) -> bool:
         """Theorem 2 applies from this initial state: ``(|x_0|, |L_0ᵀe_0|) = (X0, Xi0)`` lies in the box ``B∞`` and
-        the tube condition (TC∞) holds strictly, ``(Σ ē_i²)^½ < Ē`` (box tube: ``ē_i < Ē_i`` on every joint) and
-        ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d − ε_v`` (:attr:`Ed_room`) with ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
+        the tube condition (TC∞) holds strictly, ``(Σ ē_i²)^½ < Ē − ε_q`` (box tube: ``ē_i < Ē_i − ε_q`` on every
+        joint; :attr:`E_room`) and ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d − ε_v`` (:attr:`Ed_room`) with
+        ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
         if not self.holds or X0 > self.X_inf or Xi0 > self.Xi_inf:
             return False
         e_bar = np.maximum(np.abs(float_array("e0", e0)), self.ultimate)
         c = self.constants
-        inside = bool(np.all(e_bar < c.E_box)) if c.E_box is not None else bool(np.linalg.norm(e_bar) < c.E_bar)
+        inside = bool(np.all(e_bar < self.E_room)) if c.E_box is not None else bool(np.linalg.norm(e_bar) < self.E_room)
         return inside and bool(np.linalg.norm(np.sqrt(c.m) * self.X_inf + abs(self.sigma) * e_bar) < self.Ed_room)
 
     @property
     def velocity_noise(self) -> float:
         """``ε_v`` [rad/s]: the bound on the velocity measurement error ``|n_k|`` this certificate allows (0: exact)."""
         return self.values.get("velocity_noise", 0.0)
+
+    @property
+    def position_noise(self) -> float:
+        """``ε_q`` [rad]: the bound on the position measurement error ``|δ_k|`` this certificate allows (0: exact)."""
+        return self.values.get("position_noise", 0.0)
+
+    @property
+    def E_room(self):
+        """``Ē − ε_q`` [rad] (per joint, ``Ē_i − ε_q``, for the box tube): the radius the true position error must
+        stay within so that the measured one, ``e_k − δ_k``, stays in the tube (the tube condition's position half)."""
+        c = self.constants
+        return (c.E_box if c.E_box is not None else c.E_bar) - self.position_noise
 
     @property
     def Ed_room(self) -> float:
@@ -205,14 +218,17 @@ class SampledCertificate:
         ``|L_kᵀe_k| ≤ Ξ∞``): ``u_k = N̂_k + L_k(L_kᵀU_k + L_kᵀa_k)`` with (I9e) and ``|L_kᵀa_k| ≤ min(|x_k|/(h + θ), c_k)``
         give ``sup|N̂_i| + √(sup M̂_ii)(ℓA + |ω² − σ²|Ξ∞ + 2|σ|X∞ + min(X∞/(h + θ), ĉ))``. With velocity noise the law
         sees ``x_k^m = x_k − L_kᵀn_k``, ``|x_k^m| ≤ X∞ + ε_x``, in place of ``x_k`` (and N̂ at the measured velocity, which
-        the tube condition keeps in 𝒯): ``X∞ → X∞ + ε_x`` in both places. ``None`` without a box or without the
-        constants' torque data (``M_diag``, ``N_abs``)."""
+        the tube condition keeps in 𝒯): ``X∞ → X∞ + ε_x`` in both places. With position noise too (§11) the law's
+        frame is ``L̃_k = L(q_k + δ_k)``: ``|x_k^m| ≤ g_q(X∞ + ε_x)`` and ``|L̃_kᵀẽ_k| ≤ g_qΞ∞ + ℓε_q``. ``None``
+        without a box or without the constants' torque data (``M_diag``, ``N_abs``)."""
         c = self.constants
         if c.M_diag is None or c.N_abs is None or not math.isfinite(self.X_inf):
             return None
         v = self.values
-        x_meas = self.X_inf + v.get("eps_x", 0.0)
-        whitened = (c.ell * c.A + abs(self.omega ** 2 - self.sigma ** 2) * self.Xi_inf + 2 * abs(self.sigma) * x_meas
+        g_q = v.get("g_q", 1.0)
+        x_meas = g_q * (self.X_inf + v.get("eps_x", 0.0))
+        xi_meas = g_q * self.Xi_inf + c.ell * self.position_noise
+        whitened = (c.ell * c.A + abs(self.omega ** 2 - self.sigma ** 2) * xi_meas + 2 * abs(self.sigma) * x_meas
                     + min(x_meas / (self.period + self.layer), v["c_hat"]))
         return np.asarray(c.N_abs) + np.sqrt(np.asarray(c.M_diag)) * whitened
 
@@ -321,7 +337,7 @@ class SampledCertificate:
 
         Returns arrays ``X`` (steps + 1), ``Xi``, ``Y`` (steps, one per period) and ``b`` (steps + 1, m): ``b_i(t_k)``;
         between samples ``|e_i(t)| ≤ max(b_i(t_k), b_i(t_{k+1}))``. Valid while the state stays in 𝒯 (Theorem 1), with
-        the velocity half of the tube condition against :attr:`Ed_room` when the certificate allows velocity noise.
+        the tube condition against :attr:`E_room` and :attr:`Ed_room` when the certificate allows measurement noise.
         """
         v = self.values
         sq = np.sqrt(self.constants.m)
@@ -360,6 +376,8 @@ class SampledCertificate:
         layer = f", θ = {self.layer:g} s" if self.layer else ""
         if self.velocity_noise:
             layer += f", velocity noise ≤ {self.velocity_noise:g} rad/s"
+        if self.position_noise:
+            layer += f", position noise ≤ {self.position_noise:g} rad"
         head = (f"sampled-data certificate (h = {self.period:g} s{layer}, σ = {self.sigma:g}, ω = {self.omega:g}, "
                 f"{masses}; tube constants: {self.constants.source}): ")
         if not self.holds:
@@ -369,7 +387,7 @@ class SampledCertificate:
 
 def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: float, period: float,
                     mass_bounds: Optional[tuple] = None, layer: float = 0.0,
-                    velocity_noise: float = 0.0) -> SampledCertificate:
+                    velocity_noise: float = 0.0, position_noise: float = 0.0) -> SampledCertificate:
     """The draft certificate's §2 constants and conditions for the design ``(σ, ω, h)`` (see the module docstring).
 
     Args:
@@ -391,11 +409,19 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
             margin loses ``ψ_n + p⁻(δc + ε_x/(h + θ))`` with ``δc = (2|σ|κ0ℓε_v + ℓ_ψv ε_x)/γ`` (I23–I25), Q̄_w's
             numerator gains ``p⁺ℓ_Nv ε_x``, and the tube condition is checked against ``Ē_d − ε_v`` (the measured
             velocity must stay in 𝒯 too). 0: exact measurements, the certificate of §2–§5 unchanged.
+        position_noise: ``ε_q ≥ 0`` [rad], a bound on the position measurement error ``|δ_k|`` (Euclidean) at every
+            sample (§11 of the draft: the law is fed ``(q_k + δ_k, q̇_k + n_k)``). The law's frame is then
+            ``L(q_k + δ_k)``: with ``ρ_q = e^{ℓ_W ε_q} − 1`` and ``g_q = √(1 + ρ_q)`` (I26) and ``ε_x = ℓ(ε_v + |σ|ε_q)``
+            (``≥ |L_kᵀ(s_k − s̃_k)|``, the deadbeat's share), ``ψ_n = p⁺[ε_x/(h + θ) + ℓ(2|σ|ε_v + (σ² + ω²)ε_q) +
+            ρ_q(ℓÛ + g_qĉ) + ℓ_Nv ℓε_v + g_qℓ_Nq ε_q]`` (I22ᵖ), ``δc = [κ0ℓ(2|σ|ε_v + (σ² + ω²)ε_q) + ℓ_ψv ℓε_v +
+            ℓ_ψq ε_q]/γ + ρ_qĉ/(1 + ρ_q)`` (I23ᵖ; the velocity terms are §10's, with ``ℓε_v``, not ε_x), Q̄_w's first
+            term is multiplied by g_q and its numerator gains ``p⁺(ℓ_Nv ℓε_v + g_qℓ_Nq ε_q)``, and the tube condition's
+            position half is checked against ``Ē − ε_q`` (per joint for the box). 0: exact positions (§10).
 
     Raises:
         InvalidParameterError: ``r0`` outside ``(0, ½)``, ``σ ≥ 0``, ``ω ≤ 0``, ``h ≤ 0`` or ``mass_bounds`` outside
             ``[0, r0]``, ``layer < 0``, ``velocity_noise < 0`` or ``≥ Ē_d`` (no measured velocity could stay in the
-            tube).
+            tube), ``position_noise < 0`` or ``≥`` the tube's position radius (its smallest, for a box).
     """
     r0 = positive_number("r0", r0, "the declared relative inertia error", upper=None)
     if r0 >= 0.5:
@@ -417,7 +443,17 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
         raise InvalidParameterError(
             f"velocity_noise must be < the tube's velocity radius Ē_d = {c.Ed_bar:.6g} rad/s (the measured velocity "
             f"q̇ + n must stay in the tube), got {eps_v!r}")
-    eps_x = c.ell * eps_v  # ≥ |L_kᵀn_k|
+    eps_q = nonnegative_number("position_noise", position_noise,
+                               "a bound on the position measurement error |δ_k| [rad] (0: exact positions)")
+    E_min = float(np.min(c.E_box)) if c.E_box is not None else c.E_bar
+    if eps_q >= E_min:
+        raise InvalidParameterError(
+            f"position_noise must be < the tube's position radius {'min Ē_i' if c.E_box is not None else 'Ē'} = "
+            f"{E_min:.6g} rad (the measured position q + δ must stay in the tube), got {eps_q!r}")
+    eps_x = c.ell * (eps_v + abs(sigma) * eps_q)  # ≥ |L_kᵀ(n_k − σδ_k)| = |L_kᵀ(s_k − s̃_k)|
+    # (I26): R̃ = L_k⁻¹M̂(q_k + δ_k)L_k⁻ᵀ, ‖R̃ − I‖ ≤ ρ_q, ‖R̃‖, ‖R̃⁻¹‖ ≤ 1 + ρ_q (Grönwall along the segment)
+    rho_q = math.expm1(c.ell_W * eps_q)
+    g_q = math.sqrt(1 + rho_q)
     gam = (1 - 2 * r0) / (1 - r0)
     k0 = r0 / (1 - r0)
     z = abs(sigma) * h
@@ -431,7 +467,7 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     # (I7): ‖(I + L⁻¹ΔML⁻ᵀ)⁻¹‖ ≤ 1/(1 − a), against the law's ψ_N = ψ̄_N/(1 − r0): |r_N| ≤ ζ ψ_N/√(1 − ρ)
     zeta = (1 - r0) / (1 - a_m)
     out = dict(gamma=gam, kappa0=k0, z=z, ez=ez, beta=beta, q2=q2, V_bar=Vbar, U_hat=Uhat, rho_bar=rho, zeta=zeta,
-               layer=theta, lam=lam, velocity_noise=eps_v, eps_x=eps_x)
+               layer=theta, lam=lam, velocity_noise=eps_v, position_noise=eps_q, eps_x=eps_x, rho_q=rho_q, g_q=g_q)
     conds = {"A4 h ω β < 1": (h * omega * beta, 1.0), "C1 ρ̄ < 1": (rho, 1.0)}
     mb = (a_m, b_m)
     if rho >= 1:
@@ -450,17 +486,22 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     out.update(mu_lo=mu_lo, mu_hi=mu_hi, p_minus=pm, p_plus=pp, kappa_hat=kap, lam_u=lam_u, g=g, c_hat=chat)
     if c2 <= 0:
         return SampledCertificate(c, r0, sigma, omega, h, out, conds, mb)
-    # (with noise: + p⁺|L_k⁻¹(N̂(q_k, q̇_k + n) − N̂_k)| ≤ p⁺ℓ_Nv ε_x; Ũ_k, c̃_k of the measured state are within Û, ĉ)
-    Qw = (pp * (c.ell * Uhat + chat) + zeta * c.psi_N_hat / sr + pp * h * g * c.ell_Nq * Vbar
-          + pp * c.ell_Nv * eps_x) / c2
+    # (with noise, I9bᵖ: B⁻¹R̃L_kᵀ(Ũ_k + ã_k) ≤ p⁺g_q(ℓÛ + ĉ), Ũ_k, c̃_k of the measured state being within Û, ĉ;
+    # + p⁺|L_k⁻¹(N̂(q̃_k, ṽ_k) − N̂_k)| ≤ p⁺(ℓ_Nv ℓε_v + g_q ℓ_Nq ε_q))
+    Qw = (pp * g_q * (c.ell * Uhat + chat) + zeta * c.psi_N_hat / sr + pp * h * g * c.ell_Nq * Vbar
+          + pp * (c.ell_Nv * c.ell * eps_v + g_q * c.ell_Nq * eps_q)) / c2
     # (I5): |L_kᵀ U̇| ≤ Û′_w a.e.;  (I8): |r_V(t)| ≤ p⁺ τ (g ℓ_Nq V̄ + (1+ρ̄) ℓ_Nv Q̄_w)
     Udw = c.ell * (c.J + (sigma ** 2 + omega ** 2) * c.Ed_bar + 2 * abs(sigma) * c.A) + 2 * abs(sigma) * Qw
     nu = h * (Udw + pp * (g * c.ell_Nq * Vbar + (1 + rho) * c.ell_Nv * Qw))
     # (I9): r̄_k ≤ ψ̂₀⁺ + 2|σ|κ̂ |x_k| + |ω² − σ²| κ̂ |L_kᵀe_k|, from L_kᵀU_k = L_kᵀÿd + (ω² − σ²)L_kᵀe_k − 2σ x_k
-    # (I22): the measurement's forcing r_n = B⁻¹[(α̃_k + 2|σ|)L_kᵀn + L_k⁻¹(N̂_k − N̂(q_k, q̇_k + n))], |r_n| ≤ ψ_n
-    psi_n = pp * eps_x * (1 / (h + theta) + 2 * abs(sigma) + c.ell_Nv)
-    # (I23): c̃_k ≥ c_k − δc, the measured radius against the true one
-    dc = (2 * abs(sigma) * k0 * c.ell * eps_v + c.ell_psi_v * eps_x) / gam
+    # (I22ᵖ): the measurement's forcing r_n = B⁻¹[α̃_kL_kᵀ(n − σδ) + L_kᵀ((σ² + ω²)δ − 2σn) − (R̃ − I)L_kᵀ(Ũ_k + ã_k)
+    # + L_k⁻¹(N̂_k − N̂(q̃_k, ṽ_k))], |r_n| ≤ ψ_n (exact positions: p⁺ℓε_v(1/(h + θ) + 2|σ| + ℓ_Nv), I22)
+    w2 = sigma ** 2 + omega ** 2
+    psi_n = pp * (eps_x / (h + theta) + c.ell * (2 * abs(sigma) * eps_v + w2 * eps_q)
+                  + rho_q * (c.ell * Uhat + g_q * chat) + c.ell_Nv * c.ell * eps_v + g_q * c.ell_Nq * eps_q)
+    # (I23ᵖ): c̃_k/g_q ≥ c_k − δc, the measured radius (in the measured frame) against the true one
+    dc = ((k0 * c.ell * (2 * abs(sigma) * eps_v + w2 * eps_q) + c.ell_psi_v * c.ell * eps_v + c.ell_psi_q * eps_q) / gam
+          + rho_q / (1 + rho_q) * chat)
     psi0 = kap * c.ell * c.A + zeta * c.psi_N_hat / sr + nu + psi_n
     lam_p = lam_u + h * beta * 2 * abs(sigma) * kap
     a_xi = abs(omega ** 2 - sigma ** 2) * kap

@@ -295,6 +295,7 @@ def tune_sampled(
     velocity_noise: Optional[float] = None,
     noise_torque=None,
     widen: bool = True,
+    position_noise: float = 0.0,
 ) -> SampledTuning:
     """The poles ``σ ± j|σ|`` (and boundary layer θ) that minimise the sampled-data law's certified bound at
     ``control_rate``, subject to its torque bound fitting the effort limits and, if given, a noise budget (issue 10,
@@ -345,6 +346,8 @@ def tune_sampled(
             (:data:`DESIGN_RADII` above the declared r0, :meth:`~pinrobust.Uncertainty.widened`): the law's robust
             radius grows, the certified box barely does (it is set by the plant's one-sided bounds). ``False``: the
             declared r0 only.
+        position_noise: ``ε_q ≥ 0`` [rad], a bound on the position measurement error: each certificate is proven for
+            it (``certify(position_noise=ε_q)``, §11 of the derivation), so the bound compared includes it.
 
     Returns:
         A :class:`SampledTuning` (its ``law`` carries the certificate, so :func:`pinrobust.simulate` checks runs
@@ -352,8 +355,8 @@ def tune_sampled(
 
     Raises:
         InvalidParameterError: a rate that is not positive, a ``σ`` that is not negative, effort limits missing
-            from the URDF (not all > 0), a negative ``velocity_noise``, a budget that is not > 0, or only one of the
-            two.
+            from the URDF (not all > 0), a negative ``velocity_noise`` or ``position_noise``, a budget that is not
+            > 0, or only one of the two.
         CertificationError: no design is admissible; the message says for each ``σ`` which condition or which
             joint's torque limit failed (``.candidates`` has them).
     """
@@ -382,13 +385,14 @@ def tune_sampled(
             raise InvalidParameterError(
                 f"noise_torque must be finite budgets > 0 [N·m] on the torque's answer to velocity noise, got "
                 f"{budget.tolist()}")
+    eps_q = nonnegative_number("position_noise", position_noise, "a bound on the position measurement error [rad]")
     h = 1.0 / rate
     radii = [uncertainty.r0] + ([r for r in DESIGN_RADII if r > uncertainty.r0 + 1e-9] if widen else [])
     candidates, laws = [], {}
 
     def prove(sigma: float, theta: float, design: Uncertainty):
         law = SampledRobustTracking(robot, h, sigma, -sigma, design, phi_norm="exact", theta=theta)
-        return law, law.certify(reference, half_width=half_width, velocity_noise=n_v)
+        return law, law.certify(reference, half_width=half_width, velocity_noise=n_v, position_noise=eps_q)
 
     def layer_for_budget(sigma: float, design: Uncertainty):
         """The law with the smallest θ [s] whose certificate meets the noise budget, its certificate, and why not

@@ -152,15 +152,22 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     term is ``α_k s_k`` with ``α_k = min(1/(h + θ), c_k/|x_k|)``, and Lemma 5's ``min(X, c_k h)`` becomes
     ``min(λX, c_k h)``, ``λ = h/(h + θ)``.
 
-    ``law_phi`` is the law's Φ (default ``Cholesky()``): ``‖L_k‖`` is evaluated as its ``inv_norm``, i.e. as
-    the kernel does (the default certified upper bound on √λ_max(M̂); the draft's §0 notes every step only
-    needs ``ψ_k ≥ κ0‖L_k‖|U_k| + ψ_N``, so an upper bound in place of ``‖L_k‖`` leaves each inequality valid).
+    ``law_phi`` is the law's Φ (default ``Cholesky()``): the law's own ``‖L_k‖`` (in its radius c̃_k, §0's torque) is
+    evaluated as its ``inv_norm``, i.e. as the kernel does (the default certified upper bound on √λ_max(M̂)); the
+    proof's true-state ψ_k, c_k, ψ⁺_k (I6a, I9, I23) use the spectral ‖L_k‖₂, which the law's norm bounds from above
+    (§11: then I23ᵖ holds for any such norm).
 
     A run with velocity measurement noise (``res.velocity_noise``, §10 of the draft) is evaluated with the law fed
     the measured state: §0 with ``(q_k, q̇_k + n_k)``, E2 with ``r + r_n``, and the noise's own steps (I22–I25); the
     certificate is computed for ``ε_v = max_k |n_k|``. Its run stand-ins then cover the measured states too
     (Ē_d, ψ̂_N, ψ̌_N, ℓ_Nv), and ℓ_ψv is the run's largest ``|ψ_N(q_k, q̇_k + n_k) − ψ_N(q_k, q̇_k)| / |L_kᵀn_k|``
     (like ``ell_psi_t``, a stand-in: it makes I23's ψ part an equality at the worst sample, not a test of it).
+
+    With position noise too (``res.position_noise``, §11) the law is fed ``(q_k + δ_k, q̇_k + n_k)``: §0 with M̂, N̂,
+    ψ_N and ``‖L̃_k‖`` at the measured position, E2 with §11's ``r_n`` (the frame ``R̃_k = L_k⁻¹M̂(q̃_k)L_k⁻ᵀ``), I26 and
+    the ⁿ steps with ``g_q``; the certificate for ``ε_q = max_k |δ_k|``. The stand-ins then also cover the measured
+    positions (Ē, ℓ, ℓ_W, ℓ_Nq, ℓ_Nv at the samples), and ℓ_ψq is the run's largest
+    ``|ψ_N(q̃_k, ṽ_k) − ψ_N(q_k, ṽ_k)| / |δ_k|`` (a stand-in like ℓ_ψv).
     """
     law_phi = pr.phi.Cholesky() if law_phi is None else law_phi
     rep = Report()
@@ -203,8 +210,16 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     noise = np.zeros((T, n)) if res.velocity_noise is None else np.asarray(res.velocity_noise)
     eps_v = float(np.linalg.norm(noise, axis=1).max())
     vm = v + noise
-    psiN_m = np.array([unc.psi_n_bar_at(q[j], vm[j], t[j]) for j in range(T)]) / (1 - r0) if eps_v else psiN
-    Nh_m = np.array([pin.nonLinearEffects(mn, dn, q[j], vm[j]).copy() for j in range(T)]) if eps_v else Nh
+    # position measurement noise (§11; zero without): the law saw q_k + δ_k (joint space, Euclidean)
+    delta = np.zeros((T, n)) if getattr(res, "position_noise", None) is None else np.asarray(res.position_noise)
+    eps_q = float(np.linalg.norm(delta, axis=1).max())
+    qm = q + delta
+    noisy = bool(eps_v or eps_q)
+    psiN_v = np.array([unc.psi_n_bar_at(q[j], vm[j], t[j]) for j in range(T)]) / (1 - r0) if eps_v else psiN
+    psiN_m = np.array([unc.psi_n_bar_at(qm[j], vm[j], t[j]) for j in range(T)]) / (1 - r0) if eps_q else psiN_v
+    Nh_m = np.array([pin.nonLinearEffects(mn, dn, qm[j], vm[j]).copy() for j in range(T)]) if noisy else Nh
+    # the law's M̂, its Cholesky factor and ‖L̃_k‖ at the measured position (the true ones without position noise)
+    Mh_m = np.array([_sym(pin.crba(mn, dn, qm[j])) for j in range(T)]) if eps_q else None
     refs = [ref(t[j]) for j in range(T)]
     ydd = np.array([r_[2] for r_ in refs])
     arg = ref._w[None, :] * t[:, None] + ref.phase[None, :]
@@ -215,6 +230,11 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     evh = np.linalg.eigvalsh(Mh)
     nLt = np.array([law_phi.inv_norm(M) for M in Mh])
     assert np.all(nLt >= np.sqrt(evh[:, -1]) * (1 - 1e-12)), "the law's ‖L_k‖ must bound √λ_max(M̂_k) from above"
+    if eps_q:
+        Lc_m = np.linalg.cholesky(Mh_m)
+        nLt_m = np.array([law_phi.inv_norm(M) for M in Mh_m])
+    else:
+        Mh_m, Lc_m, nLt_m = Mh, Lc, nLt
     Minv_d = np.array([np.diag(np.linalg.inv(M)) for M in Mh])
     # whitened tube quantities at every sub-step (A5): the rate of M̂ along the motion in its own metric,
     # ‖L⁻¹ (∂M̂/∂q · q̇) L⁻ᵀ‖, and A5's sup over all directions w, bounded by ‖[L⁻¹∂_jM̂L⁻ᵀ]_j‖ (the n × n²
@@ -231,6 +251,15 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         if eps_v:  # ∂N̂/∂q̇ is affine in q̇, so its norm on the segment to the measured velocity peaks at an end
             dv_m = pin.computeRNEADerivatives(mn, dn, q[j], vm[j], a0)[1]
             lNv_t[j] = max(lNv_t[j], _spec(Linv[j] @ dv_m @ Linv[j].T))
+        if eps_q and j % P == 0:  # (§11) the whitened derivatives at the measured state too, in its own frame
+            dq_m, dv_m, _ = pin.computeRNEADerivatives(mn, dn, qm[j], vm[j], a0)
+            Lim = np.linalg.inv(Lc_m[j])
+            lNq_t[j] = max(lNq_t[j], _spec(Lim @ dq_m))
+            lNv_t[j] = max(lNv_t[j], _spec(Lim @ dv_m @ Lim.T))
+            dMm = np.array([(_sym(pin.crba(mn, dn, qm[j] + 1e-6 * w)) - _sym(pin.crba(mn, dn, qm[j] - 1e-6 * w)))
+                            / 2e-6 for w in unit])
+            supW[j] = max(supW[j], _spec(np.transpose(np.einsum("ab,jbc,dc->jad", Lim, dMm, Lim), (1, 0, 2))
+                                         .reshape(n, n * n)))
         dMj = np.array([(_sym(pin.crba(mn, dn, q[j] + 1e-6 * w)) - _sym(pin.crba(mn, dn, q[j] - 1e-6 * w))) / 2e-6
                         for w in unit])
         Aj = np.einsum("ab,jbc,dc->jad", Linv[j], dMj, Linv[j])
@@ -253,27 +282,34 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     # ---- run-maximum stand-ins for the tube constants of A5 (G5: NOT sups over 𝒯), and the a-priori §2 chain
     # computed from them by the library (pinrobust.sampled_certificate): its conditions C1–C6 are asserted ----
     arg = ref._w[None, :] * t[:, None] + ref.phase[None, :]
-    psi_k = np.array([k0 * nLt[P * k] * np.linalg.norm(U[P * k]) + psiN[P * k] for k in range(K)])  # ψ_k at the samples
+    # the proof's ψ_k and c_k of the true state, with the spectral ‖L_k‖₂ (§11's I23ᵖ: the law's norm at q̃_k is ≥
+    # ‖L_k‖₂/g_q for any norm ≥ the spectral one; the pairing I9d holds with any common norm value)
+    nL2 = np.sqrt(evh[:, -1])
+    psi_k = np.array([k0 * nL2[P * k] * np.linalg.norm(U[P * k]) + psiN[P * k] for k in range(K)])  # ψ_k at the samples
     # (noise) the stand-in for ℓ_ψv: ψ_N's change to the measured velocity per |L_kᵀn_k| (see the docstring)
     nx = np.linalg.norm(np.einsum("jab,ja->jb", Lc, noise), axis=1)  # |L_kᵀ n_k|
-    lpv = float(np.max(np.abs(psiN_m - psiN)[nx > 0] / nx[nx > 0])) if eps_v else 0.0
+    lpv = float(np.max(np.abs(psiN_v - psiN)[nx > 0] / nx[nx > 0])) if eps_v else 0.0
+    # (§11) ℓ_ψq's stand-in: ψ_N's change from q_k to the measured q̃_k (at the measured velocity) per |δ_k|
+    nd = np.linalg.norm(delta, axis=1)
+    lpq = float(np.max(np.abs(psiN_m - psiN_v)[nd > 0] / nd[nd > 0])) if eps_q else 0.0
     tube = TubeConstants(
-        E_bar=np.linalg.norm(e, axis=1).max(),
+        E_bar=max(np.linalg.norm(e, axis=1).max(), np.linalg.norm(e - delta, axis=1).max()),
         Ed_bar=max(np.linalg.norm(ed, axis=1).max(), np.linalg.norm(ed - noise, axis=1).max()),
         V_d=np.linalg.norm(ref.amplitude * ref._w * np.cos(arg), axis=1).max(),
         A=np.linalg.norm(ydd, axis=1).max(), J=np.linalg.norm(yddd, axis=1).max(),
-        ell=nLt.max(), m=Minv_d.max(0), ell_W=lW, ell_Nq=lNq_t.max(), ell_Nv=lNv_t.max(),
+        ell=max(nLt.max(), nLt_m.max()), m=Minv_d.max(0), ell_W=lW, ell_Nq=lNq_t.max(), ell_Nv=lNv_t.max(),
         psi_N_hat=max(psiN.max(), psiN_m.max()), psi_N_check=min(psiN.min(), psiN_m.min()),
         # the rate of ψ_N along the run stands in for ℓ_ψq V̄ + g ℓ_ψv Q̄_w + ℓ_ψt
         # (noise) ℓ_ψv's stand-in; with it Δψ̂ counts ψ_N's rate twice (ell_psi_t covers it): conservative
-        ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), ell_psi_v=lpv, source="run maxima")
-    cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m), layer=layer, velocity_noise=eps_v)
+        ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), ell_psi_v=lpv, ell_psi_q=lpq, source="run maxima")
+    cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m), layer=layer, velocity_noise=eps_v,
+                           position_noise=eps_q)
     tau_l = h + layer  # the robust term's divisor h + θ
     cv = cert.values
     m_i, Vbar = tube.m, tube.V_bar
     rho_bar, g, kap_hat, pm = cv["rho_bar"], cv["g"], cv["kappa_hat"], cv["p_minus"]
     Qw, Udw, lam_u = cv["Q_w"], cv["U_dot_w"], cv["lam_u"]
-    eps_x, psi_n, dc = cv["eps_x"], cv["psi_n"], cv["delta_c"]
+    eps_x, psi_n, dc, rho_q, g_q = cv["eps_x"], cv["psi_n"], cv["delta_c"], cv["rho_q"], cv["g_q"]
     dpsi_exact = cv["dpsi"] - (psi_n + pm * (dc + eps_x / (h + layer)))  # Δψ̂ of exact measurements
     m_crude = max(1.0, cv["p_plus"] - ez)
 
@@ -285,9 +321,9 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     for k in range(K):
         j0, j1 = P * k, P * k + P
         js = range(j0, j1 + 1)
-        M0, L0 = Mh[j0], Lc[j0]
+        L0 = Lc[j0]
         Li = np.linalg.inv(L0)
-        nL = nLt[j0]
+        nL = nL2[j0]  # ‖L_k‖₂ (the proof's; the law's own norm is nLt, in c_m)
         xt = s[j0:j1 + 1] @ L0  # rows: L0ᵀ s(t)
         xi = e[j0:j1 + 1] @ L0
         nxt, nxi = np.linalg.norm(xt, axis=1), np.linalg.norm(xi, axis=1)
@@ -295,17 +331,18 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         U0 = U[j0]
         psi0 = psi_k[k]
         c0 = psi0 / gam  # c_k of the true state
-        # the law's own quantities, from the measured state (q_k, q̇_k + n_k): s̃ = s − n, Ũ = U + 2σn
-        nk = noise[j0]
-        s_m, U_m = s[j0] - nk, U0 + 2 * sig * nk
-        c_m = (k0 * nL * np.linalg.norm(U_m) + psiN_m[j0]) / gam
-        X_m = float(np.linalg.norm(L0.T @ s_m))
+        # the law's own quantities, from the measured state (q_k + δ_k, q̇_k + n_k): s̃ = s − n + σδ,
+        # Ũ = U − (σ² + ω²)δ + 2σn, its frame L̃_k = L(q̃_k) and norm ‖L̃_k‖
+        nk, dk = noise[j0], delta[j0]
+        s_m, U_m = s[j0] - nk + sig * dk, U0 - (sig ** 2 + om ** 2) * dk + 2 * sig * nk
+        c_m = (k0 * nLt_m[j0] * np.linalg.norm(U_m) + psiN_m[j0]) / gam
+        X_m = float(np.linalg.norm(Lc_m[j0].T @ s_m))
         alpha = 1 / tau_l if X_m <= c_m * tau_l else c_m / X_m
         sat = X_m > c_m * tau_l
         rep.saturated += int(sat)
         a = alpha * s_m
         # §0: the recorded torque is the law's formula (rounding of a few solves with M̂, cond ≲ 1e3)
-        ulaw = Nh_m[j0] + M0 @ (U_m + a)
+        ulaw = Nh_m[j0] + Mh_m[j0] @ (U_m + a)
         rep.ident("§0 u_k = N̂ + M̂(U_k + a_k)", np.abs(ulaw - u[j0]).max(), 1e-9 * (1 + np.abs(u[j0]).max()), k)
         # frame quantities at every sub-step
         B = np.einsum("ab,jbc,dc->jad", Li, Mt[j0:j1 + 1], Li)
@@ -357,8 +394,11 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         x0 = xt[0]
         r_def = (U[j0:j1 + 1] - qdd[k]) @ L0 + alpha * np.linalg.solve(B, np.broadcast_to(x0, (P + 1, n))[..., None])[..., 0]
         r = rU + rM + rN + rV
-        # (E2 with noise) r_n = B⁻¹[(α̃ − 2σ)L_kᵀn + L_k⁻¹(N̂_k − N̂(q_k, q̇_k + n))], constant but for B(t)
-        rn_in = (alpha - 2 * sig) * (L0.T @ nk) + Li @ (Nh[j0] - Nh_m[j0])
+        # (E2 with noise, §11) r_n = B⁻¹[α̃L_kᵀ(n − σδ) + L_kᵀ((σ² + ω²)δ − 2σn) − (R̃ − I)L_kᵀ(Ũ + ã)
+        # + L_k⁻¹(N̂_k − N̂(q̃_k, ṽ_k))], constant but for B(t); R̃ = L_k⁻¹M̂(q̃_k)L_k⁻ᵀ (I without position noise)
+        Rt = Li @ Mh_m[j0] @ Li.T
+        rn_in = (alpha * (L0.T @ (nk - sig * dk)) + L0.T @ ((sig ** 2 + om ** 2) * dk - 2 * sig * nk)
+                 - (Rt - np.eye(n)) @ (L0.T @ (U_m + a)) + Li @ (Nh[j0] - Nh_m[j0]))
         rn = np.linalg.solve(B, np.broadcast_to(rn_in, (P + 1, n))[..., None])[..., 0]
         r_exact = r  # the forcing of exact measurements (I5–I9 bound it)
         r = r + rn
@@ -373,12 +413,18 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         nr = np.linalg.norm(r, axis=1)
         rbar = nr.max()  # the whole forcing, r + r_n, which E3 and Lemma 5 see
         rbar_x = np.linalg.norm(r_exact, axis=1).max()  # the part of exact measurements, which (I9) bounds
-        if eps_v:  # §10: the noise's own steps
+        if noisy:  # §10–§11: the noise's own steps
             nrn = np.linalg.norm(rn, axis=1).max()
-            rep.ineq("I22a |L_k^T n_k| <= eps_x", np.linalg.norm(L0.T @ nk), eps_x, k)
+            rep.ineq("I22a |L_k^T (n_k - sigma delta_k)| <= eps_x", np.linalg.norm(L0.T @ (nk - sig * dk)), eps_x, k)
             rep.ineq("I22 |r_n| <= psi_n", nrn, psi_n, k)
-            rep.ineq("I23 c_k - c~_k <= delta_c", c0 - c_m, dc, k)
-            rep.ineq("I22b |x~_k| <= |x_k| + eps_x", X_m, X + eps_x, k)
+            rep.ineq("I23 c_k - c~_k/g_q <= delta_c", c0 - c_m / g_q, dc, k)
+            rep.ineq("I22b |x~_k| <= g_q(|x_k| + eps_x)", X_m, g_q * (X + eps_x), k)
+        if eps_q:  # (I26): the measured frame against the true one
+            evRt = np.linalg.eigvalsh(_sym(Rt))
+            rep.ineq("I26a |R~_k - I| <= rho_q", np.abs(evRt - 1).max(), rho_q, k)
+            # (as an excess over 1: its ratio to 1 + ρ_q ≈ 1 would say nothing; the frame factors ‖L_k⁻¹L̃_k‖ and
+            # ‖L̃_k⁻¹L_k‖ are √‖R̃_k‖ and √‖R̃_k⁻¹‖ exactly, so g_q bounds them by this check)
+            rep.ineq("I26b max(|R~_k|, |R~_k^-1|) - 1 <= rho_q", max(evRt[-1], 1 / evRt[0]) - 1, rho_q, k)
         xibar = nxi.max()
         # I5′–I8′ (local form: actual inter-sample differences; then the a-priori form with run constants)
         pkp_ = 1 / mum  # p_k⁺ ≥ ‖B⁻¹‖
@@ -413,9 +459,9 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         if sat:  # the saturated pairing: ψ⁺_k − p⁻c_k ≤ Δψ̂ − m̄′ψ_N,k (the U-parts cancel: C3b)
             rep.ineq("I9d psi+_k - p^- c_k <= dpsi - m' psi_N,k", psi_plus - pm * c0 + cv["m_prime"] * psiN[j0],
                      dpsi_exact, k)
-            if eps_v:  # (I24): the same with the noise: ψ⁺_k + ψ_n − p⁻(c̃_k − λε_x/h) against the noise's Δψ̂
-                rep.ineq("I24 psi+_k + psi_n - p^-(c~_k - eps_x/(h+theta)) <= dpsi - m' psi_N,k",
-                         psi_plus + psi_n - pm * (c_m - eps_x / tau_l) + cv["m_prime"] * psiN[j0], cv["dpsi"], k)
+            if noisy:  # (I24): the same with the noise: ψ⁺_k + ψ_n − p⁻(c̃_k/g_q − λε_x/h) against the noise's Δψ̂
+                rep.ineq("I24 psi+_k + psi_n - p^-(c~_k/g_q - eps_x/(h+theta)) <= dpsi - m' psi_N,k",
+                         psi_plus + psi_n - pm * (c_m / g_q - eps_x / tau_l) + cv["m_prime"] * psiN[j0], cv["dpsi"], k)
         # E3 at τ = h: Simpson over the sub-steps; tolerance 2|Simpson − trapezoid| + rounding
         Binv = np.linalg.inv(B)
         Pk_S = np.einsum("j,jab->ab", wS * kern, Binv) / (h * beta)
@@ -435,8 +481,8 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         pkm, pkp = 1 / mup, 1 / mum
         Ysup = nxt.max()
         Y = alpha * h * X  # α_k X h = min(λX, c_k h) (noise: c̃_k h X/|x̃_k| when saturated)
-        if sat and eps_v:  # (I25): Y′ ≥ c̃_k h − λε_x
-            rep.ineq("I25 c~_k h - lam eps_x <= alpha h X", c_m * h - h / tau_l * eps_x, Y, k)
+        if sat and noisy:  # (I25): Y′ ≥ c̃_k h/g_q − λε_x
+            rep.ineq("I25 c~_k h/g_q - lam eps_x <= alpha h X", c_m * h / g_q - h / tau_l * eps_x, Y, k)
         Gam = max(abs(ez * X - beta * Y * pkm), abs(ez * X - beta * Y * pkp))
         F = h * beta * (om ** 2 * xibar + rbar)
         rep.ineq("I11# |xt(t_k+1)| <= Gamma_k + h beta F", nxt[-1], Gam + F, k)
@@ -474,9 +520,9 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         X, Gam, c0 = p_["X"], p_["Gam"], p_["c0"]
         if not p_["sat"]:
             rep.ineq("I11 unsat: Gamma_k <= lam_u X", Gam, lam_u * X, k)
-        else:  # (noise: c̃_k h − λε_x in place of c_k h)
+        else:  # (noise: c̃_k h/g_q − λε_x in place of c_k h)
             rep.ineq("I11 sat: Gamma_k <= max(lam_u X, e^-z X - beta p^- c_k h)", Gam,
-                     max(lam_u * X, ez * X - beta * pm * (p_["c_m"] * h - h / tau_l * eps_x)), k)
+                     max(lam_u * X, ez * X - beta * pm * (p_["c_m"] * h / g_q - h / tau_l * eps_x)), k)
         Tx, Txi = cert.T(X, p_["xik"])
         rep.ineq("I17a |x_k+1| <= T_1(|x_k|, |xi_k|)", p_["x1"], Tx, k)
         rep.ineq("I17b |L_k+1^T e_k+1| <= T_2(|x_k|, |xi_k|)", p_["xi1"], Txi, k)

@@ -36,7 +36,8 @@ def test_demo_prints_achieved_vs_guaranteed_and_beats_computed_torque():
     assert "sampled law at 1 kHz: proven certificate" in text and "URDF effort limits" in text
     noise = 0.01 * np.max(sampled.certificate.noise_torque_gain())
     assert f"A velocity error of 0.01 rad/s moves the torque by up to {noise:.0f} N·m" in text
-    assert "It assumes exact measurements unless told a velocity noise bound" in text
+    assert "It assumes exact measurements unless told noise bounds (certify(reference, velocity_noise=ε_v, " \
+           "position_noise=ε_q)" in text
     assert np.allclose(sampled.q[0], pr.Sinusoid(ur5_q0(), 0.3, 0.3, phase=np.pi / 2)(0.0)[0])
     assert np.allclose(sampled.v[0], 0.0) and np.allclose(robust.v[0], 0.0)  # everything starts at rest
 

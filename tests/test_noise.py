@@ -15,28 +15,28 @@ Z = np.zeros(6)
 
 
 def test_random_noise_fills_the_ball_and_never_leaves_it():
-    noise = pr.RandomVelocityNoise(2e-3, 6, seed=3)
+    noise = pr.RandomNoise(2e-3, 6, seed=3)
     n = np.array([noise(0.0, Z, Z) for _ in range(4000)])
     norms = np.linalg.norm(n, axis=1)
     assert norms.max() <= 2e-3 * (1 + 1e-12) and norms.max() > 0.99 * 2e-3
     assert abs(np.quantile(norms, 0.5) - 2e-3 * 0.5 ** (1 / 6)) < 1e-4  # uniform in the 6-ball: |n|⁶ is uniform
-    again = pr.RandomVelocityNoise(2e-3, 6, seed=3)
+    again = pr.RandomNoise(2e-3, 6, seed=3)
     assert np.array_equal(n[:50], [again(0.0, Z, Z) for _ in range(50)])  # seeded: the same sequence
 
 
 def test_square_wave_is_a_bias_or_flips_every_half_period():
     d = np.array([0, 3.0, 4.0, 0, 0, 0])
-    bias = pr.SquareWaveVelocityNoise(1e-2, d)
+    bias = pr.SquareWaveNoise(1e-2, d)
     assert np.allclose(bias(7.3, Z, Z), 1e-2 * d / 5)
     h = 1e-3
-    bang = pr.SquareWaveVelocityNoise(1e-2, d, flip_every=h)
+    bang = pr.SquareWaveNoise(1e-2, d, flip_every=h)
     signs = [np.sign(bang(k * h, Z, Z)[1]) for k in range(6)]  # k h is a multiple of h only up to rounding
     assert signs == [1, -1, 1, -1, 1, -1]
 
 
 def test_hiding_noise_points_along_s_so_the_law_sees_less_error():
     ref = pr.Sinusoid(np.zeros(2), 0.3, 0.5)
-    noise = pr.HidingVelocityNoise(1e-2, ref, -4.0)
+    noise = pr.HidingNoise(1e-2, ref, -4.0)
     q, v = np.array([0.01, -0.02]), np.array([0.3, 0.1])
     yd, yd_dot, _ = ref(0.2)
     s = (yd_dot - v) + 4.0 * (yd - q)
@@ -49,16 +49,16 @@ def test_hiding_noise_points_along_s_so_the_law_sees_less_error():
 
 
 @pytest.mark.parametrize("make, message", [
-    (lambda: pr.RandomVelocityNoise(-1e-3, 6), "bound must be"),
-    (lambda: pr.SquareWaveVelocityNoise(1e-3, np.zeros(6)), "direction must be a finite nonzero vector"),
-    (lambda: pr.SquareWaveVelocityNoise(1e-3, np.ones(6), flip_every=0.0), "flip_every must be"),
-    (lambda: pr.HidingVelocityNoise(math.nan, None, -4.0), "bound must be"),
-    (lambda: pr.HidingVelocityNoise(1e-3, pr.Sinusoid(np.zeros(2), 0.3, 0.5), 4.0),
+    (lambda: pr.RandomNoise(-1e-3, 6), "bound must be"),
+    (lambda: pr.SquareWaveNoise(1e-3, np.zeros(6)), "direction must be a finite nonzero vector"),
+    (lambda: pr.SquareWaveNoise(1e-3, np.ones(6), flip_every=0.0), "flip_every must be"),
+    (lambda: pr.HidingNoise(math.nan, None, -4.0), "bound must be"),
+    (lambda: pr.HidingNoise(1e-3, pr.Sinusoid(np.zeros(2), 0.3, 0.5), 4.0),
      r"sigma must be the law's σ, a finite number < 0 \[1/s\] \(the adversary reads s = ė − σe\), got 4.0"),
-    (lambda: pr.HidingVelocityNoise(1e-3, 0.3, -4.0), "reference must be the run's reference"),
-    (lambda: pr.HeavyVelocityNoise(1e-3, pr.Sinusoid(np.zeros(2), 0.3, 0.5), -4.0, "ur5"),
+    (lambda: pr.HidingNoise(1e-3, 0.3, -4.0), "reference must be the run's reference"),
+    (lambda: pr.HeavyNoise(1e-3, pr.Sinusoid(np.zeros(2), 0.3, 0.5), -4.0, "ur5"),
      "robot must be the nominal pinrobust.Robot .* got str"),
-    (lambda: pr.RandomVelocityNoise(1e-3, 0), "nv must be the robot's velocity dimension"),
+    (lambda: pr.RandomNoise(1e-3, 0), "nv must be the robot's velocity dimension"),
 ])
 def test_noise_models_refuse_bad_input(make, message):
     with pytest.raises(InvalidParameterError, match=message):
@@ -70,7 +70,7 @@ def test_heavy_noise_lies_along_the_heavy_direction_against_x(ur5):
     import pinocchio as pin
 
     ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
-    noise = pr.HeavyVelocityNoise(1e-2, ref, -4.0, ur5)
+    noise = pr.HeavyNoise(1e-2, ref, -4.0, ur5)
     rng = np.random.default_rng(0)
     for _ in range(5):
         q, v = np.array(ur5.q0) + 0.3 * rng.standard_normal(6), rng.standard_normal(6)

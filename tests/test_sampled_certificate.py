@@ -46,13 +46,13 @@ def setting(ur5):
     return ur5, unc, ref
 
 
-def _run(setting, plant, start, duration, disturbance=None, law_unc=None, layer=0.0, noise=None):
+def _run(setting, plant, start, duration, disturbance=None, law_unc=None, layer=0.0, noise=None, position_noise=None):
     robot, unc, ref = setting
     law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, law_unc or unc, theta=layer)
     # "ref": q(0) = yd(0), q̇(0) = ẏd(0) (x_0 = 0); "rest": q̇(0) = 0 (ė(0) ≠ 0: saturated first steps, as §8)
     v0 = ref(0.0)[1] if start == "ref" else None
     res = pr.simulate(plant, law, ref, v0=v0, dt=DT, mode="zoh", control_rate=1 / H, duration=duration,
-                      disturbance=disturbance, gain_every=0, velocity_noise=noise)
+                      disturbance=disturbance, gain_every=0, velocity_noise=noise, position_noise=position_noise)
     assert res.stopped is None
     return res
 
@@ -159,18 +159,18 @@ WRIST = np.eye(6)[5]
 
 NOISE = {
     "bias-wrist-ref": (lambda s: pr.perturb_inertia(s[0], SCALE, seed=0), "ref", None,
-                       lambda s: pr.SquareWaveVelocityNoise(EPS_V, WRIST), 0.0),
+                       lambda s: pr.SquareWaveNoise(EPS_V, WRIST), 0.0),
     "bangbang-wrist-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
-                            lambda s: pr.SquareWaveVelocityNoise(EPS_V, WRIST, flip_every=H), 0.0),
+                            lambda s: pr.SquareWaveNoise(EPS_V, WRIST, flip_every=H), 0.0),
     "hiding-vertex1.4-rest": (lambda s: pr.perturb_inertia(s[0], scale=1.4), "rest", None,
-                              lambda s: pr.HidingVelocityNoise(EPS_V, s[2], SIGMA), 0.0),
+                              lambda s: pr.HidingNoise(EPS_V, s[2], SIGMA), 0.0),
     "random-joint5-ref": (lambda s: s[0], "ref", lambda s: JointTargeted(s[0], s[2], s[1].psi_n_bar_at, joint=5,
                                                                          sigma=SIGMA),
-                          lambda s: pr.RandomVelocityNoise(EPS_V, 6, seed=1), 0.0),
+                          lambda s: pr.RandomNoise(EPS_V, 6, seed=1), 0.0),
     "heavy-vertex0.8-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
-                             lambda s: pr.HeavyVelocityNoise(EPS_V, s[2], SIGMA, s[0]), 0.0),
+                             lambda s: pr.HeavyNoise(EPS_V, s[2], SIGMA, s[0]), 0.0),
     "layer-hiding-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
-                          lambda s: pr.HidingVelocityNoise(EPS_V, s[2], SIGMA), LAYER),
+                          lambda s: pr.HidingNoise(EPS_V, s[2], SIGMA), LAYER),
 }
 
 
@@ -197,14 +197,68 @@ def test_every_labelled_step_holds_with_velocity_noise(setting, name):
         f"  {k}: ratio {v.ratio:.6g} (lhs {v.lhs:.6g}, rhs {v.rhs:.6g}, period {v.period})" for k, v in failed.items())
 
 
+#: Position measurement noise (§11 of the draft: the law is fed q_k + δ_k, its frame L(q_k + δ_k)) of the full size
+#: ε_q at every sample, alone and with velocity noise: the hiding adversary (δ along s: the law sees |s| − |σ|ε_q) and
+#: the heavy-direction one from rest on vertex plants (saturated first steps), a bang-bang on the elbow (the joint
+#: that moves M̂ most: the frame factor R̃ − I, I26), random noise in the ball with the wrist adversary of the full
+#: declared ψ̄_N, and a shoulder bias with velocity noise and θ = 1 ms.
+EPS_Q = 5e-4
+ELBOW, SHOULDER = np.eye(6)[2], np.eye(6)[1]
+
+POSITION = {
+    "hiding-vertex1.4-rest": (lambda s: pr.perturb_inertia(s[0], scale=1.4), "rest", None, None,
+                              lambda s: pr.HidingNoise(EPS_Q, s[2], SIGMA), 0.0),
+    "heavy-vertex0.8-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None, None,
+                             lambda s: pr.HeavyNoise(EPS_Q, s[2], SIGMA, s[0]), 0.0),
+    "bangbang-elbow-with-velocity-rest": (lambda s: pr.perturb_inertia(s[0], SCALE, seed=0), "rest", None,
+                                          lambda s: pr.HidingNoise(EPS_V / 3, s[2], SIGMA),
+                                          lambda s: pr.SquareWaveNoise(EPS_Q, ELBOW, flip_every=H), 0.0),
+    "random-joint5-ref": (lambda s: s[0], "ref", lambda s: JointTargeted(s[0], s[2], s[1].psi_n_bar_at, joint=5,
+                                                                         sigma=SIGMA),
+                          None, lambda s: pr.RandomNoise(EPS_Q, 6, seed=1), 0.0),
+    "layer-shoulder-bias-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
+                                 lambda s: pr.RandomNoise(EPS_V / 3, 6, seed=2),
+                                 lambda s: pr.SquareWaveNoise(EPS_Q, SHOULDER), LAYER),
+}
+
+
+@pytest.mark.parametrize("name", list(POSITION))
+def test_every_labelled_step_holds_with_position_noise(setting, name):
+    """Every labelled step, the noise's (I22–I25 in §11's form) and the measured frame's (I26), along ZOH runs whose
+    law is fed ``q_k + δ_k`` with ``|δ_k| = ε_q`` (with velocity noise too in two cases)."""
+    plant_of, start, dist_of, vel_of, pos_of, layer = POSITION[name]
+    plant, dist = plant_of(setting), dist_of and dist_of(setting)
+    res = _run(setting, plant, start, 0.3, dist, layer=layer, noise=vel_of and vel_of(setting),
+               position_noise=pos_of(setting))
+    assert res.position_noise is not None and np.linalg.norm(res.position_noise, axis=1).max() > 0.99 * EPS_Q
+    robot, unc, ref = setting
+    rep = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist, layer=layer)
+    print(f"\n[{name}] {rep.periods} periods, {rep.saturated} saturated\n{rep.table()}")
+    assert rep.certificate.position_noise > 0.99 * EPS_Q
+    labels = list(rep.items)
+    for prefix in ALWAYS + ["I22a", "I22 ", "I22b", "I23", "I26a", "I26b"]:
+        assert any(lab.startswith(prefix) for lab in labels), f"{name}: {prefix!r} was not evaluated"
+    if start == "rest":
+        assert rep.saturated > 0 and all(any(lab.startswith(p) for lab in labels)
+                                         for p in ("I11 sat", "I24", "I25"))
+    failed = rep.failures()
+    assert not failed, f"{name}: violated:\n" + "\n".join(
+        f"  {k}: ratio {v.ratio:.6g} (lhs {v.lhs:.6g}, rhs {v.rhs:.6g}, period {v.period})" for k, v in failed.items())
+
+
 def test_noise_the_checks_are_not_told_is_detected(setting):
-    """The checks can fail on noise: a run whose law was fed the hiding adversary's ``q̇ + n``, checked as if the law
-    had seen the true state (its record's noise wiped), breaks §0 (the torque is not the true state's formula) and
-    E2 (the forcing without r_n)."""
+    """The checks can fail on noise: a run whose law was fed the hiding adversary's ``q̇ + n`` (or ``q + δ``), checked
+    as if the law had seen the true state (its record's noise wiped), breaks §0 (the torque is not the true state's
+    formula) and E2 (the forcing without r_n)."""
     robot, unc, ref = setting
     plant = pr.perturb_inertia(robot, scale=0.8)
-    res = _run(setting, plant, "rest", 0.05, noise=pr.HidingVelocityNoise(EPS_V, ref, SIGMA))
+    res = _run(setting, plant, "rest", 0.05, noise=pr.HidingNoise(EPS_V, ref, SIGMA))
     res.velocity_noise = None
+    failed = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H).failures()
+    assert "§0 u_k = N̂ + M̂(U_k + a_k)" in failed and "E2 r(true qdd) = r_U + r_M + r_N + r_V (+ r_n)" in failed
+    # and position noise (§11): the law fed q_k + δ_k along s, checked as if it had seen q_k
+    res = _run(setting, plant, "rest", 0.05, position_noise=pr.HidingNoise(EPS_Q, ref, SIGMA))
+    res.position_noise = None
     failed = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H).failures()
     assert "§0 u_k = N̂ + M̂(U_k + a_k)" in failed and "E2 r(true qdd) = r_U + r_M + r_N + r_V (+ r_n)" in failed
 

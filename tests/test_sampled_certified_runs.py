@@ -305,10 +305,10 @@ def test_noisy_runs_are_held_within_the_noise_certificate(noisy, ur5, case):
     wrist's disturbance of the full declared ψ̄_N): held, within the per-joint bound and the torque bound."""
     law, unc, ref, cert = noisy
     plant, dist = pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), None
-    noise = {"random": lambda: pr.RandomVelocityNoise(EPS_V, ur5.nv, seed=0),
-             "bangbang-wrist": lambda: pr.SquareWaveVelocityNoise(EPS_V, np.eye(6)[5], flip_every=H),
-             "bias-shoulder": lambda: pr.SquareWaveVelocityNoise(EPS_V, np.eye(6)[1]),
-             "hiding-joint5": lambda: pr.HidingVelocityNoise(EPS_V, ref, SIGMA)}[case]()
+    noise = {"random": lambda: pr.RandomNoise(EPS_V, ur5.nv, seed=0),
+             "bangbang-wrist": lambda: pr.SquareWaveNoise(EPS_V, np.eye(6)[5], flip_every=H),
+             "bias-shoulder": lambda: pr.SquareWaveNoise(EPS_V, np.eye(6)[1]),
+             "hiding-joint5": lambda: pr.HidingNoise(EPS_V, ref, SIGMA)}[case]()
     if case == "hiding-joint5":
         plant, dist = ur5, JointTargeted(ur5, ref, unc.psi_n_bar_at, joint=5, sigma=SIGMA)
     res = _noisy_run(noisy, noise, plant, disturbance=dist)
@@ -328,12 +328,12 @@ def test_noise_beyond_what_the_certificate_allows_gets_no_verdict(noisy, setting
     """The exact-measurement certificate does not cover a noisy run, nor a noise certificate a run with more noise
     than its ε_v: no bound, and the warning says by how much."""
     with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
-        res = _noisy_run(setting, pr.RandomVelocityNoise(1e-4, ur5.nv), duration=0.05)
+        res = _noisy_run(setting, pr.RandomNoise(1e-4, ur5.nv), duration=0.05)
     assert res.certificate is None and res.verdict == "n/a"
     assert "allows velocity noise |n_k| ≤ 0 rad/s; this run's reaches" in caplog.text
     caplog.clear()
     with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
-        res = _noisy_run(noisy, pr.SquareWaveVelocityNoise(1.01 * EPS_V, np.ones(6)), duration=0.05)
+        res = _noisy_run(noisy, pr.SquareWaveNoise(1.01 * EPS_V, np.ones(6)), duration=0.05)
     assert res.certificate is None and res.verdict == "n/a"
     assert "allows velocity noise |n_k| ≤ 0.0005 rad/s; this run's reaches 0.000505 rad/s" in caplog.text
 
@@ -343,7 +343,7 @@ def test_velocity_noise_is_refused_where_it_means_nothing(setting, ur5):
     ct = pr.RobustTracking(ur5, SIGMA, OMEGA, 0.05, unc)
     with pytest.raises(InvalidParameterError, match="measurement error at the control samples of a zero-order-hold "
                                                     "loop; expected mode='zoh'"):
-        pr.simulate(ur5, ct, ref, duration=0.01, velocity_noise=pr.RandomVelocityNoise(1e-3, ur5.nv))
+        pr.simulate(ur5, ct, ref, duration=0.01, velocity_noise=pr.RandomNoise(1e-3, ur5.nv))
     with pytest.raises(InvalidParameterError, match="velocity_noise must be a callable"):
         _noisy_run(setting, 1e-3, duration=0.01)
     with pytest.raises(pr.exceptions.ShapeError, match=r"velocity_noise\(t, q, v\) output"):
@@ -365,6 +365,105 @@ def test_a_certificate_the_noise_breaks_says_so_and_what_to_try(ur5):
     law.certify(ref, velocity_noise=5e-3)
     why = law.why_not_certified
     assert why.startswith("C6 saturated steps do not push out of the box")
-    assert "with velocity noise 0.005 rad/s: the saturated steps' margin loses about 2ℓε_v/(h + θ)" in why
+    assert ("with velocity noise 0.005 rad/s: the saturated steps' margin loses about 2ε_x/(h + θ), "
+            "ε_x = ℓ(ε_v + |σ|ε_q)") in why
     law.certify(ref)  # the same law without noise: certified, and the reason is gone
     assert law.why_not_certified == ""
+
+
+# ---- position measurement noise (§11 of the draft): the law fed (q_k + δ_k, q̇_k + n_k), |δ_k| ≤ ε_q ----
+#: rad: an encoder's resolution is ~1e-5 rad; 1e-4 rad (ten times that) with the velocity noise above, at 5 kHz
+EPS_Q = 1e-4
+
+
+@pytest.fixture(scope="module")
+def both(ur5):
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
+    law = pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc, phi_norm="exact")
+    cert = law.certify(ref, 1 / 0.3, 0.05, 0.4, velocity_noise=EPS_V, position_noise=EPS_Q)
+    return law, unc, ref, cert
+
+
+def test_a_position_noise_certificate_is_wider_and_keeps_room_for_the_measured_position(both, noisy, ur5):
+    """ε_q enters ε_x (as |σ|ε_q), ψ_n (I22ᵖ), δc, Q̄_w and the tube's position half (Ē_i − ε_q); with ε_q = 0 the
+    certificate is §10's exactly."""
+    cert, vel_only = both[3], noisy[3]
+    c, v = cert.constants, cert.values
+    assert cert.holds and cert.position_noise == EPS_Q and cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
+    assert np.all(cert.ultimate > vel_only.ultimate) and np.all(cert.ultimate < 1.5 * vel_only.ultimate)
+    assert v["eps_x"] == pytest.approx(c.ell * (EPS_V + abs(SIGMA) * EPS_Q))
+    assert v["rho_q"] == pytest.approx(np.expm1(c.ell_W * EPS_Q)) and v["g_q"] == pytest.approx(np.sqrt(1 + v["rho_q"]))
+    w2 = SIGMA ** 2 + OMEGA ** 2
+    assert v["psi_n"] == pytest.approx(v["p_plus"] * (
+        v["eps_x"] / H + c.ell * (2 * abs(SIGMA) * EPS_V + w2 * EPS_Q) + v["rho_q"] * (c.ell * v["U_hat"] + v["g_q"] * v["c_hat"])
+        + c.ell_Nv * c.ell * EPS_V + v["g_q"] * c.ell_Nq * EPS_Q))
+    assert c.E_box is None and cert.E_room == pytest.approx(0.05 - EPS_Q)  # the given tube is a ball, Ē = 0.05 rad
+    assert cert.Ed_room == pytest.approx(c.Ed_bar - EPS_V)
+    assert np.all(cert.torque_bound() > vel_only.torque_bound())
+    assert "position noise ≤ 0.0001 rad" in cert.describe()
+    # ε_q = 0 on the same constants: §10's certificate, every value equal
+    same = certify_sampled(c, both[1].r0, SIGMA, OMEGA, H, mass_bounds=both[1].mass_interval, velocity_noise=EPS_V)
+    zero = certify_sampled(c, both[1].r0, SIGMA, OMEGA, H, mass_bounds=both[1].mass_interval, velocity_noise=EPS_V,
+                           position_noise=0.0)
+    assert same.values == zero.values and zero.values["rho_q"] == 0.0 and zero.values["g_q"] == 1.0
+
+
+@pytest.mark.parametrize("case", ["random", "hiding-joint5", "heavy-vertex1.4", "bangbang-elbow"])
+def test_runs_with_position_noise_are_held_within_its_certificate(both, ur5, case):
+    """Position noise of the full size ε_q at every sample (with random velocity noise of the full ε_v): random in the
+    ball; the adversary that hides s (δ along s) with the wrist's disturbance of the full declared ψ̄_N; along M̂'s
+    heavy direction on a vertex plant; bang-bang on the elbow, the joint that moves M̂ most: held, within the per-joint
+    bound and the torque bound, and the summary says how much noise the law was fed."""
+    law, unc, ref, cert = both
+    plant, dist = pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), None
+    pos = {"random": lambda: pr.RandomNoise(EPS_Q, ur5.nv, seed=0),
+           "hiding-joint5": lambda: pr.HidingNoise(EPS_Q, ref, SIGMA),
+           "heavy-vertex1.4": lambda: pr.HeavyNoise(EPS_Q, ref, SIGMA, ur5),
+           "bangbang-elbow": lambda: pr.SquareWaveNoise(EPS_Q, np.eye(6)[2], flip_every=H)}[case]()
+    if case == "hiding-joint5":
+        plant, dist = ur5, JointTargeted(ur5, ref, unc.psi_n_bar_at, joint=5, sigma=SIGMA)
+    elif case == "heavy-vertex1.4":
+        plant = pr.perturb_inertia(ur5, scale=1.4)
+    res = pr.simulate(plant, law, ref, v0=ref(0.0)[1], dt=1e-4, mode="zoh", control_rate=1 / H, duration=1.0,
+                      disturbance=dist, velocity_noise=pr.RandomNoise(EPS_V, ur5.nv, seed=1), position_noise=pos)
+    assert res.position_noise.shape == res.v.shape
+    assert np.linalg.norm(res.position_noise, axis=1).max() == pytest.approx(EPS_Q, rel=0.05 if case == "random" else 1e-9)
+    assert res.summary()["max_position_noise"] == pytest.approx(np.linalg.norm(res.position_noise, axis=1).max())
+    assert "max position noise |δ_k|" in str(res.summary())
+    assert res.certificate is cert and res.verdict == "held", case
+    assert res.max_component_ratio <= 1.0
+    assert np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())
+    print(f"\n[{case}] worst |e_i|/b_i(t) = {res.max_component_ratio:.3g}")
+
+
+def test_position_noise_beyond_the_certificate_or_where_it_means_nothing_is_refused(both, noisy, setting, ur5, caplog):
+    """A certificate without position noise does not cover a run fed q + δ (no bound, and the warning says so); bad
+    position noise is a package error that names it."""
+    law, unc, ref, _ = noisy
+    with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
+        res = pr.simulate(ur5, law, ref, v0=ref(0.0)[1], dt=1e-4, mode="zoh", control_rate=1 / H, duration=0.05,
+                          position_noise=pr.RandomNoise(1e-5, ur5.nv))
+    assert res.certificate is None and res.verdict == "n/a"
+    assert "allows position noise |δ_k| ≤ 0 rad; this run's reaches" in caplog.text
+    ct = pr.RobustTracking(ur5, SIGMA, OMEGA, 0.05, unc)
+    with pytest.raises(InvalidParameterError, match="position_noise is a measurement error at the control samples"):
+        pr.simulate(ur5, ct, ref, duration=0.01, position_noise=pr.RandomNoise(1e-5, ur5.nv))
+    zoh = dict(dt=1e-4, mode="zoh", control_rate=1 / H, duration=0.01)
+    with pytest.raises(InvalidParameterError, match=r"position_noise must be a callable \(t, q, v\) -> vector \[rad\]"):
+        pr.simulate(ur5, law, ref, position_noise=1e-5, **zoh)
+    with pytest.raises(pr.exceptions.ShapeError, match=r"position_noise\(t, q, v\) output \[rad\]"):
+        pr.simulate(ur5, law, ref, position_noise=lambda t, q, v: np.zeros(2), **zoh)
+    with pytest.raises(InvalidParameterError, match="position_noise must be < the tube's position radius Ē = 0.05 rad"):
+        certify_sampled(both[3].constants, unc.r0, SIGMA, OMEGA, H, position_noise=0.05)
+    box = dataclasses.replace(both[3].constants, E_box=np.full(6, 0.01))  # a box: its smallest radius
+    with pytest.raises(InvalidParameterError, match="position radius min Ē_i = 0.01 rad"):
+        certify_sampled(box, unc.r0, SIGMA, OMEGA, H, position_noise=0.02)
+    with pytest.raises(InvalidParameterError, match="position_noise"):
+        law.certify(ref, 1 / 0.3, 0.05, 0.4, position_noise=-1e-5)
+    kinova = pr.load_robot("kinova")  # continuous joints: q + δ is not a point of a Euclidean tube
+    k_law = pr.SampledRobustTracking(kinova, H, SIGMA, OMEGA, pr.Uncertainty.from_scaling(kinova, (0.8, 1.4)),
+                                     phi_norm="exact")
+    with pytest.raises(InvalidParameterError, match=r"covers only position noise on a Euclidean configuration \(this "
+                                                    r"robot has continuous joints, nq = 9 ≠ nv = 6\)"):
+        k_law.certify(pr.Sinusoid(np.zeros(6), 0.1, 0.3), position_noise=1e-5)

@@ -153,6 +153,38 @@ def test_cli_simulate_the_sampled_law_with_its_certificate(capsys, caplog):
     assert "does not admit this run's initial state" in caplog.text
 
 
+def test_the_tuner_proves_each_certificate_for_the_position_noise(ur5, demo_set, tuned):
+    """`tune_sampled(position_noise=ε_q)`: the chosen certificate allows ε_q, and its bound is wider than without
+    (10 kHz, σ = −8: the choice without noise, above); `pinrobust tune --position-noise` needs --law sampled."""
+    unc, ref = demo_set
+    tune = pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-8.0,), position_noise=1e-5)
+    assert tune.sigma == -8.0 and tune.certificate.position_noise == 1e-5
+    assert np.all(tune.certificate.ultimate > tuned[0].certificate.ultimate)
+    with pytest.raises(InvalidParameterError, match="position_noise"):
+        pr.tune_sampled(ur5, RATE, ref, unc, sigmas=(-8.0,), position_noise=-1e-4)
+    assert cli.main(["tune", "--law", "continuous", "--position-noise", "1e-5"]) == 2
+
+
+def test_cli_simulate_with_position_and_velocity_noise(capsys):
+    """`pinrobust simulate --velocity-noise V --position-noise P`: the certificate is proven for both (it says so),
+    the law is fed q + δ and q̇ + n, the run is held and the summary reports the noise; position noise needs zoh."""
+    import json
+
+    base = ["simulate", "--controller", "sampled", "--mode", "zoh", "--rate", "10000", "--scale", "0.8", "1.4",
+            "--certify", "--duration", "0.2", "--phase", "1.5708", "--offset", "0", "--velocity-noise", "0.0005",
+            "--position-noise", "1e-5"]
+    assert cli.main(base + ["--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["verdict"] == "held"
+    assert 0.99e-5 < summary["max_position_noise"] <= 1e-5 and 0 < summary["max_velocity_noise"] <= 5e-4
+    assert cli.main(base) == 0
+    out = capsys.readouterr().out
+    assert "max_position_noise" in out and "velocity noise ≤ 0.0005 rad/s, position noise ≤ 1e-05 rad" in out
+    assert cli.main(["simulate", "--position-noise", "1e-5", "--duration", "0.01"]) == 2
+    assert capsys.readouterr().err.strip() == ("pinrobust: error: position_noise is a measurement error at the control "
+                                               "samples: it needs mode='zoh' and a rate (--mode zoh --rate R)")
+
+
 @pytest.mark.parametrize("args, message", [
     (["--controller", "sampled"], "controller 'sampled' is designed for a control period: give mode='zoh' and a rate "
                                   "(--mode zoh --rate R)"),

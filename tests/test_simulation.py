@@ -183,9 +183,9 @@ def test_package_layout_and_re_exports():
     assert BOUND_RTOL is result.BOUND_RTOL and BOUND_RTOL == 1e-6
     assert theorem_verdict is verdict.theorem_verdict and VERDICTS is verdict.VERDICTS
     assert set(sim.__all__) == {"simulate", "SimulationResult", "BOUND_RTOL", "theorem_verdict", "VERDICTS",
-                                "VelocityNoise", "RandomVelocityNoise", "SquareWaveVelocityNoise", "HidingVelocityNoise",
-                                "HeavyVelocityNoise"}
-    assert sim.RandomVelocityNoise is sim.noise.RandomVelocityNoise is pr.RandomVelocityNoise
+                                "MeasurementNoise", "RandomNoise", "SquareWaveNoise", "HidingNoise",
+                                "HeavyNoise"}
+    assert sim.RandomNoise is sim.noise.RandomNoise is pr.RandomNoise
 
 
 def test_recorded_terms_are_the_controllers_last_step(ur5):

@@ -98,12 +98,13 @@ class SampledRobustTracking(RobustLaw):
         self._sc[K.S_LAYER] = layer
         self._use_uncertainty(uncertainty)
         self.certificate = None  #: the :class:`~pinrobust.sampled_certificate.SampledCertificate` of :meth:`certify`
-        self._velocity_noise = 0.0  # the ε_v [rad/s] the last certify() was asked for
+        self._noise = (0.0, 0.0)  # the (ε_v [rad/s], ε_q [rad]) the last certify() was asked for
         self.tube_history: list = []  #: :meth:`certify`'s tube iteration, ``(Ē, Ē_d, holds, |b∞|, failed)`` per step
 
     def certify(self, reference, duration: Optional[float] = None, E_bar: Optional[float] = None,
                 Ed_bar: Optional[float] = None, half_width: float = 0.05, max_cells: int = 20000,
-                iterations: int = 8, margin: float = 1.1, tube: Optional[str] = None, velocity_noise: float = 0.0):
+                iterations: int = 8, margin: float = 1.1, tube: Optional[str] = None, velocity_noise: float = 0.0,
+                position_noise: float = 0.0):
         """Prove the draft discrete-time certificate for this law, its period and ``reference`` (docs/sampled-data.md).
 
         Proves every tube constant over ``𝒯 = {|yd_i(t) − q_i| ≤ Ē_i, |ẏd(t) − q̇| ≤ Ē_d}`` (the box tube, default) or
@@ -137,6 +138,10 @@ class SampledRobustTracking(RobustLaw):
                 at every sample (positions exact; §10 of the derivation). The tube's velocity radius then holds
                 ``ε_v`` more than the bound needs, so that the measured velocity stays in it; a run whose recorded
                 noise exceeds ``ε_v`` at some sample gets no verdict (:func:`pinrobust.simulate`, ``velocity_noise``).
+            position_noise: ``ε_q ≥ 0`` [rad]: the certificate allows a position measurement error ``|δ_k| ≤ ε_q`` too
+                (§11 of the derivation: the law's frame is ``L(q_k + δ_k)``); the tube's position radii hold ``ε_q``
+                more than the bound needs. A run whose recorded ``|δ_k|`` exceeds it gets no verdict
+                (:func:`pinrobust.simulate`, ``position_noise``).
 
         Returns:
             The certificate (check :attr:`~pinrobust.sampled_certificate.SampledCertificate.holds` and
@@ -144,7 +149,8 @@ class SampledRobustTracking(RobustLaw):
 
         Raises:
             InvalidParameterError: a design the certificate does not cover: not joint space, Φ other than Cholesky
-                with the exact norm (``phi_norm="exact"``), or σ, ω that differ between joints; only one of
+                with the exact norm (``phi_norm="exact"``), σ, ω that differ between joints, or position noise on a
+                robot with continuous joints; only one of
                 ``E_bar``, ``Ed_bar``; a reference with no period and no ``duration``.
             NotImplementedError: an uncertainty or reference the tube proof does not handle yet.
             IdentificationError: the tube proof's own refusals (e.g. a lower bound on ψ_N that is not positive, or more
@@ -165,6 +171,9 @@ class SampledRobustTracking(RobustLaw):
             problems.append(f"Φ = Cholesky with phi_norm='exact' (got {self.phi!r})")
         if np.ptp(self.sigma) > 0 or np.ptp(self.omega) > 0:
             problems.append(f"one σ and one ω for all joints (got sigma={self.sigma.tolist()}, omega={self.omega.tolist()})")
+        if position_noise and self.robot.nq != self.robot.nv:
+            problems.append("position noise on a Euclidean configuration (this robot has continuous joints, "
+                            f"nq = {self.robot.nq} ≠ nv = {self.robot.nv})")
         if problems:
             raise InvalidParameterError("the sampled-data certificate covers only " + "; ".join(problems))
         self.certificate, self.tube_history = None, []  # a failed proof must not leave an older certificate in place
@@ -181,18 +190,19 @@ class SampledRobustTracking(RobustLaw):
             duration = 1.0 / float(np.min(freq))
         iterations = count("iterations", iterations, "the tube iteration's limit", minimum=1)
         eps_v = nonnegative_number("velocity_noise", velocity_noise, "a bound on the velocity measurement error [rad/s]")
-        self._velocity_noise = eps_v  # why_not_certified names the noise when it is what breaks the margin
+        eps_q = nonnegative_number("position_noise", position_noise, "a bound on the position measurement error [rad]")
+        self._noise = (eps_v, eps_q)  # why_not_certified names the noise when it is what breaks the margin
         if E_bar is not None:
-            return self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells, eps_v)
+            return self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
         if not (isinstance(margin, (int, float, np.floating)) and margin > 1 and np.isfinite(margin)):
             raise InvalidParameterError(f"margin must be a finite number > 1 (the tube iteration's safety factor), "
                                         f"got {margin!r}")
-        E_bar, Ed_bar, history = (0.01 if tube == "ball" else np.full(self.nv, 0.01)), 0.1 + eps_v, []
+        E_bar, Ed_bar, history = (0.01 + eps_q if tube == "ball" else np.full(self.nv, 0.01 + eps_q)), 0.1 + eps_v, []
         self.tube_history = history
         zero = np.zeros(self.nv)
         for _ in range(iterations):
             try:
-                cert = self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells, eps_v)
+                cert = self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
             except IdentificationError as exc:  # a lower bound on ψ_N that is not positive, too many cells...
                 history.append((float(np.linalg.norm(E_bar)), Ed_bar, False, float("nan"), str(exc)))
                 self.certificate = None
@@ -203,11 +213,11 @@ class SampledRobustTracking(RobustLaw):
             if not cert.holds or cert.admits(zero, 0.0, 0.0):
                 break
             # the next tube: margin × what TC∞ needs for a start on the reference (per joint for the box)
-            E_bar = margin * float(np.linalg.norm(b)) if tube == "ball" else np.maximum(margin * b, 1e-4)
+            E_bar = (margin * float(np.linalg.norm(b)) if tube == "ball" else np.maximum(margin * b, 1e-4)) + eps_q
             Ed_bar = margin * float(np.linalg.norm(np.sqrt(cert.constants.m) * cert.X_inf + abs(cert.sigma) * b)) + eps_v
         return self.certificate
 
-    def _certify_tube(self, reference, duration, E_bar, Ed_bar, half_width, max_cells, velocity_noise=0.0):
+    def _certify_tube(self, reference, duration, E_bar, Ed_bar, half_width, max_cells):
         from ..sampled_certificate import certify_sampled
         from ..sampled_tube import tube_constants
 
@@ -215,19 +225,21 @@ class SampledRobustTracking(RobustLaw):
                                    half_width=half_width, max_cells=max_cells)
         cert = certify_sampled(constants, self.uncertainty.r0, float(self.sigma[0]), float(self.omega[0]),
                                self.period, mass_bounds=self.uncertainty.mass_interval, layer=self.layer,
-                               velocity_noise=velocity_noise)
+                               velocity_noise=self._noise[0], position_noise=self._noise[1])
         self.certificate = dataclasses.replace(cert, reference=reference)  # runs of another reference get no verdict
         return self.certificate
 
     @property
     def why_not_certified(self) -> str:
         """Why :attr:`certificate` does not admit a start on the reference ("" when it does): the conditions that
-        fail, the tube proof's refusal, or a tube condition that did not close; with velocity noise whose share of
+        fail, the tube proof's refusal, or a tube condition that did not close; with measurement noise whose share of
         the saturated steps' margin breaks C6, what to try."""
         why = self._why_not_certified()
-        eps = self._velocity_noise
-        if eps and "C6" in why:
-            why += (f" (with velocity noise {eps:g} rad/s: the saturated steps' margin loses about 2ℓε_v/(h + θ) to "
+        eps_v, eps_q = self._noise
+        if (eps_v or eps_q) and "C6" in why:
+            noise = ", ".join(([f"velocity noise {eps_v:g} rad/s"] if eps_v else [])
+                              + ([f"position noise {eps_q:g} rad"] if eps_q else []))
+            why += (f" (with {noise}: the saturated steps' margin loses about 2ε_x/(h + θ), ε_x = ℓ(ε_v + |σ|ε_q), to "
                     f"it; a higher rate, a smaller declared set, or pinrobust tune --velocity-noise V --noise-torque T "
                     f"may carry it)")
         return why

@@ -24,11 +24,11 @@ Modules:
 from __future__ import annotations
 
 from .arguments import MAX_RECORD_BYTES, Disturbance  # noqa: F401  (importable from here; not in __all__)
-from .noise import (HeavyVelocityNoise, HidingVelocityNoise, RandomVelocityNoise, SquareWaveVelocityNoise,
-                    VelocityNoise)
+from .noise import (HeavyNoise, HidingNoise, RandomNoise, SquareWaveNoise,
+                    MeasurementNoise)
 from .result import BOUND_RTOL, SimulationResult
 from .run import simulate
 from .verdict import VERDICTS, theorem_verdict
 
-__all__ = ["simulate", "SimulationResult", "BOUND_RTOL", "theorem_verdict", "VERDICTS", "VelocityNoise",
-           "RandomVelocityNoise", "SquareWaveVelocityNoise", "HidingVelocityNoise", "HeavyVelocityNoise"]
+__all__ = ["simulate", "SimulationResult", "BOUND_RTOL", "theorem_verdict", "VERDICTS", "MeasurementNoise",
+           "RandomNoise", "SquareWaveNoise", "HidingNoise", "HeavyNoise"]

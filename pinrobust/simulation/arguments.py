@@ -22,7 +22,7 @@ from ..exceptions import InvalidParameterError, PinrobustError
 from ..references import Reference
 from ..robot import Robot
 from ..uncertainty import TruePlant
-from .noise import VelocityNoise
+from .noise import MeasurementNoise
 
 __all__ = ["MAX_RECORD_BYTES", "Disturbance"]
 
@@ -35,18 +35,19 @@ MAX_RECORD_BYTES = 2 * 1024**3
 
 
 class _CheckedNoise:
-    """``noise(t, q, v)`` (the velocity measurement error, :mod:`.noise`) with its output checked: shape ``(nv,)``,
-    finite (a package error otherwise)."""
+    """``noise(t, q, v)`` (a measurement error, :mod:`.noise`: ``name`` is ``"velocity_noise"`` [rad/s] or
+    ``"position_noise"`` [rad]) with its output checked: shape ``(nv,)``, finite (a package error otherwise)."""
 
-    def __init__(self, noise: VelocityNoise, nv: int):
+    def __init__(self, noise: MeasurementNoise, nv: int, name: str = "velocity_noise"):
+        self.name, self.unit = name, "rad/s" if name == "velocity_noise" else "rad"
         if not callable(noise):
             raise InvalidParameterError(
-                f"velocity_noise must be a callable (t, q, v) -> n [rad/s] (e.g. pinrobust.RandomVelocityNoise), "
+                f"{name} must be a callable (t, q, v) -> vector [{self.unit}] (e.g. pinrobust.RandomNoise), "
                 f"got {type(noise).__name__}")
         self.noise, self.nv = noise, nv
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return check_vector("velocity_noise(t, q, v) output [rad/s]", self.noise(t, q, v), self.nv)
+        return check_vector(f"{self.name}(t, q, v) output [{self.unit}]", self.noise(t, q, v), self.nv)
 
 
 class _CheckedDisturbance:
@@ -79,8 +80,9 @@ class _Run:
         continuous: ``mode == "continuous"`` (the controller at every stage).
         monitor_every: Assumption-monitor period in steps (0: off).
         gain_every: Stiffness-check period in control steps (0: off).
-        noise: The velocity measurement noise ``n(t, q, v)`` fed to the controller at each sample (ZOH only),
-            checked, or ``None``.
+        velocity_noise: The velocity measurement noise ``n(t, q, v)`` [rad/s] fed to the controller at each sample
+            (ZOH only), checked, or ``None``.
+        position_noise: The position measurement noise ``δ(t, q, v)`` [rad] (ZOH only), checked, or ``None``.
     """
 
     plant: Robot
@@ -94,7 +96,13 @@ class _Run:
     continuous: bool
     monitor_every: int
     gain_every: int
-    noise: Optional[_CheckedNoise] = None
+    velocity_noise: Optional[_CheckedNoise] = None
+    position_noise: Optional[_CheckedNoise] = None
+
+    @property
+    def noisy(self) -> bool:
+        """The controller is fed a measured state other than the true one."""
+        return self.velocity_noise is not None or self.position_noise is not None
 
 
 def _check_mode(mode: str, dt: float, control_rate: Optional[float], integrator: str, duration: float) -> int:
@@ -224,7 +232,8 @@ def _check_arguments(
     disturbance: Optional[Disturbance],
     monitor_every: int,
     gain_every: int,
-    velocity_noise: Optional[VelocityNoise] = None,
+    velocity_noise: Optional[MeasurementNoise] = None,
+    position_noise: Optional[MeasurementNoise] = None,
 ) -> _Run:
     """Every argument check of :func:`simulate` (but ``torque_limit``), in the order its errors are reported."""
     n_hold = _check_mode(mode, dt, control_rate, integrator, duration)
@@ -247,12 +256,14 @@ def _check_arguments(
             f"expected mode='zoh', control_rate={controller.control_rate:g}, got mode={mode!r}"
             f"{'' if continuous else f', control period {h:g} s'}"
         )
-    noise = None
-    if velocity_noise is not None:
+    noises = {}
+    for name, given in (("velocity_noise", velocity_noise), ("position_noise", position_noise)):
+        if given is None:
+            continue
         if continuous:
             raise InvalidParameterError(
-                "velocity_noise is a measurement error at the control samples of a zero-order-hold loop; expected "
-                "mode='zoh' with a control_rate, got mode='continuous'")
-        noise = _CheckedNoise(velocity_noise, robot.nv)
-        noise(0.0, q, v)  # a wrong shape or type is reported here, before the run
-    return _Run(robot, checked, q, v, steps, n_hold, dt, h, continuous, monitor_every, gain_every, noise)
+                f"{name} is a measurement error at the control samples of a zero-order-hold loop; expected "
+                f"mode='zoh' with a control_rate, got mode='continuous'")
+        noises[name] = _CheckedNoise(given, robot.nv, name)
+        noises[name](0.0, q, v)  # a wrong shape or type is reported here, before the run
+    return _Run(robot, checked, q, v, steps, n_hold, dt, h, continuous, monitor_every, gain_every, **noises)

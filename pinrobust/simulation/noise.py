@@ -1,19 +1,23 @@
-"""Velocity measurement noise for zero-order-hold runs: what the law is fed is ``q̇(t_k) + n_k``.
+"""Measurement noise for zero-order-hold runs: what the law is fed is ``(q(t_k) + δ_k, q̇(t_k) + n_k)``.
 
-:func:`pinrobust.simulate` (``velocity_noise=``) calls a noise model once per control sample, as
-``n_k = noise(t_k, q_k, q̇_k)`` [rad/s] with the *true* state, feeds the controller ``(q_k, q̇_k + n_k)`` (positions
-exact, as with encoders whose velocity is differentiated) and records ``n_k`` (:attr:`SimulationResult.velocity_noise
-<pinrobust.simulation.SimulationResult.velocity_noise>`). The sampled law's certificate covers the run when it was
-proven for a bound ``ε_v`` with ``|n_k| ≤ ε_v`` at every recorded sample (``SampledRobustTracking.certify(...,
-velocity_noise=ε_v)``; §10 of docs/sampled-data-certificate-draft.md).
+:func:`pinrobust.simulate` (``velocity_noise=``, ``position_noise=``) calls each noise model once per control
+sample, as ``n_k = velocity_noise(t_k, q_k, q̇_k)`` [rad/s] and ``δ_k = position_noise(t_k, q_k, q̇_k)`` [rad] with
+the *true* state, feeds the controller the measured state and records both
+(:attr:`SimulationResult.velocity_noise <pinrobust.simulation.SimulationResult.velocity_noise>`,
+:attr:`~pinrobust.simulation.SimulationResult.position_noise`). The sampled law's certificate covers the run when it
+was proven for bounds ``ε_v``, ``ε_q`` with ``|n_k| ≤ ε_v``, ``|δ_k| ≤ ε_q`` at every recorded sample
+(``SampledRobustTracking.certify(..., velocity_noise=ε_v, position_noise=ε_q)``; §10–§11 of
+docs/sampled-data-certificate-draft.md).
 
-Models here: :class:`RandomVelocityNoise` (uniform in the ball ``|n| ≤ ε_v``), :class:`SquareWaveVelocityNoise`
-(``±ε_v`` along one direction, the sign flipped every ``flip_every`` seconds: a constant bias with ``math.inf``,
-bang-bang with the control period), :class:`HidingVelocityNoise` (``ε_v`` along ``s = ė − σe``, so the law
-sees ``|s| − ε_v``: the adversary that hides the error from the robust term) and :class:`HeavyVelocityNoise`
-(``±ε_v`` along ``M̂(q)``'s top eigenvector, against ``x = Lᵀs``: the largest ``|Lᵀn| = ℓε_v`` the certificate
-allows). Any callable ``(t, q, v) -> n`` of
-shape ``(nv,)`` is accepted; a wrong shape or a non-finite value is a package error at the sample it occurs.
+The models are the same for both kinds; ``bound`` is in the unit of the kind they are passed as (rad/s for
+velocity noise, rad for position noise). :class:`RandomNoise` (uniform in the ball ``|n| ≤ bound``),
+:class:`SquareWaveNoise` (``±bound`` along one direction, the sign flipped every ``flip_every`` seconds: a constant
+bias with ``math.inf``, bang-bang with the control period), :class:`HidingNoise` (``bound`` along ``s = ė − σe``:
+the law's ``s̃ = s − n + σδ`` is ``|s| − bound`` long as velocity noise, ``|s| − |σ|·bound`` as position noise: the
+adversary that hides the error from the robust term) and :class:`HeavyNoise` (``±bound`` along
+``M̂(q)``'s top eigenvector, against ``x = Lᵀs``: the largest ``|Lᵀn| = ℓ·bound`` the certificate allows). Any
+callable ``(t, q, v) -> vector`` of shape ``(nv,)`` is accepted; a wrong shape or a non-finite value is a package
+error at the sample it occurs.
 """
 
 from __future__ import annotations
@@ -26,15 +30,19 @@ import numpy as np
 from .._validation import float_array, nonnegative_number, positive_number
 from ..exceptions import InvalidParameterError
 
-__all__ = ["VelocityNoise", "RandomVelocityNoise", "SquareWaveVelocityNoise", "HidingVelocityNoise",
-           "HeavyVelocityNoise"]
+__all__ = ["MeasurementNoise", "RandomNoise", "SquareWaveNoise", "HidingNoise",
+           "HeavyNoise"]
 
-#: ``noise(t, q, v) -> n`` [rad/s], called once per control sample with the true state.
-VelocityNoise = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+#: ``noise(t, q, v) -> n`` [rad/s for velocity noise, rad for position noise], called once per control sample with
+#: the true state.
+MeasurementNoise = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+
+
+_BOUND = "a bound on the measurement error [rad/s for velocity noise, rad for position noise]"
 
 
 def largest_noise(noise) -> float:
-    """``max_k |n_k|`` [rad/s] of a recorded noise ``(T, nv)`` (0 for ``None`` or an empty record)."""
+    """``max_k |n_k|`` of a recorded noise ``(T, nv)`` (0 for ``None`` or an empty record)."""
     return 0.0 if noise is None or not len(noise) else float(np.linalg.norm(noise, axis=1).max())
 
 
@@ -61,17 +69,17 @@ def _sigma(sigma) -> float:
     return value
 
 
-class RandomVelocityNoise:
-    """``n_k`` uniform in the ball ``|n| ≤ bound`` [rad/s], independent per sample (seeded).
+class RandomNoise:
+    """``n_k`` uniform in the ball ``|n| ≤ bound``, independent per sample (seeded).
 
     Args:
-        bound: ``ε_v ≥ 0`` [rad/s], the Euclidean bound over the joints.
+        bound: ``ε ≥ 0`` [rad/s as velocity noise, rad as position noise], the Euclidean bound over the joints.
         nv: The robot's velocity dimension (``robot.nv``).
         seed: Seed of the generator (the same seed, the same sequence).
     """
 
     def __init__(self, bound: float, nv: int, seed: int = 0):
-        self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
+        self.bound = nonnegative_number("bound", bound, _BOUND)
         if not (isinstance(nv, (int, np.integer)) and nv > 0):
             raise InvalidParameterError(f"nv must be the robot's velocity dimension, an integer > 0, got {nv!r}")
         self.nv, self._rng = int(nv), np.random.default_rng(seed)
@@ -81,19 +89,19 @@ class RandomVelocityNoise:
         return self.bound * self._rng.uniform() ** (1.0 / self.nv) * d / np.linalg.norm(d)
 
 
-class SquareWaveVelocityNoise:
-    """``n(t) = ±bound · d/|d|`` [rad/s], the sign ``(−1)^⌊t/flip_every⌋``: a constant bias for ``math.inf``,
+class SquareWaveNoise:
+    """``n(t) = ±bound · d/|d|``, the sign ``(−1)^⌊t/flip_every⌋``: a constant bias for ``math.inf``,
     bang-bang at every sample for ``flip_every = h`` (the sign is read at ``t + 1e-9 flip_every``, so a sample time
     that is a multiple of ``flip_every`` up to rounding starts its half-wave).
 
     Args:
-        bound: ``ε_v ≥ 0`` [rad/s]: ``|n| = bound`` at every sample.
+        bound: ``ε ≥ 0`` [rad/s or rad]: ``|n| = bound`` at every sample.
         direction: A nonzero vector of the robot's velocity dimension (e.g. ``np.eye(robot.nv)[5]``: one joint).
         flip_every: The half-period of the sign [s] (``math.inf``: a constant bias).
     """
 
     def __init__(self, bound: float, direction, flip_every: float = math.inf):
-        self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
+        self.bound = nonnegative_number("bound", bound, _BOUND)
         d = float_array("direction", direction)
         if d.ndim != 1 or not np.all(np.isfinite(d)) or not np.linalg.norm(d) > 0:
             raise InvalidParameterError(f"direction must be a finite nonzero vector, got {d.tolist()}")
@@ -106,17 +114,18 @@ class SquareWaveVelocityNoise:
         return sign * self.bound * self.direction
 
 
-class HidingVelocityNoise:
-    """``n = bound · s/|s|`` with ``s = ė − σe`` of the true state against ``reference`` (joint space): the measured
-    ``s̃ = s − n`` is ``|s| − bound`` long, so the robust term sees less error than there is (0 where ``s = 0``).
+class HidingNoise:
+    """``n = bound · s/|s|`` with ``s = ė − σe`` of the true state against ``reference`` (joint space): as velocity
+    noise the measured ``s̃ = s − n`` is ``|s| − bound`` long, as position noise ``s̃ = s + σδ`` is ``|s| − |σ| bound``
+    long (and ``ẽ = e − δ``), so the robust term sees less error than there is (0 where ``s = 0``).
 
     Args:
-        bound: ``ε_v ≥ 0`` [rad/s]. reference: The run's reference (``t ↦ (yd, ẏd, ÿd)``).
+        bound: ``ε ≥ 0`` [rad/s or rad]. reference: The run's reference (``t ↦ (yd, ẏd, ÿd)``).
         sigma: The law's ``σ < 0`` [1/s] (one number: the sampled law's certificate has one σ).
     """
 
     def __init__(self, bound: float, reference, sigma: float):
-        self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
+        self.bound = nonnegative_number("bound", bound, _BOUND)
         self.reference, self.sigma = _reference(reference), _sigma(sigma)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -125,20 +134,21 @@ class HidingVelocityNoise:
         return np.zeros_like(s) if ns == 0 else self.bound * s / ns
 
 
-class HeavyVelocityNoise:
+class HeavyNoise:
     """``n = ±bound · v₁`` with ``v₁`` the top eigenvector of the nominal ``M̂(q)`` (``robot``'s), the sign that aligns
     ``Lᵀn`` with ``x = Lᵀs`` (``(Lᵀv₁)·(Lᵀs) = λ₁ v₁·s``), ``s = ė − σe`` of the true state against ``reference``: the
-    measured ``x − Lᵀn`` shrinks by up to ``√λ₁ bound``, the most a noise of that size can hide in the metric of M̂.
+    measured ``x − Lᵀn`` shrinks by up to ``√λ₁ bound`` (as position noise, ``x + σLᵀδ`` by ``|σ|√λ₁ bound``), the most
+    a noise of that size can hide in the metric of M̂.
 
     Args:
-        bound: ``ε_v ≥ 0`` [rad/s]. reference: The run's reference. sigma: The law's ``σ < 0`` [1/s].
+        bound: ``ε ≥ 0`` [rad/s or rad]. reference: The run's reference. sigma: The law's ``σ < 0`` [1/s].
         robot: The nominal :class:`~pinrobust.Robot` (the controller's model, whose ``M̂`` the law uses).
     """
 
     def __init__(self, bound: float, reference, sigma: float, robot):
         from ..robot import Robot
 
-        self.bound = nonnegative_number("bound", bound, "a bound on the velocity measurement error [rad/s]")
+        self.bound = nonnegative_number("bound", bound, _BOUND)
         reference = _reference(reference)
         if not isinstance(robot, Robot):
             raise InvalidParameterError(f"robot must be the nominal pinrobust.Robot (the controller's model, whose M̂ "

@@ -22,7 +22,8 @@ class _Recorder:
     in the compiled record (``e = yd − q``); otherwise by ``error.evaluate``.
     """
 
-    def __init__(self, steps: int, nq: int, nv: int, m: int, error: ErrorFunction, joint: bool, noise: bool = False):
+    def __init__(self, steps: int, nq: int, nv: int, m: int, error: ErrorFunction, joint: bool,
+                 noise: tuple[bool, bool] = (False, False)):
         self.nq, self.nv, self.m = nq, nv, m
         self.error, self.joint = error, joint
         # record matrix: one row per step, columns [q | v | u | e | ė]
@@ -32,8 +33,10 @@ class _Recorder:
         self.psi = np.zeros(steps)
         self.gain = np.full(steps, np.nan)
         self.mon = np.full((steps, 5), np.nan)
-        # (steps, nv) velocity measurement noise held over each step, when the run has some (``noise``)
-        self.noise = np.zeros((steps, nv)) if noise else None
+        # (steps, nv) velocity [rad/s] and position [rad] measurement noise held over each step, for the kinds the
+        # run has (``noise``: velocity, position)
+        self.noise = np.zeros((steps, nv)) if noise[0] else None
+        self.position_noise = np.zeros((steps, nv)) if noise[1] else None
         self.zero_e = np.zeros(m)
 
     def record(self, k: int, q: np.ndarray, v: np.ndarray, u: np.ndarray, ref: _ReferenceSample, k1: np.ndarray,
@@ -50,6 +53,13 @@ class _Recorder:
         self.k1[k] = k1
         self.w_norm[k] = w_norm
         self.psi[k] = psi
+
+    def record_noise(self, k: int, n: np.ndarray, delta: np.ndarray) -> None:
+        """Row ``k``'s measurement noise: velocity ``n`` [rad/s], position ``δ`` [rad] (the kinds the run has)."""
+        if self.noise is not None:
+            self.noise[k] = n
+        if self.position_noise is not None:
+            self.position_noise[k] = delta
 
     def arrays(self, n: int, dt: float) -> dict[str, np.ndarray]:
         """The first ``n`` rows as the arrays of :class:`SimulationResult` (``t`` [s] from the step ``dt`` [s])."""
@@ -72,4 +82,5 @@ class _Recorder:
             "psi_declared": self.mon[:n, 2],
             "mass_spectrum": self.mon[:n, 3:5],
             "velocity_noise": None if self.noise is None else self.noise[:n],
+            "position_noise": None if self.position_noise is None else self.position_noise[:n],
         }

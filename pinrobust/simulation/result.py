@@ -113,6 +113,8 @@ class RunSummary(dict):
             rows = [(names.get(key, label), value) for (label, value), (key, _, _) in zip(rows, self.ROWS)]
         if self.get("max_velocity_noise"):  # the law was fed q̇ + n: say how much
             rows.append(("max velocity noise |n_k|", f"{_fmt(self['max_velocity_noise'])} rad/s"))
+        if self.get("max_position_noise"):  # the law was fed q + δ
+            rows.append(("max position noise |δ_k|", f"{_fmt(self['max_position_noise'])} rad"))
         return rows
 
     def table(self) -> str:
@@ -165,6 +167,7 @@ class SimulationResult:
         gain_step: ``λ_max(G) × h`` where evaluated (``nan`` elsewhere), ``(T,)``.
         r_actual, psi_actual, psi_declared: Assumption monitor along the run.
         velocity_noise: The velocity measurement noise the law was fed, per step, or ``None``.
+        position_noise: The position measurement noise the law was fed, per step, or ``None``.
         mass_spectrum: The monitor's extreme eigenvalues ``(λ_lo, λ_hi)`` of ``L⁻¹ΔML⁻ᵀ`` per step, ``(T, 2)``: for the
             sampled-data certificate's one-sided bounds ``−a M̂ ⪯ ΔM ⪯ b M̂``.
         stopped: Why the run stopped early (``None`` if it ran to the end); the
@@ -221,6 +224,9 @@ class SimulationResult:
     #: The velocity measurement noise ``n_k`` [rad/s] the controller was fed at the sample each step belongs to,
     #: ``(T, nv)``, or ``None`` for a run without noise (``simulate(velocity_noise=)``).
     velocity_noise: Optional[np.ndarray] = None
+    #: The position measurement noise ``δ_k`` [rad] the controller was fed (``q_k + δ_k``), ``(T, nv)``, or ``None``
+    #: (``simulate(position_noise=)``).
+    position_noise: Optional[np.ndarray] = None
 
     @property
     def joint_space(self) -> bool:
@@ -420,4 +426,5 @@ class SimulationResult:
             "verdict": self.verdict,
             "stopped": self.stopped,
             "max_velocity_noise": largest_noise(self.velocity_noise),
+            "max_position_noise": largest_noise(self.position_noise),
         }

@@ -40,7 +40,7 @@ from ..robot import Robot
 from ..uncertainty import AssumptionMonitor, TruePlant
 from .arguments import Disturbance, _check_arguments, _Run
 from .mujoco_plant import MujocoPlant, check_plant_engine
-from .noise import VelocityNoise, largest_noise
+from .noise import MeasurementNoise, largest_noise
 from .recorder import _Recorder
 from .result import SimulationResult, exact_bound_applies
 from .stepping import Step, Torque, TorqueLimit, _euler_stepper, _limited_torque, _ReferenceSample, _rk4_stepper, torque_limits
@@ -65,15 +65,20 @@ def _run_steps(
 ) -> tuple[int, Optional[str], Optional[PinrobustError]]:
     """The loop: torque, record, monitor and one integrator step per step ``dt``.
 
-    With ``run.noise`` (ZOH only), the controller is fed ``(q_k, q̇_k + n_k)`` at each sample and ``n_k`` is recorded.
+    With measurement noise (``run.velocity_noise``, ``run.position_noise``; ZOH only), the controller is fed
+    ``(q_k + δ_k, q̇_k + n_k)`` at each sample (``q_k ⊕ δ_k`` by ``pin.integrate`` on a non-Euclidean configuration)
+    and ``n_k``, ``δ_k`` are recorded.
 
     Returns the steps done, why the run stopped early (``None`` if it ran to the
     end) and the package error that stopped it (``None`` if none did).
     """
     q, v, dt, steps, n_hold, h = run.q, run.v, run.dt, run.steps, run.n_hold, run.h
-    cont, gain_every, monitor_every, noise = run.continuous, run.gain_every, run.monitor_every, run.noise
+    cont, gain_every, monitor_every = run.continuous, run.gain_every, run.monitor_every
+    vel_noise, pos_noise, noisy = run.velocity_noise, run.position_noise, run.noisy
+    model, euclidean = run.plant.model, run.plant.euclidean
     last = controller.last  # the terms of the last control step (StepTerms)
-    record, gain_rec, mon_rec, noise_rec = recorder.record, recorder.gain, recorder.mon, recorder.noise
+    record, gain_rec, mon_rec = recorder.record, recorder.gain, recorder.mon
+    n_held, d_held = np.zeros(run.plant.nv), np.zeros(run.plant.nv)
     # reference samples at t and t + dt (the two swap after each step)
     ref0, ref1 = _ReferenceSample(controller.m), _ReferenceSample(controller.m)
     reference.sample_into(0.0, ref0.rows)
@@ -88,11 +93,15 @@ def _run_steps(
             t = k * dt
             # -- torque at the start of the step (controller at the state at t)
             if cont or k % n_hold == 0:
-                if noise is None:
+                if not noisy:
                     u_held = torque(q, v, ref0.yd, ref0.yd_dot, ref0.yd_ddot, t)
                 else:
-                    n_held = noise(t, q, v)
-                    u_held = torque(q, v + n_held, ref0.yd, ref0.yd_dot, ref0.yd_ddot, t)
+                    if vel_noise is not None:
+                        n_held = vel_noise(t, q, v)
+                    if pos_noise is not None:
+                        d_held = pos_noise(t, q, v)
+                    q_meas = q + d_held if euclidean else pin.integrate(model, q, d_held)
+                    u_held = torque(q_meas, v + n_held, ref0.yd, ref0.yd_dot, ref0.yd_ddot, t)
                 if record_terms:
                     k1_held = last.k1.copy()
                 w_held, psi_held = last.w_norm, last.psi
@@ -100,8 +109,8 @@ def _run_steps(
                     gain_rec[k] = controller.boundary_layer_gain() * h
             # -- record the state at t
             record(k, q, v, u_held, ref0, k1_held, w_held, psi_held)
-            if noise is not None:
-                noise_rec[k] = n_held
+            if noisy:
+                recorder.record_noise(k, n_held, d_held)
             if monitor is not None and k % monitor_every == 0:
                 smp = monitor.sample(q, v, t)
                 mon_rec[k] = (smp.r, smp.psi, smp.psi_declared, smp.lam_lo, smp.lam_hi)
@@ -178,11 +187,13 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
         logger.warning("the sampled law's certificate does not apply (%s): no bound",
                        getattr(controller, "why_not_certified", "") or ", ".join(cert.failed))
         return None
-    worst = largest_noise(rec.get("velocity_noise"))
-    if worst > cert.velocity_noise * (1 + 1e-12):
-        logger.warning("the sampled law's certificate allows velocity noise |n_k| ≤ %g rad/s; this run's reaches %g "
-                       "rad/s: no bound (certify with velocity_noise=)", cert.velocity_noise, worst)
-        return None
+    for kind, unit in (("velocity", "rad/s"), ("position", "rad")):
+        worst, allowed = largest_noise(rec.get(f"{kind}_noise")), getattr(cert, f"{kind}_noise")
+        if worst > allowed * (1 + 1e-12):
+            logger.warning("the sampled law's certificate allows %s noise |%s| ≤ %g %s; this run's reaches %g %s: no "
+                           "bound (certify with %s_noise=)", kind, "n_k" if kind == "velocity" else "δ_k", allowed,
+                           unit, worst, unit, kind)
+            return None
     if rec["t"][-1] > cert.constants.span:
         logger.warning("the sampled law's certificate covers t ∈ [0, %g] s; this run lasts %g s: no bound",
                        cert.constants.span, rec["t"][-1])
@@ -234,7 +245,8 @@ def simulate(
     torque_limit: TorqueLimit = None,
     progress: Optional[Callable[[int, int], None]] = None,
     plant_engine: str = "pinocchio",
-    velocity_noise: Optional[VelocityNoise] = None,
+    velocity_noise: Optional[MeasurementNoise] = None,
+    position_noise: Optional[MeasurementNoise] = None,
 ) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
@@ -273,6 +285,10 @@ def simulate(
             (``mode="zoh"`` only): the controller is fed ``(q_k, q̇_k + n_k)``, positions exact, and ``n_k`` is
             recorded (``result.velocity_noise``). Models in :mod:`pinrobust.simulation.noise`. The sampled law's
             certificate covers the run only if it allows ``|n_k|`` at every sample (``certify(velocity_noise=)``).
+        position_noise: ``δ(t, q, v) -> δ_k`` [rad], the position measurement error at each control sample
+            (``mode="zoh"`` only): the controller is fed ``q_k + δ_k`` (with ``velocity_noise`` too, both), and
+            ``δ_k`` is recorded (``result.position_noise``); the same models serve, their bound in rad. Covered by a
+            certificate that allows ``|δ_k|`` at every sample (``certify(position_noise=)``).
 
     Returns:
         The :class:`SimulationResult`.
@@ -292,8 +308,8 @@ def simulate(
             that is not numbers; a ``q0`` whose continuous joints' ``(cos, sin)`` pairs
             are not of unit norm; a run shorter than one step, or whose record would
             exceed :data:`~pinrobust.simulation.arguments.MAX_RECORD_BYTES`; a
-            ``torque_limit`` that is not ``None``, ``"effort"`` or finite bounds > 0; a ``velocity_noise`` that is not
-            callable, or given with ``mode="continuous"``.
+            ``torque_limit`` that is not ``None``, ``"effort"`` or finite bounds > 0; a ``velocity_noise`` or
+            ``position_noise`` that is not callable, or given with ``mode="continuous"``.
         RobotLoadError: ``plant_engine="mujoco"`` and MuJoCo cannot load the plant's URDF, or its
             ``M(q)`` and bias differ from Pinocchio's (:class:`~pinrobust.simulation.mujoco_plant.MujocoPlant`).
         ShapeError: a ``q0``, ``v0``, ``reference(0.0)`` vector, ``disturbance(0, q0, v0)``
@@ -309,7 +325,7 @@ def simulate(
     """
     engine = check_plant_engine(plant_engine)
     run = _check_arguments(plant, controller, reference, q0, v0, duration, dt, mode, control_rate, integrator,
-                           disturbance, monitor_every, gain_every, velocity_noise)
+                           disturbance, monitor_every, gain_every, velocity_noise, position_noise)
     step_run, aba = run, pin.aba  # what the plant's integrator steps, and with whose forward dynamics
     if engine == "mujoco":
         mujoco_plant = MujocoPlant(plant)
@@ -323,7 +339,7 @@ def simulate(
     limits = torque_limits(run.plant, torque_limit)
     joint = isinstance(controller.error, JointSpaceError) and run.plant.euclidean
     recorder = _Recorder(run.steps, run.plant.nq, run.plant.nv, controller.m, controller.error, joint,
-                         noise=run.noise is not None)
+                         noise=(run.velocity_noise is not None, run.position_noise is not None))
     step = (_rk4_stepper if integrator == "rk4" else _euler_stepper)(step_run, torque, reference, controller.m, aba)
     k_done, stopped, stop_error = _run_steps(run, controller, torque, reference, step, recorder, monitor,
                                              record_terms, bool(run.gain_every and robust), progress)

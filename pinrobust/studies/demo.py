@@ -194,8 +194,9 @@ class Demo:
                 if excess else "within the URDF effort limits")
         note = (f"sampled law at {rate / 1e3:g} kHz: proven certificate (docs/sampled-data.md) b_i∞ = "
                 f"{np.array2string(cert.ultimate, precision=3)} rad; its torque bound "
-                f"{np.array2string(tb, precision=0)} N·m is {fits}. It assumes exact measurements unless told a velocity "
-                f"noise bound (certify(reference, velocity_noise=ε_v), pinrobust simulate --velocity-noise V). A velocity "
+                f"{np.array2string(tb, precision=0)} N·m is {fits}. It assumes exact measurements unless told noise "
+                f"bounds (certify(reference, velocity_noise=ε_v, position_noise=ε_q), pinrobust simulate --velocity-noise "
+                f"V --position-noise P). A velocity "
                 f"error of 0.01 rad/s moves the torque by up to {0.01 * np.max(cert.noise_torque_gain()):.0f} N·m "
                 f"(the thin layer passes noise divided by h; a boundary layer θ, theta=θ or --layer, divides it by "
                 f"h + θ for a bound about (h + θ)/h wider).")

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..controllers import SampledRobustTracking
 from ..simulation import simulate
-from ..simulation.noise import HeavyVelocityNoise, HidingVelocityNoise, RandomVelocityNoise, SquareWaveVelocityNoise
+from ..simulation.noise import HeavyNoise, HidingNoise, RandomNoise, SquareWaveNoise
 from ..simulation.stepping import urdf_effort_limits
 from ..uncertainty import perturb_inertia
 from ..uncertainty.adversaries import AlongError, BangBang, JointTargeted
@@ -92,17 +92,17 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0,
             row.ultimate = cert.ultimate.tolist()
             noisy = eps > 0
             cases = [(f"plant seed {k}", perturb_inertia(robot, scale, seed=k), None,
-                      RandomVelocityNoise(eps, robot.nv, seed=k) if noisy else None) for k in range(plants)]
+                      RandomNoise(eps, robot.nv, seed=k) if noisy else None) for k in range(plants)]
             # a vertex plant uses the whole declared set by itself (an adversary on top would leave it: n/a)
             cases += [(f"vertex ×{s}", perturb_inertia(robot, scale=s), None,
-                       HidingVelocityNoise(eps, ref, sigma) if noisy else None) for s in scale]
+                       HidingNoise(eps, ref, sigma) if noisy else None) for s in scale]
             cases += [(f"JointTargeted({i})", robot, JointTargeted(robot, ref, unc.psi_n_bar_at, joint=i, sigma=sigma),
-                       SquareWaveVelocityNoise(eps, np.eye(robot.nv)[i], flip_every=h) if noisy else None)
+                       SquareWaveNoise(eps, np.eye(robot.nv)[i], flip_every=h) if noisy else None)
                       for i in range(robot.nv)]
             cases += [("AlongError", robot, AlongError(robot, ref, unc.psi_n_bar_at, sigma=sigma),
-                       HeavyVelocityNoise(eps, ref, sigma, robot) if noisy else None),
+                       HeavyNoise(eps, ref, sigma, robot) if noisy else None),
                       ("BangBang", robot, BangBang(robot, ref, unc.psi_n_bar_at, sigma=sigma),
-                       HidingVelocityNoise(eps, ref, sigma) if noisy else None)]
+                       HidingNoise(eps, ref, sigma) if noisy else None)]
             worst = np.zeros(robot.nv)
             which = [""] * robot.nv
             peak = np.zeros(robot.nv)

@@ -16,7 +16,7 @@ from ..exceptions import InvalidParameterError, PinrobustError
 from ..error_functions import FramePosition
 from ..references import Circle, Sinusoid
 from ..robot import add_payload, load_robot
-from ..simulation.noise import RandomVelocityNoise
+from ..simulation.noise import RandomNoise
 from ..tuning import tune_theta
 from ..uncertainty import declared_bounds, perturb_inertia
 
@@ -67,6 +67,7 @@ def build_single_run(
     certify: bool = False,
     layer: float = 0.0,
     velocity_noise: float = 0.0,
+    position_noise: float = 0.0,
 ) -> dict:
     """The objects of one run, by name: ``robot``, ``plant``, ``uncertainty``, ``reference``, ``law``,
     ``theta`` (``None`` for computed torque) and ``simulate_kwargs``.
@@ -101,12 +102,15 @@ def build_single_run(
         layer: With ``controller="sampled"``, its boundary layer θ ≥ 0 [s] (0: the thin layer; ``theta`` is the
             continuous law's, a different quantity).
         velocity_noise: ``ε_v ≥ 0`` [rad/s] (``mode="zoh"`` only): the law is fed ``q̇_k + n_k`` with ``n_k`` uniform in
-            the ball ``|n| ≤ ε_v`` (:class:`~pinrobust.RandomVelocityNoise`, seeded by ``seed``), and the sampled law's
+            the ball ``|n| ≤ ε_v`` (:class:`~pinrobust.RandomNoise`, seeded by ``seed``), and the sampled law's
             certificate is proven for that bound (``certify(velocity_noise=ε_v)``).
+        position_noise: ``ε_q ≥ 0`` [rad] (``mode="zoh"`` only): the law is fed ``q_k + δ_k`` with ``δ_k`` uniform in
+            ``|δ| ≤ ε_q`` (seeded by ``seed + 1``), and the certificate is proven for it (``certify(position_noise=)``).
 
     Raises:
         InvalidParameterError: ``controller="sampled"`` without ``mode="zoh"``, ``certify`` or a ``layer`` for another
-            controller, a design the certificate does not cover, or ``velocity_noise`` with ``mode="continuous"``.
+            controller, a design the certificate does not cover, or ``velocity_noise`` or ``position_noise`` with
+            ``mode="continuous"``.
     """
     if controller == "sampled" and (mode != "zoh" or rate is None):
         raise InvalidParameterError("controller 'sampled' is designed for a control period: give mode='zoh' and a rate "
@@ -117,9 +121,10 @@ def build_single_run(
     if layer and controller != "sampled":
         raise InvalidParameterError(f"layer is the sampled-data law's boundary layer θ [s]: it needs controller "
                                     f"'sampled', got {controller!r} (the continuous law's is theta)")
-    if velocity_noise and mode != "zoh":
-        raise InvalidParameterError("velocity_noise is a measurement error at the control samples: it needs mode='zoh' "
-                                    "and a rate (--mode zoh --rate R)")
+    for name, value in (("velocity_noise", velocity_noise), ("position_noise", position_noise)):
+        if value and mode != "zoh":
+            raise InvalidParameterError(f"{name} is a measurement error at the control samples: it needs mode='zoh' "
+                                        f"and a rate (--mode zoh --rate R)")
     nominal = load_robot(robot, locked_joints=lock or ())
     if payload:
         nominal = add_payload(nominal, payload_frame, payload)
@@ -148,7 +153,7 @@ def build_single_run(
         theta = None
         if certify:
             try:
-                law.certify(ref, velocity_noise=velocity_noise)
+                law.certify(ref, velocity_noise=velocity_noise, position_noise=position_noise)
             except (NotImplementedError, PinrobustError) as exc:
                 if certify != "auto":  # asked for: a refusal is the answer
                     raise
@@ -167,5 +172,7 @@ def build_single_run(
     if mode == "zoh":
         kw["control_rate"] = rate
     if velocity_noise:
-        kw["velocity_noise"] = RandomVelocityNoise(velocity_noise, nominal.nv, seed=seed)
+        kw["velocity_noise"] = RandomNoise(velocity_noise, nominal.nv, seed=seed)
+    if position_noise:
+        kw["position_noise"] = RandomNoise(position_noise, nominal.nv, seed=seed + 1)
     return dict(robot=nominal, plant=plant, uncertainty=unc, reference=ref, law=law, theta=theta, simulate_kwargs=kw)

@@ -186,8 +186,14 @@ def test_every_labelled_step_holds_with_velocity_noise(setting, name):
     rep = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist, layer=layer)
     print(f"\n[{name}] {rep.periods} periods, {rep.saturated} saturated\n{rep.table()}")
     assert rep.certificate.velocity_noise > 0.99 * EPS_V
+    _assert_noisy_steps_hold(rep, name, start, ["I22a", "I22 ", "I22b", "I23"])
+
+
+def _assert_noisy_steps_hold(rep, name: str, start: str, noise_labels: list) -> None:
+    """Every label of ``ALWAYS`` and ``noise_labels`` was evaluated (from rest also the noisy saturated branch: I11 sat,
+    I24, I25), and none failed."""
     labels = list(rep.items)
-    for prefix in ALWAYS + ["I22a", "I22 ", "I22b", "I23"]:
+    for prefix in ALWAYS + noise_labels:
         assert any(lab.startswith(prefix) for lab in labels), f"{name}: {prefix!r} was not evaluated"
     if start == "rest":
         assert rep.saturated > 0 and all(any(lab.startswith(p) for lab in labels)
@@ -235,15 +241,7 @@ def test_every_labelled_step_holds_with_position_noise(setting, name):
     rep = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist, layer=layer)
     print(f"\n[{name}] {rep.periods} periods, {rep.saturated} saturated\n{rep.table()}")
     assert rep.certificate.position_noise > 0.99 * EPS_Q
-    labels = list(rep.items)
-    for prefix in ALWAYS + ["I22a", "I22 ", "I22b", "I23", "I26a", "I26b"]:
-        assert any(lab.startswith(prefix) for lab in labels), f"{name}: {prefix!r} was not evaluated"
-    if start == "rest":
-        assert rep.saturated > 0 and all(any(lab.startswith(p) for lab in labels)
-                                         for p in ("I11 sat", "I24", "I25"))
-    failed = rep.failures()
-    assert not failed, f"{name}: violated:\n" + "\n".join(
-        f"  {k}: ratio {v.ratio:.6g} (lhs {v.lhs:.6g}, rhs {v.rhs:.6g}, period {v.period})" for k, v in failed.items())
+    _assert_noisy_steps_hold(rep, name, start, ["I22a", "I22 ", "I22b", "I23", "I26a", "I26b"])
 
 
 def test_noise_the_checks_are_not_told_is_detected(setting):

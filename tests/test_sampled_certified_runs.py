@@ -271,13 +271,18 @@ def test_a_plant_outside_the_one_sided_bounds_is_not_monitored_as_within(setting
 EPS_V = 5e-4
 
 
-@pytest.fixture(scope="module")
-def noisy(ur5):
+def _noise_certified(ur5, **noise):
+    """The 5 kHz law on the demo set, certified on the given tube for ``noise`` (``velocity_noise=``, ...)."""
     unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
     ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
     law = pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc, phi_norm="exact")
-    cert = law.certify(ref, 1 / 0.3, 0.05, 0.4, velocity_noise=EPS_V)
+    cert = law.certify(ref, 1 / 0.3, 0.05, 0.4, **noise)
     return law, unc, ref, cert
+
+
+@pytest.fixture(scope="module")
+def noisy(ur5):
+    return _noise_certified(ur5, velocity_noise=EPS_V)
 
 
 def _noisy_run(setting, noise, plant=None, duration=1.0, disturbance=None):
@@ -378,11 +383,7 @@ EPS_Q = 1e-4
 
 @pytest.fixture(scope="module")
 def both(ur5):
-    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.4))
-    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3)
-    law = pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc, phi_norm="exact")
-    cert = law.certify(ref, 1 / 0.3, 0.05, 0.4, velocity_noise=EPS_V, position_noise=EPS_Q)
-    return law, unc, ref, cert
+    return _noise_certified(ur5, velocity_noise=EPS_V, position_noise=EPS_Q)
 
 
 def test_a_position_noise_certificate_is_wider_and_keeps_room_for_the_measured_position(both, noisy, ur5):

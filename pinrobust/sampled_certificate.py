@@ -30,7 +30,7 @@ import numpy as np
 from ._validation import float_array, nonnegative_number, positive_number
 from .exceptions import InvalidParameterError
 
-__all__ = ["TubeConstants", "SampledCertificate", "certify_sampled"]
+__all__ = ["TubeConstants", "SampledCertificate", "certify_sampled", "noise_bound"]
 
 logger = logging.getLogger(__name__)
 
@@ -53,6 +53,30 @@ _MEANINGS = {
     "ell_psi_t": "a Lipschitz constant of ψ_N in t",
 }
 _POSITIVE = {"E_bar", "Ed_bar", "ell", "psi_N_check"}
+
+
+_NOISE_UNITS = {"velocity_noise": "rad/s", "position_noise": "rad"}
+
+
+def noise_bound(name: str, value, nv: int):
+    """A measurement noise bound, checked: a number ``ε ≥ 0`` (Euclidean: ``|n| ≤ ε``) or ``nv`` per-joint bounds
+    ``ε_i ≥ 0`` (``|n_i| ≤ ε_i``) [rad/s for ``velocity_noise``, rad for ``position_noise``]; returns a float or a
+    read-only array."""
+    unit = _NOISE_UNITS[name]
+    if np.ndim(value) == 0:
+        return nonnegative_number(name, value, f"a bound on the measurement error [{unit}] (0: exact), or one per joint")
+    eps = float_array(name, value)
+    if eps.shape != (nv,) or not np.all(np.isfinite(eps)) or np.any(eps < 0):
+        raise InvalidParameterError(f"{name} must be a number ≥ 0 [{unit}] (a bound on the Euclidean norm) or {nv} "
+                                    f"per-joint bounds ≥ 0, got {eps.tolist()}")
+    eps = eps.copy()
+    eps.flags.writeable = False
+    return eps
+
+
+def _radius(eps) -> float:
+    """The Euclidean radius of a noise bound: ``ε`` itself, or ``|ε|₂`` for per-joint bounds (the box lies in that ball)."""
+    return float(np.linalg.norm(eps)) if np.ndim(eps) else float(eps)
 
 
 @dataclass(frozen=True)
@@ -186,20 +210,53 @@ class SampledCertificate:
 
     @property
     def velocity_noise(self) -> float:
-        """``ε_v`` [rad/s]: the bound on the velocity measurement error ``|n_k|`` this certificate allows (0: exact)."""
-        return self.values.get("velocity_noise", 0.0)
+        """``ε_v`` [rad/s]: the Euclidean radius of the velocity measurement error ``|n_k|`` this certificate allows
+        (0: exact; ``|ε|₂`` for per-joint bounds, :attr:`noise_bounds`)."""
+        return _radius(self.values.get("velocity_noise", 0.0))
 
     @property
     def position_noise(self) -> float:
-        """``ε_q`` [rad]: the bound on the position measurement error ``|δ_k|`` this certificate allows (0: exact)."""
-        return self.values.get("position_noise", 0.0)
+        """``ε_q`` [rad]: the Euclidean radius of the position measurement error ``|δ_k|`` it allows (0: exact)."""
+        return _radius(self.values.get("position_noise", 0.0))
+
+    @property
+    def noise_bounds(self) -> dict:
+        """The noise bounds as given: ``{"velocity_noise": ε_v, "position_noise": ε_q}``, each a number (Euclidean)
+        or per-joint bounds."""
+        return {k: self.values.get(k, 0.0) for k in _NOISE_UNITS}
+
+    def noise_excess(self, velocity=None, position=None) -> str:
+        """``""`` when recorded noise ``(T, nv)`` [rad/s], [rad] (``None``: none) is within the bounds this
+        certificate allows at every sample (Euclidean, or per joint); else one sentence saying which and by how much."""
+        for name, rec in (("velocity_noise", velocity), ("position_noise", position)):
+            if rec is None or not len(rec):
+                continue
+            bound, unit = self.noise_bounds[name], _NOISE_UNITS[name]
+            kind = "n_k" if name == "velocity_noise" else "δ_k"
+            if np.ndim(bound) == 0:
+                worst = float(np.linalg.norm(rec, axis=1).max())
+                if worst > bound * (1 + 1e-12):
+                    return (f"allows {name.replace('_', ' ')} |{kind}| ≤ {bound:g} {unit}; this run's reaches "
+                            f"{worst:g} {unit}")
+            else:
+                worst = np.abs(rec).max(axis=0)
+                over = np.flatnonzero(worst > bound * (1 + 1e-12))
+                if over.size:
+                    i = int(over[0])
+                    return (f"allows {name.replace('_', ' ')} |{kind},{i + 1}| ≤ {bound[i]:g} {unit} on joint {i + 1}; "
+                            f"this run's reaches {worst[i]:g} {unit}")
+        return ""
 
     @property
     def E_room(self):
-        """``Ē − ε_q`` [rad] (per joint, ``Ē_i − ε_q``, for the box tube): the radius the true position error must
-        stay within so that the measured one, ``e_k − δ_k``, stays in the tube (the tube condition's position half)."""
+        """``Ē − ε_q`` [rad] (per joint, ``Ē_i − ε_q`` or ``Ē_i − ε_q,i``, for the box tube): the radius the true
+        position error must stay within so that the measured one, ``e_k − δ_k``, stays in the tube (the tube
+        condition's position half)."""
         c = self.constants
-        return (c.E_box if c.E_box is not None else c.E_bar) - self.position_noise
+        eps = self.noise_bounds["position_noise"]
+        if c.E_box is not None:
+            return c.E_box - eps  # a number or per-joint bounds
+        return c.E_bar - _radius(eps)
 
     @property
     def Ed_room(self) -> float:
@@ -227,7 +284,7 @@ class SampledCertificate:
         v = self.values
         g_q = v.get("g_q", 1.0)
         x_meas = g_q * (self.X_inf + v.get("eps_x", 0.0))
-        xi_meas = g_q * self.Xi_inf + c.ell * self.position_noise
+        xi_meas = g_q * self.Xi_inf + v.get("w_q", 0.0)  # |L̃_kᵀẽ_k| ≤ g_qΞ∞ + |L̃_kᵀδ_k|
         whitened = (c.ell * c.A + abs(self.omega ** 2 - self.sigma ** 2) * xi_meas + 2 * abs(self.sigma) * x_meas
                     + min(x_meas / (self.period + self.layer), v["c_hat"]))
         return np.asarray(c.N_abs) + np.sqrt(np.asarray(c.M_diag)) * whitened
@@ -374,10 +431,10 @@ class SampledCertificate:
         lo, hi = (self.r0, self.r0) if self.mass_bounds is None else self.mass_bounds
         masses = f"r0 = {self.r0:g}" if lo == hi == self.r0 else f"r0 = {self.r0:g}, −{lo:g} M̂ ⪯ ΔM ⪯ {hi:g} M̂"
         layer = f", θ = {self.layer:g} s" if self.layer else ""
-        if self.velocity_noise:
-            layer += f", velocity noise ≤ {self.velocity_noise:g} rad/s"
-        if self.position_noise:
-            layer += f", position noise ≤ {self.position_noise:g} rad"
+        for name, bound in self.noise_bounds.items():
+            if np.any(bound):
+                text = f"{bound:g}" if np.ndim(bound) == 0 else f"{np.array2string(np.asarray(bound), precision=3)} per joint"
+                layer += f", {name.replace('_', ' ')} ≤ {text} {_NOISE_UNITS[name]}"
         head = (f"sampled-data certificate (h = {self.period:g} s{layer}, σ = {self.sigma:g}, ω = {self.omega:g}, "
                 f"{masses}; tube constants: {self.constants.source}): ")
         if not self.holds:
@@ -418,10 +475,18 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
             term is multiplied by g_q and its numerator gains ``p⁺(ℓ_Nv ℓε_v + g_qℓ_Nq ε_q)``, and the tube condition's
             position half is checked against ``Ē − ε_q`` (per joint for the box). 0: exact positions (§10).
 
+            **Per-joint bounds** (§12): either noise may be ``nv`` bounds ``|n_i| ≤ ε_i`` instead of one Euclidean bound.
+            Then the whitened size ``w = min(ℓ|ε|₂, Σ_i √(sup M̂_ii) ε_i) ≥ |L(q)ᵀn|`` replaces ``ℓε`` wherever the
+            formulas above have it (``ε_x = w_v + |σ|w_q``, ψ_n's ``2|σ|``, ``σ² + ω²`` and ``ℓ_Nv`` terms, δc's ``ℓ_ψv``
+            term, the torque bound's ``ℓε_q``), ``|ε|₂`` wherever they use the Euclidean size (ρ_q, ``ℓ_Nq``, ``ℓ_ψq``,
+            δc's ``Ũ − U``, the velocity room ``Ē_d − |ε_v|₂``), and the box tube's position room is ``Ē_i − ε_q,i``. A
+            noisy light wrist then costs its own small ``√M̂_66`` instead of ``ℓ``.
+
     Raises:
         InvalidParameterError: ``r0`` outside ``(0, ½)``, ``σ ≥ 0``, ``ω ≤ 0``, ``h ≤ 0`` or ``mass_bounds`` outside
             ``[0, r0]``, ``layer < 0``, ``velocity_noise < 0`` or ``≥ Ē_d`` (no measured velocity could stay in the
-            tube), ``position_noise < 0`` or ``≥`` the tube's position radius (its smallest, for a box).
+            tube), ``position_noise < 0`` or ``≥`` the tube's position radius (its smallest, for a box), a noise bound
+            that is neither a number nor ``nv`` bounds ≥ 0.
     """
     r0 = positive_number("r0", r0, "the declared relative inertia error", upper=None)
     if r0 >= 0.5:
@@ -437,22 +502,30 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     theta = nonnegative_number("layer", layer, "the law's boundary layer θ [s] (0: the thin layer)")
     lam = h / (h + theta)  # the deadbeat fraction: L_kᵀa_k = min(λ|x_k|/h, c_k) x̂_k
     c = constants
-    eps_v = nonnegative_number("velocity_noise", velocity_noise,
-                               "a bound on the velocity measurement error |n_k| [rad/s] (0: exact measurements)")
-    if eps_v >= c.Ed_bar:
+    n = c.m.size
+    eps_v, eps_q = noise_bound("velocity_noise", velocity_noise, n), noise_bound("position_noise", position_noise, n)
+    r_v, r_q = _radius(eps_v), _radius(eps_q)  # Euclidean radii: |n_k| ≤ r_v, |δ_k| ≤ r_q
+    if r_v >= c.Ed_bar:
         raise InvalidParameterError(
             f"velocity_noise must be < the tube's velocity radius Ē_d = {c.Ed_bar:.6g} rad/s (the measured velocity "
-            f"q̇ + n must stay in the tube), got {eps_v!r}")
-    eps_q = nonnegative_number("position_noise", position_noise,
-                               "a bound on the position measurement error |δ_k| [rad] (0: exact positions)")
-    E_min = float(np.min(c.E_box)) if c.E_box is not None else c.E_bar
-    if eps_q >= E_min:
+            f"q̇ + n must stay in the tube), got {np.asarray(eps_v).tolist()!r}")
+    room = (c.E_box - eps_q) if c.E_box is not None else c.E_bar - r_q
+    if np.any(room <= 0):
+        E_min = float(np.min(c.E_box)) if c.E_box is not None else c.E_bar
         raise InvalidParameterError(
             f"position_noise must be < the tube's position radius {'min Ē_i' if c.E_box is not None else 'Ē'} = "
-            f"{E_min:.6g} rad (the measured position q + δ must stay in the tube), got {eps_q!r}")
-    eps_x = c.ell * (eps_v + abs(sigma) * eps_q)  # ≥ |L_kᵀ(n_k − σδ_k)| = |L_kᵀ(s_k − s̃_k)|
+            f"{E_min:.6g} rad (the measured position q + δ must stay in the tube), got {np.asarray(eps_q).tolist()!r}")
+
+    def whitened(eps) -> float:  # ≥ |L(q)ᵀw| for every w within the bound, at every q of the tube
+        if np.ndim(eps) == 0:
+            return c.ell * eps
+        by_joint = math.inf if c.M_diag is None else float(np.sqrt(np.asarray(c.M_diag)) @ eps)  # Σ_i |w_i| |L_iᵀ|
+        return min(c.ell * float(np.linalg.norm(eps)), by_joint)
+
+    w_v, w_q = whitened(eps_v), whitened(eps_q)  # ≥ |L_kᵀn_k|, |L_kᵀδ_k| (and |L̃_kᵀδ_k|)
+    eps_x = w_v + abs(sigma) * w_q  # ≥ |L_kᵀ(n_k − σδ_k)| = |L_kᵀ(s_k − s̃_k)|
     # (I26): R̃ = L_k⁻¹M̂(q_k + δ_k)L_k⁻ᵀ, ‖R̃ − I‖ ≤ ρ_q, ‖R̃‖, ‖R̃⁻¹‖ ≤ 1 + ρ_q (Grönwall along the segment)
-    rho_q = math.expm1(c.ell_W * eps_q)
+    rho_q = math.expm1(c.ell_W * r_q)
     g_q = math.sqrt(1 + rho_q)
     gam = (1 - 2 * r0) / (1 - r0)
     k0 = r0 / (1 - r0)
@@ -467,7 +540,8 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     # (I7): ‖(I + L⁻¹ΔML⁻ᵀ)⁻¹‖ ≤ 1/(1 − a), against the law's ψ_N = ψ̄_N/(1 − r0): |r_N| ≤ ζ ψ_N/√(1 − ρ)
     zeta = (1 - r0) / (1 - a_m)
     out = dict(gamma=gam, kappa0=k0, z=z, ez=ez, beta=beta, q2=q2, V_bar=Vbar, U_hat=Uhat, rho_bar=rho, zeta=zeta,
-               layer=theta, lam=lam, velocity_noise=eps_v, position_noise=eps_q, eps_x=eps_x, rho_q=rho_q, g_q=g_q)
+               layer=theta, lam=lam, velocity_noise=eps_v, position_noise=eps_q, w_v=w_v, w_q=w_q, eps_x=eps_x,
+               rho_q=rho_q, g_q=g_q)
     conds = {"A4 h ω β < 1": (h * omega * beta, 1.0), "C1 ρ̄ < 1": (rho, 1.0)}
     mb = (a_m, b_m)
     if rho >= 1:
@@ -489,7 +563,7 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     # (with noise, I9bᵖ: B⁻¹R̃L_kᵀ(Ũ_k + ã_k) ≤ p⁺g_q(ℓÛ + ĉ), Ũ_k, c̃_k of the measured state being within Û, ĉ;
     # + p⁺|L_k⁻¹(N̂(q̃_k, ṽ_k) − N̂_k)| ≤ p⁺(ℓ_Nv ℓε_v + g_q ℓ_Nq ε_q))
     Qw = (pp * g_q * (c.ell * Uhat + chat) + zeta * c.psi_N_hat / sr + pp * h * g * c.ell_Nq * Vbar
-          + pp * (c.ell_Nv * c.ell * eps_v + g_q * c.ell_Nq * eps_q)) / c2
+          + pp * (c.ell_Nv * w_v + g_q * c.ell_Nq * r_q)) / c2
     # (I5): |L_kᵀ U̇| ≤ Û′_w a.e.;  (I8): |r_V(t)| ≤ p⁺ τ (g ℓ_Nq V̄ + (1+ρ̄) ℓ_Nv Q̄_w)
     Udw = c.ell * (c.J + (sigma ** 2 + omega ** 2) * c.Ed_bar + 2 * abs(sigma) * c.A) + 2 * abs(sigma) * Qw
     nu = h * (Udw + pp * (g * c.ell_Nq * Vbar + (1 + rho) * c.ell_Nv * Qw))
@@ -497,10 +571,10 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     # (I22ᵖ): the measurement's forcing r_n = B⁻¹[α̃_kL_kᵀ(n − σδ) + L_kᵀ((σ² + ω²)δ − 2σn) − (R̃ − I)L_kᵀ(Ũ_k + ã_k)
     # + L_k⁻¹(N̂_k − N̂(q̃_k, ṽ_k))], |r_n| ≤ ψ_n (exact positions: p⁺ℓε_v(1/(h + θ) + 2|σ| + ℓ_Nv), I22)
     w2 = sigma ** 2 + omega ** 2
-    psi_n = pp * (eps_x / (h + theta) + c.ell * (2 * abs(sigma) * eps_v + w2 * eps_q)
-                  + rho_q * (c.ell * Uhat + g_q * chat) + c.ell_Nv * c.ell * eps_v + g_q * c.ell_Nq * eps_q)
+    psi_n = pp * (eps_x / (h + theta) + 2 * abs(sigma) * w_v + w2 * w_q
+                  + rho_q * (c.ell * Uhat + g_q * chat) + c.ell_Nv * w_v + g_q * c.ell_Nq * r_q)
     # (I23ᵖ): c̃_k/g_q ≥ c_k − δc, the measured radius (in the measured frame) against the true one
-    dc = ((k0 * c.ell * (2 * abs(sigma) * eps_v + w2 * eps_q) + c.ell_psi_v * c.ell * eps_v + c.ell_psi_q * eps_q) / gam
+    dc = ((k0 * c.ell * (2 * abs(sigma) * r_v + w2 * r_q) + c.ell_psi_v * w_v + c.ell_psi_q * r_q) / gam
           + rho_q / (1 + rho_q) * chat)
     psi0 = kap * c.ell * c.A + zeta * c.psi_N_hat / sr + nu + psi_n
     lam_p = lam_u + h * beta * 2 * abs(sigma) * kap

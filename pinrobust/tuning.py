@@ -385,7 +385,9 @@ def tune_sampled(
             raise InvalidParameterError(
                 f"noise_torque must be finite budgets > 0 [N·m] on the torque's answer to velocity noise, got "
                 f"{budget.tolist()}")
-    eps_q = nonnegative_number("position_noise", position_noise, "a bound on the position measurement error [rad]")
+    from .sampled_certificate import noise_bound
+
+    eps_q = noise_bound("position_noise", position_noise, robot.nv)  # a number (Euclidean) or per joint
     h = 1.0 / rate
     radii = [uncertainty.r0] + ([r for r in DESIGN_RADII if r > uncertainty.r0 + 1e-9] if widen else [])
     candidates, laws = [], {}

@@ -145,7 +145,7 @@ def _box_checks(rep: Report, cert, Xs, Xis, t, e, ed, P: int, K: int, sig: float
 
 
 def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res, sigma: float, omega: float,
-             h: float, disturbance=None, law_phi=None, layer: float = 0.0) -> Report:
+             h: float, disturbance=None, law_phi=None, layer: float = 0.0, per_joint_noise: bool = False) -> Report:
     """Evaluate E1–E3, I1–I21 (and §0's law, C1–C6) along ``res``; see the module docstring.
 
     ``layer`` is the law's boundary layer θ [s] (``SampledRobustTracking(theta=)``; 0: the thin layer): its robust
@@ -168,6 +168,9 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
     the ⁿ steps with ``g_q``; the certificate for ``ε_q = max_k |δ_k|``. The stand-ins then also cover the measured
     positions (Ē, ℓ, ℓ_W, ℓ_Nq, ℓ_Nv at the samples), and ℓ_ψq is the run's largest
     ``|ψ_N(q̃_k, ṽ_k) − ψ_N(q_k, ṽ_k)| / |δ_k|`` (a stand-in like ℓ_ψv).
+
+    ``per_joint_noise``: the certificate is computed for the run's per-joint bounds ``max_k |n_k,i|``, ``max_k |δ_k,i|``
+    (§12) instead of the Euclidean ones, with the run's ``max M̂_ii`` (true and measured points) as ``M_diag``.
     """
     law_phi = pr.phi.Cholesky() if law_phi is None else law_phi
     rep = Report()
@@ -301,9 +304,12 @@ def evaluate(robot: pr.Robot, plant, unc: pr.Uncertainty, ref: pr.Sinusoid, res,
         psi_N_hat=max(psiN.max(), psiN_m.max()), psi_N_check=min(psiN.min(), psiN_m.min()),
         # the rate of ψ_N along the run stands in for ℓ_ψq V̄ + g ℓ_ψv Q̄_w + ℓ_ψt
         # (noise) ℓ_ψv's stand-in; with it Δψ̂ counts ψ_N's rate twice (ell_psi_t covers it): conservative
-        ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), ell_psi_v=lpv, ell_psi_q=lpq, source="run maxima")
-    cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m), layer=layer, velocity_noise=eps_v,
-                           position_noise=eps_q)
+        ell_psi_t=(np.abs(np.diff(psiN)) / dt).max(), ell_psi_v=lpv, ell_psi_q=lpq, source="run maxima",
+        # (§12) the whitened size of per-joint noise bounds uses √(sup M̂_ii): here the run's, true and measured points
+        M_diag=np.maximum(np.einsum("jii->ji", Mh).max(0), np.einsum("jii->ji", Mh_m).max(0)))
+    bounds = ((np.abs(noise).max(0), np.abs(delta).max(0)) if per_joint_noise else (eps_v, eps_q))
+    cert = certify_sampled(tube, r0, sig, om, h, mass_bounds=(a_m, b_m), layer=layer, velocity_noise=bounds[0],
+                           position_noise=bounds[1])
     tau_l = h + layer  # the robust term's divisor h + θ
     cv = cert.values
     m_i, Vbar = tube.m, tube.V_bar

@@ -24,6 +24,14 @@ def test_random_noise_fills_the_ball_and_never_leaves_it():
     assert np.array_equal(n[:50], [again(0.0, Z, Z) for _ in range(50)])  # seeded: the same sequence
 
 
+def test_random_noise_with_per_joint_bounds_fills_the_box():
+    bound = np.array([1e-4, 1e-4, 5e-4, 1e-3, 1e-3, 2e-3])
+    noise = pr.RandomNoise(bound, 6, seed=5)
+    n = np.array([noise(0.0, Z, Z) for _ in range(4000)])
+    assert np.all(np.abs(n) <= bound) and np.all(np.abs(n).max(axis=0) > 0.99 * bound)  # every joint reaches its bound
+    assert np.allclose(np.abs(n).mean(axis=0) / bound, 0.5, atol=0.03)  # uniform on [−ε_i, ε_i]
+
+
 def test_square_wave_is_a_bias_or_flips_every_half_period():
     d = np.array([0, 3.0, 4.0, 0, 0, 0])
     bias = pr.SquareWaveNoise(1e-2, d)
@@ -59,6 +67,8 @@ def test_hiding_noise_points_along_s_so_the_law_sees_less_error():
     (lambda: pr.HeavyNoise(1e-3, pr.Sinusoid(np.zeros(2), 0.3, 0.5), -4.0, "ur5"),
      "robot must be the nominal pinrobust.Robot .* got str"),
     (lambda: pr.RandomNoise(1e-3, 0), "nv must be the robot's velocity dimension"),
+    (lambda: pr.RandomNoise([1e-3, 1e-3], 6), r"bound must be a number ≥ 0 \(Euclidean\) or 6 per-joint bounds ≥ 0, "
+                                              r"got \[0.001, 0.001\]"),
 ])
 def test_noise_models_refuse_bad_input(make, message):
     with pytest.raises(InvalidParameterError, match=message):

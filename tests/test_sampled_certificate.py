@@ -244,6 +244,40 @@ def test_every_labelled_step_holds_with_position_noise(setting, name):
     _assert_noisy_steps_hold(rep, name, start, ["I22a", "I22 ", "I22b", "I23", "I26a", "I26b"])
 
 
+#: Per-joint noise bounds (§12: |n_i| ≤ ε_i, |δ_i| ≤ ε_q,i; the whitened size Σ_i √(sup M̂_ii) ε_i in place of ℓ|ε|):
+#: a bang-bang on the light wrist's velocity and position (for which the per-joint size is sharp and ~16× smaller than
+#: ℓε), from rest on a vertex plant; noise uniform in a box, larger on the wrists, with the wrist adversary.
+PER_JOINT = {
+    "bangbang-wrist-vertex0.8-rest": (lambda s: pr.perturb_inertia(s[0], scale=0.8), "rest", None,
+                                      lambda s: pr.SquareWaveNoise(EPS_V, WRIST, flip_every=H),
+                                      lambda s: pr.SquareWaveNoise(EPS_Q, WRIST, flip_every=H)),
+    "box-joint5-ref": (lambda s: s[0], "ref", lambda s: JointTargeted(s[0], s[2], s[1].psi_n_bar_at, joint=5,
+                                                                      sigma=SIGMA),
+                       lambda s: pr.RandomNoise(EPS_V * np.array([0.2, 0.2, 0.5, 1, 1, 1]), 6, seed=3),
+                       lambda s: pr.RandomNoise(EPS_Q * np.array([0.1, 0.1, 0.2, 1, 1, 1]), 6, seed=4)),
+}
+
+
+@pytest.mark.parametrize("name", list(PER_JOINT))
+def test_every_labelled_step_holds_with_per_joint_noise_bounds(setting, name):
+    """Every labelled step with the certificate of per-joint noise bounds (§12): I22a's ``|L_kᵀ(n_k − σδ_k)| ≤ ε_x`` with
+    ``ε_x = w_v + |σ|w_q`` is what changes; on the wrist-only noise it is nearly sharp."""
+    plant_of, start, dist_of, vel_of, pos_of = PER_JOINT[name]
+    plant, dist = plant_of(setting), dist_of and dist_of(setting)
+    res = _run(setting, plant, start, 0.3, dist, noise=vel_of(setting), position_noise=pos_of(setting))
+    robot, unc, ref = setting
+    rep = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist, per_joint_noise=True)
+    print(f"\n[{name}] {rep.periods} periods, {rep.saturated} saturated\n{rep.table()}")
+    cert = rep.certificate
+    assert np.ndim(cert.noise_bounds["velocity_noise"]) == 1 and np.ndim(cert.noise_bounds["position_noise"]) == 1
+    euclid = certify_sampled(cert.constants, unc.r0, SIGMA, OMEGA, H, mass_bounds=unc.mass_interval,
+                             velocity_noise=cert.velocity_noise, position_noise=cert.position_noise)
+    assert cert.values["eps_x"] < euclid.values["eps_x"]  # the per-joint size is the smaller one here
+    _assert_noisy_steps_hold(rep, name, start, ["I22a", "I22 ", "I22b", "I23", "I26a", "I26b"])
+    if name.startswith("bangbang-wrist"):
+        assert rep.items["I22a |L_k^T (n_k - sigma delta_k)| <= eps_x"].ratio > 0.95
+
+
 def test_noise_the_checks_are_not_told_is_detected(setting):
     """The checks can fail on noise: a run whose law was fed the hiding adversary's ``q̇ + n`` (or ``q + δ``), checked
     as if the law had seen the true state (its record's noise wiped), breaks §0 (the torque is not the true state's

@@ -468,3 +468,48 @@ def test_position_noise_beyond_the_certificate_or_where_it_means_nothing_is_refu
     with pytest.raises(InvalidParameterError, match=r"covers only position noise on a Euclidean configuration \(this "
                                                     r"robot has continuous joints, nq = 9 ≠ nv = 6\)"):
         k_law.certify(pr.Sinusoid(np.zeros(6), 0.1, 0.3), position_noise=1e-5)
+
+
+# ---- per-joint noise bounds (§12): |n_i| ≤ ε_i, charged by each joint's own √M̂_ii ----
+#: rad/s: 1e-3 on each wrist joint, 5e-5 on the others; as one Euclidean bound (|ε|₂ = 1.7e-3) it breaks C6 at 5 kHz
+WRIST_NOISE = np.array([5e-5, 5e-5, 5e-5, 1e-3, 1e-3, 1e-3])
+
+
+def test_per_joint_noise_bounds_carry_a_noisy_wrist_the_euclidean_bound_cannot(ur5, caplog):
+    """The per-joint certificate holds where the Euclidean one of the same box fails (C6), its whitened size is
+    Σ_i √(sup M̂_ii) ε_i, a run with noise in that box (random, and a bang-bang on the wrist) is held, and a run whose
+    noise leaves the box on one joint gets no verdict, the warning naming the joint."""
+    law, unc, ref, cert = _noise_certified(ur5, velocity_noise=WRIST_NOISE)
+    c, v = cert.constants, cert.values
+    assert cert.holds and cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
+    assert v["w_v"] == pytest.approx(float(np.sqrt(c.M_diag) @ WRIST_NOISE)) and v["w_v"] < c.ell * cert.velocity_noise
+    assert cert.velocity_noise == pytest.approx(np.linalg.norm(WRIST_NOISE))
+    assert "velocity noise ≤ [" in cert.describe() and "per joint rad/s" in cert.describe()
+    euclid = certify_sampled(c, unc.r0, SIGMA, OMEGA, H, mass_bounds=unc.mass_interval,
+                             velocity_noise=float(np.linalg.norm(WRIST_NOISE)))
+    assert "C6 saturated steps do not push out of the box" in euclid.failed
+    for noise in (pr.RandomNoise(WRIST_NOISE, ur5.nv, seed=0), pr.SquareWaveNoise(1e-3, np.eye(6)[5], flip_every=H)):
+        res = pr.simulate(pr.perturb_inertia(ur5, (0.8, 1.4), seed=0), law, ref, v0=ref(0.0)[1], dt=1e-4, mode="zoh",
+                          control_rate=1 / H, duration=0.5, velocity_noise=noise)
+        assert res.verdict == "held" and res.max_component_ratio <= 1.0
+        assert np.all(np.abs(res.u).max(axis=0) <= cert.torque_bound())
+    with caplog.at_level(logging.WARNING, logger="pinrobust.simulation"):
+        res = pr.simulate(ur5, law, ref, v0=ref(0.0)[1], dt=1e-4, mode="zoh", control_rate=1 / H, duration=0.05,
+                          velocity_noise=pr.SquareWaveNoise(1e-4, np.eye(6)[0]))  # 2× joint 1's bound
+    assert res.verdict == "n/a"
+    assert "allows velocity noise |n_k,1| ≤ 5e-05 rad/s on joint 1; this run's reaches 0.0001 rad/s" in caplog.text
+    with pytest.raises(InvalidParameterError, match=r"velocity_noise must be a number ≥ 0 \[rad/s\] \(a bound on the "
+                                                    r"Euclidean norm\) or 6 per-joint bounds ≥ 0, got \[0.001, 0.001\]"):
+        certify_sampled(c, unc.r0, SIGMA, OMEGA, H, velocity_noise=[1e-3, 1e-3])
+    with pytest.raises(InvalidParameterError, match="6 per-joint bounds ≥ 0"):
+        law.certify(ref, 1 / 0.3, 0.05, 0.4, position_noise=-np.ones(6))
+
+
+def test_per_joint_position_bounds_keep_each_joint_s_room_in_the_box_tube(both):
+    """A box tube keeps ``Ē_i − ε_q,i`` per joint for per-joint position bounds (the ball, ``Ē − |ε_q|₂``)."""
+    c = dataclasses.replace(both[3].constants, E_box=np.full(6, 0.02), E_bar=0.05)
+    eps = np.array([1e-3, 1e-3, 1e-3, 1e-4, 1e-4, 1e-4])
+    cert = certify_sampled(c, both[1].r0, SIGMA, OMEGA, H, position_noise=eps)
+    assert np.allclose(cert.E_room, 0.02 - eps)
+    ball = certify_sampled(dataclasses.replace(c, E_box=None), both[1].r0, SIGMA, OMEGA, H, position_noise=eps)
+    assert ball.E_room == pytest.approx(0.05 - np.linalg.norm(eps))

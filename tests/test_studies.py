@@ -175,14 +175,16 @@ def test_certified_campaign_closes_at_10_khz_and_every_run_holds(tmp_path):
     assert "| 10 kHz | yes |" in text and (tmp_path / "sampled_certificate.md").read_text() == text
 
 
-def test_certified_campaign_with_velocity_noise_holds_every_noisy_run(tmp_path):
-    """The same smoke run with velocity noise (1e-3 rad/s at 1 kHz → 1e-4 at 10 kHz): the certificate is proven for
-    it, every run (random and adversarial noise of the full size) is held, into sampled_certificate_noise.*."""
+def test_certified_campaign_with_measurement_noise_holds_every_noisy_run(tmp_path):
+    """The same smoke run with velocity noise (1e-3 rad/s at 1 kHz → 1e-4 at 10 kHz) and position noise (1e-5 rad): the
+    certificate is proven for both, every run (random and adversarial noise of the full size) is held, into
+    sampled_certificate_noise.*."""
     from pinrobust.studies import run_certified_campaign
 
-    text = run_certified_campaign(str(tmp_path), plants=1, duration=0.1, rates=(10000.0,), velocity_noise=1e-3)
+    text = run_certified_campaign(str(tmp_path), plants=1, duration=0.1, rates=(10000.0,), velocity_noise=1e-3,
+                                  position_noise=1e-5)
     row = json.loads((tmp_path / "sampled_certificate_noise.json").read_text())[0]
-    assert row["velocity_noise"] == pytest.approx(1e-4)
+    assert row["velocity_noise"] == pytest.approx(1e-4) and row["position_noise"] == 1e-5
     assert row["closed"] and row["runs"] == 11 and row["held"] == 11 and row["violated"] == 0
-    assert "With velocity measurement noise" in text and "10 kHz 0.0001 rad/s" in text
+    assert "With measurement noise" in text and "10 kHz 0.0001 rad/s, 1e-05 rad" in text
     assert not (tmp_path / "sampled_certificate.md").exists()

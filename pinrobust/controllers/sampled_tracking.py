@@ -142,6 +142,8 @@ class SampledRobustTracking(RobustLaw):
                 (§11 of the derivation: the law's frame is ``L(q_k + δ_k)``); the tube's position radii hold ``ε_q``
                 more than the bound needs. A run whose recorded ``|δ_k|`` exceeds it gets no verdict
                 (:func:`pinrobust.simulate`, ``position_noise``).
+                Either may be ``nv`` per-joint bounds (``|n_i| ≤ ε_i``; §12), e.g. a noisier wrist: the certificate then
+                charges each joint's noise by its own ``√M̂_ii`` instead of ``√λ_max(M̂)``.
 
         Returns:
             The certificate (check :attr:`~pinrobust.sampled_certificate.SampledCertificate.holds` and
@@ -164,6 +166,10 @@ class SampledRobustTracking(RobustLaw):
         if tube not in ("ball", "box"):
             raise InvalidParameterError(f"tube must be 'ball' (|yd − q| ≤ Ē) or 'box' (|yd_i − q_i| ≤ Ē_i per joint), "
                                         f"got {tube!r}")
+        from ..sampled_certificate import noise_bound
+
+        eps_v = noise_bound("velocity_noise", velocity_noise, self.nv)  # a number (Euclidean) or per joint
+        eps_q = noise_bound("position_noise", position_noise, self.nv)
         problems = []
         if not isinstance(self.error, JointSpaceError):
             problems.append(f"a joint-space error (got {type(self.error).__name__})")
@@ -171,7 +177,7 @@ class SampledRobustTracking(RobustLaw):
             problems.append(f"Φ = Cholesky with phi_norm='exact' (got {self.phi!r})")
         if np.ptp(self.sigma) > 0 or np.ptp(self.omega) > 0:
             problems.append(f"one σ and one ω for all joints (got sigma={self.sigma.tolist()}, omega={self.omega.tolist()})")
-        if position_noise and self.robot.nq != self.robot.nv:
+        if np.any(eps_q) and self.robot.nq != self.robot.nv:
             problems.append("position noise on a Euclidean configuration (this robot has continuous joints, "
                             f"nq = {self.robot.nq} ≠ nv = {self.robot.nv})")
         if problems:
@@ -189,15 +195,15 @@ class SampledRobustTracking(RobustLaw):
                     f"(a frequency > 0 on every joint)")
             duration = 1.0 / float(np.min(freq))
         iterations = count("iterations", iterations, "the tube iteration's limit", minimum=1)
-        eps_v = nonnegative_number("velocity_noise", velocity_noise, "a bound on the velocity measurement error [rad/s]")
-        eps_q = nonnegative_number("position_noise", position_noise, "a bound on the position measurement error [rad]")
         self._noise = (eps_v, eps_q)  # why_not_certified names the noise when it is what breaks the margin
+        r_v, r_q = float(np.linalg.norm(eps_v)), float(np.linalg.norm(eps_q))  # the Euclidean radii
         if E_bar is not None:
             return self._certify_tube(reference, duration, E_bar, Ed_bar, half_width, max_cells)
         if not (isinstance(margin, (int, float, np.floating)) and margin > 1 and np.isfinite(margin)):
             raise InvalidParameterError(f"margin must be a finite number > 1 (the tube iteration's safety factor), "
                                         f"got {margin!r}")
-        E_bar, Ed_bar, history = (0.01 + eps_q if tube == "ball" else np.full(self.nv, 0.01 + eps_q)), 0.1 + eps_v, []
+        # the tube keeps the noise's room: ε_q in position (per joint for the box), |ε_v|₂ in velocity
+        E_bar, Ed_bar, history = (0.01 + r_q if tube == "ball" else np.full(self.nv, 0.01) + eps_q), 0.1 + r_v, []
         self.tube_history = history
         zero = np.zeros(self.nv)
         for _ in range(iterations):
@@ -213,8 +219,8 @@ class SampledRobustTracking(RobustLaw):
             if not cert.holds or cert.admits(zero, 0.0, 0.0):
                 break
             # the next tube: margin × what TC∞ needs for a start on the reference (per joint for the box)
-            E_bar = (margin * float(np.linalg.norm(b)) if tube == "ball" else np.maximum(margin * b, 1e-4)) + eps_q
-            Ed_bar = margin * float(np.linalg.norm(np.sqrt(cert.constants.m) * cert.X_inf + abs(cert.sigma) * b)) + eps_v
+            E_bar = margin * float(np.linalg.norm(b)) + r_q if tube == "ball" else np.maximum(margin * b, 1e-4) + eps_q
+            Ed_bar = margin * float(np.linalg.norm(np.sqrt(cert.constants.m) * cert.X_inf + abs(cert.sigma) * b)) + r_v
         return self.certificate
 
     def _certify_tube(self, reference, duration, E_bar, Ed_bar, half_width, max_cells):
@@ -236,9 +242,12 @@ class SampledRobustTracking(RobustLaw):
         the saturated steps' margin breaks C6, what to try."""
         why = self._why_not_certified()
         eps_v, eps_q = self._noise
-        if (eps_v or eps_q) and "C6" in why:
-            noise = ", ".join(([f"velocity noise {eps_v:g} rad/s"] if eps_v else [])
-                              + ([f"position noise {eps_q:g} rad"] if eps_q else []))
+        if (np.any(eps_v) or np.any(eps_q)) and "C6" in why:
+            def text(eps, unit):
+                return f"{eps:g} {unit}" if np.ndim(eps) == 0 else f"{np.asarray(eps).tolist()} {unit} per joint"
+
+            noise = ", ".join(([f"velocity noise {text(eps_v, 'rad/s')}"] if np.any(eps_v) else [])
+                              + ([f"position noise {text(eps_q, 'rad')}"] if np.any(eps_q) else []))
             why += (f" (with {noise}: the saturated steps' margin loses about 2ε_x/(h + θ), ε_x = ℓ(ε_v + |σ|ε_q), to "
                     f"it; a higher rate, a smaller declared set, or pinrobust tune --velocity-noise V --noise-torque T "
                     f"may carry it)")

@@ -70,21 +70,32 @@ def _sigma(sigma) -> float:
 
 
 class RandomNoise:
-    """``n_k`` uniform in the ball ``|n| ≤ bound``, independent per sample (seeded).
+    """``n_k`` uniform in the ball ``|n| ≤ bound`` (a number), or in the box ``|n_i| ≤ bound_i`` (per-joint bounds),
+    independent per sample (seeded).
 
     Args:
-        bound: ``ε ≥ 0`` [rad/s as velocity noise, rad as position noise], the Euclidean bound over the joints.
+        bound: ``ε ≥ 0`` [rad/s as velocity noise, rad as position noise]: the Euclidean bound over the joints, or
+            ``nv`` per-joint bounds (what ``certify(velocity_noise=...)`` takes in either form).
         nv: The robot's velocity dimension (``robot.nv``).
         seed: Seed of the generator (the same seed, the same sequence).
     """
 
-    def __init__(self, bound: float, nv: int, seed: int = 0):
-        self.bound = nonnegative_number("bound", bound, _BOUND)
+    def __init__(self, bound, nv: int, seed: int = 0):
         if not (isinstance(nv, (int, np.integer)) and nv > 0):
             raise InvalidParameterError(f"nv must be the robot's velocity dimension, an integer > 0, got {nv!r}")
+        if np.ndim(bound) == 0:
+            self.bound = nonnegative_number("bound", bound, _BOUND)
+        else:
+            eps = float_array("bound", bound)
+            if eps.shape != (nv,) or not np.all(np.isfinite(eps)) or np.any(eps < 0):
+                raise InvalidParameterError(f"bound must be a number ≥ 0 (Euclidean) or {nv} per-joint bounds ≥ 0, got "
+                                            f"{eps.tolist()}")
+            self.bound = eps
         self.nv, self._rng = int(nv), np.random.default_rng(seed)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        if np.ndim(self.bound):  # the box
+            return self.bound * self._rng.uniform(-1.0, 1.0, self.nv)
         d = self._rng.standard_normal(self.nv)
         return self.bound * self._rng.uniform() ** (1.0 / self.nv) * d / np.linalg.norm(d)
 

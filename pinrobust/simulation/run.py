@@ -40,7 +40,7 @@ from ..robot import Robot
 from ..uncertainty import AssumptionMonitor, TruePlant
 from .arguments import Disturbance, _check_arguments, _Run
 from .mujoco_plant import MujocoPlant, check_plant_engine
-from .noise import MeasurementNoise, largest_noise
+from .noise import MeasurementNoise
 from .recorder import _Recorder
 from .result import SimulationResult, exact_bound_applies
 from .stepping import Step, Torque, TorqueLimit, _euler_stepper, _limited_torque, _ReferenceSample, _rk4_stepper, torque_limits
@@ -187,13 +187,11 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
         logger.warning("the sampled law's certificate does not apply (%s): no bound",
                        getattr(controller, "why_not_certified", "") or ", ".join(cert.failed))
         return None
-    for kind, unit in (("velocity", "rad/s"), ("position", "rad")):
-        worst, allowed = largest_noise(rec.get(f"{kind}_noise")), getattr(cert, f"{kind}_noise")
-        if worst > allowed * (1 + 1e-12):
-            logger.warning("the sampled law's certificate allows %s noise |%s| ≤ %g %s; this run's reaches %g %s: no "
-                           "bound (certify with %s_noise=)", kind, "n_k" if kind == "velocity" else "δ_k", allowed,
-                           unit, worst, unit, kind)
-            return None
+    excess = cert.noise_excess(rec.get("velocity_noise"), rec.get("position_noise"))
+    if excess:
+        logger.warning("the sampled law's certificate %s: no bound (certify with velocity_noise=, position_noise=)",
+                       excess)
+        return None
     if rec["t"][-1] > cert.constants.span:
         logger.warning("the sampled law's certificate covers t ∈ [0, %g] s; this run lasts %g s: no bound",
                        cert.constants.span, rec["t"][-1])

@@ -13,7 +13,10 @@ With ``velocity_noise`` the certificate is proven for a velocity measurement err
 rate)`` (what the thin layer's saturated margin can carry scales with h) and every run's law is fed ``q̇_k + n_k``
 with ``|n_k| ≤ ε_v``: random noise on the random plants, the hiding adversary on the vertex plants and under the
 BangBang disturbance, a bang-bang on joint i's velocity under JointTargeted(i), and the heavy-direction adversary
-under AlongError (:mod:`pinrobust.simulation.noise`).
+under AlongError (:mod:`pinrobust.simulation.noise`). With ``position_noise`` ``ε_q`` [rad] (the same at every rate:
+an encoder's resolution does not depend on the loop) the certificate allows it too and every law is fed
+``q_k + δ_k`` as well, of the same kinds: random on the random plants (another seed), hiding on the vertex plants
+and under BangBang, a bang-bang on joint i's position under JointTargeted(i), heavy-direction under AlongError.
 """
 
 from __future__ import annotations
@@ -62,6 +65,7 @@ class CertifiedRate:
     worst_case: list = field(default_factory=list)  #: which run gave it
     seconds: float = 0.0
     velocity_noise: float = 0.0  #: ε_v [rad/s] the certificate allows and the runs are fed (0: exact)
+    position_noise: float = 0.0  #: ε_q [rad] likewise
 
     def as_dict(self) -> dict:
         return asdict(self)
@@ -70,8 +74,10 @@ class CertifiedRate:
 def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0, 2000.0, 5000.0, 10000.0),
                        plants: int = 50,
                        duration: float = 1.0, sigma: float = -4.0, omega: float = 4.0, dt: float = 1e-4,
-                       half_width: float = 0.05, velocity_noise: float = 0.0) -> list[CertifiedRate]:
-    """One :class:`CertifiedRate` per rate [Hz] (see the module docstring; ``velocity_noise`` [rad/s] at 1 kHz)."""
+                       half_width: float = 0.05, velocity_noise: float = 0.0,
+                       position_noise: float = 0.0) -> list[CertifiedRate]:
+    """One :class:`CertifiedRate` per rate [Hz] (see the module docstring; ``velocity_noise`` [rad/s] at 1 kHz,
+    ``position_noise`` [rad] at every rate)."""
     demo = Demo.build(robot_name, scale, 0)
     robot, unc, ref = demo.robot, demo.uncertainty, demo.reference
     yd0, yd_dot0, _ = ref(0.0)
@@ -83,33 +89,40 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0,
         eps = velocity_noise * 1000.0 / rate
         law = SampledRobustTracking(robot, h, sigma, omega, unc, phi_norm="exact")
         # the tube closed by iteration from a narrow one
-        cert = law.certify(ref, period, half_width=half_width, velocity_noise=eps)
+        eq = position_noise
+        cert = law.certify(ref, period, half_width=half_width, velocity_noise=eps, position_noise=eq)
         history = law.tube_history
         closed = cert is not None and cert.admits(np.zeros(robot.nv), 0.0, 0.0)
-        row = CertifiedRate(rate, closed, history, velocity_noise=eps)
+        row = CertifiedRate(rate, closed, history, velocity_noise=eps, position_noise=eq)
         if closed:
             row.E_bar, row.Ed_bar = cert.constants.E_bar, cert.constants.Ed_bar
             row.ultimate = cert.ultimate.tolist()
-            noisy = eps > 0
+            def noise(bound, make):  # a noise model of this kind, or none without noise of this kind
+                return make(bound) if bound > 0 else None
+
+            def kinds(make):  # (velocity noise, position noise) of one kind, each of its own bound
+                return noise(eps, make), noise(eq, make)
+
             cases = [(f"plant seed {k}", perturb_inertia(robot, scale, seed=k), None,
-                      RandomNoise(eps, robot.nv, seed=k) if noisy else None) for k in range(plants)]
+                      (noise(eps, lambda e: RandomNoise(e, robot.nv, seed=k)),
+                       noise(eq, lambda e: RandomNoise(e, robot.nv, seed=k + 1000)))) for k in range(plants)]
             # a vertex plant uses the whole declared set by itself (an adversary on top would leave it: n/a)
             cases += [(f"vertex ×{s}", perturb_inertia(robot, scale=s), None,
-                       HidingNoise(eps, ref, sigma) if noisy else None) for s in scale]
+                       kinds(lambda e: HidingNoise(e, ref, sigma))) for s in scale]
             cases += [(f"JointTargeted({i})", robot, JointTargeted(robot, ref, unc.psi_n_bar_at, joint=i, sigma=sigma),
-                       SquareWaveNoise(eps, np.eye(robot.nv)[i], flip_every=h) if noisy else None)
+                       kinds(lambda e: SquareWaveNoise(e, np.eye(robot.nv)[i], flip_every=h)))
                       for i in range(robot.nv)]
             cases += [("AlongError", robot, AlongError(robot, ref, unc.psi_n_bar_at, sigma=sigma),
-                       HeavyNoise(eps, ref, sigma, robot) if noisy else None),
+                       kinds(lambda e: HeavyNoise(e, ref, sigma, robot))),
                       ("BangBang", robot, BangBang(robot, ref, unc.psi_n_bar_at, sigma=sigma),
-                       HidingNoise(eps, ref, sigma) if noisy else None)]
+                       kinds(lambda e: HidingNoise(e, ref, sigma)))]
             worst = np.zeros(robot.nv)
             which = [""] * robot.nv
             peak = np.zeros(robot.nv)
             b = cert.ultimate
-            for name, plant, dist, noise in cases:
+            for name, plant, dist, (vel, pos) in cases:
                 res = simulate(plant, law, ref, q0=robot.q_from_coordinates(yd0), v0=yd_dot0, duration=duration, dt=dt,
-                               mode="zoh", control_rate=rate, disturbance=dist, velocity_noise=noise)
+                               mode="zoh", control_rate=rate, disturbance=dist, velocity_noise=vel, position_noise=pos)
                 row.runs += 1
                 verdict = res.verdict
                 row.held += verdict == "held"
@@ -134,13 +147,19 @@ def certified_campaign(robot_name: str = "ur5", scale=(0.8, 1.4), rates=(1000.0,
 
 def certified_markdown(rows: list[CertifiedRate], robot_name: str, plants: int, duration: float) -> str:
     """The rows as the results page (``sampled_certificate.md``, ``sampled_certificate_noise.md`` with noise)."""
-    noise = [r.velocity_noise for r in rows if r.velocity_noise]
+    noise = [r for r in rows if r.velocity_noise or r.position_noise]
+    positions = any(r.position_noise for r in rows)
     lines = [] if not noise else [
-        "**With velocity measurement noise**: each certificate is proven for `|n_k| ≤ ε_v` (positions exact) and every run's",
-        "law is fed `q̇_k + n_k` of that size: random noise on the random plants, the hiding adversary (`n` along `s`) on",
-        "the vertex plants and under BangBang, a bang-bang on joint i's velocity under JointTargeted(i), and the",
-        "heavy-direction adversary (along M̂'s top eigenvector) under AlongError. ε_v per rate: "
-        + ", ".join(f"{r.rate / 1000:g} kHz {r.velocity_noise:g} rad/s" for r in rows) + ".",
+        "**With measurement noise**: each certificate is proven for `|n_k| ≤ ε_v`"
+        + (" and `|δ_k| ≤ ε_q`" if positions else " (positions exact)") + " and every run's",
+        "law is fed " + ("`(q_k + δ_k, q̇_k + n_k)`" if positions else "`q̇_k + n_k`")
+        + " of that size: random noise on the random plants, the hiding adversary (along `s`) on",
+        "the vertex plants and under BangBang, a bang-bang on joint i's " + ("velocity and position" if positions
+                                                                            else "velocity")
+        + " under JointTargeted(i), and the",
+        "heavy-direction adversary (along M̂'s top eigenvector) under AlongError. Per rate: "
+        + ", ".join(f"{r.rate / 1000:g} kHz {r.velocity_noise:g} rad/s"
+                    + (f", {r.position_noise:g} rad" if positions else "") for r in rows) + ".",
         "",
     ]
     lines += [
@@ -189,14 +208,14 @@ def certified_markdown(rows: list[CertifiedRate], robot_name: str, plants: int, 
 
 def run_certified_campaign(out: str, robot_name: str = "ur5", plants: int = 50, duration: float = 1.0,
                            rates=(1000.0, 2000.0, 5000.0, 10000.0), half_width: float = 0.05,
-                           velocity_noise: float = 0.0) -> str:
+                           velocity_noise: float = 0.0, position_noise: float = 0.0) -> str:
     """Run :func:`certified_campaign` and write ``sampled_certificate.md`` / ``.json`` into ``out``
-    (``sampled_certificate_noise.*`` with ``velocity_noise`` [rad/s at 1 kHz] > 0)."""
+    (``sampled_certificate_noise.*`` with ``velocity_noise`` [rad/s at 1 kHz] or ``position_noise`` [rad] > 0)."""
     folder = prepare_out(out)
     rows = certified_campaign(robot_name, plants=plants, duration=duration, rates=rates, half_width=half_width,
-                              velocity_noise=velocity_noise)
+                              velocity_noise=velocity_noise, position_noise=position_noise)
     text = certified_markdown(rows, robot_name, plants, duration)
-    stem = "sampled_certificate_noise" if velocity_noise else "sampled_certificate"
+    stem = "sampled_certificate_noise" if velocity_noise or position_noise else "sampled_certificate"
     write_atomic(Path(folder) / f"{stem}.md", text)
     for r in rows:  # strict JSON: no NaN in the history either
         r.history = [[None if isinstance(x, float) and not np.isfinite(x) else x for x in step] for step in r.history]

@@ -64,6 +64,7 @@ def noise_bound(name: str, value, nv: int):
     read-only array."""
     unit = _NOISE_UNITS[name]
     if np.ndim(value) == 0:
+        value = float(value) if isinstance(value, np.ndarray) else value  # a 0-d array is a number
         return nonnegative_number(name, value, f"a bound on the measurement error [{unit}] (0: exact), or one per joint")
     eps = float_array(name, value)
     if eps.shape != (nv,) or not np.all(np.isfinite(eps)) or np.any(eps < 0):
@@ -100,7 +101,8 @@ class TubeConstants:
         source: Where the numbers come from: ``"proven"`` (sups over 𝒯) or e.g. ``"run maxima"``.
         span: The time span ``[0, span]`` [s] the constants hold over (``inf``: every t ≥ 0, e.g. one full period
             of a periodic reference); a run longer than that is not covered.
-        M_diag: ``≥ M̂_ii`` over 𝒯 per joint [kg·m²], or ``None`` (then no torque bound).
+        M_diag: ``≥ M̂_ii`` over 𝒯 per joint [kg·m²], or ``None`` (then no torque bound). Also the whitened size
+            ``Σ_i √M_diag,i ε_i`` of per-joint noise bounds (I27; ``None``: ``ℓ|ε|₂`` for them).
         N_abs: ``≥ |N̂_i|`` over 𝒯 per joint [N·m], or ``None``.
         E_box: For the box tube ``|yd_i(t) − q_i| ≤ Ē_i``, the radii ``Ē_i`` [rad] per joint (then ``E_bar`` is
             ``≥ |Ē|₂``, what the certificate needs wherever it bounds ``|e|``, and the tube condition is per joint);
@@ -137,6 +139,17 @@ class TubeConstants:
             raise InvalidParameterError(
                 f"m must be a vector of positive bounds on (M̂⁻¹)_ii [1/(kg·m²)], one per joint, got {m.tolist()}")
         object.__setattr__(self, "m", m)
+        # M_diag enters the error bound too (I27: a zero would charge per-joint noise nothing), so both are checked
+        for name, positive, what in (("M_diag", True, "bounds > 0 on M̂_ii [kg·m²]"),
+                                     ("N_abs", False, "bounds ≥ 0 on |N̂_i| [N·m]")):
+            value = getattr(self, name)
+            if value is None:
+                continue
+            arr = float_array(name, value)
+            low = arr <= 0 if positive else arr < 0
+            if arr.shape != m.shape or not np.all(np.isfinite(arr)) or np.any(low):
+                raise InvalidParameterError(f"{name} must be {m.size} per-joint {what}, got {arr.tolist()}")
+            object.__setattr__(self, name, arr)
         if self.E_box is not None:
             box = float_array("E_box", self.E_box)
             if box.shape != m.shape or not np.all(np.isfinite(box)) or np.any(box <= 0):
@@ -198,8 +211,8 @@ class SampledCertificate:
 
     def admits(self, e0, X0: float, Xi0: float) -> bool:
         """Theorem 2 applies from this initial state: ``(|x_0|, |L_0ᵀe_0|) = (X0, Xi0)`` lies in the box ``B∞`` and
-        the tube condition (TC∞) holds strictly, ``(Σ ē_i²)^½ < Ē − ε_q`` (box tube: ``ē_i < Ē_i − ε_q`` on every
-        joint; :attr:`E_room`) and ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d − ε_v`` (:attr:`Ed_room`) with
+        the tube condition (TC∞) holds strictly, ``(Σ ē_i²)^½ < Ē − ε_q`` (box tube: ``ē_i < Ē_i − ε_q``, or
+        ``Ē_i − ε_q,i`` for per-joint bounds, on every joint; :attr:`E_room`) and ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d − ε_v`` (:attr:`Ed_room`) with
         ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
         if not self.holds or X0 > self.X_inf or Xi0 > self.Xi_inf:
             return False
@@ -433,8 +446,9 @@ class SampledCertificate:
         layer = f", θ = {self.layer:g} s" if self.layer else ""
         for name, bound in self.noise_bounds.items():
             if np.any(bound):
-                text = f"{bound:g}" if np.ndim(bound) == 0 else f"{np.array2string(np.asarray(bound), precision=3)} per joint"
-                layer += f", {name.replace('_', ' ')} ≤ {text} {_NOISE_UNITS[name]}"
+                text = (f"{bound:g} {_NOISE_UNITS[name]}" if np.ndim(bound) == 0 else
+                        f"{np.array2string(np.asarray(bound), precision=3)} {_NOISE_UNITS[name]} per joint")
+                layer += f", {name.replace('_', ' ')} ≤ {text}"
         head = (f"sampled-data certificate (h = {self.period:g} s{layer}, σ = {self.sigma:g}, ω = {self.omega:g}, "
                 f"{masses}; tube constants: {self.constants.source}): ")
         if not self.holds:
@@ -444,7 +458,7 @@ class SampledCertificate:
 
 def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: float, period: float,
                     mass_bounds: Optional[tuple] = None, layer: float = 0.0,
-                    velocity_noise: float = 0.0, position_noise: float = 0.0) -> SampledCertificate:
+                    velocity_noise=0.0, position_noise=0.0) -> SampledCertificate:
     """The draft certificate's §2 constants and conditions for the design ``(σ, ω, h)`` (see the module docstring).
 
     Args:
@@ -519,7 +533,9 @@ def certify_sampled(constants: TubeConstants, r0: float, sigma: float, omega: fl
     def whitened(eps) -> float:  # ≥ |L(q)ᵀw| for every w within the bound, at every q of the tube
         if np.ndim(eps) == 0:
             return c.ell * eps
-        by_joint = math.inf if c.M_diag is None else float(np.sqrt(np.asarray(c.M_diag)) @ eps)  # Σ_i |w_i| |L_iᵀ|
+        # Σ_i |w_i| |L(q)ᵀe_i| with |L(q)ᵀe_i| = √M̂_ii(q) ≤ min(√(sup M̂_ii), ℓ)
+        by_joint = (math.inf if c.M_diag is None else
+                    float(np.minimum(np.sqrt(np.asarray(c.M_diag)), c.ell) @ eps))
         return min(c.ell * float(np.linalg.norm(eps)), by_joint)
 
     w_v, w_q = whitened(eps_v), whitened(eps_q)  # ≥ |L_kᵀn_k|, |L_kᵀδ_k| (and |L̃_kᵀδ_k|)

@@ -346,8 +346,10 @@ def tune_sampled(
             (:data:`DESIGN_RADII` above the declared r0, :meth:`~pinrobust.Uncertainty.widened`): the law's robust
             radius grows, the certified box barely does (it is set by the plant's one-sided bounds). ``False``: the
             declared r0 only.
-        position_noise: ``ε_q ≥ 0`` [rad], a bound on the position measurement error: each certificate is proven for
-            it (``certify(position_noise=ε_q)``, §11 of the derivation), so the bound compared includes it.
+        position_noise: ``ε_q ≥ 0`` [rad], a bound on the position measurement error (a number, or one per joint):
+            each certificate is proven for it (``certify(position_noise=ε_q)``, §11–§12 of the derivation), so the
+            bound compared includes it. (``velocity_noise`` is one number: the noise budget's torque gain is for a
+            Euclidean bound.)
 
     Returns:
         A :class:`SampledTuning` (its ``law`` carries the certificate, so :func:`pinrobust.simulate` checks runs

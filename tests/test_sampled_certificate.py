@@ -396,6 +396,17 @@ def test_the_box_does_not_grow_with_the_tube_through_the_feedback():
     assert 0 < grew < 0.2 * small.values["kappa_hat"] * small.constants.ell * dU
 
 
+@pytest.mark.parametrize("kw, message", [
+    (dict(M_diag=np.zeros(6)), r"M_diag must be 6 per-joint bounds > 0 on M̂_ii \[kg·m²\], got \[0.0, 0.0"),
+    (dict(M_diag=np.ones(3)), r"M_diag must be 6 per-joint bounds > 0"),
+    (dict(N_abs=-np.ones(6)), r"N_abs must be 6 per-joint bounds ≥ 0 on \|N̂_i\| \[N·m\]"),
+])
+def test_torque_data_is_checked_since_it_enters_the_noise_charge(kw, message):
+    """``M_diag`` bounds ``|L(q)ᵀe_i|`` in the per-joint noise charge (I27): a zero would make the noise free."""
+    with pytest.raises(pr.exceptions.InvalidParameterError, match=message):
+        _constants(**kw)
+
+
 def test_certificate_names_the_condition_that_fails():
     """Frame drift faster than the σ-filter (ℓ_W V̄ h ≳ 2|σ|h) breaks C4: the result says so and gives no bound."""
     c = certify_sampled(_constants(ell_W=10.0), 0.4, -4.0, 4.0, 1e-3)

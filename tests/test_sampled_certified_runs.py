@@ -371,7 +371,7 @@ def test_a_certificate_the_noise_breaks_says_so_and_what_to_try(ur5):
     why = law.why_not_certified
     assert why.startswith("C6 saturated steps do not push out of the box")
     assert ("with velocity noise 0.005 rad/s: the saturated steps' margin loses about 2ε_x/(h + θ), "
-            "ε_x = ℓ(ε_v + |σ|ε_q)") in why
+            "ε_x ≤ ℓ(|ε_v| + |σ||ε_q|)") in why
     law.certify(ref)  # the same law without noise: certified, and the reason is gone
     assert law.why_not_certified == ""
 
@@ -484,7 +484,7 @@ def test_per_joint_noise_bounds_carry_a_noisy_wrist_the_euclidean_bound_cannot(u
     assert cert.holds and cert.admits(np.zeros(ur5.nv), 0.0, 0.0)
     assert v["w_v"] == pytest.approx(float(np.sqrt(c.M_diag) @ WRIST_NOISE)) and v["w_v"] < c.ell * cert.velocity_noise
     assert cert.velocity_noise == pytest.approx(np.linalg.norm(WRIST_NOISE))
-    assert "velocity noise ≤ [" in cert.describe() and "per joint rad/s" in cert.describe()
+    assert "velocity noise ≤ [" in cert.describe() and "rad/s per joint" in cert.describe()
     euclid = certify_sampled(c, unc.r0, SIGMA, OMEGA, H, mass_bounds=unc.mass_interval,
                              velocity_noise=float(np.linalg.norm(WRIST_NOISE)))
     assert "C6 saturated steps do not push out of the box" in euclid.failed

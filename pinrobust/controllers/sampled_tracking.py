@@ -103,8 +103,8 @@ class SampledRobustTracking(RobustLaw):
 
     def certify(self, reference, duration: Optional[float] = None, E_bar: Optional[float] = None,
                 Ed_bar: Optional[float] = None, half_width: float = 0.05, max_cells: int = 20000,
-                iterations: int = 8, margin: float = 1.1, tube: Optional[str] = None, velocity_noise: float = 0.0,
-                position_noise: float = 0.0):
+                iterations: int = 8, margin: float = 1.1, tube: Optional[str] = None, velocity_noise=0.0,
+                position_noise=0.0):
         """Prove the draft discrete-time certificate for this law, its period and ``reference`` (docs/sampled-data.md).
 
         Proves every tube constant over ``𝒯 = {|yd_i(t) − q_i| ≤ Ē_i, |ẏd(t) − q̇| ≤ Ē_d}`` (the box tube, default) or
@@ -248,7 +248,7 @@ class SampledRobustTracking(RobustLaw):
 
             noise = ", ".join(([f"velocity noise {text(eps_v, 'rad/s')}"] if np.any(eps_v) else [])
                               + ([f"position noise {text(eps_q, 'rad')}"] if np.any(eps_q) else []))
-            why += (f" (with {noise}: the saturated steps' margin loses about 2ε_x/(h + θ), ε_x = ℓ(ε_v + |σ|ε_q), to "
+            why += (f" (with {noise}: the saturated steps' margin loses about 2ε_x/(h + θ), ε_x ≤ ℓ(|ε_v| + |σ||ε_q|), to "
                     f"it; a higher rate, a smaller declared set, or pinrobust tune --velocity-noise V --noise-torque T "
                     f"may carry it)")
         return why

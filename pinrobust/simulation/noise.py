@@ -5,12 +5,14 @@ sample, as ``n_k = velocity_noise(t_k, q_k, q̇_k)`` [rad/s] and ``δ_k = positi
 the *true* state, feeds the controller the measured state and records both
 (:attr:`SimulationResult.velocity_noise <pinrobust.simulation.SimulationResult.velocity_noise>`,
 :attr:`~pinrobust.simulation.SimulationResult.position_noise`). The sampled law's certificate covers the run when it
-was proven for bounds ``ε_v``, ``ε_q`` with ``|n_k| ≤ ε_v``, ``|δ_k| ≤ ε_q`` at every recorded sample
+was proven for bounds ``ε_v``, ``ε_q`` with ``|n_k| ≤ ε_v``, ``|δ_k| ≤ ε_q`` at every recorded sample (per joint,
+``|n_k,i| ≤ ε_v,i``, for per-joint bounds)
 (``SampledRobustTracking.certify(..., velocity_noise=ε_v, position_noise=ε_q)``; §10–§11 of
 docs/sampled-data-certificate-draft.md).
 
 The models are the same for both kinds; ``bound`` is in the unit of the kind they are passed as (rad/s for
-velocity noise, rad for position noise). :class:`RandomNoise` (uniform in the ball ``|n| ≤ bound``),
+velocity noise, rad for position noise). :class:`RandomNoise` (uniform in the ball ``|n| ≤ bound``, or in the box
+``|n_i| ≤ bound_i``),
 :class:`SquareWaveNoise` (``±bound`` along one direction, the sign flipped every ``flip_every`` seconds: a constant
 bias with ``math.inf``, bang-bang with the control period), :class:`HidingNoise` (``bound`` along ``s = ė − σe``:
 the law's ``s̃ = s − n + σδ`` is ``|s| − bound`` long as velocity noise, ``|s| − |σ|·bound`` as position noise: the

@@ -12,6 +12,7 @@ import math
 from typing import Optional, Sequence, Union
 
 from ..controllers import ComputedTorque, RobustTracking, SampledRobustTracking
+from .._validation import nonnegative_number
 from ..exceptions import InvalidParameterError, PinrobustError
 from ..error_functions import FramePosition
 from ..references import Circle, Sinusoid
@@ -122,6 +123,7 @@ def build_single_run(
         raise InvalidParameterError(f"layer is the sampled-data law's boundary layer θ [s]: it needs controller "
                                     f"'sampled', got {controller!r} (the continuous law's is theta)")
     for name, value in (("velocity_noise", velocity_noise), ("position_noise", position_noise)):
+        value = nonnegative_number(name, value, "a bound on the measurement error (one number: the CLI's)")
         if value and mode != "zoh":
             raise InvalidParameterError(f"{name} is a measurement error at the control samples: it needs mode='zoh' "
                                         f"and a rate (--mode zoh --rate R)")

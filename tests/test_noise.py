@@ -14,20 +14,27 @@ from pinrobust.exceptions import InvalidParameterError
 Z = np.zeros(6)
 
 
+T = 1e-3 * np.arange(4000)  # sample times of a 1 kHz loop
+
+
 def test_random_noise_fills_the_ball_and_never_leaves_it():
     noise = pr.RandomNoise(2e-3, 6, seed=3)
-    n = np.array([noise(0.0, Z, Z) for _ in range(4000)])
+    n = np.array([noise(t, Z, Z) for t in T])
     norms = np.linalg.norm(n, axis=1)
     assert norms.max() <= 2e-3 * (1 + 1e-12) and norms.max() > 0.99 * 2e-3
     assert abs(np.quantile(norms, 0.5) - 2e-3 * 0.5 ** (1 / 6)) < 1e-4  # uniform in the 6-ball: |n|⁶ is uniform
+    # a pure function of (seed, t): the same noise at the same sample, however often or in what order it is asked
     again = pr.RandomNoise(2e-3, 6, seed=3)
-    assert np.array_equal(n[:50], [again(0.0, Z, Z) for _ in range(50)])  # seeded: the same sequence
+    assert np.array_equal(n[:50], [again(t, Z, Z) for t in T[:50]])
+    assert np.array_equal(again(T[7], Z, Z), again(T[7], Z, Z)) and np.array_equal(again(T[9], Z, Z), n[9])
+    assert not np.array_equal(pr.RandomNoise(2e-3, 6, seed=4)(T[9], Z, Z), n[9])  # another seed, other noise
+    assert len({tuple(x) for x in n}) == len(n)  # independent samples: no two alike
 
 
 def test_random_noise_with_per_joint_bounds_fills_the_box():
     bound = np.array([1e-4, 1e-4, 5e-4, 1e-3, 1e-3, 2e-3])
     noise = pr.RandomNoise(bound, 6, seed=5)
-    n = np.array([noise(0.0, Z, Z) for _ in range(4000)])
+    n = np.array([noise(t, Z, Z) for t in T])
     assert np.all(np.abs(n) <= bound) and np.all(np.abs(n).max(axis=0) > 0.99 * bound)  # every joint reaches its bound
     assert np.allclose(np.abs(n).mean(axis=0) / bound, 0.5, atol=0.03)  # uniform on [−ε_i, ε_i]
 
@@ -67,6 +74,7 @@ def test_hiding_noise_points_along_s_so_the_law_sees_less_error():
     (lambda: pr.HeavyNoise(1e-3, pr.Sinusoid(np.zeros(2), 0.3, 0.5), -4.0, "ur5"),
      "robot must be the nominal pinrobust.Robot .* got str"),
     (lambda: pr.RandomNoise(1e-3, 0), "nv must be the robot's velocity dimension"),
+    (lambda: pr.RandomNoise(1e-3, 6, seed=-1), "seed must be an integer ≥ 0, got -1"),
     (lambda: pr.RandomNoise([1e-3, 1e-3], 6), r"bound must be a number ≥ 0 \(Euclidean\) or 6 per-joint bounds ≥ 0, "
                                               r"got \[0.001, 0.001\]"),
 ])

@@ -73,13 +73,15 @@ def _sigma(sigma) -> float:
 
 class RandomNoise:
     """``n_k`` uniform in the ball ``|n| ≤ bound`` (a number), or in the box ``|n_i| ≤ bound_i`` (per-joint bounds),
-    independent per sample (seeded).
+    independent per sample: a pure function of ``(seed, t)`` (the draw is seeded by the seed and the sample time in
+    ns), so the same seed gives the same noise at the same sample however often it is called — :func:`simulate`'s
+    check before the run does not shift the sequence, and two runs at the same rate see the same noise.
 
     Args:
         bound: ``ε ≥ 0`` [rad/s as velocity noise, rad as position noise]: the Euclidean bound over the joints, or
             ``nv`` per-joint bounds (what ``certify(velocity_noise=...)`` takes in either form).
         nv: The robot's velocity dimension (``robot.nv``).
-        seed: Seed of the generator (the same seed, the same sequence).
+        seed: An integer ≥ 0 (the same seed, the same noise).
     """
 
     def __init__(self, bound, nv: int, seed: int = 0):
@@ -93,13 +95,16 @@ class RandomNoise:
                 raise InvalidParameterError(f"bound must be a number ≥ 0 (Euclidean) or {nv} per-joint bounds ≥ 0, got "
                                             f"{eps.tolist()}")
             self.bound = eps
-        self.nv, self._rng = int(nv), np.random.default_rng(seed)
+        if not (isinstance(seed, (int, np.integer)) and seed >= 0):
+            raise InvalidParameterError(f"seed must be an integer ≥ 0, got {seed!r}")
+        self.nv, self.seed = int(nv), int(seed)
 
     def __call__(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        rng = np.random.default_rng([self.seed, int(round(abs(t) * 1e9)), int(t < 0)])  # the sample's own draw
         if np.ndim(self.bound):  # the box
-            return self.bound * self._rng.uniform(-1.0, 1.0, self.nv)
-        d = self._rng.standard_normal(self.nv)
-        return self.bound * self._rng.uniform() ** (1.0 / self.nv) * d / np.linalg.norm(d)
+            return self.bound * rng.uniform(-1.0, 1.0, self.nv)
+        d = rng.standard_normal(self.nv)
+        return self.bound * rng.uniform() ** (1.0 / self.nv) * d / np.linalg.norm(d)
 
 
 class SquareWaveNoise:

@@ -25,6 +25,7 @@ from .robot import load_robot, robot_catalog
 from .simulation import SimulationResult, simulate
 from .studies import Demo, build_single_run, run_benchmarks, run_comparison
 from .studies.output import Progress, fresh_out, prepare_out, write_atomic
+from .simulation.stepping import urdf_effort_limits
 from .tuning import SAMPLED_SIGMAS, tune_sampled, tune_theta
 from .uncertainty import declared_bounds
 
@@ -167,11 +168,11 @@ def _number(kind: str, ok, expected: str):
 
 
 def _positive(kind: str):
-    return _number(kind, lambda x: bool(np.isfinite(x) and x > 0), "> 0")
+    return _number(kind, lambda x: bool(np.isfinite(x) and x > 0), "a finite number > 0")
 
 
 def _nonnegative(kind: str):
-    return _number(kind, lambda x: bool(np.isfinite(x) and x >= 0), "≥ 0")
+    return _number(kind, lambda x: bool(np.isfinite(x) and x >= 0), "a finite number ≥ 0")
 
 
 def _finite(kind: str):
@@ -269,7 +270,7 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     if args.json:
         print(text)
     else:
-        _print_summary(built["robot"].name, res, summary)
+        _print_summary(built["robot"], res, summary)
     if args.plot:
         from .plots import plot_summary
 
@@ -285,8 +286,8 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _print_summary(robot_name: str, res: SimulationResult, summary: dict) -> None:
-    print(f"{robot_name}: {summary['controller']}")
+def _print_summary(robot, res: SimulationResult, summary: dict) -> None:
+    print(f"{robot.name}: {summary['controller']}")
     print(f"plant: {res.plant}, {summary['mode']}, dt = {res.dt:g} s, control period {res.control_period:g} s")
     no_bound = summary["ultimate_bound"] is None  # no guarantee to hold (computed torque, an uncertified law)
     for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
@@ -299,6 +300,12 @@ def _print_summary(robot_name: str, res: SimulationResult, summary: dict) -> Non
         print(f"  {'max_position_noise':<18} {summary['max_position_noise']:.3g} rad")
     if res.certificate is not None:  # the sampled law's: what the verdict was checked against
         print(f"  {'certificate':<18} {res.certificate.describe()}")
+        tau, limits = res.certificate.torque_bound(), urdf_effort_limits(robot)
+        if tau is not None and limits is not None:  # a loop that would saturate there is outside the certificate
+            excess = res.certificate.torque_excess(limits)
+            print(f"  {'torque bound':<18} {np.array2string(tau, precision=1)} N·m: "
+                  + (f"{excess} (this run was not clipped; a real drive saturating there is outside the certificate)"
+                     if excess else "within the URDF effort limits"))
 
 
 def _play_meshcat(res: SimulationResult, built: dict, speed: float) -> None:

@@ -160,8 +160,8 @@ def test_a_log_missing_a_joint_is_a_one_line_error_naming_it(runs, tmp_path):
     (["--robot", "ur55"], "unknown robot 'ur55'"),
     (["--disturbance", "noise"], "argument --disturbance: disturbance must be a number, got 'noise'"),
     (["--disturbance", "-1"], "argument --disturbance: disturbance must be ≥ 0 [N·m] or 'residual', got -1"),
-    (["--rate", "0"], "argument --rate: rate must be > 0, got 0"),
-    (["--tube", "-0.1"], "argument --tube: tube must be ≥ 0, got -0.1"),
+    (["--rate", "0"], "argument --rate: rate must be a finite number > 0, got 0"),
+    (["--tube", "-0.1"], "argument --tube: tube must be a finite number ≥ 0, got -0.1"),
     (["--topic", "/joint_states"], "topic='/joint_states' applies to ROS 2 bags only"),
 ])
 def test_bad_identify_arguments_are_one_line_errors(runs, tmp_path, extra, message):
@@ -238,7 +238,7 @@ def test_lock_reaches_excite_and_identify_and_the_identified_urdf_is_the_locked_
     line = _one_line_error(*_run(["identify", str(log), "--robot", "ur5", "--tube", "0", "--out", str(tmp_path / "x")]))
     assert "wrist_3_joint" in line
     line = _one_line_error(*_run(["excite", "--robot", "ur5", "--effort-noise", "-1", "--out", str(tmp_path / "y")]))
-    assert "argument --effort-noise: effort-noise must be ≥ 0, got -1" in line and not (tmp_path / "y").exists()
+    assert "argument --effort-noise: effort-noise must be a finite number ≥ 0, got -1" in line and not (tmp_path / "y").exists()
 
 
 def test_a_broken_true_plant_beside_the_log_is_refused_before_the_work(tmp_path):

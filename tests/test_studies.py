@@ -186,5 +186,5 @@ def test_certified_campaign_with_measurement_noise_holds_every_noisy_run(tmp_pat
     row = json.loads((tmp_path / "sampled_certificate_noise.json").read_text())[0]
     assert row["velocity_noise"] == pytest.approx(1e-4) and row["position_noise"] == 1e-5
     assert row["closed"] and row["runs"] == 11 and row["held"] == 11 and row["violated"] == 0
-    assert "With measurement noise" in text and "10 kHz 0.0001 rad/s, 1e-05 rad" in text
+    assert "With measurement noise" in text and "10 kHz 0.0001 rad/s and 1e-05 rad" in text
     assert not (tmp_path / "sampled_certificate.md").exists()

@@ -147,7 +147,8 @@ class SampledRobustTracking(RobustLaw):
 
         Returns:
             The certificate (check :attr:`~pinrobust.sampled_certificate.SampledCertificate.holds` and
-            :meth:`~pinrobust.sampled_certificate.SampledCertificate.admits`).
+            :meth:`~pinrobust.sampled_certificate.SampledCertificate.admits`), or ``None`` when the tube proof refused a
+            tube of the iteration (:attr:`why_not_certified` says why).
 
         Raises:
             InvalidParameterError: a design the certificate does not cover: not joint space, Φ other than Cholesky
@@ -249,8 +250,12 @@ class SampledRobustTracking(RobustLaw):
             noise = ", ".join(([f"velocity noise {text(eps_v, 'rad/s')}"] if np.any(eps_v) else [])
                               + ([f"position noise {text(eps_q, 'rad')}"] if np.any(eps_q) else []))
             why += (f" (with {noise}: the saturated steps' margin loses about 2ε_x/(h + θ), ε_x ≤ ℓ(|ε_v| + |σ||ε_q|), to "
-                    f"it; a higher rate, a smaller declared set, or pinrobust tune --velocity-noise V --noise-torque T "
-                    f"may carry it)")
+                    f"it; a higher rate, a smaller declared set, per-joint bounds where the noise is uneven"
+                    + (", or pinrobust tune --velocity-noise V --noise-torque T (a boundary layer)" if np.any(eps_v)
+                       else "") + " may carry it)")
+        elif np.any(eps_q) and self.certificate is None and self.tube_history and self.tube_history[-1][4]:
+            why += (f" (the tube's position radius holds the position noise too, ε_q = "
+                    f"{float(np.max(eps_q)):g} rad: a large ε_q widens every tube the proof must cover)")
         return why
 
     def _why_not_certified(self) -> str:

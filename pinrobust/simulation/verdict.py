@@ -11,8 +11,9 @@ __all__ = ["theorem_verdict", "VERDICTS"]
 
 #: Every word :func:`theorem_verdict` can return, with what it means.
 VERDICTS = {
-    "held": "the run reached its end, resolved the law (gain × h evaluated and safe; continuous mode), had its "
-            "declared bounds confirmed by the monitor, and stayed within (2.24) (the sampled law: its certificate)",
+    "held": "the run reached its end, the monitor confirmed its declared bounds, and it stayed within (2.24) having "
+            "resolved the law (gain × h safe; continuous mode), or within the sampled law's certificate (I21), "
+            "which covers it (period, layer, reference, span, start, noise)",
     "violated": "a resolved continuous-mode run whose declared bounds the monitor confirmed, and whose "
                 "|e(t)| exceeded (2.24) (reported even when the run stopped later: the violation is real)",
     "stopped": "the run stopped before its end (divergence, a singular D1E0, a non-finite reference...): "
@@ -21,9 +22,11 @@ VERDICTS = {
                  "so nothing says the run tested the theorem",
     "unresolved": "the step did not resolve the boundary layer (gain × h > SAFE_GAIN_STEP): the error is a "
                   "numerical artefact, not a test of the theorem (docs/guarantee.md, stiffness)",
-    "n/a": "no guarantee: the controller has none (the sampled law without a certificate that covers the run: its "
-           "start, span, layer, torque limit or velocity noise; simulate logs which), or the monitor found the "
-           "declared bounds false for this plant",
+    "n/a": "no guarantee: the controller has none (the sampled law without a certificate that covers the run: one "
+           "that does not apply (a condition fails), or one for another reference, period, layer or span, whose box "
+           "does not admit the start, whose torque bound exceeds the run's torque limit, or whose noise bounds the "
+           "run's velocity or position noise exceeds; simulate logs which), or the monitor found the declared bounds "
+           "false for this plant",
     "sampled": "zero-order hold: the continuous theorem does not cover the sampled loop (docs/sampled-data.md)",
 }
 

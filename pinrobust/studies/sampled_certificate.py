@@ -158,8 +158,8 @@ def certified_markdown(rows: list[CertifiedRate], robot_name: str, plants: int, 
                                                                             else "velocity")
         + " under JointTargeted(i), and the",
         "heavy-direction adversary (along M̂'s top eigenvector) under AlongError. Per rate: "
-        + ", ".join(f"{r.rate / 1000:g} kHz {r.velocity_noise:g} rad/s"
-                    + (f", {r.position_noise:g} rad" if positions else "") for r in rows) + ".",
+        + "; ".join(f"{r.rate / 1000:g} kHz {r.velocity_noise:g} rad/s"
+                    + (f" and {r.position_noise:g} rad" if positions else "") for r in rows) + ".",
         "",
     ]
     lines += [

@@ -125,6 +125,12 @@ def test_a_start_outside_the_box_gets_no_verdict(setting, ur5, caplog):
         rest = _run(setting, plant, duration=0.05, start="rest")  # ė(0) = ẏd(0): |x_0| far outside B∞
     assert rest.certificate is None and rest.verdict == "n/a"
     assert "does not admit this run's initial state" in caplog.text
+    # the reason is the result's too (a batch script sees it without the log), and its printed table says it
+    assert rest.why_no_certificate.startswith("does not admit this run's initial state")
+    assert rest.summary()["why_no_certificate"] == rest.why_no_certificate
+    assert "no certificate: the sampled law's certificate does not admit" in " ".join(str(rest.summary()).split())
+    held = _run(setting, plant, duration=0.05)
+    assert held.verdict == "held" and held.why_no_certificate == "" and "no certificate" not in str(held.summary())
 
 
 def test_a_run_longer_than_the_certificate_s_span_gets_no_verdict(setting, ur5, caplog):

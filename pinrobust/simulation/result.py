@@ -125,6 +125,9 @@ class RunSummary(dict):
         verdict = self.get("verdict")
         if verdict in VERDICTS:
             lines += textwrap.wrap(f"{verdict}: {VERDICTS[verdict]}", 92, initial_indent="  ", subsequent_indent="    ")
+        if self.get("why_no_certificate"):  # a certified law's run the certificate does not cover: why
+            lines += textwrap.wrap(f"no certificate: the sampled law's certificate {self['why_no_certificate']}", 92,
+                                   initial_indent="  ", subsequent_indent="    ")
         return "\n".join(lines)
 
     __str__ = table
@@ -168,6 +171,7 @@ class SimulationResult:
         r_actual, psi_actual, psi_declared: Assumption monitor along the run.
         velocity_noise: The velocity measurement noise the law was fed, per step, or ``None``.
         position_noise: The position measurement noise the law was fed, per step, or ``None``.
+        why_no_certificate: Why the sampled law's certificate does not cover the run ("" when it does).
         mass_spectrum: The monitor's extreme eigenvalues ``(λ_lo, λ_hi)`` of ``L⁻¹ΔML⁻ᵀ`` per step, ``(T, 2)``: for the
             sampled-data certificate's one-sided bounds ``−a M̂ ⪯ ΔM ⪯ b M̂``.
         stopped: Why the run stopped early (``None`` if it ran to the end); the
@@ -227,6 +231,9 @@ class SimulationResult:
     #: The position measurement noise ``δ_k`` [rad] the controller was fed (``q_k + δ_k``), ``(T, nv)``, or ``None``
     #: (``simulate(position_noise=)``).
     position_noise: Optional[np.ndarray] = None
+    #: Why the sampled law's certificate does not cover this run ("" when it does, or for a law without one): the
+    #: reason a certified law's run is ``n/a``, as :func:`simulate` logged it.
+    why_no_certificate: str = ""
 
     @property
     def joint_space(self) -> bool:
@@ -427,4 +434,5 @@ class SimulationResult:
             "stopped": self.stopped,
             "max_velocity_noise": largest_noise(self.velocity_noise),
             "max_position_noise": largest_noise(self.position_noise),
+            "why_no_certificate": self.why_no_certificate,
         }

@@ -136,7 +136,8 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
 
     Returns the :class:`SimulationResult` fields ``guarantee`` (``None`` without
     one), ``bound`` (2.24), ``component_bound`` (Remark 3.2), ``exact_bound``
-    (2.25) and ``r0`` (``nan`` for controllers without a guarantee).
+    (2.25) and ``r0`` (``nan`` for controllers without a guarantee); for the sampled law ``certificate`` and
+    ``why_no_certificate`` (:func:`_certificate`).
     """
     m = controller.m
     guarantee = None
@@ -155,61 +156,57 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
         comp = np.full((len(tt), m), np.nan)
     exact = Guarantee(controller.sigma, controller.omega, theta, 1.0, float(v_start)).exact_bound(tt)
     r0 = controller.uncertainty.r0 if isinstance(controller, RobustLaw) else math.nan
-    certificate = _certificate(controller, rec, h, limits, reference)
+    certificate, why = _certificate(controller, rec, h, limits, reference)
     if certificate is not None:
         comp = certificate.bound(tt, rec["e"][0])
         bound = np.linalg.norm(comp, axis=1)
     return {"guarantee": guarantee, "bound": bound, "component_bound": comp, "exact_bound": exact, "r0": r0,
-            "certificate": certificate}
+            "certificate": certificate, "why_no_certificate": why}
 
 
 def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float, limits=None, reference=None):
-    """The sampled law's certificate when it covers this run: a ZOH run at its period (``h``, ``None`` for a
-    continuous run), of the reference it was proven for, whose start ``(|L_0ᵀs_0|, |L_0ᵀe_0|, e_0)`` it admits and,
-    with torque ``limits`` [N·m] (a saturating plant), whose torque bound stays within them; else ``None`` (logged:
-    why not)."""
+    """The sampled law's certificate when it covers this run, and why not (``(cert, "")`` or ``(None, why)``; a law
+    without a certificate: ``(None, "")``). It covers a ZOH run at its period (``h``, ``None`` for a continuous run)
+    and layer, of the reference it was proven for and within its span, whose measurement noise is within its bounds,
+    whose start ``(|L_0ᵀs_0|, |L_0ᵀe_0|, e_0)`` it admits and, with torque ``limits`` [N·m] (a saturating plant),
+    whose torque bound stays within them. The reason is logged once and kept in the result (``why_no_certificate``)."""
     cert = getattr(controller, "certificate", None)
     if cert is None or not len(rec["t"]):
-        return None
+        return None, ""
+    why = _uncovered(cert, controller, rec, h, limits, reference)
+    if why:
+        logger.warning("the sampled law's certificate %s: no bound", why)
+        return None, why
+    return cert, ""
+
+
+def _uncovered(cert, controller, rec: dict[str, np.ndarray], h: float, limits, reference) -> str:
+    """Why ``cert`` does not cover this run ("" when it does), as the end of a sentence that starts "the sampled law's
+    certificate"."""
     if cert.reference is not None and reference is not cert.reference:
-        logger.warning("the sampled law's certificate was proven for another reference (its tube follows that one): "
-                       "no bound; certify the law for this reference")
-        return None
+        return ("was proven for another reference (its tube follows that one); certify the law for this reference")
     if h is None or abs(h - cert.period) > 1e-12 * cert.period:
-        logger.warning("the sampled law's certificate is for a %g s ZOH loop; this run's control period is %s: "
-                       "no bound", cert.period, h)
-        return None
-    if abs(cert.layer - getattr(controller, "layer", 0.0)) > 1e-12 * (cert.period + cert.layer):
-        logger.warning("the sampled law's certificate is for a boundary layer θ = %g s; the law's is %g s: no bound",
-                       cert.layer, getattr(controller, "layer", 0.0))
-        return None
+        return f"is for a {cert.period:g} s ZOH loop; this run's control period is {h}"
+    layer = getattr(controller, "layer", 0.0)
+    if abs(cert.layer - layer) > 1e-12 * (cert.period + cert.layer):
+        return f"is for a boundary layer θ = {cert.layer:g} s; the law's is {layer:g} s"
     if not cert.holds:
-        logger.warning("the sampled law's certificate does not apply (%s): no bound",
-                       getattr(controller, "why_not_certified", "") or ", ".join(cert.failed))
-        return None
+        return f"does not apply ({getattr(controller, 'why_not_certified', '') or ', '.join(cert.failed)})"
     excess = cert.noise_excess(rec.get("velocity_noise"), rec.get("position_noise"))
     if excess:
-        logger.warning("the sampled law's certificate %s: no bound (certify with velocity_noise=, position_noise=)",
-                       excess)
-        return None
+        return f"{excess} (certify with velocity_noise=, position_noise=)"
     if rec["t"][-1] > cert.constants.span:
-        logger.warning("the sampled law's certificate covers t ∈ [0, %g] s; this run lasts %g s: no bound",
-                       cert.constants.span, rec["t"][-1])
-        return None
+        return f"covers t ∈ [0, {cert.constants.span:g}] s; this run lasts {rec['t'][-1]:g} s"
     L = np.linalg.cholesky(full_mass_matrix(controller.robot.model, controller.robot.model.createData(), rec["q"][0]))
     e0, s0 = rec["e"][0], rec["e_dot"][0] - controller.sigma * rec["e"][0]
     if not cert.admits(e0, float(np.linalg.norm(L.T @ s0)), float(np.linalg.norm(L.T @ e0))):
-        why = getattr(controller, "why_not_certified", "")
-        logger.warning("the sampled law's certificate does not admit this run's initial state (outside its box, or "
-                       "the tube condition TC∞ fails: |e(0)| or the bound too large for the tube)%s: no bound",
-                       f"; it admits no start at all: {why}" if why else "")
-        return None
+        none = getattr(controller, "why_not_certified", "")
+        return ("does not admit this run's initial state (outside its box, or the tube condition TC∞ fails: |e(0)| or "
+                "the bound too large for the tube)" + (f"; it admits no start at all: {none}" if none else ""))
     excess = "" if limits is None else cert.torque_excess(limits)
     if excess:
-        logger.warning("the sampled law's certificate: %s: the loop may saturate, which no certificate covers: no bound",
-                       excess)
-        return None
-    return cert
+        return f"{excess}: the loop may saturate, which no certificate covers"
+    return ""
 
 
 def _warn_unresolved(result: SimulationResult, h: float) -> None:

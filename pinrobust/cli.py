@@ -290,8 +290,11 @@ def _print_summary(robot, res: SimulationResult, summary: dict) -> None:
     print(f"{robot.name}: {summary['controller']}")
     print(f"plant: {res.plant}, {summary['mode']}, dt = {res.dt:g} s, control period {res.control_period:g} s")
     no_bound = summary["ultimate_bound"] is None  # no guarantee to hold (computed torque, an uncertified law)
-    for key in ("max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
-                "max_gain_step", "verdict", "stopped"):
+    keys = ["max_error", "ultimate_error", "ultimate_bound", "max_ratio", "bound_held", "assumptions_held",
+            "max_gain_step", "verdict", "stopped"]
+    if summary.get("max_joint_bound") is not None:  # the sampled law's certificate: its largest per-joint b_i∞ too
+        keys.insert(3, "max_joint_bound")
+    for key in keys:
         value = "— (no bound to hold)" if key == "bound_held" and no_bound else summary[key]
         print(f"  {key:<18} {value}")
     if summary["max_velocity_noise"]:  # the law was fed q̇ + n (--velocity-noise)
@@ -303,9 +306,9 @@ def _print_summary(robot, res: SimulationResult, summary: dict) -> None:
         tau, limits = res.certificate.torque_bound(), urdf_effort_limits(robot)
         if tau is not None and limits is not None:  # a loop that would saturate there is outside the certificate
             excess = res.certificate.torque_excess(limits)
-            print(f"  {'torque bound':<18} {np.array2string(tau, precision=1)} N·m: "
-                  + (f"{excess} (this run was not clipped; a real drive saturating there is outside the certificate)"
-                     if excess else "within the URDF effort limits"))
+            print(f"  {'torque bound':<18} {np.array2string(tau, precision=1)} N·m"
+                  + (f"; {excess.removeprefix('torque bound ')} (this run was not clipped; a real drive saturating "
+                     f"there is outside the certificate)" if excess else ", within the URDF effort limits"))
 
 
 def _play_meshcat(res: SimulationResult, built: dict, speed: float) -> None:

@@ -212,8 +212,8 @@ class SampledCertificate:
     def admits(self, e0, X0: float, Xi0: float) -> bool:
         """Theorem 2 applies from this initial state: ``(|x_0|, |L_0ᵀe_0|) = (X0, Xi0)`` lies in the box ``B∞`` and
         the tube condition (TC∞) holds strictly, ``(Σ ē_i²)^½ < Ē − ε_q`` (box tube: ``ē_i < Ē_i − ε_q``, or
-        ``Ē_i − ε_q,i`` for per-joint bounds, on every joint; :attr:`E_room`) and ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d − ε_v`` (:attr:`Ed_room`) with
-        ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
+        ``Ē_i − ε_q,i`` for per-joint bounds, on every joint; :attr:`E_room`) and
+        ``(Σ(√m_i X∞ + |σ|ē_i)²)^½ < Ē_d − ε_v`` (:attr:`Ed_room`) with ``ē_i = max(|e_i(0)|, b_i∞)`` [rad]."""
         if not self.holds or X0 > self.X_inf or Xi0 > self.Xi_inf:
             return False
         e_bar = np.maximum(np.abs(float_array("e0", e0)), self.ultimate)

@@ -131,6 +131,10 @@ def test_a_start_outside_the_box_gets_no_verdict(setting, ur5, caplog):
     assert "no certificate: the sampled law's certificate does not admit" in " ".join(str(rest.summary()).split())
     held = _run(setting, plant, duration=0.05)
     assert held.verdict == "held" and held.why_no_certificate == "" and "no certificate" not in str(held.summary())
+    # both numbers the docs quote: |b∞|₂ (ultimate_bound) and the largest per-joint b_i∞ (max_joint_bound)
+    cert = setting[3]
+    assert held.max_joint_bound == pytest.approx(cert.ultimate.max()) and rest.max_joint_bound != rest.max_joint_bound
+    assert f"(|b∞|₂; largest joint {cert.ultimate.max():.3g} rad)" in str(held.summary())
 
 
 def test_a_run_longer_than_the_certificate_s_span_gets_no_verdict(setting, ur5, caplog):

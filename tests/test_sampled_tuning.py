@@ -181,7 +181,8 @@ def test_cli_simulate_with_position_and_velocity_noise(capsys):
     out = capsys.readouterr().out
     assert "max_position_noise" in out and "velocity noise ≤ 0.0005 rad/s, position noise ≤ 1e-05 rad" in out
     torque = next(line for line in out.splitlines() if line.strip().startswith("torque bound"))
-    assert "N·m: " in torque and ("within the URDF effort limits" in torque or "exceeds the effort limit" in torque)
+    assert "N·m" in torque and ("within the URDF effort limits" in torque or "exceeds the effort limit" in torque)
+    assert torque.count("torque bound") == 1
     assert cli.main(["simulate", "--position-noise", "1e-5", "--duration", "0.01"]) == 2
     assert capsys.readouterr().err.strip() == ("pinrobust: error: position_noise is a measurement error at the control "
                                                "samples: it needs mode='zoh' and a rate (--mode zoh --rate R)")

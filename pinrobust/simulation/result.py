@@ -111,6 +111,9 @@ class RunSummary(dict):
         if str(self.get("controller", "")).startswith("SampledRobustTracking"):  # its guarantee is the certificate's
             names = {"max_ratio": "max |e| / bound (I21)", "verdict": "certificate verdict"}
             rows = [(names.get(key, label), value) for (label, value), (key, _, _) in zip(rows, self.ROWS)]
+            if self.get("max_joint_bound") is not None:  # |b∞|₂ and the largest b_i∞: the two numbers docs quote
+                rows = [(label, f"{value} (|b∞|₂; largest joint {_fmt(self['max_joint_bound'], units)})"
+                         if key == "ultimate_bound" else value) for (label, value), (key, _, _) in zip(rows, self.ROWS)]
         if self.get("max_velocity_noise"):  # the law was fed q̇ + n: say how much
             rows.append(("max velocity noise |n_k|", f"{_fmt(self['max_velocity_noise'])} rad/s"))
         if self.get("max_position_noise"):  # the law was fed q + δ
@@ -284,6 +287,12 @@ class SimulationResult:
         return self.guarantee.ultimate if self.guarantee is not None else math.nan
 
     @property
+    def max_joint_bound(self) -> float:
+        """``max_i b_i∞`` [rad] of the sampled law's certificate, the largest per-joint ultimate bound (what the docs
+        quote as "max b_i∞"; :attr:`ultimate_bound` is ``|b∞|₂``); ``nan`` without a certificate."""
+        return float(np.max(self.certificate.ultimate)) if self.certificate is not None else math.nan
+
+    @property
     def max_ratio(self) -> float:
         """``max_t |e(t)| / bound(t)`` (≤ 1 when the bound held; ``nan`` without a bound)."""
         if not self.steps or not np.all(np.isfinite(self.bound)):
@@ -419,6 +428,7 @@ class SimulationResult:
             "max_error": self.max_error,
             "ultimate_error": self.ultimate_error,
             "ultimate_bound": self.ultimate_bound,
+            "max_joint_bound": self.max_joint_bound,
             "max_ratio": self.max_ratio,
             "bound_held": self.bound_held,
             "max_component_ratio": self.max_component_ratio,

@@ -69,7 +69,7 @@ def noise_bound(name: str, value, nv: int):
     eps = float_array(name, value)
     if eps.shape != (nv,) or not np.all(np.isfinite(eps)) or np.any(eps < 0):
         raise InvalidParameterError(f"{name} must be a number ≥ 0 [{unit}] (a bound on the Euclidean norm) or {nv} "
-                                    f"per-joint bounds ≥ 0, got {eps.tolist()}")
+                                    f"per-joint bounds ≥ 0, got {eps.size} values {eps.tolist()}")
     eps = eps.copy()
     eps.flags.writeable = False
     return eps

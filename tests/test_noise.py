@@ -33,7 +33,8 @@ def test_random_noise_fills_the_ball_and_never_leaves_it():
 
 def test_random_noise_with_per_joint_bounds_fills_the_box():
     bound = np.array([1e-4, 1e-4, 5e-4, 1e-3, 1e-3, 2e-3])
-    noise = pr.RandomNoise(bound, 6, seed=5)
+    noise = pr.RandomNoise(bound, seed=5)  # nv from the bounds' length
+    assert noise.nv == 6
     n = np.array([noise(t, Z, Z) for t in T])
     assert np.all(np.abs(n) <= bound) and np.all(np.abs(n).max(axis=0) > 0.99 * bound)  # every joint reaches its bound
     assert np.allclose(np.abs(n).mean(axis=0) / bound, 0.5, atol=0.03)  # uniform on [−ε_i, ε_i]
@@ -76,7 +77,9 @@ def test_hiding_noise_points_along_s_so_the_law_sees_less_error():
     (lambda: pr.RandomNoise(1e-3, 0), "nv must be the robot's velocity dimension"),
     (lambda: pr.RandomNoise(1e-3, 6, seed=-1), "seed must be an integer ≥ 0, got -1"),
     (lambda: pr.RandomNoise([1e-3, 1e-3], 6), r"bound must be a number ≥ 0 \(Euclidean\) or 6 per-joint bounds ≥ 0, "
-                                              r"got \[0.001, 0.001\]"),
+                                              r"got 2 values \[0.001, 0.001\]"),
+    (lambda: pr.RandomNoise(1e-3), r"nv must be the robot's velocity dimension, an integer > 0 \(needed with one "
+                                   r"Euclidean bound\), got None"),
 ])
 def test_noise_models_refuse_bad_input(make, message):
     with pytest.raises(InvalidParameterError, match=message):

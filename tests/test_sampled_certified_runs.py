@@ -509,7 +509,7 @@ def test_per_joint_noise_bounds_carry_a_noisy_wrist_the_euclidean_bound_cannot(u
     assert res.verdict == "n/a"
     assert "allows velocity noise |n_k,1| ≤ 5e-05 rad/s on joint 1; this run's reaches 0.0001 rad/s" in caplog.text
     with pytest.raises(InvalidParameterError, match=r"velocity_noise must be a number ≥ 0 \[rad/s\] \(a bound on the "
-                                                    r"Euclidean norm\) or 6 per-joint bounds ≥ 0, got \[0.001, 0.001\]"):
+                                                    r"Euclidean norm\) or 6 per-joint bounds ≥ 0, got 2 values \[0.001, 0.001\]"):
         certify_sampled(c, unc.r0, SIGMA, OMEGA, H, velocity_noise=[1e-3, 1e-3])
     with pytest.raises(InvalidParameterError, match="6 per-joint bounds ≥ 0"):
         law.certify(ref, 1 / 0.3, 0.05, 0.4, position_noise=-np.ones(6))

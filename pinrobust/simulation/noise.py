@@ -25,7 +25,7 @@ error at the sample it occurs.
 from __future__ import annotations
 
 import math
-from typing import Callable
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -80,20 +80,24 @@ class RandomNoise:
     Args:
         bound: ``ε ≥ 0`` [rad/s as velocity noise, rad as position noise]: the Euclidean bound over the joints, or
             ``nv`` per-joint bounds (what ``certify(velocity_noise=...)`` takes in either form).
-        nv: The robot's velocity dimension (``robot.nv``).
+        nv: The robot's velocity dimension (``robot.nv``); optional with per-joint bounds (their length).
         seed: An integer ≥ 0 (the same seed, the same noise).
     """
 
-    def __init__(self, bound, nv: int, seed: int = 0):
+    def __init__(self, bound, nv: Optional[int] = None, seed: int = 0):
+        per_joint = np.ndim(bound) != 0
+        if nv is None and per_joint:
+            nv = len(bound)  # per-joint bounds say the dimension themselves
         if not (isinstance(nv, (int, np.integer)) and nv > 0):
-            raise InvalidParameterError(f"nv must be the robot's velocity dimension, an integer > 0, got {nv!r}")
-        if np.ndim(bound) == 0:
+            raise InvalidParameterError(f"nv must be the robot's velocity dimension, an integer > 0 (needed with one "
+                                        f"Euclidean bound), got {nv!r}")
+        if not per_joint:
             self.bound = nonnegative_number("bound", bound, _BOUND)
         else:
             eps = float_array("bound", bound)
             if eps.shape != (nv,) or not np.all(np.isfinite(eps)) or np.any(eps < 0):
                 raise InvalidParameterError(f"bound must be a number ≥ 0 (Euclidean) or {nv} per-joint bounds ≥ 0, got "
-                                            f"{eps.tolist()}")
+                                            f"{eps.size} values {eps.tolist()}")
             self.bound = eps
         if not (isinstance(seed, (int, np.integer)) and seed >= 0):
             raise InvalidParameterError(f"seed must be an integer ≥ 0, got {seed!r}")

@@ -433,7 +433,7 @@ def _add_simulate(sub) -> None:
                           "--no-certify skips the proof (verdict n/a)")
     sim.add_argument("--layer", type=_nonnegative("layer"), default=0.0, metavar="SECONDS",
                      help="with --controller sampled: its boundary layer θ ≥ 0 [s] (default 0, the thin layer); the "
-                          "torque then answers velocity noise δ with M̂δ/(h + θ) instead of M̂δ/h, for a larger bound")
+                          "torque then answers velocity noise n with M̂n/(h + θ) instead of M̂n/h, for a larger bound")
     sim.add_argument("--velocity-noise", type=_nonnegative("velocity-noise"), default=0.0, metavar="RAD_PER_S",
                      help="--mode zoh: feed the law q̇ + n with n uniform in the ball |n| ≤ this [rad/s] (seeded by "
                           "--seed); the sampled law's certificate is proven for it (default 0: exact measurements)")

@@ -30,7 +30,7 @@ import numpy as np
 from ._validation import float_array, nonnegative_number, positive_number
 from .exceptions import InvalidParameterError
 
-__all__ = ["TubeConstants", "SampledCertificate", "certify_sampled", "noise_bound"]
+__all__ = ["TubeConstants", "SampledCertificate", "certify_sampled", "noise_bound", "format_noise_bound", "NOISE_UNITS"]
 
 logger = logging.getLogger(__name__)
 
@@ -55,14 +55,23 @@ _MEANINGS = {
 _POSITIVE = {"E_bar", "Ed_bar", "ell", "psi_N_check"}
 
 
-_NOISE_UNITS = {"velocity_noise": "rad/s", "position_noise": "rad"}
+#: The two kinds of measurement noise and their units (the argument names of certify_sampled and simulate).
+NOISE_UNITS = {"velocity_noise": "rad/s", "position_noise": "rad"}
+
+
+def format_noise_bound(name: str, bound) -> str:
+    """A noise bound as text with its unit: ``"0.001 rad/s"``, or ``"[…] rad/s per joint"`` for per-joint bounds."""
+    unit = NOISE_UNITS[name]
+    if np.ndim(bound) == 0:
+        return f"{bound:g} {unit}"
+    return f"{np.array2string(np.asarray(bound), precision=3)} {unit} per joint"
 
 
 def noise_bound(name: str, value, nv: int):
     """A measurement noise bound, checked: a number ``ε ≥ 0`` (Euclidean: ``|n| ≤ ε``) or ``nv`` per-joint bounds
     ``ε_i ≥ 0`` (``|n_i| ≤ ε_i``) [rad/s for ``velocity_noise``, rad for ``position_noise``]; returns a float or a
     read-only array."""
-    unit = _NOISE_UNITS[name]
+    unit = NOISE_UNITS[name]
     if np.ndim(value) == 0:
         value = float(value) if isinstance(value, np.ndarray) else value  # a 0-d array is a number
         return nonnegative_number(name, value, f"a bound on the measurement error [{unit}] (0: exact), or one per joint")
@@ -236,7 +245,7 @@ class SampledCertificate:
     def noise_bounds(self) -> dict:
         """The noise bounds as given: ``{"velocity_noise": ε_v, "position_noise": ε_q}``, each a number (Euclidean)
         or per-joint bounds."""
-        return {k: self.values.get(k, 0.0) for k in _NOISE_UNITS}
+        return {k: self.values.get(k, 0.0) for k in NOISE_UNITS}
 
     def noise_excess(self, velocity=None, position=None) -> str:
         """``""`` when recorded noise ``(T, nv)`` [rad/s], [rad] (``None``: none) is within the bounds this
@@ -244,7 +253,7 @@ class SampledCertificate:
         for name, rec in (("velocity_noise", velocity), ("position_noise", position)):
             if rec is None or not len(rec):
                 continue
-            bound, unit = self.noise_bounds[name], _NOISE_UNITS[name]
+            bound, unit = self.noise_bounds[name], NOISE_UNITS[name]
             kind = "n_k" if name == "velocity_noise" else "δ_k"
             if np.ndim(bound) == 0:
                 worst = float(np.linalg.norm(rec, axis=1).max())
@@ -446,9 +455,7 @@ class SampledCertificate:
         layer = f", θ = {self.layer:g} s" if self.layer else ""
         for name, bound in self.noise_bounds.items():
             if np.any(bound):
-                text = (f"{bound:g} {_NOISE_UNITS[name]}" if np.ndim(bound) == 0 else
-                        f"{np.array2string(np.asarray(bound), precision=3)} {_NOISE_UNITS[name]} per joint")
-                layer += f", {name.replace('_', ' ')} ≤ {text}"
+                layer += f", {name.replace('_', ' ')} ≤ {format_noise_bound(name, bound)}"
         head = (f"sampled-data certificate (h = {self.period:g} s{layer}, σ = {self.sigma:g}, ω = {self.omega:g}, "
                 f"{masses}; tube constants: {self.constants.source}): ")
         if not self.holds:

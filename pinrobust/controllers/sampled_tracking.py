@@ -241,14 +241,13 @@ class SampledRobustTracking(RobustLaw):
         """Why :attr:`certificate` does not admit a start on the reference ("" when it does): the conditions that
         fail, the tube proof's refusal, or a tube condition that did not close; with measurement noise whose share of
         the saturated steps' margin breaks C6, what to try."""
+        from ..sampled_certificate import format_noise_bound
+
         why = self._why_not_certified()
         eps_v, eps_q = self._noise
         if (np.any(eps_v) or np.any(eps_q)) and "C6" in why:
-            def text(eps, unit):
-                return f"{eps:g} {unit}" if np.ndim(eps) == 0 else f"{np.asarray(eps).tolist()} {unit} per joint"
-
-            noise = ", ".join(([f"velocity noise {text(eps_v, 'rad/s')}"] if np.any(eps_v) else [])
-                              + ([f"position noise {text(eps_q, 'rad')}"] if np.any(eps_q) else []))
+            noise = ", ".join(f"{name.replace('_', ' ')} {format_noise_bound(name, eps)}"
+                              for name, eps in (("velocity_noise", eps_v), ("position_noise", eps_q)) if np.any(eps))
             why += (f" (with {noise}: the saturated steps' margin loses about 2ε_x/(h + θ), ε_x ≤ ℓ(|ε_v| + |σ||ε_q|), to "
                     f"it; a higher rate, a smaller declared set, per-joint bounds where the noise is uneven"
                     + (", or pinrobust tune --velocity-noise V --noise-torque T (a boundary layer)" if np.any(eps_v)

@@ -21,6 +21,7 @@ from ..controllers import SampledRobustTracking, TrackingController
 from ..exceptions import InvalidParameterError, PinrobustError
 from ..references import Reference
 from ..robot import Robot
+from ..sampled_certificate import NOISE_UNITS
 from ..uncertainty import TruePlant
 from .noise import MeasurementNoise
 
@@ -39,7 +40,7 @@ class _CheckedNoise:
     ``"position_noise"`` [rad]) with its output checked: shape ``(nv,)``, finite (a package error otherwise)."""
 
     def __init__(self, noise: MeasurementNoise, nv: int, name: str = "velocity_noise"):
-        self.name, self.unit = name, "rad/s" if name == "velocity_noise" else "rad"
+        self.name, self.unit = name, NOISE_UNITS[name]
         if not callable(noise):
             raise InvalidParameterError(
                 f"{name} must be a callable (t, q, v) -> vector [{self.unit}] (e.g. pinrobust.RandomNoise), "

@@ -35,7 +35,7 @@ class _Recorder:
         self.mon = np.full((steps, 5), np.nan)
         # (steps, nv) velocity [rad/s] and position [rad] measurement noise held over each step, for the kinds the
         # run has (``noise``: velocity, position)
-        self.noise = np.zeros((steps, nv)) if noise[0] else None
+        self.velocity_noise = np.zeros((steps, nv)) if noise[0] else None
         self.position_noise = np.zeros((steps, nv)) if noise[1] else None
         self.zero_e = np.zeros(m)
 
@@ -56,8 +56,8 @@ class _Recorder:
 
     def record_noise(self, k: int, n: np.ndarray, delta: np.ndarray) -> None:
         """Row ``k``'s measurement noise: velocity ``n`` [rad/s], position ``δ`` [rad] (the kinds the run has)."""
-        if self.noise is not None:
-            self.noise[k] = n
+        if self.velocity_noise is not None:
+            self.velocity_noise[k] = n
         if self.position_noise is not None:
             self.position_noise[k] = delta
 
@@ -81,6 +81,6 @@ class _Recorder:
             "psi_actual": self.mon[:n, 1],
             "psi_declared": self.mon[:n, 2],
             "mass_spectrum": self.mon[:n, 3:5],
-            "velocity_noise": None if self.noise is None else self.noise[:n],
+            "velocity_noise": None if self.velocity_noise is None else self.velocity_noise[:n],
             "position_noise": None if self.position_noise is None else self.position_noise[:n],
         }

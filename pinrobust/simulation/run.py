@@ -98,9 +98,10 @@ def _run_steps(
                 else:
                     if vel_noise is not None:
                         n_held = vel_noise(t, q, v)
+                    q_meas = q
                     if pos_noise is not None:
                         d_held = pos_noise(t, q, v)
-                    q_meas = q + d_held if euclidean else pin.integrate(model, q, d_held)
+                        q_meas = q + d_held if euclidean else pin.integrate(model, q, d_held)
                     u_held = torque(q_meas, v + n_held, ref0.yd, ref0.yd_dot, ref0.yd_ddot, t)
                 if record_terms:
                     k1_held = last.k1.copy()

@@ -55,7 +55,7 @@ def test_every_study_is_importable_from_the_package():
         for name in importlib.import_module(f"pinrobust.studies.{module}").__all__:
             assert getattr(studies, name) is not None, (module, name)
     for module in ("sampled_data", "comparison", "benchmarks", "benchmark_report", "campaign", "demo", "single_run",
-                   "output", "identification", "identification_campaign", "sampled_certificate"):
+                   "output", "identification", "identification_campaign", "sampled_certificate", "per_joint"):
         mod = importlib.import_module(f"pinrobust.studies.{module}")
         assert f":mod:`.{module}`" in studies.__doc__, module
         for name in mod.__all__:

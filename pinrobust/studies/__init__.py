@@ -20,6 +20,9 @@ One module per study:
 * :mod:`.sampled_certificate` — the sampled law's proven certificate at several rates (the tube closed by
   iteration in :meth:`~pinrobust.SampledRobustTracking.certify`) and a campaign of runs checked against it
   (:func:`run_certified_campaign`; ``bench/sampled_certificate.py``).
+* :mod:`.per_joint` — Theorem 3 (per-joint bounds, §13 of the draft) against Theorem 2 on estimated per-joint
+  constants, with runs checked against it (:func:`grid_constants`, :func:`per_joint_study`,
+  :func:`run_per_joint_study`; ``bench/per_joint_bound.py``).
 * :mod:`.campaign` — campaigns: many true plants from an uncertainty set on local processes or
   a Dask cluster (:class:`CampaignSpec`, :class:`CampaignResult`, :func:`run_campaign`,
   :func:`run_one`, :func:`plant_seeds`).
@@ -34,7 +37,7 @@ One module per study:
   the true plant, tightening (:func:`run_identification_campaign`; ``bench/identification.py``).
 
 Everything listed is importable from :mod:`pinrobust.studies` itself. The two identification modules and
-the certificate study are imported on first use (they load scipy's optimisers and statistics, or the tube
+the certificate studies are imported on first use (they load scipy's optimisers and statistics, or the tube
 proof, which no other command needs):
 ``from pinrobust.studies import run_identification_campaign`` works, ``import pinrobust.cli`` stays fast.
 """
@@ -60,7 +63,7 @@ __all__ = [
 ]
 
 #: Modules imported on first use of one of their names (module docstring).
-LAZY_MODULES = ("identification", "identification_campaign", "sampled_certificate")
+LAZY_MODULES = ("identification", "identification_campaign", "sampled_certificate", "per_joint")
 
 
 def __getattr__(name: str):

@@ -101,11 +101,13 @@ class PerJointBound:
 
     @property
     def failed(self) -> list[str]:
-        return [k for k, (lhs, rhs) in self.conditions.items() if not (lhs <= rhs if k == "C7" else lhs < rhs)]
+        """Theorem 2's failed conditions (as ``"Theorem 2's C6"``), then §13's own."""
+        return ([f"Theorem 2's {k}" for k in self.certificate.failed]
+                + [k for k, (lhs, rhs) in self.conditions.items() if not (lhs <= rhs if k == "C7" else lhs < rhs)])
 
     @property
     def holds(self) -> bool:
-        return not self.failed and self.certificate.holds
+        return not self.failed
 
     @property
     def proven(self) -> bool:
@@ -192,6 +194,8 @@ class PerJointBound:
         for k, (lhs, rhs) in self.conditions.items():
             lines.append(f"  {k}: {lhs:.6g} {'≤' if k == 'C7' else '<'} {rhs:.6g}  "
                          f"{'FAILS' if k in self.failed else 'ok'}")
+        if self.certificate.failed:
+            lines.append(f"  no Theorem 2 box: {', '.join(self.certificate.failed)} fail(s)")
         if self.holds:
             lines.append(f"  Z∞ = {self.Z_inf:.4g} (X∞ = {c.X_inf:.4g}); per-joint ultimate "
                          f"{np.array2string(self.ultimate, precision=4)} rad against Theorem 2's "
@@ -221,8 +225,8 @@ def refine_per_joint(certificate: SampledCertificate, constants: PerJointConstan
         raise InvalidParameterError(f"the per-joint constants are for {n} joints, the certificate for {cc.m.size}")
     if isinstance(eps, bool) or not isinstance(eps, (int, float)) or not math.isfinite(eps) or eps < 0:
         raise InvalidParameterError(f"eps must be a finite number ≥ 0 (the box B∞(ε) entered), got {eps!r}")
-    if not c.holds:
-        return PerJointBound(c, constants, {"C7": (math.inf, 0.0)}, {})
+    if not c.holds:  # no box: Theorem 3 has nothing to stand on (failed names Theorem 2's conditions)
+        return PerJointBound(c, constants, {}, {})
     cv = c.values
     h, th = c.period, c.layer
     sig, om = abs(c.sigma), c.omega

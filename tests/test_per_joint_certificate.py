@@ -166,11 +166,19 @@ def test_model_error_rates_and_per_joint_error_enter_monotonically():
 
 
 def test_c7_fails_when_the_box_reaches_the_saturated_radius():
+    """A larger ψ̂_N widens Theorem 2's box (X∞/h 45 against ψ̌_N/γ = 43.8) while Theorem 2 still holds: then some
+    step in the box may saturate and Theorem 3 does not apply."""
+    pb = refine_per_joint(_cert(psi_N_hat=35.0), _pj())
+    assert pb.certificate.holds and pb.failed == ["C7"]
+    assert not pb.holds and np.all(pb.ultimate == pb.certificate.ultimate)  # Theorem 2's bound only
+    assert pb.torque_bound() is None and pb.Z_inf == math.inf
+    assert "C7: 45.34" in pb.describe() and "FAILS" in pb.describe()
+
+
+def test_without_theorem_2_there_is_no_theorem_3_and_it_says_which_condition_failed():
     pb = refine_per_joint(_cert(psi_N_check=1.0), _pj())
-    if pb.certificate.holds:  # a small ψ̌_N may already break Theorem 2 (C3/C6): then no Theorem 3 either
-        assert "C7" in pb.failed
-    assert not pb.holds and np.all(pb.ultimate == pb.certificate.ultimate)
-    assert pb.torque_bound() is None
+    assert pb.failed == ["Theorem 2's C6 saturated steps do not push out of the box"]
+    assert not pb.holds and pb.torque_bound() is None
 
 
 @pytest.mark.parametrize("kw, message", [
@@ -225,3 +233,38 @@ def test_body_parts_add_up_to_the_model_and_scale_like_a_perturbed_plant(ur5):
     s = rng.uniform(*SCALE, 6)
     plant = pr.perturb_inertia(ur5, scale=list(s))
     assert s @ Tb == pytest.approx(pin.rnea(plant.model, plant.model.createData(), q, v, a), abs=1e-10)
+
+
+def test_grid_constants_are_the_exact_maxima_over_the_scaling_set_at_each_state(setting):
+    """At the grid's states (errors=0: the reference's), T⁰ and T^u equal the maxima over the 64 vertex plants built
+    independently with perturb_inertia, and no interior plant exceeds them or the rates (convex in the factors)."""
+    import itertools
+
+    import pinocchio as pin
+
+    from pinrobust.studies.per_joint import grid_constants
+
+    robot, unc, ref = setting
+    pj = grid_constants(robot, SCALE, ref, _cert(), times=3, errors=0)
+    n = robot.nv
+    mn, dn = robot.model, robot.model.createData()
+    rng = np.random.default_rng(5)
+    plants = [list(f) for f in itertools.product(SCALE, repeat=6)] + [list(rng.uniform(*SCALE, 6)) for _ in range(8)]
+    T0, Tu, dNq = np.zeros(n), np.zeros(n), 0.0
+    for t in np.linspace(0.0, 1 / 0.3, 3, endpoint=False):
+        yd, yv, ya = ref(t)
+        Mh = pin.crba(mn, dn, yd)
+        Mh = np.triu(Mh) + np.triu(Mh, 1).T
+        Li = np.linalg.inv(np.linalg.cholesky(Mh))
+        tau_h = pin.rnea(mn, dn, yd, yv, ya).copy()
+        gq_h = pin.computeRNEADerivatives(mn, dn, yd, yv, np.zeros(n))[0].copy()
+        for f in plants:
+            m = pr.perturb_inertia(robot, scale=f).model
+            d = m.createData()
+            tau = pin.rnea(m, d, yd, yv, ya)
+            T0 = np.maximum(T0, np.abs(np.linalg.solve(Mh, tau - tau_h)))
+            Tu = np.maximum(Tu, np.abs(tau))
+            dNq = max(dNq, np.linalg.norm(Li @ (pin.computeRNEADerivatives(m, d, yd, yv, np.zeros(n))[0] - gq_h), 2))
+    assert pj.T0 == pytest.approx(T0, rel=1e-9, abs=1e-12)
+    assert pj.Tu == pytest.approx(Tu, rel=1e-9, abs=1e-12)
+    assert pj.ell_dNq == pytest.approx(dNq, rel=1e-9)

@@ -218,8 +218,9 @@ def per_joint_study(robot_name: str = "ur5", rate: float = 1000.0, scale=(0.8, 1
     ref = Sinusoid(center=robot.coordinates_from_q(robot.q0), amplitude=0.3, frequency=0.3, phase=math.pi / 2)
     law = SampledRobustTracking(robot, 1.0 / rate, sigma, omega, unc, phi_norm="exact")
     cert = law.certify(ref)
-    if cert is None:
-        return PerJointStudy(robot_name, rate, None, reason=f"no Theorem 2 certificate ({law.why_not_certified})")
+    if cert is None or not cert.holds:
+        why = law.why_not_certified or f"{', '.join(cert.failed)} fail"
+        return PerJointStudy(robot_name, rate, None, reason=f"no Theorem 2 certificate ({why})")
     bound = refine_per_joint(cert, grid_constants(robot, scale, ref, cert, seed=seed))
     if not bound.holds:
         return PerJointStudy(robot_name, rate, bound, reason=f"Theorem 3 does not apply ({', '.join(bound.failed)} fail)")

@@ -207,7 +207,9 @@ def refine_per_joint(certificate: SampledCertificate, constants: PerJointConstan
     """Theorem 3 (§13) for ``certificate`` (Theorem 2's; it must hold) and A6 ``constants``.
 
     ``eps`` is the ε of the box ``B∞(ε)`` the comparison has entered (0: ``B∞``, e.g. a start at rest on the
-    reference): ``(X′, Ξ′) = (1 + ε)(X∞, Ξ∞)``. Raises :class:`NotImplementedError` for a certificate with measurement
+    reference): ``(X′, Ξ′) = (1 + ε)(X∞, Ξ∞)``. Under C7 at that box no C6(ε) is needed (no step in it saturates);
+    entering it and its tube condition TC∞(ε) are Theorem 2's, for the caller to check
+    (:meth:`~pinrobust.sampled_certificate.SampledCertificate.comparison`, ``admits``). Raises :class:`NotImplementedError` for a certificate with measurement
     noise (§13 is for exact measurements).
     """
     c = certificate

@@ -52,7 +52,7 @@ def run_constants(robot, plant, ref, res, disturbance=None, step: float = 1e-6) 
     """A6 stand-ins from the run (``source="run maxima"``): its own plant, maxima over the recorded sub-steps of
     ``|(M̂⁻¹(ΔMÿd + ΔN))_i|``, ``|(Mÿd + N + D)_i|``, and of the model error's whitened derivatives (central
     differences of CRBA, step 1e-6 rad: error ~1e-10 of |M|; RNEA derivatives; ``∂_tD`` by differences of the
-    recorded disturbance — 0 for a constant one)."""
+    recorded disturbance, which must depend on t only — 0 for a constant one)."""
     tr = _trajectory(robot, plant, ref, res, disturbance)
     mn, dn, mt, dtr = tr["models"]
     q, v, n = res.q, res.v, robot.nv
@@ -79,14 +79,14 @@ def run_constants(robot, plant, ref, res, disturbance=None, step: float = 1e-6) 
             down = _sym(pin.crba(mt, dtr, qd)) - _sym(pin.crba(mn, dn, qd))
             blocks.append(Li @ ((up - down) / (2 * step)) @ Li.T)
         dW = max(dW, _spec(np.concatenate(blocks, axis=1)))
-    if disturbance is not None:
+    if np.any(tr["D"] != 0):  # the whole recorded disturbance, the plant's and the extra one (functions of t only)
         dD = np.diff(tr["D"], axis=0) / np.diff(res.t)[:, None]
         dNt = float(max(np.linalg.norm(np.linalg.solve(Lc[j], dD[j])) for j in range(len(dD))))
     return PerJointConstants(T0=T0, Tu=Tu, ell_dW=dW, ell_dNq=dNq, ell_dNv=dNv, ell_dNt=dNt, source="run maxima")
 
 
 def evaluate_per_joint(robot, plant, ref, res, cert, constants: PerJointConstants, disturbance=None) -> Report:
-    """Evaluate E4's integral form E5, E6, I28–I36 and C7, C10, C11 along ``res`` (see the module docstring).
+    """Evaluate E4's integral form E5, E6, I28–I36 (I36 as the transient comparison) and C7, C10, C11 along ``res`` (see the module docstring).
 
     The run must start inside Theorem 2's box with every step unsaturated (C7: checked), e.g. at rest on the
     reference; ``cert`` is the Theorem 2 certificate, ``constants`` the A6 bounds to test against."""
@@ -134,13 +134,12 @@ def evaluate_per_joint(robot, plant, ref, res, cert, constants: PerJointConstant
         Li = np.linalg.inv(L0)
         z0, Z0 = zs[k], Zs[k]
         rates = pb.rates(Z0)
-        # E6 and the unsaturated law (C7): u_k = M_kU_k + N_k + D_k + α M̂_k z_k
+        # E6: u_k = M_kU_k + N_k + D_k + α M̂_k z_k — algebraically the unsaturated law u_k = N̂_k + M̂_k(U_k + αs_k), so
+        # against the recorded torque it also confirms that the step was unsaturated (C7's claim)
         idt = Mt[j0] @ U[j0] + Nt[j0]
         scale = 1 + np.abs(u[j0]).max()
-        rep.ident("E6 u_k = M_k U_k + N_k + D_k + alpha Mh_k z_k", np.abs(idt + alpha * Mh[j0] @ z0 - u[j0]).max(),
-                  1e-9 * scale, k)
-        rep.ident("C7 step unsaturated: u_k = N^_k + M^_k(U_k + s_k/(h+theta))",
-                  np.abs(Nh[j0] + Mh[j0] @ (U[j0] + alpha * s[j0]) - u[j0]).max(), 1e-9 * scale, k)
+        rep.ident("E6 u_k = M_k U_k + N_k + D_k + alpha Mh_k z_k (an unsaturated step)",
+                  np.abs(idt + alpha * Mh[j0] @ z0 - u[j0]).max(), 1e-9 * scale, k)
         # sub-step quantities of the period: δτ(t), the true q̈ under u_k (left limit at t_{k+1}), U̇
         js = range(j0, j1 + 1)
         dtau = np.array([Mt[j] @ U[j0] + Nt[j] - idt for j in js])
@@ -164,7 +163,8 @@ def evaluate_per_joint(robot, plant, ref, res, cert, constants: PerJointConstant
         # I29–I31 at every sub-step
         for i, j in enumerate(js):
             tau = i * dt
-            rep.ineq("I29 |L_k^-1 dtau(t)| <= tau nu_delta", np.linalg.norm(Li @ dtau[i]), tau * rates["nu_delta"], k)
+            if i:  # at τ = 0 both sides are 0
+                rep.ineq("I29 |L_k^-1 dtau(t)| <= tau nu_delta", np.linalg.norm(Li @ dtau[i]), tau * rates["nu_delta"], k)
             rep.ineq("I30 |L_k^T qdd| <= Q_s", np.linalg.norm(L0.T @ qdd[i]), rates["Q_s"], k)
             rep.ineq("I31 |L_k^T U'| <= U'_s", np.linalg.norm(L0.T @ Udot[i]), rates["U_s"], k)
         # I32, I33
@@ -190,7 +190,7 @@ def evaluate_per_joint(robot, plant, ref, res, cert, constants: PerJointConstant
         bmax = np.maximum(comp["b"][k], comp["b"][k + 1])
         ep = np.abs(e[P * k:P * k + P + 1]).max(0)
         i = int(np.argmax(ep / bmax)) if np.all(bmax > 0) else int(np.argmax(ep))
-        rep.ineq("I36 |e_i(t)| <= b~_i(t)", ep[i], bmax[i], k, atol=ATOL)
+        rep.ineq("Theorem 3 transient |e_i(t)| <= b~_i(t)", ep[i], bmax[i], k, atol=ATOL)
     rep.certificate = cert
     rep.per_joint = pb
     rep.Z = Zs

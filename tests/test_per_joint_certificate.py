@@ -28,8 +28,8 @@ from pinrobust.studies.per_joint import BodyParts, _linear_box_max
 
 H, DT, SIGMA, OMEGA = 1e-3, 1e-4, -4.0, 4.0
 SCALE = (0.8, 1.4)
-LABELS = ["C7", "C10", "C11", "E5 ", "E6 ", "C7 step", "I28", "I29", "I30", "I31", "I32", "I33", "I34 |s_k", "I34 sup",
-          "I35", "I36 Z", "I36 |e"]
+LABELS = ["C7", "C10", "C11", "E5 ", "E6 ", "I28", "I29", "I30", "I31", "I32", "I33", "I34 |s_k", "I34 sup", "I35",
+          "I36 Z", "Theorem 3 transient"]
 
 
 @pytest.fixture(scope="module")
@@ -94,7 +94,7 @@ def test_theorem_3_is_sharper_than_theorem_2_on_the_light_wrist(setting):
     pb, cert = rep.per_joint, rep.certificate
     assert pb.ultimate[5] < 0.5 * cert.ultimate[5], (pb.ultimate, cert.ultimate)
     # and the run's wrist error uses a sizable share of Theorem 3's bound (the constant error is its worst case)
-    res_e = max(w.ratio for k, w in rep.items.items() if k.startswith("I36 |e"))
+    res_e = max(w.ratio for k, w in rep.items.items() if k.startswith("Theorem 3 transient"))
     assert res_e > 0.5
 
 
@@ -110,7 +110,7 @@ def test_a_too_small_constant_is_detected(setting):
     bad = PerJointConstants(T0=0.5 * good.T0, Tu=good.Tu, ell_dW=good.ell_dW, ell_dNq=good.ell_dNq,
                             ell_dNv=good.ell_dNv, source="run maxima")
     failed = evaluate_per_joint(robot, plant, ref, res, rep2.certificate, bad).failures()
-    assert any(f.startswith(("I34", "I36")) for f in failed), failed
+    assert any(f.startswith(("I34", "Theorem 3 transient")) for f in failed), failed
 
 
 def _cert(**kw):
@@ -245,7 +245,7 @@ def test_grid_constants_are_the_exact_maxima_over_the_scaling_set_at_each_state(
     from pinrobust.studies.per_joint import grid_constants
 
     robot, unc, ref = setting
-    pj = grid_constants(robot, SCALE, ref, _cert(), times=3, errors=0)
+    pj = grid_constants(robot, SCALE, ref, _cert(source="by hand"), times=3, errors=0)
     n = robot.nv
     mn, dn = robot.model, robot.model.createData()
     rng = np.random.default_rng(5)
@@ -267,4 +267,17 @@ def test_grid_constants_are_the_exact_maxima_over_the_scaling_set_at_each_state(
             dNq = max(dNq, np.linalg.norm(Li @ (pin.computeRNEADerivatives(m, d, yd, yv, np.zeros(n))[0] - gq_h), 2))
     assert pj.T0 == pytest.approx(T0, rel=1e-9, abs=1e-12)
     assert pj.Tu == pytest.approx(Tu, rel=1e-9, abs=1e-12)
-    assert pj.ell_dNq == pytest.approx(dNq, rel=1e-9)
+    assert pj.ell_dNq == pytest.approx(dNq, rel=1e-9) and pj.source == "grid estimate"
+    # with proven tube constants the two bias rates come from their proof (ℓ_ψq, ℓ_ψv ⊇ them), and the source says so
+    proven = grid_constants(robot, SCALE, ref, _cert(), times=1, errors=0)
+    assert proven.ell_dNq == pytest.approx(0.6 * 50.0) and proven.ell_dNv == pytest.approx(0.6 * 5.0)
+    assert proven.source == "grid estimate (T⁰, T^u, ℓ_ΔW; ℓ_ΔNq, ℓ_ΔNv proven)"
+
+
+def test_grid_constants_refuse_a_reference_whose_joints_have_different_frequencies(setting):
+    from pinrobust.studies.per_joint import grid_constants
+
+    robot, unc, ref = setting
+    mixed = pr.Sinusoid(np.array(robot.q0), 0.3, [0.3, 0.3, 0.3, 0.3, 0.3, 0.5])
+    with pytest.raises(NotImplementedError, match=r"share one frequency; got frequencies \[0.3, 0.3"):
+        grid_constants(robot, SCALE, mixed, _cert(), times=1, errors=0)

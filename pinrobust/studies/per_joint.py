@@ -106,18 +106,26 @@ def grid_constants(robot: Robot, scale: tuple[float, float], reference: Sinusoid
                    errors: int = 6, seed: int = 0) -> PerJointConstants:
     """**Estimate** A6 of §13 for the scaling set ``scale`` (each body's spatial inertia × a factor in it).
 
-    At each state the maximum over the set is exact: ``T⁰`` and ``T^u`` are linear in the factors (per-joint box
-    maxima), each whitened rate is the norm of a linear function of them (convex: its maximum is at one of the
-    ``2^B`` vertices, all enumerated). The maximum over the tube is a grid's (``source="grid estimate"``, gap G9):
+    The plants are the set's, with no disturbance (``D = 0``, ``ℓ_ΔNt = 0``). At each state the maximum over the set is
+    exact: ``T⁰`` is linear and ``T^u`` affine in ``δ = s − 1`` (per-joint box maxima); ``ℓ_ΔNq``, ``ℓ_ΔNv`` are norms of
+    linear functions of δ and ``ℓ_ΔW`` is bounded by one (the concatenation ``‖[L⁻¹∂_jΔML⁻ᵀ]_j‖``), all convex, so
+    their maxima are at the ``2^B`` vertices, all enumerated. The maximum over the tube is a grid's (``source="grid estimate"``, gap G9):
     ``times`` instants of the reference's period, at each the reference's state and ``errors`` random states of the
-    certificate's tube (box ``E_box`` or ball ``Ē`` in q, ``|ė| = Ē_d``).
+    certificate's tube (box ``E_box`` or ball ``Ē`` in q, ``|ė| = Ē_d``). Where the certificate's tube constants are
+    proven, ``ℓ_ΔNq`` and ``ℓ_ΔNv`` are taken from them instead, proven: ``pinrobust.sampled_tube`` bounds
+    ``‖L⁻¹∂_qΔN‖ + ½ψ̄_Nℓ_W`` by ``(1 − r0)ℓ_ψq`` and ``‖L⁻¹∂_q̇ΔN L⁻ᵀ‖`` by ``(1 − r0)ℓ_ψv`` for every factor vector of
+    the set (about 6× the grid's maxima on the UR5); the source then says so.
     """
     rng = np.random.default_rng(seed)
     parts = BodyParts(robot)
     n, c = robot.nv, certificate.constants
     lo, hi = scale
     deltas = _vertices(parts.count, (lo - 1.0, hi - 1.0))
-    period = 1.0 / float(np.max(reference.frequency))
+    freq = np.broadcast_to(np.asarray(reference.frequency, dtype=float), (n,))
+    if not np.all(freq == freq[0]) or freq[0] <= 0:
+        raise NotImplementedError(f"grid_constants samples one period of a Sinusoid whose joints share one frequency; "
+                                  f"got frequencies {freq.tolist()} Hz")
+    period = 1.0 / float(freq[0])
     E_box = c.E_box if c.E_box is not None else np.full(n, c.E_bar / math.sqrt(n))
     T0, Tu = np.zeros(n), np.zeros(n)
     dW = dNq = dNv = 0.0
@@ -145,7 +153,13 @@ def grid_constants(robot: Robot, scale: tuple[float, float], reference: Sinusoid
                 dNq = max(dNq, np.linalg.norm(np.tensordot(d, Wq, 1), 2))
                 dNv = max(dNv, np.linalg.norm(np.tensordot(d, Wv, 1), 2))
                 dW = max(dW, np.linalg.norm(np.tensordot(d, WM, 1), 2))
-    return PerJointConstants(T0=T0, Tu=Tu, ell_dW=dW, ell_dNq=dNq, ell_dNv=dNv, ell_dNt=0.0, source="grid estimate")
+    source = "grid estimate"
+    if c.source.startswith("proven"):  # ℓ_ΔNq, ℓ_ΔNv are proven already: parts of ψ_N's Lipschitz constants
+        # (pinrobust.sampled_tube: (1 − r0)ℓ_ψq ≥ ‖L⁻¹∂_qΔN‖ + ½ψ̄_Nℓ_W, (1 − r0)ℓ_ψv ≥ ‖L⁻¹∂_q̇ΔN L⁻ᵀ‖ for every δ)
+        r0 = certificate.r0
+        dNq, dNv = (1 - r0) * c.ell_psi_q, (1 - r0) * c.ell_psi_v
+        source = "grid estimate (T⁰, T^u, ℓ_ΔW; ℓ_ΔNq, ℓ_ΔNv proven)"
+    return PerJointConstants(T0=T0, Tu=Tu, ell_dW=dW, ell_dNq=dNq, ell_dNv=dNv, ell_dNt=0.0, source=source)
 
 
 @dataclass

@@ -2,7 +2,8 @@
 
 Each labelled identity (E5, E6, the unsaturated law of C7) and inequality (I28–I36, C7, C10, C11) is evaluated at
 every control period — and at every integrator sub-step where it is a statement about ``t ∈ [t_k, t_k + h]`` — of
-short ZOH runs of :class:`pinrobust.SampledRobustTracking` (UR5, 1 kHz, RK4 at dt = 1e-4 s, σ = −4, ω = 4) that start
+short ZOH runs of :class:`pinrobust.SampledRobustTracking` (UR5 and the light-wrist UR10, 1 kHz, RK4 at dt = 1e-4 s,
+σ = −4, ω = 4) that start
 at rest on the reference (inside Theorem 2's box), see :mod:`per_joint_checks`. Theorem 2's constants (A5) are the
 run's maxima (:func:`certificate_checks.evaluate`) and A6's too (:func:`per_joint_checks.run_constants`, the run's
 own plant): this checks the proof's steps, not the constants (gap G9). Slacks as in certificate_checks
@@ -281,3 +282,23 @@ def test_grid_constants_refuse_a_reference_whose_joints_have_different_frequenci
     mixed = pr.Sinusoid(np.array(robot.q0), 0.3, [0.3, 0.3, 0.3, 0.3, 0.3, 0.5])
     with pytest.raises(NotImplementedError, match=r"share one frequency; got frequencies \[0.3, 0.3"):
         grid_constants(robot, SCALE, mixed, _cert(), times=1, errors=0)
+
+
+def test_every_labelled_step_of_theorem_3_holds_on_the_light_wrist_ur10():
+    """The UR10 (wrist (M̂⁻¹)_66 ≈ 2000) at 1 kHz, a mixed vertex plant from rest: every label holds, and Theorem 3
+    (on the run's own constants) bounds the wrist more than 10× tighter than Theorem 2."""
+    robot = pr.load_robot("ur10")
+    unc = pr.Uncertainty.from_scaling(robot, SCALE)
+    ref = pr.Sinusoid(np.array(robot.q0), 0.3, 0.3, phase=math.pi / 2)
+    plant = pr.perturb_inertia(robot, scale=[1.4, 0.8, 0.8, 0.8, 0.8, 1.4])
+    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, unc)
+    res = pr.simulate(plant, law, ref, v0=ref(0.0)[1], dt=DT, mode="zoh", control_rate=1 / H, duration=0.3,
+                      gain_every=0)
+    rep2 = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H)
+    assert not rep2.failures(), rep2.failures()
+    rep = evaluate_per_joint(robot, plant, ref, res, rep2.certificate, run_constants(robot, plant, ref, res))
+    print(f"\n[ur10] {rep.periods} periods\n{rep.table()}")
+    for label in LABELS:
+        assert any(k.startswith(label) for k in rep.items), f"ur10: {label} was not evaluated"
+    assert not rep.failures(), rep.failures()
+    assert rep.per_joint.ultimate[5] < 0.1 * rep.certificate.ultimate[5]

@@ -31,7 +31,7 @@ from ..simulation.stepping import urdf_effort_limits
 from ..uncertainty import Uncertainty, perturb_inertia
 from .output import strict_row, write_atomic
 
-__all__ = ["BodyParts", "grid_constants", "PerJointStudy", "per_joint_study", "per_joint_markdown", "run_per_joint_study"]
+__all__ = ["BodyParts", "grid_constants", "grid_estimate", "PerJointStudy", "per_joint_study", "per_joint_markdown", "run_per_joint_study"]
 
 logger = logging.getLogger(__name__)
 
@@ -104,6 +104,12 @@ def _linear_box_max(coeffs: np.ndarray, lo: float, hi: float) -> np.ndarray:
 
 def grid_constants(robot: Robot, scale: tuple[float, float], reference: Sinusoid, certificate, times: int = 48,
                    errors: int = 6, seed: int = 0) -> PerJointConstants:
+    """See :func:`grid_estimate` (this is its first part)."""
+    return grid_estimate(robot, scale, reference, certificate, times, errors, seed)[0]
+
+
+def grid_estimate(robot: Robot, scale: tuple[float, float], reference: Sinusoid, certificate, times: int = 48,
+                  errors: int = 6, seed: int = 0) -> tuple[PerJointConstants, np.ndarray]:
     """**Estimate** A6 of §13 for the scaling set ``scale`` (each body's spatial inertia × a factor in it).
 
     The plants are the set's, with no disturbance (``D = 0``, ``ℓ_ΔNt = 0``). At each state the maximum over the set is
@@ -111,7 +117,9 @@ def grid_constants(robot: Robot, scale: tuple[float, float], reference: Sinusoid
     linear functions of δ and ``ℓ_ΔW`` is bounded by one (the concatenation ``‖[L⁻¹∂_jΔML⁻ᵀ]_j‖``), all convex, so
     their maxima are at the ``2^B`` vertices, all enumerated. The maximum over the tube is a grid's (``source="grid estimate"``, gap G9):
     ``times`` instants of the reference's period, at each the reference's state and ``errors`` random states of the
-    certificate's tube (box ``E_box`` or ball ``Ē`` in q, ``|ė| = Ē_d``). Where the certificate's tube constants are
+    certificate's tube (box ``E_box`` or ball ``Ē`` in q, ``|ė| = Ē_d``). Returns the constants and, per joint i, the
+    body factors of the vertex plant that attains ``T⁰_i`` on the grid (``(nv, B)``: the set's worst plant for that
+    joint, for campaigns). Where the certificate's tube constants are
     proven, ``ℓ_ΔNq`` and ``ℓ_ΔNv`` are taken from them instead, proven: ``pinrobust.sampled_tube`` bounds
     ``‖L⁻¹∂_qΔN‖ + ½ψ̄_Nℓ_W`` by ``(1 − r0)ℓ_ψq`` and ``‖L⁻¹∂_q̇ΔN L⁻ᵀ‖`` by ``(1 − r0)ℓ_ψv`` for every factor vector of
     the set (about 6× the grid's maxima on the UR5); the source then says so.
@@ -128,6 +136,7 @@ def grid_constants(robot: Robot, scale: tuple[float, float], reference: Sinusoid
     period = 1.0 / float(freq[0])
     E_box = c.E_box if c.E_box is not None else np.full(n, c.E_bar / math.sqrt(n))
     T0, Tu = np.zeros(n), np.zeros(n)
+    worst = np.ones((n, parts.count))
     dW = dNq = dNv = 0.0
     for t in np.linspace(0.0, period, times, endpoint=False):
         yd, yv, ya = reference(t)
@@ -142,7 +151,13 @@ def grid_constants(robot: Robot, scale: tuple[float, float], reference: Sinusoid
             q, v = robot.q_from_coordinates(yd - e), yv - ed
             Mb, Tb = parts.at(q, v, ya)
             Mh = Mb.sum(0)
-            T0 = np.maximum(T0, _linear_box_max(np.linalg.solve(Mh, Tb.T).T, lo - 1.0, hi - 1.0))
+            coeffs = np.linalg.solve(Mh, Tb.T).T  # (B, n): the bodies' M̂⁻¹ID_b
+            here = _linear_box_max(coeffs, lo - 1.0, hi - 1.0)
+            for i in np.flatnonzero(here > T0):  # the maximising vertex: each δ_b at the end that adds to the sign
+                up = np.maximum((lo - 1.0) * coeffs[:, i], (hi - 1.0) * coeffs[:, i]).sum()
+                sign = 1.0 if up >= here[i] else -1.0
+                worst[i] = np.where(sign * coeffs[:, i] >= 0, hi, lo)
+            T0 = np.maximum(T0, here)
             Tu = np.maximum(Tu, _linear_box_max(Tb, lo, hi))
             Li = np.linalg.inv(np.linalg.cholesky(Mh))
             dq, dv, dM = parts.derivatives(q, v)  # (B, n, n), (B, n, n), (B, n, n, n) [body, row, col, q_j]
@@ -159,7 +174,7 @@ def grid_constants(robot: Robot, scale: tuple[float, float], reference: Sinusoid
         r0 = certificate.r0
         dNq, dNv = (1 - r0) * c.ell_psi_q, (1 - r0) * c.ell_psi_v
         source = "grid estimate (T⁰, T^u, ℓ_ΔW; ℓ_ΔNq, ℓ_ΔNv proven)"
-    return PerJointConstants(T0=T0, Tu=Tu, ell_dW=dW, ell_dNq=dNq, ell_dNv=dNv, ell_dNt=0.0, source=source)
+    return PerJointConstants(T0=T0, Tu=Tu, ell_dW=dW, ell_dNq=dNq, ell_dNv=dNv, ell_dNt=0.0, source=source), worst
 
 
 @dataclass
@@ -223,8 +238,9 @@ def per_joint_study(robot_name: str = "ur5", rate: float = 1000.0, scale=(0.8, 1
                     omega: float = 4.0, duration: float = 2.0, dt: float = 1e-4, vertices: int = 6, interior: int = 4,
                     seed: int = 0) -> PerJointStudy:
     """Certify (Theorem 2), estimate A6 (:func:`grid_constants`), apply Theorem 3 from rest on the demo's reference
-    (0.3 rad, 0.3 Hz about q0, phase π/2), and run ``vertices`` vertex plants (all-low, all-high, random vertices) and
-    ``interior`` random plants of the set, each checked at every integrator step against Theorem 3's ``b̃_i(t)``."""
+    (0.3 rad, 0.3 Hz about q0, phase π/2), and run ``vertices`` vertex plants (all-low, all-high, random vertices),
+    ``interior`` random plants of the set and, per joint, the vertex plant that attains ``T⁰_i`` on the grid (the
+    set's worst for that joint; duplicates once), each checked at every integrator step against ``b̃_i(t)``."""
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
         raise InvalidParameterError(f"rate must be a positive number [Hz], got {rate!r}")
     robot = load_robot(robot_name)
@@ -235,7 +251,8 @@ def per_joint_study(robot_name: str = "ur5", rate: float = 1000.0, scale=(0.8, 1
     if cert is None or not cert.holds:
         why = law.why_not_certified or f"{', '.join(cert.failed)} fail"
         return PerJointStudy(robot_name, rate, None, reason=f"no Theorem 2 certificate ({why})")
-    bound = refine_per_joint(cert, grid_constants(robot, scale, ref, cert, seed=seed))
+    consts, targeted = grid_estimate(robot, scale, ref, cert, seed=seed)
+    bound = refine_per_joint(cert, consts)
     if not bound.holds:
         return PerJointStudy(robot_name, rate, bound, reason=f"Theorem 3 does not apply ({', '.join(bound.failed)} fail)")
     steps = int(math.ceil(duration * rate))
@@ -248,6 +265,8 @@ def per_joint_study(robot_name: str = "ur5", rate: float = 1000.0, scale=(0.8, 1
     B = robot.model.nbodies - 1
     factors = [np.full(B, scale[0]), np.full(B, scale[1])] + [rng.choice(scale, B) for _ in range(max(vertices - 2, 0))]
     factors = factors[:vertices] + [rng.uniform(*scale, B) for _ in range(interior)]
+    # per joint, the vertex plant that attains T⁰_i on the grid (the set's worst plant for that joint), once each
+    factors += [f for f in np.unique(targeted, axis=0) if not any(np.array_equal(f, g) for g in factors)]
     yd0, yv0, _ = ref(0.0)
     n = robot.nv
     achieved, peak, worst = np.zeros(n), np.zeros(n), np.zeros(n)
@@ -269,11 +288,13 @@ def per_joint_study(robot_name: str = "ur5", rate: float = 1000.0, scale=(0.8, 1
 
 def per_joint_markdown(rows: list[PerJointStudy], duration: float) -> str:
     """The study's tables, one per robot and rate."""
-    parts = ["# Theorem 3 (per-joint bounds, §13 of the draft certificate) against Theorem 2", "",
-             "Demo reference (0.3 rad, 0.3 Hz about q0, from rest), body inertias × [0.8, 1.4], σ = −4, ω = 4, the "
+    parts = ["Theorem 3 (per-joint bounds, §13 of the draft certificate) against Theorem 2: "
+             "`python bench/per_joint_bound.py` (pinrobust.studies.per_joint). Demo reference (0.3 rad, 0.3 Hz about q0, from rest), body inertias × [0.8, 1.4], σ = −4, ω = 4, the "
              "thin layer. Theorem 2: proven (A5 over the tube). Theorem 3: on **estimated** A6 (exact over the "
              "scaling set at each state, maxima over a grid of the tube: gap G9) — what it would give, not yet a "
-             f"guarantee. Each run ({duration:g} s, RK4 at 1e-4 s) starts at rest on the reference and is checked at "
+             f"guarantee. Plants: the all-low and all-high vertices, random vertices, random interior plants and, per "
+             "joint, the vertex plant that attains that joint's T⁰ (the set's worst for it). Each run "
+             f"({duration:g} s, RK4 at 1e-4 s) starts at rest on the reference and is checked at "
              "every integrator step against Theorem 3's transient b̃_i(t) (a ratio > 1 is a violation). Torque "
              "bounds: Theorem 2's (every step of a run in its box) and the per-step minimum of it and (I35).", ""]
     for r in rows:

@@ -26,7 +26,8 @@ if __name__ == "__main__":
     parser.add_argument("--duration", type=float, default=2.0, help="each run's length [s]")
     parser.add_argument("--out", help="results folder (default: a new ./pinrobust-per-joint-<date>-<time>)")
     args = parser.parse_args()
-    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    logging.basicConfig(level=logging.WARNING, format="%(message)s")
+    logging.getLogger("pinrobust.studies.per_joint").setLevel(logging.INFO)  # progress, not the tube proofs' dumps
     out = prepare_out(args.out or fresh_out("per-joint"))
     print(run_per_joint_study(str(out), robots=args.robots, rates=args.rates, duration=args.duration,
                               vertices=args.vertices, interior=args.interior))

@@ -170,7 +170,13 @@ class PerJointBound:
         """Theorem 3's transient from a sample in the box with ``Z_N ≤ Z0`` and ``|e_i(t_N)| ≤ e0_i``: arrays ``Z``
         (``steps + 1``), ``b`` (per joint at the samples, ``steps + 1`` rows; I16 with Ŝ_i) and ``S_hat``."""
         v = self.values
-        Z, b, S = [float(Z0)], [np.abs(float_array("e0", e0))], []
+        e0 = np.abs(float_array("e0", e0))
+        if e0.shape != (self.constants.nv,) or not np.all(np.isfinite(e0)):
+            raise InvalidParameterError(f"e0 must be {self.constants.nv} finite per-joint bounds on |e_i(t_N)| [rad], "
+                                        f"got {e0.tolist()}")
+        if not (math.isfinite(Z0) and Z0 >= 0):
+            raise InvalidParameterError(f"Z0 must be a finite number ≥ 0 (a bound on |L_Nᵀz_N|), got {Z0!r}")
+        Z, b, S = [float(Z0)], [e0], []
         for _ in range(int(steps)):
             S.append(self.S_hat(Z[-1]))
             b.append(v["ez"] * b[-1] + self.certificate.period * v["beta"] * S[-1])
@@ -200,6 +206,11 @@ class PerJointBound:
             lines.append(f"  Z∞ = {self.Z_inf:.4g} (X∞ = {c.X_inf:.4g}); per-joint ultimate "
                          f"{np.array2string(self.ultimate, precision=4)} rad against Theorem 2's "
                          f"{np.array2string(c.ultimate, precision=4)} rad")
+            own = self.S_hat(self.Z_inf) / abs(c.sigma)
+            looser = [str(i + 1) for i in np.flatnonzero(own >= c.ultimate)]
+            if looser:
+                lines.append(f"  on joint(s) {', '.join(looser)} Theorem 3's own bound is not below Theorem 2's, which "
+                             f"is reported there")
         return "\n".join(lines)
 
 

@@ -302,3 +302,15 @@ def test_every_labelled_step_of_theorem_3_holds_on_the_light_wrist_ur10():
         assert any(k.startswith(label) for k in rep.items), f"ur10: {label} was not evaluated"
     assert not rep.failures(), rep.failures()
     assert rep.per_joint.ultimate[5] < 0.1 * rep.certificate.ultimate[5]
+
+
+def test_comparison_and_describe_say_what_is_wrong_or_not_tighter():
+    pb = refine_per_joint(_cert(), _pj())
+    with pytest.raises(InvalidParameterError, match="e0 must be 6 finite per-joint bounds"):
+        pb.comparison(0.0, [0.0] * 5, 10)
+    with pytest.raises(InvalidParameterError, match="Z0 must be a finite number ≥ 0"):
+        pb.comparison(-1.0, [0.0] * 6, 10)
+    huge = refine_per_joint(_cert(), _pj(T0=np.array([0.35, 11.0, 24.0, 15.0, 0.4, 1e4])))
+    assert huge.holds and huge.ultimate[5] == huge.certificate.ultimate[5]
+    assert "on joint(s) 6 Theorem 3's own bound is not below Theorem 2's" in huge.describe()
+    assert "not below" not in pb.describe()

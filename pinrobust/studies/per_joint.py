@@ -295,8 +295,11 @@ def per_joint_markdown(rows: list[PerJointStudy], duration: float) -> str:
              f"guarantee. Plants: the all-low and all-high vertices, random vertices, random interior plants and, per "
              "joint, the vertex plant that attains that joint's T⁰ (the set's worst for it). Each run "
              f"({duration:g} s, RK4 at 1e-4 s) starts at rest on the reference and is checked at "
-             "every integrator step against Theorem 3's transient b̃_i(t) (a ratio > 1 is a violation). Torque "
-             "bounds: Theorem 2's (every step of a run in its box) and the per-step minimum of it and (I35).", ""]
+             "every integrator step against Theorem 3's transient b̃_i(t) (a ratio > 1 is a violation). Bounds in rad, "
+             "torques in N·m, joints numbered from 1. Torque bounds: Theorem 2's (every step of a run in its box) and "
+             "the per-step minimum of it and (I35). Conditions: C7 compares X∞/(h + θ) with ψ̌_N/γ (no step in the box "
+             "saturates), C10 and C11 must be < 1 (the remainder's comparison contracts; its acceleration bound is "
+             "finite); Z∞ bounds the whitened remainder |L_kᵀz_k|, X∞ is Theorem 2's bound on |L_kᵀs_k|.", ""]
     for r in rows:
         parts += [r.table(), ""]
     return "\n".join(parts)

@@ -2,8 +2,8 @@
 
 Each labelled identity (E5, E6, the unsaturated law of C7) and inequality (I28–I36, C7, C10, C11) is evaluated at
 every control period — and at every integrator sub-step where it is a statement about ``t ∈ [t_k, t_k + h]`` — of
-short ZOH runs of :class:`pinrobust.SampledRobustTracking` (UR5 and the light-wrist UR10, 1 kHz, RK4 at dt = 1e-4 s,
-σ = −4, ω = 4) that start
+short ZOH runs of :class:`pinrobust.SampledRobustTracking` (UR5, the light-wrist UR10, the Panda, TALOS's arm and the
+planar arm; 1 kHz, RK4 at dt = 1e-4 s, σ = −4, ω = 4) that start
 at rest on the reference (inside Theorem 2's box), see :mod:`per_joint_checks`. Theorem 2's constants (A5) are the
 run's maxima (:func:`certificate_checks.evaluate`) and A6's too (:func:`per_joint_checks.run_constants`, the run's
 own plant): this checks the proof's steps, not the constants (gap G9). Slacks as in certificate_checks
@@ -282,6 +282,27 @@ def test_grid_constants_refuse_a_reference_whose_joints_have_different_frequenci
     mixed = pr.Sinusoid(np.array(robot.q0), 0.3, [0.3, 0.3, 0.3, 0.3, 0.3, 0.5])
     with pytest.raises(NotImplementedError, match=r"share one frequency; got frequencies \[0.3, 0.3"):
         grid_constants(robot, SCALE, mixed, _cert(), times=1, errors=0)
+
+
+@pytest.mark.parametrize("robot_name, factor", [("panda", 1.4), ("talos_arm", 0.8), ("planar_2link", 1.4)])
+def test_every_labelled_step_of_theorem_3_holds_on_other_robots(robots, robot_name, factor):
+    """The Panda (fingers locked), TALOS's arm and the planar arm at 1 kHz, a vertex plant from rest on the reference
+    (A5 and A6 from the run, as on the UR5): every label of §13 holds."""
+    robot = robots[robot_name]
+    unc = pr.Uncertainty.from_scaling(robot, SCALE)
+    ref = pr.Sinusoid(np.array(robot.q0), 0.3, 0.3, phase=math.pi / 2)
+    plant = pr.perturb_inertia(robot, scale=factor)
+    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, unc)
+    res = pr.simulate(plant, law, ref, v0=ref(0.0)[1], dt=DT, mode="zoh", control_rate=1 / H, duration=0.3,
+                      gain_every=0)
+    rep2 = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H)
+    assert not rep2.failures(), rep2.failures()
+    rep = evaluate_per_joint(robot, plant, ref, res, rep2.certificate, run_constants(robot, plant, ref, res))
+    print(f"\n[{robot_name}] {rep.periods} periods\n{rep.table()}")
+    for label in LABELS:
+        assert any(k.startswith(label) for k in rep.items), f"{robot_name}: {label} was not evaluated"
+    assert not rep.failures(), rep.failures()
+    assert np.all(rep.per_joint.ultimate <= rep.certificate.ultimate)
 
 
 def test_every_labelled_step_of_theorem_3_holds_on_the_light_wrist_ur10():

@@ -201,6 +201,13 @@ def check_demo_output(printed: str, shown: str) -> None:
                 assert a == b, f"{label}: printed {out}, shown {cells}"  # verdicts, 'yes', '—', header words
 
 
+#: The pages' commands and blocks run in the pages' order in one folder (a later one may read what an earlier one wrote,
+#: e.g. ``pinrobust identify`` the log of ``pinrobust excite``), so under pytest-xdist they stay on one worker, in
+#: collection order (``--dist loadgroup`` in pyproject's addopts).
+IN_ORDER = pytest.mark.xdist_group("doc_commands_in_order")
+
+
+@IN_ORDER
 @pytest.mark.parametrize("snippet", [s for s in SNIPPETS if s.kind == "bash"], ids=_id)
 def test_command_runs_as_pasted(snippet: Snippet, clone: Path):
     command, reason = _command(snippet)
@@ -211,6 +218,7 @@ def test_command_runs_as_pasted(snippet: Snippet, clone: Path):
         check_demo_output(printed, shown)
 
 
+@IN_ORDER
 @pytest.mark.parametrize("snippet", [s for s in SNIPPETS if s.kind == "python"], ids=_id)
 def test_python_block_runs_as_pasted(snippet: Snippet, clone: Path, tmp_path: Path):
     script = tmp_path / "block.py"

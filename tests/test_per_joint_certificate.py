@@ -62,28 +62,35 @@ CASES = {
 _reports: dict = {}
 
 
+def _checked(robot, unc, ref, plant, name, dist=None, layer=0.0):
+    """A 0.3 s ZOH run at 1 kHz from rest on the reference, Theorem 2's steps (run maxima) asserted to hold first, then
+    §13's evaluated with A6 from the run; every label must be evaluated and hold."""
+    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, unc, theta=layer)
+    res = pr.simulate(plant, law, ref, v0=ref(0.0)[1], dt=DT, mode="zoh", control_rate=1 / H, duration=0.3,
+                      disturbance=dist, gain_every=0)
+    assert res.stopped is None and res.assumptions_held, f"{name}: the declared bounds must hold"
+    rep2 = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist, layer=layer)
+    assert not rep2.failures(), f"{name}: Theorem 2's steps must hold first: {rep2.failures()}"
+    consts = run_constants(robot, plant, ref, res, disturbance=dist)
+    rep = evaluate_per_joint(robot, plant, ref, res, rep2.certificate, consts, disturbance=dist)
+    print(f"\n[{name}] {rep.periods} periods\n{rep.table()}")
+    for label in LABELS:
+        assert any(k.startswith(label) for k in rep.items), f"{name}: {label} was not evaluated"
+    assert not rep.failures(), f"{name}: {rep.failures()}"
+    return rep
+
+
 def _report(setting, name):
     if name not in _reports:
         robot, unc, ref = setting
         plant, dist, layer = CASES[name](robot)
-        law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, unc, theta=layer)
-        res = pr.simulate(plant, law, ref, v0=ref(0.0)[1], dt=DT, mode="zoh", control_rate=1 / H, duration=0.3,
-                          disturbance=dist, gain_every=0)
-        assert res.stopped is None and res.assumptions_held, f"{name}: the declared bounds must hold"
-        rep2 = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H, disturbance=dist, layer=layer)
-        assert not rep2.failures(), f"{name}: Theorem 2's steps must hold first: {rep2.failures()}"
-        consts = run_constants(robot, plant, ref, res, disturbance=dist)
-        _reports[name] = evaluate_per_joint(robot, plant, ref, res, rep2.certificate, consts, disturbance=dist)
+        _reports[name] = _checked(robot, unc, ref, plant, name, dist, layer)
     return _reports[name]
 
 
 @pytest.mark.parametrize("name", list(CASES))
 def test_every_labelled_step_of_theorem_3_holds_along_the_run(setting, name):
-    rep = _report(setting, name)
-    print(f"\n[{name}] {rep.periods} periods\n{rep.table()}")
-    for label in LABELS:
-        assert any(k.startswith(label) for k in rep.items), f"{name}: {label} was not evaluated"
-    assert not rep.failures(), f"{name}: {rep.failures()}"
+    rep = _report(setting, name)  # every label evaluated and held (_checked)
     # with the run's own constants the per-joint steps are near-equalities (0.95–0.99 measured): not vacuous
     worst = {k: w.ratio for k, w in rep.items.items() if w.kind == "ineq"}
     assert max(v for k, v in worst.items() if k.startswith("I34")) > 0.9
@@ -289,19 +296,9 @@ def test_every_labelled_step_of_theorem_3_holds_on_other_robots(robots, robot_na
     """The Panda (fingers locked), TALOS's arm and the planar arm at 1 kHz, a vertex plant from rest on the reference
     (A5 and A6 from the run, as on the UR5): every label of §13 holds."""
     robot = robots[robot_name]
-    unc = pr.Uncertainty.from_scaling(robot, SCALE)
     ref = pr.Sinusoid(np.array(robot.q0), 0.3, 0.3, phase=math.pi / 2)
-    plant = pr.perturb_inertia(robot, scale=factor)
-    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, unc)
-    res = pr.simulate(plant, law, ref, v0=ref(0.0)[1], dt=DT, mode="zoh", control_rate=1 / H, duration=0.3,
-                      gain_every=0)
-    rep2 = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H)
-    assert not rep2.failures(), rep2.failures()
-    rep = evaluate_per_joint(robot, plant, ref, res, rep2.certificate, run_constants(robot, plant, ref, res))
-    print(f"\n[{robot_name}] {rep.periods} periods\n{rep.table()}")
-    for label in LABELS:
-        assert any(k.startswith(label) for k in rep.items), f"{robot_name}: {label} was not evaluated"
-    assert not rep.failures(), rep.failures()
+    rep = _checked(robot, pr.Uncertainty.from_scaling(robot, SCALE), ref, pr.perturb_inertia(robot, scale=factor),
+                   robot_name)
     assert np.all(rep.per_joint.ultimate <= rep.certificate.ultimate)
 
 
@@ -309,19 +306,9 @@ def test_every_labelled_step_of_theorem_3_holds_on_the_light_wrist_ur10():
     """The UR10 (wrist (M̂⁻¹)_66 ≈ 2000) at 1 kHz, a mixed vertex plant from rest: every label holds, and Theorem 3
     (on the run's own constants) bounds the wrist more than 10× tighter than Theorem 2."""
     robot = pr.load_robot("ur10")
-    unc = pr.Uncertainty.from_scaling(robot, SCALE)
     ref = pr.Sinusoid(np.array(robot.q0), 0.3, 0.3, phase=math.pi / 2)
-    plant = pr.perturb_inertia(robot, scale=[1.4, 0.8, 0.8, 0.8, 0.8, 1.4])
-    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, unc)
-    res = pr.simulate(plant, law, ref, v0=ref(0.0)[1], dt=DT, mode="zoh", control_rate=1 / H, duration=0.3,
-                      gain_every=0)
-    rep2 = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H)
-    assert not rep2.failures(), rep2.failures()
-    rep = evaluate_per_joint(robot, plant, ref, res, rep2.certificate, run_constants(robot, plant, ref, res))
-    print(f"\n[ur10] {rep.periods} periods\n{rep.table()}")
-    for label in LABELS:
-        assert any(k.startswith(label) for k in rep.items), f"ur10: {label} was not evaluated"
-    assert not rep.failures(), rep.failures()
+    rep = _checked(robot, pr.Uncertainty.from_scaling(robot, SCALE), ref,
+                   pr.perturb_inertia(robot, scale=[1.4, 0.8, 0.8, 0.8, 0.8, 1.4]), "ur10")
     assert rep.per_joint.ultimate[5] < 0.1 * rep.certificate.ultimate[5]
 
 

@@ -62,9 +62,3 @@ def random_state(robot, rng, scale_e):
     yd_ddot = rng.normal(0, 2.0, robot.nv)
     return q, v, yd, yd_dot, yd_ddot
 
-
-def pytest_collection_modifyitems(config, items):
-    """Tests that must share one worker (``xdist_group``: the docs' commands, run in order) go first, in their order:
-    under ``--dist loadgroup`` their group is one long unit of work, and started last it would leave the other
-    workers idle at the end (15.5 min of tests instead of ~11.5 on 2 cores). A stable sort keeps every other order."""
-    items.sort(key=lambda item: 0 if item.get_closest_marker("xdist_group") else 1)

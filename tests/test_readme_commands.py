@@ -1,16 +1,17 @@
 """Every command and code block of the README and of docs/ runs as pasted.
 
 The ```bash blocks are split into commands (one per line, ``\\`` continues a line) and the
-```python blocks are run whole, each as a fresh process in a temporary directory holding a
-copy of ``examples/`` and ``urdf/`` (what a fresh clone has next to the README), with the
-checkout's environment (its ``python`` and ``pinrobust`` first on ``PATH``). Each must exit
-with status 0. Where the README shows output (the demo's table), the printed columns and
+```python blocks are run whole, each as a fresh process. A page's commands and blocks run in
+the page's order in one temporary directory of the page's own holding a copy of ``examples/``
+and ``urdf/`` (what a fresh clone has next to the README), with the checkout's environment
+(its ``python`` and ``pinrobust`` first on ``PATH``); one test per page, so a later command may
+read what an earlier one wrote and no order across tests matters. Each must exit with status 0. Where the README shows output (the demo's table), the printed columns and
 verdicts must match it.
 
 Commands that install things, or that are not quick, are recognised and skipped with the
 reason (``pytest -ra`` lists them); a command of an unknown kind fails, so a new one is
 either run here or given a reason. Identical commands that appear in several places run
-once.
+once, on the first page that shows them.
 """
 
 from __future__ import annotations
@@ -122,8 +123,8 @@ def _id(s: Snippet) -> str:
     return f"{s.where[0]} {first[:60]}"
 
 
-def _command(s: Snippet) -> tuple[str | None, str | None]:
-    """(what to run, why it is skipped): exactly one is None."""
+def _classify(s: Snippet) -> tuple[str | None, str | None]:
+    """(what to run, why it is skipped) for a bash command: (None, None) when it is of no known kind."""
     command = s.text
     setup = SETUP.match(command)
     if setup:
@@ -131,15 +132,22 @@ def _command(s: Snippet) -> tuple[str | None, str | None]:
     for pattern, reason in SKIPPED:
         if re.search(pattern, command):
             return None, reason
-    if not RUN.match(command):
-        pytest.fail(f"{s.where}: unrecognised command {command!r}: run it here (RUN) or skip it with a reason (SKIPPED)")
-    return command, None
+    return (command, None) if RUN.match(command) else (None, None)
 
 
-@pytest.fixture(scope="module")
-def clone(tmp_path_factory) -> Path:
-    """A directory with what a fresh clone has next to the README that the commands use."""
-    root = tmp_path_factory.mktemp("clone")
+def _page(s: Snippet) -> str:
+    return s.where[0].split(":")[0]
+
+
+#: The snippets each page runs, in the page's order (a command shown on several pages runs on the first).
+PAGE_RUNS: dict[str, list[Snippet]] = {}
+for _s in SNIPPETS:
+    if _s.kind == "python" or _classify(_s)[0] is not None:
+        PAGE_RUNS.setdefault(_page(_s), []).append(_s)
+
+
+def _clone(root: Path) -> Path:
+    """``root`` with what a fresh clone has next to the README that the commands use."""
     for folder in ("examples", "urdf"):
         shutil.copytree(ROOT / folder, root / folder)
     return root
@@ -201,29 +209,33 @@ def check_demo_output(printed: str, shown: str) -> None:
                 assert a == b, f"{label}: printed {out}, shown {cells}"  # verdicts, 'yes', '—', header words
 
 
-#: The pages' commands and blocks run in the pages' order in one folder (a later one may read what an earlier one wrote,
-#: e.g. ``pinrobust identify`` the log of ``pinrobust excite``), so under pytest-xdist they stay on one worker, in
-#: collection order (``--dist loadgroup`` in pyproject's addopts).
-IN_ORDER = pytest.mark.xdist_group("doc_commands_in_order")
-
-
-@IN_ORDER
 @pytest.mark.parametrize("snippet", [s for s in SNIPPETS if s.kind == "bash"], ids=_id)
-def test_command_runs_as_pasted(snippet: Snippet, clone: Path):
-    command, reason = _command(snippet)
+def test_command_is_run_or_skipped_with_a_reason(snippet: Snippet):
+    """Every bash command is of a known kind: run by its page's test below, or skipped here with the reason."""
+    command, reason = _classify(snippet)
     if reason:
         pytest.skip(f"{snippet.text!r}: {reason}")
-    printed = _run(["bash", "-c", command], clone, snippet.where)
-    for shown in snippet.expected_output:
-        check_demo_output(printed, shown)
+    assert command is not None, (
+        f"{snippet.where}: unrecognised command {snippet.text!r}: run it here (RUN) or skip it with a reason (SKIPPED)"
+    )
+    assert any(snippet is s for s in PAGE_RUNS[_page(snippet)])
 
 
-@IN_ORDER
-@pytest.mark.parametrize("snippet", [s for s in SNIPPETS if s.kind == "python"], ids=_id)
-def test_python_block_runs_as_pasted(snippet: Snippet, clone: Path, tmp_path: Path):
-    script = tmp_path / "block.py"
-    script.write_text(snippet.text, encoding="utf-8")
-    _run([sys.executable, str(script)], clone, snippet.where)
+@pytest.mark.parametrize("page", list(PAGE_RUNS))
+def test_page_runs_as_pasted(page: str, tmp_path: Path):
+    """A page's commands and python blocks, in the page's order, in one folder of its own: a later one may read what
+    an earlier one wrote (``pinrobust identify`` the log of ``pinrobust excite`` in docs/identification.md), and a
+    page is the unit a reader pastes, so under pytest-xdist each page is one test and no order across tests matters."""
+    folder = _clone(tmp_path / "clone")
+    for snippet in PAGE_RUNS[page]:
+        if snippet.kind == "python":
+            script = tmp_path / "block.py"
+            script.write_text(snippet.text, encoding="utf-8")
+            _run([sys.executable, str(script)], folder, snippet.where)
+            continue
+        printed = _run(["bash", "-c", _classify(snippet)[0]], folder, snippet.where)
+        for shown in snippet.expected_output:
+            check_demo_output(printed, shown)
 
 
 def test_the_pages_have_commands_and_blocks():

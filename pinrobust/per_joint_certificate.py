@@ -112,7 +112,8 @@ class PerJointBound:
     @property
     def proven(self) -> bool:
         """True only when both the certificate's tube constants and the per-joint ones are proven."""
-        return self.holds and self.certificate.constants.source == "proven" and self.constants.source == "proven"
+        return (self.holds and self.certificate.constants.source.startswith("proven")
+                and self.constants.source == "proven")
 
     def rates(self, Z: float) -> dict:
         """§13's period quantities at ``Z_k = Z``: ``Q_s`` (I30), ``nu_delta`` (I29), ``U_s`` (I31), ``nu_tau``

@@ -1,0 +1,269 @@
+"""A6 proven over the tube (§14 of docs/sampled-data-certificate-draft.md, :mod:`pinrobust.per_joint_tube`).
+
+Each inequality of the proof is evaluated, per cell and at random points of the sets it is a statement about:
+
+* (S) the reference's samples a cell meets give a box holding ``ÿd(t)`` and a radius holding ``|q̇|`` for every ``t``
+  whose ``yd(t)`` can reach the cell (a 50 000-point grid of the span);
+* (D) the first-order coefficients at the cell's centre equal an independent computation (per-body Pinocchio models,
+  :class:`pinrobust.studies.per_joint.BodyParts`; rounding 1e-9) and their gradients match central differences
+  (step 1e-6 rad: truncation ~1e-12 × the third derivative, plus rounding; tolerance 1e-5 relative);
+* (F1) the first-order model's value at random (δ, Δ, a, q̇) of the cell's sets is at most the cell's ``first``;
+* (R) the exact value minus the first-order model is at most the cell's remainder, at random points and at the
+  cell's vertices (where Δ is largest);
+* (A6) the proven constants bound the exact values (set maxima at each state, by BodyParts) at random states of the
+  tube, at a hill-climbed worst state per joint, at the grid estimate's states, and along ZOH runs of vertex plants.
+
+With them Theorem 3 is proven (``PerJointBound.proven``) and each of §13's steps is evaluated along those runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+import pinrobust as pr
+from certificate_checks import evaluate
+from per_joint_checks import evaluate_per_joint
+from pinrobust.exceptions import InvalidParameterError
+from pinrobust.per_joint_certificate import refine_per_joint
+from pinrobust.per_joint_tube import a6_cells, per_joint_constants
+from pinrobust.studies.per_joint import BodyParts, _linear_box_max, grid_constants
+
+pytestmark = pytest.mark.slow
+
+H, SIGMA, OMEGA, SCALE, ETA = 1e-3, -4.0, 4.0, (0.8, 1.4), 0.05
+REL = 1e-9  # rounding of the proof's floating-point evaluation against the independent one
+
+
+@pytest.fixture(scope="module")
+def proof(ur5):
+    """The UR5 demo at 1 kHz: Theorem 2's certificate (proven tube), every A6 cell, and their aggregate."""
+    unc = pr.Uncertainty.from_scaling(ur5, SCALE)
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3, phase=math.pi / 2)
+    law = pr.SampledRobustTracking(ur5, H, SIGMA, OMEGA, unc, phi_norm="exact")
+    cert = law.certify(ref)
+    assert cert is not None and cert.holds and cert.constants.source.startswith("proven")
+    cells = list(a6_cells(ur5, unc, ref, cert, half_width=ETA))
+    T0 = np.max([c.T0 for c in cells], axis=0)
+    Tu = np.max([c.Tu for c in cells], axis=0)
+    dW = max(c.ell_dW for c in cells)
+    return dict(robot=ur5, unc=unc, ref=ref, law=law, cert=cert, cells=cells, T0=T0, Tu=Tu, dW=dW,
+                parts=BodyParts(ur5))
+
+
+def _exact(parts, robot, q, v, a, deltas=None):
+    """At one state: the set's exact maxima of |e_iᵀM̂⁻¹(ΔM a + ΔN)| and |e_iᵀ(M a + N)|, and (over ``deltas``) of
+    ‖[L⁻¹∂_jΔM L⁻ᵀ]_j‖ when given."""
+    Mb, Tb = parts.at(q, v, a)
+    Mh = Mb.sum(0)
+    T0 = _linear_box_max(np.linalg.solve(Mh, Tb.T).T, SCALE[0] - 1, SCALE[1] - 1)
+    Tu = _linear_box_max(Tb, *SCALE)
+    dW = 0.0
+    if deltas is not None:
+        Li = np.linalg.inv(np.linalg.cholesky(Mh))
+        _, _, dM = parts.derivatives(q, v)
+        WM = np.einsum("ab,kbcj,dc->kajd", Li, dM, Li).reshape(parts.count, robot.nv, -1)
+        dW = max(np.linalg.norm(np.tensordot(d, WM, 1), 2) for d in deltas)
+    return T0, Tu, dW
+
+
+def _tube_state(proof, rng, t=None):
+    """A random state of the certificate's tube (box in q, ball in q̇), half of them on the boundary."""
+    c, ref, robot = proof["cert"].constants, proof["ref"], proof["robot"]
+    n = robot.nv
+    t = rng.uniform(0, 1 / 0.3) if t is None else t
+    yd, yv, ya = ref(t)
+    e = rng.uniform(-1, 1, n) * c.E_box
+    if rng.random() < 0.5:
+        e = np.sign(e) * c.E_box
+    ed = rng.normal(size=n)
+    ed *= c.Ed_bar * (1.0 if rng.random() < 0.5 else rng.random()) / np.linalg.norm(ed)
+    return t, yd - e, yv - ed, ya
+
+
+def test_the_cells_reference_sets_hold_every_reachable_instant(proof):
+    """(S): for every t of a fine grid whose yd(t) can reach a cell, ÿd(t) is in its box and |ẏd(t)| + Ē_d ≤ V_c."""
+    c, ref = proof["cert"].constants, proof["ref"]
+    ts = np.linspace(0, 1 / 0.3, 50_000)
+    Y, V, A = (np.array(x) for x in zip(*(ref(float(t)) for t in ts)))
+    checked = 0
+    for cell in proof["cells"]:
+        dep = cell.dep
+        reach = np.all(np.abs(Y[:, dep] - cell.centre[dep]) <= cell.widths + c.E_box[dep], axis=1)
+        if not reach.any():
+            continue
+        checked += 1
+        assert np.all(A[reach] >= cell.a_lo) and np.all(A[reach] <= cell.a_hi)
+        assert np.linalg.norm(V[reach], axis=1).max() + c.Ed_bar <= cell.V_c
+    assert checked >= 0.9 * len(proof["cells"])
+
+
+def _model_value(model, coef, D, a, v, n, K):
+    """The first-order model ``Σ_k c_k [Pτ_k + Σ_l Δ_l ∂_l(Pτ_k)]`` at ``(a, q̇)`` (§14 (F1)), per row."""
+    G, M, C, dG, dM, dC = model
+    d = len(D)
+    Gv = G.reshape(n, K) + np.einsum("l,lak->ak", D, dG.reshape(d, n, K))
+    Mv = M.reshape(n, n, K) + np.einsum("l,lax->ax", D, dM.reshape(d, n, -1)).reshape(n, n, K)
+    Cv = C.reshape(n, n, n, K) + np.einsum("l,lax->ax", D, dC.reshape(d, n, -1)).reshape(n, n, n, K)
+    return np.einsum("k,ak->a", coef, Gv + np.einsum("abk,b->ak", Mv, a) + np.einsum("axyk,x,y->ak", Cv, v, v))
+
+
+def _checked_cells(proof):
+    """The cells that set each joint's T⁰ and T^u, and a few others."""
+    cells = proof["cells"]
+    pick = {int(np.argmax([c.T0[i] for c in cells])) for i in range(6)}
+    pick |= {int(np.argmax([c.Tu[i] for c in cells])) for i in range(6)}
+    pick |= set(range(0, len(cells), max(len(cells) // 6, 1)))
+    return [cells[i] for i in sorted(pick)]
+
+
+def test_first_order_coefficients_are_the_exact_values_and_gradients_at_the_centre(proof):
+    """(D): the Fourier evaluation against per-body Pinocchio models and central differences."""
+    robot, parts = proof["robot"], proof["parts"]
+    n = robot.nv
+    for cell in _checked_cells(proof)[:4]:
+        q = cell.centre
+        zero = np.zeros(n)
+        Mb, Gb = parts.at(q, zero, zero)
+        Mh = Mb.sum(0)
+        PG = cell.model0[0]
+        np.testing.assert_allclose(PG, np.linalg.solve(Mh, Gb.T), rtol=0, atol=REL * np.abs(PG).max() + 1e-12)
+        np.testing.assert_allclose(cell.modelu[0], Gb.T, rtol=0, atol=REL * np.abs(Gb).max() + 1e-12)
+        PM = cell.model0[1].reshape(n, n, -1)
+        np.testing.assert_allclose(PM, np.einsum("ab,kbc->ack", np.linalg.inv(Mh), Mb), rtol=0,
+                                   atol=REL * np.abs(PM).max())
+        step = 1e-6
+        for li, j in enumerate(cell.dep):
+            w = np.zeros(n)
+            w[j] = step
+            fd_P = []
+            for sgn in (1, -1):
+                Mb_s, Gb_s = parts.at(q + sgn * w, zero, zero)
+                fd_P.append(np.linalg.solve(Mb_s.sum(0), Gb_s.T))
+            fd = (fd_P[0] - fd_P[1]) / (2 * step)
+            got = cell.model0[3][li]
+            assert np.abs(got - fd).max() <= 1e-5 * max(np.abs(fd).max(), 1e-3), (j, np.abs(got - fd).max())
+
+
+def test_first_order_part_and_remainder_bound_the_exact_value_in_each_cell(proof):
+    """(F1) and (R) at random points and at the cells' vertices, for T⁰ (P = M̂⁻¹, δ) and T^u (P = I, s)."""
+    robot, parts = proof["robot"], proof["parts"]
+    n, K = robot.nv, parts.count
+    rng = np.random.default_rng(5)
+    lo, hi = SCALE
+    worst_f, worst_r = 0.0, 0.0
+    for cell in _checked_cells(proof):
+        d = len(cell.dep)
+        corners = list(itertools.product((-1.0, 1.0), repeat=d))
+        for trial in range(24):
+            sign = np.array(corners[trial % len(corners)]) if trial < 8 else rng.uniform(-1, 1, d)
+            D = sign * cell.widths
+            s = rng.choice(SCALE, K) if trial % 2 else rng.uniform(lo, hi, K)
+            a = rng.uniform(cell.a_lo, cell.a_hi)
+            v = rng.normal(size=n)
+            v *= cell.V_c * (1.0 if trial % 3 else rng.random()) / np.linalg.norm(v)
+            q = cell.centre.copy()
+            q[cell.dep] += D
+            Mb, Tb = parts.at(q, v, a)
+            exact0 = np.linalg.solve(Mb.sum(0), Tb.T) @ (s - 1.0)
+            exactu = Tb.T @ s
+            for exact, model, coef, first, rem in (
+                    (exact0, cell.model0, s - 1.0, cell.T0_first, cell.T0_remainder),
+                    (exactu, cell.modelu, s, cell.Tu_first, cell.Tu_remainder)):
+                lin = _model_value(model, coef, D, a, v, n, K)
+                assert np.all(np.abs(lin) <= first * (1 + REL) + 1e-12), ("F1", cell.centre, np.abs(lin) / first)
+                assert np.all(np.abs(exact - lin) <= rem * (1 + REL) + 1e-9), ("R", np.abs(exact - lin) / rem)
+                worst_f = max(worst_f, float(np.max(np.abs(lin) / first)))
+                worst_r = max(worst_r, float(np.max(np.abs(exact - lin) / rem)))
+    print(f"\nworst |first-order| / first {worst_f:.3f}, worst |exact − first order| / remainder {worst_r:.3g}")
+    assert worst_f > 0.5, "the first-order part's maximum is reached, roughly, at vertices: not vacuous"
+
+
+def test_proven_constants_bound_the_exact_values_over_the_tube(proof):
+    """(A6) at random tube states (half on the boundary), and at the grid estimate's own states: every joint."""
+    robot, parts = proof["robot"], proof["parts"]
+    rng = np.random.default_rng(17)
+    deltas = np.array(list(itertools.product((SCALE[0] - 1, SCALE[1] - 1), repeat=parts.count)))
+    seen0, seenu, seenw = np.zeros(6), np.zeros(6), 0.0
+    for k in range(60):
+        _, q, v, a = _tube_state(proof, rng)
+        T0, Tu, dW = _exact(parts, robot, q, v, a, deltas if k < 6 else None)
+        seen0, seenu, seenw = np.maximum(seen0, T0), np.maximum(seenu, Tu), max(seenw, dW)
+    assert np.all(seen0 <= proof["T0"]) and np.all(seenu <= proof["Tu"]) and seenw <= proof["dW"]
+    grid = grid_constants(robot, SCALE, proof["ref"], proof["cert"], times=24, errors=3)
+    assert np.all(grid.T0 <= proof["T0"]) and np.all(grid.Tu <= proof["Tu"]) and grid.ell_dW <= proof["dW"]
+    print(f"\nproven / grid estimate: T⁰ {np.round(proof['T0'] / grid.T0, 2)}, T^u {np.round(proof['Tu'] / grid.Tu, 2)}")
+
+
+def test_proven_constants_bound_a_hill_climbed_worst_state_per_joint(proof):
+    """(A6) against an adversary: per joint, a random search inside the tube that raises that joint's T⁰."""
+    robot, parts, c = proof["robot"], proof["parts"], proof["cert"].constants
+    rng = np.random.default_rng(23)
+    n = robot.nv
+    for i in range(n):
+        best, state = -1.0, None
+        for _ in range(30):
+            t, q, v, a = _tube_state(proof, rng)
+            val = _exact(parts, robot, q, v, a)[0][i]
+            if val > best:
+                best, state = val, (t, proof["ref"](t)[0] - q, proof["ref"](t)[1] - v)
+        t, e, ed = state
+        for step in range(60):
+            scale = 0.3 * 0.95 ** step
+            t2 = t + rng.normal(0, 0.05 * scale)
+            e2 = np.clip(e + rng.normal(0, scale, n) * c.E_box, -c.E_box, c.E_box)
+            ed2 = ed + rng.normal(0, scale * c.Ed_bar, n)
+            ed2 *= min(1.0, c.Ed_bar / np.linalg.norm(ed2))
+            yd, yv, ya = proof["ref"](t2)
+            val = _exact(parts, robot, yd - e2, yv - ed2, ya)[0][i]
+            if val > best:
+                best, t, e, ed = val, t2, e2, ed2
+        assert best <= proof["T0"][i], (i, best, proof["T0"][i])
+        print(f"joint {i + 1}: hill-climbed T⁰ {best:.4g} against proven {proof['T0'][i]:.4g}")
+
+
+def test_theorem_3_is_proven_and_every_step_holds_along_zoh_runs_of_vertex_plants(proof):
+    """Theorem 3 on the proven A6: `proven`, the 1 kHz numbers, and §13's steps with A6 itself along runs."""
+    robot, unc, ref, law, cert = (proof[k] for k in ("robot", "unc", "ref", "law", "cert"))
+    consts = per_joint_constants(robot, unc, ref, cert, half_width=ETA)
+    np.testing.assert_array_equal(consts.constants.T0, proof["T0"])
+    pj = refine_per_joint(cert, consts.constants)
+    assert pj.holds and pj.proven
+    assert pj.ultimate.max() <= 0.02 and pj.ultimate.max() < 0.2 * cert.ultimate.max()
+    comp = pj.comparison(pj.start_Z(0.0), np.zeros(6), 2000)
+    torque = np.max([np.minimum(cert.torque_bound(), pj.torque_bound(Z)) for Z in comp["Z"]], axis=0)
+    limits = np.asarray(robot.model.effortLimit)
+    assert np.all(torque <= limits), (torque, limits)
+    parts = proof["parts"]
+    for scale in ([1.4] * 6, [0.8, 1.4, 1.4, 0.8, 0.8, 1.4]):
+        plant = pr.perturb_inertia(robot, scale=scale)
+        res = pr.simulate(plant, law, ref, v0=ref(0.0)[1], dt=1e-4, mode="zoh", control_rate=1 / H, duration=0.3,
+                          gain_every=0)
+        assert res.stopped is None
+        rep2 = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H)
+        assert not rep2.failures()
+        rep = evaluate_per_joint(robot, plant, ref, res, cert, consts.constants)
+        assert not rep.failures(), rep.failures()
+        assert rep.periods >= 299
+        for j in range(0, len(res.t), 25):  # A6 at the run's own states and reference
+            T0, Tu, _ = _exact(parts, robot, res.q[j], res.v[j], ref(res.t[j])[2])
+            assert np.all(T0 <= proof["T0"]) and np.all(Tu <= proof["Tu"])
+
+
+def test_bad_input_says_what_was_wrong(proof):
+    robot, unc, ref, cert = (proof[k] for k in ("robot", "unc", "ref", "cert"))
+    measured = dataclasses.replace(cert, constants=dataclasses.replace(cert.constants, source="run maxima"))
+    with pytest.raises(InvalidParameterError, match="these tube constants are 'run maxima': certify the law"):
+        per_joint_constants(robot, unc, ref, measured)
+    other = pr.Sinusoid(np.array(robot.q0), 0.3, 0.3, phase=math.pi / 2)
+    with pytest.raises(InvalidParameterError, match="proven along another reference"):
+        per_joint_constants(robot, unc, other, cert)
+    with pytest.raises(InvalidParameterError, match="half_width must be"):
+        per_joint_constants(robot, unc, ref, cert, half_width=0.0)
+    constant = pr.Uncertainty(r0=0.3, psi_n_bar=5.0)
+    with pytest.raises(NotImplementedError, match="need a scaling set"):
+        per_joint_constants(robot, constant, ref, cert)

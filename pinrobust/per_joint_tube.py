@@ -70,8 +70,9 @@ class PerJointTubeProof:
     Attributes:
         constants: A6, ``source="proven"``.
         cells: Cells of the cover. half_width: their half-width η [rad].
-        T0_first, Tu_first: per joint, the largest first-order part (exact over the cell's and the set's vertices).
-        T0_remainder, Tu_remainder: per joint, the largest second-order remainder (the whitened part).
+        T0_first, T0_remainder: per joint, the first-order part (exact over the cell's and the set's vertices) and the
+            second-order remainder (the whitened part) of the cell that sets ``T0_i`` (they add up to it).
+        Tu_first, Tu_remainder: the same for ``Tu_i``.
         seconds: Time it took [s].
     """
 
@@ -204,12 +205,11 @@ def per_joint_constants(robot: Robot, uncertainty: Uncertainty, reference: Sinus
     ell_dW, cells = 0.0, 0
     for cell in a6_cells(robot, uncertainty, reference, certificate, half_width, max_cells, samples):
         cells += 1
+        top0, topu = cell.T0 > T0, cell.Tu > Tu  # the split reported is that of the cell setting each joint's bound
+        T0_first[top0], T0_rem[top0] = cell.T0_first[top0], cell.T0_remainder[top0]
+        Tu_first[topu], Tu_rem[topu] = cell.Tu_first[topu], cell.Tu_remainder[topu]
         np.maximum(T0, cell.T0, out=T0)
         np.maximum(Tu, cell.Tu, out=Tu)
-        np.maximum(T0_first, cell.T0_first, out=T0_first)
-        np.maximum(T0_rem, cell.T0_remainder, out=T0_rem)
-        np.maximum(Tu_first, cell.Tu_first, out=Tu_first)
-        np.maximum(Tu_rem, cell.Tu_remainder, out=Tu_rem)
         ell_dW = max(ell_dW, cell.ell_dW)
     if not cells:
         raise InvalidParameterError("no cell of the cover meets the reference's samples: the tube and the reference "
@@ -229,7 +229,10 @@ def a6_cells(robot: Robot, uncertainty: Uncertainty, reference: Sinusoid, certif
     if not c.source.startswith("proven"):
         raise InvalidParameterError(f"A6 is proven over a certificate's proven tube; these tube constants are "
                                     f"{c.source!r}: certify the law (SampledRobustTracking.certify) first")
-    if certificate.reference is not None and certificate.reference is not reference:
+    if certificate.reference is None:
+        raise InvalidParameterError("A6 is proven over the tube of a certificate from SampledRobustTracking.certify "
+                                    "(it records the reference its tube follows); this one has none")
+    if certificate.reference is not reference:
         raise InvalidParameterError("the certificate was proven along another reference: pass that one (its tube "
                                     "follows it)")
     if not isinstance(reference, Sinusoid):
@@ -239,6 +242,9 @@ def a6_cells(robot: Robot, uncertainty: Uncertainty, reference: Sinusoid, certif
     if not isinstance(bound, ScalingPsiBound):
         raise NotImplementedError(f"proven per-joint constants need a scaling set (Uncertainty.from_scaling); got "
                                   f"{type(bound).__name__}")
+    if abs(certificate.r0 - uncertainty.r0) > 1e-12:
+        raise InvalidParameterError(f"the certificate was proven for another uncertainty set (r0 = {certificate.r0:.6g}, "
+                                    f"this one's {uncertainty.r0:.6g}): pass the set the law was certified for")
     if robot.nq != robot.nv:
         raise NotImplementedError("proven per-joint constants index the reference by joint; a robot with continuous "
                                   "joints (nq ≠ nv) is not covered yet")
@@ -262,12 +268,14 @@ def a6_cells(robot: Robot, uncertainty: Uncertainty, reference: Sinusoid, certif
     F = None
     for cell, dep, anchor, L_a, vertices in _cells(robot, tube, half_width, max_cells, ball=e_box is None, box=e_box):
         d = len(dep)
+        if not d:
+            raise NotImplementedError("M̂ depends on no joint of this robot (every joint a root joint): the A6 proof "
+                                      "expands in the joints it depends on; not covered yet")
         if F is None:
             F, m, weight, torus = _expansion(parts, robot, dep, anchor, np.linalg.inv(L_a), dmax)
         eta, rho, kappa = cell.widths, cell.rho, cell.kappa
         # the reference samples this cell can meet, and the (ÿd, |q̇|) they allow
-        near = np.all(np.abs(Y[:, dep] - cell.centre[dep]) <= eta + radii[dep] + y_drift[dep], axis=1) if d else \
-            np.ones(len(Y), dtype=bool)
+        near = np.all(np.abs(Y[:, dep] - cell.centre[dep]) <= eta + radii[dep] + y_drift[dep], axis=1)
         if not near.any():
             continue  # no state of the tube lies in this cell
         a_lo, a_hi = Ad[near].min(0) - a_drift, Ad[near].max(0) + a_drift

@@ -212,9 +212,12 @@ def simulate_defaults(args: argparse.Namespace) -> dict:
     controller = args.controller or ("sampled" if args.mode == "zoh" else "robust")
     sampled = controller == "sampled"
     coverable = sampled and not args.track and args.phi == "cholesky"
+    certify = ("auto" if coverable else False) if args.certify is None else args.certify
+    exact_measurements = not (args.velocity_noise or args.position_noise)
     return dict(
         controller=controller,
-        certify=("auto" if coverable else False) if args.certify is None else args.certify,
+        certify=certify,
+        per_joint=("auto" if certify and exact_measurements else False) if args.per_joint is None else args.per_joint,
         phase=(math.pi / 2 if sampled and not args.track else 0.0) if args.phase is None else args.phase,
         offset=(0.0 if sampled else 0.05) if args.offset is None else args.offset,
     )
@@ -303,9 +306,12 @@ def _print_summary(robot, res: SimulationResult, summary: dict) -> None:
         print(f"  {'max_position_noise':<18} {summary['max_position_noise']:.3g} rad")
     if res.certificate is not None:  # the sampled law's: what the verdict was checked against
         print(f"  {'certificate':<18} {res.certificate.describe()}")
-        tau, limits = res.certificate.torque_bound(), urdf_effort_limits(robot)
+        tau, limits = res.torque_bound, urdf_effort_limits(robot)
+        if res.per_joint is not None:  # Theorem 3 proven on top: per-joint bounds and the lower torque bound
+            print(f"  {'per joint':<18} Theorem 3 (A6 proven over the tube): ultimate |e_i| ≤ "
+                  f"{np.array2string(res.per_joint.ultimate, formatter={'float_kind': lambda x: f'{x:.3g}'})} rad")
         if tau is not None and limits is not None:  # a loop that would saturate there is outside the certificate
-            excess = res.certificate.torque_excess(limits)
+            excess = res.certificate.torque_excess(limits, tau=tau)
             print(f"  {'torque bound':<18} {np.array2string(tau, precision=1)} N·m"
                   + (f"; {excess.removeprefix('torque bound ')} (this run was not clipped; a real drive saturating "
                      f"there is outside the certificate)" if excess else ", within the URDF effort limits"))
@@ -431,6 +437,10 @@ def _add_simulate(sub) -> None:
                           "violated when it admits the start (at rest on a reference at rest: --phase 1.5708 --offset 0, "
                           "the sampled law's defaults); on by default for it (joint space, Φ = Cholesky); "
                           "--no-certify skips the proof (verdict n/a)")
+    sim.add_argument("--per-joint", action=argparse.BooleanOptionalAction, default=None,
+                     help="with the sampled law's certificate: also prove Theorem 3's per-joint bounds on top (~15 s; "
+                          "docs/sampled-data.md, per-joint bounds), which the run is then checked against and which "
+                          "bound the torque; on by default with the certificate and no measurement noise")
     sim.add_argument("--layer", type=_nonnegative("layer"), default=0.0, metavar="SECONDS",
                      help="with --controller sampled: its boundary layer θ ≥ 0 [s] (default 0, the thin layer); the "
                           "torque then answers velocity noise n with M̂n/(h + θ) instead of M̂n/h, for a larger bound")

@@ -194,6 +194,15 @@ class PerJointBound:
         root = np.sqrt(c.constants.M_diag)
         return k.Tu + (1 + v["b"]) * root * (v["w2"] * v["Xi"] + 2 * abs(c.sigma) * v["X"]) + v["alpha"] * root * Z
 
+    def run_torque_bound(self, Z0: float) -> Optional[np.ndarray]:
+        """Per joint [N·m], a bound on ``|u_k,i|`` at every step of a run whose comparison starts at ``Z̄_N = Z0``:
+        ``min(Theorem 2's, (I35) at max(Z0, Z∞))`` (``Z̄_k`` moves monotonically from ``Z0`` to ``Z∞``: its map is
+        affine with a slope in [0, 1), C10). ``None`` without torque data."""
+        t2, t3 = self.certificate.torque_bound(), self.torque_bound(max(float(Z0), self.Z_inf))
+        if t3 is None:
+            return t2
+        return t3 if t2 is None else np.minimum(t2, t3)
+
     def describe(self) -> str:
         c = self.certificate
         lines = [f"Theorem 3 (§13) on the {c.constants.source} certificate with {self.constants.source} per-joint "

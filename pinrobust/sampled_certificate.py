@@ -316,11 +316,12 @@ class SampledCertificate:
         """The law's boundary layer θ [s] this certificate is for (0: the thin layer)."""
         return self.values.get("layer", 0.0)
 
-    def torque_excess(self, limits) -> str:
-        """``""`` when :meth:`torque_bound` is within ``limits`` [N·m] on every joint; else one sentence naming the joint
-        with the largest bound-to-limit ratio (and every other joint over its limit), or saying that the constants
-        carry no torque data. ``limits`` may hold ``inf`` (no limit on that joint)."""
-        tau = self.torque_bound()
+    def torque_excess(self, limits, tau: Optional[np.ndarray] = None) -> str:
+        """``""`` when :meth:`torque_bound` (or the given bound ``tau`` [N·m], e.g. Theorem 3's) is within ``limits``
+        [N·m] on every joint; else one sentence naming the joint with the largest bound-to-limit ratio (and every other
+        joint over its limit), or saying that the constants carry no torque data. ``limits`` may hold ``inf`` (no
+        limit on that joint)."""
+        tau = self.torque_bound() if tau is None else tau
         if tau is None:
             return "no torque bound (the tube constants carry no torque data: M_diag, N_abs)"
         lim = float_array("limits", limits)

@@ -33,7 +33,13 @@ def test_demo_prints_achieved_vs_guaranteed_and_beats_computed_torque():
     assert sampled.certificate is not None and sampled.verdict == "held"
     assert np.all(sampled.certificate.ultimate < 0.1) and sampled.max_component_ratio <= 1.0
     assert np.all(np.abs(sampled.u).max(axis=0) <= sampled.certificate.torque_bound())
-    assert "sampled law at 1 kHz: proven certificate" in text and "URDF effort limits" in text
+    # Theorem 3 proven on top: every per-joint bound < 0.02 rad with a torque bound within the URDF effort limits
+    pj = sampled.per_joint
+    assert pj is not None and pj.proven and np.all(pj.ultimate < 0.02) and sampled.max_joint_bound == pj.ultimate.max()
+    tb = pj.run_torque_bound(pj.start_Z(0.0))
+    assert np.all(np.abs(sampled.u).max(axis=0) <= tb) and np.all(tb <= pr.load_robot("ur5").model.effortLimit)
+    assert "sampled law at 1 kHz: proven certificate" in text and "within the URDF effort limits" in text
+    assert "per joint (Theorem 3, proven) ẽ_i∞ = " in text
     noise = 0.01 * np.max(sampled.certificate.noise_torque_gain())
     assert f"A velocity error of 0.01 rad/s moves the torque by up to {noise:.0f} N·m" in text
     assert "It assumes exact measurements unless told noise bounds (certify(reference, velocity_noise=ε_v, " \

@@ -23,6 +23,7 @@ import itertools
 import math
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import pinrobust as pr
@@ -53,6 +54,14 @@ def proof(ur5):
     dW = max(c.ell_dW for c in cells)
     return dict(robot=ur5, unc=unc, ref=ref, law=law, cert=cert, cells=cells, T0=T0, Tu=Tu, dW=dW,
                 parts=BodyParts(ur5))
+
+
+@pytest.fixture(scope="module")
+def theorem3(proof):
+    """Theorem 3 proven on the law (``certify_per_joint``), as a user gets it."""
+    bound = proof["law"].certify_per_joint(half_width=ETA)
+    assert proof["law"].per_joint is bound
+    return bound
 
 
 def _exact(parts, robot, q, v, a, deltas=None):
@@ -226,18 +235,19 @@ def test_proven_constants_bound_a_hill_climbed_worst_state_per_joint(proof):
         print(f"joint {i + 1}: hill-climbed T⁰ {best:.4g} against proven {proof['T0'][i]:.4g}")
 
 
-def test_theorem_3_is_proven_and_every_step_holds_along_zoh_runs_of_vertex_plants(proof):
+def test_theorem_3_is_proven_and_every_step_holds_along_zoh_runs_of_vertex_plants(proof, theorem3):
     """Theorem 3 on the proven A6: `proven`, the 1 kHz numbers, and §13's steps with A6 itself along runs."""
     robot, unc, ref, law, cert = (proof[k] for k in ("robot", "unc", "ref", "law", "cert"))
-    consts = per_joint_constants(robot, unc, ref, cert, half_width=ETA)
-    np.testing.assert_array_equal(consts.constants.T0, proof["T0"])
-    pj = refine_per_joint(cert, consts.constants)
-    assert pj.holds and pj.proven
+    pj = theorem3
+    np.testing.assert_array_equal(pj.constants.T0, proof["T0"])  # the law's proof is the cells' maximum
+    assert pj.constants.Tu is not None and np.array_equal(pj.constants.Tu, proof["Tu"])
+    assert pj.holds and pj.proven and pj.certificate is cert
     assert pj.ultimate.max() <= 0.02 and pj.ultimate.max() < 0.2 * cert.ultimate.max()
     comp = pj.comparison(pj.start_Z(0.0), np.zeros(6), 2000)
     torque = np.max([np.minimum(cert.torque_bound(), pj.torque_bound(Z)) for Z in comp["Z"]], axis=0)
+    np.testing.assert_allclose(pj.run_torque_bound(pj.start_Z(0.0)), torque, rtol=1e-12)  # max(Z̄_0, Z∞) is the top
     limits = np.asarray(robot.model.effortLimit)
-    assert np.all(torque <= limits), (torque, limits)
+    assert np.all(torque <= limits) and not np.all(cert.torque_bound() <= limits), (torque, limits)
     parts = proof["parts"]
     for scale in ([1.4] * 6, [0.8, 1.4, 1.4, 0.8, 0.8, 1.4]):
         plant = pr.perturb_inertia(robot, scale=scale)
@@ -246,7 +256,7 @@ def test_theorem_3_is_proven_and_every_step_holds_along_zoh_runs_of_vertex_plant
         assert res.stopped is None
         rep2 = evaluate(robot, plant, unc, ref, res, SIGMA, OMEGA, H)
         assert not rep2.failures()
-        rep = evaluate_per_joint(robot, plant, ref, res, cert, consts.constants)
+        rep = evaluate_per_joint(robot, plant, ref, res, cert, pj.constants)
         assert not rep.failures(), rep.failures()
         assert rep.periods >= 299
         for j in range(0, len(res.t), 25):  # A6 at the run's own states and reference
@@ -267,3 +277,97 @@ def test_bad_input_says_what_was_wrong(proof):
     constant = pr.Uncertainty(r0=0.3, psi_n_bar=5.0)
     with pytest.raises(NotImplementedError, match="need a scaling set"):
         per_joint_constants(robot, constant, ref, cert)
+    narrower = pr.Uncertainty.from_scaling(robot, (0.9, 1.2))
+    with pytest.raises(InvalidParameterError, match=r"proven for another uncertainty set \(r0 = 0\.4, this one's 0\.2"):
+        per_joint_constants(robot, narrower, ref, cert)
+    with pytest.raises(InvalidParameterError, match="has none"):
+        per_joint_constants(robot, unc, ref, dataclasses.replace(cert, reference=None))
+
+
+def _zoh(proof, plant, **kw):
+    ref = proof["ref"]
+    return pr.simulate(plant, proof["law"], ref, v0=ref(0.0)[1], dt=1e-4, mode="zoh", control_rate=1 / H,
+                       duration=1.0, gain_every=0, **kw)
+
+
+def test_simulate_checks_a_run_against_theorem_3_and_its_torque_bound(proof, theorem3):
+    """With Theorem 3 proven, a ZOH run's per-joint bound is min(b_i(t), b̃_i(t)) and its torque bound decides whether
+    the URDF's effort limits let a certificate apply (Theorem 2's alone exceeds the shoulder's: no verdict)."""
+    law, cert = proof["law"], proof["cert"]
+    plant = pr.perturb_inertia(proof["robot"], scale=[0.8, 1.4, 1.4, 0.8, 0.8, 1.4])
+    res = _zoh(proof, plant, torque_limit="effort")
+    assert res.verdict == "held" and res.per_joint is theorem3 and res.certificate is cert
+    assert res.max_joint_bound == pytest.approx(theorem3.ultimate.max()) and res.max_joint_bound < 0.02
+    b2 = cert.bound(res.t, res.e[0])
+    assert np.all(res.component_bound <= b2) and np.any(res.component_bound < 0.5 * b2)
+    assert 0.1 < res.max_component_ratio <= 1.0  # the per-joint bound is met and not vacuous on this plant
+    kept = law.per_joint
+    try:
+        law.per_joint = None  # Theorem 2 alone: its torque bound exceeds the shoulder's limit
+        res2 = _zoh(proof, plant, torque_limit="effort")
+        assert res2.verdict == "n/a" and "exceeds the effort limit 150 N·m on joint 2" in res2.why_no_certificate
+        # a per-joint bound that is too small (as if A6 were wrong) is caught: the verdict says violated
+        small = dataclasses.replace(theorem3.constants, T0=theorem3.constants.T0 * 1e-3)
+        law.per_joint = refine_per_joint(cert, small)
+        assert law.per_joint.proven
+        assert _zoh(proof, plant).verdict == "violated"
+    finally:
+        law.per_joint = kept
+
+
+def test_certify_per_joint_refuses_what_theorem_3_does_not_cover(proof):
+    robot, unc, ref = proof["robot"], proof["unc"], proof["ref"]
+    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, unc, phi_norm="exact")
+    with pytest.raises(InvalidParameterError, match=r"refines a certificate that holds: call certify\(reference\) first"):
+        law.certify_per_joint()
+    law.certificate, law._noise = proof["cert"], (1e-3, 0.0)  # as certify(ref, velocity_noise=1e-3) would leave it
+    with pytest.raises(InvalidParameterError, match="assumes exact measurements"):
+        law.certify_per_joint()
+    # a new certificate drops the Theorem 3 that refined the old one
+    c = proof["cert"].constants
+    law.per_joint = object()
+    assert law.certify(ref, E_bar=c.E_box, Ed_bar=c.Ed_bar) is not None and law.per_joint is None
+
+
+def test_armature_is_in_the_nominal_inertia_and_the_true_torque_but_not_scaled(proof):
+    """A model with rotor inertia (armature, not a body's, so not scaled): on the first cells of its cover, the exact
+    set maxima — from the vertex plants' own RNEA, an independent path — stay within each cell's T⁰ and T^u, and
+    within first-order part + remainder of the cell's model (which carries the armature only in T^u's β)."""
+    robot = pr.load_robot("ur5")  # a fresh model: the session's ur5 is shared
+    robot.model.armature = np.array([0.4, 0.4, 0.2, 0.04, 0.04, 0.04])
+    unc = pr.Uncertainty.from_scaling(robot, SCALE)
+    ref = pr.Sinusoid(np.array(robot.q0), 0.3, 0.3, phase=math.pi / 2)
+    law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, unc, phi_norm="exact")
+    c = proof["cert"].constants
+    cert = law.certify(ref, E_bar=c.E_box, Ed_bar=c.Ed_bar)  # a given tube: one proof, enough for A6's cover
+    assert cert.constants.source.startswith("proven")
+    vertices = list(itertools.product(SCALE, repeat=6))
+    plants = [pr.perturb_inertia(robot, scale=list(s)) for s in vertices]
+    assert np.allclose(plants[0].model.armature, robot.model.armature)  # the plants keep the (unscaled) armature
+    datas = [p.model.createData() for p in plants]
+    mn, dn = robot.model, robot.model.createData()
+    rng = np.random.default_rng(3)
+    checked = 0
+    for cell in itertools.islice(a6_cells(robot, unc, ref, cert, half_width=ETA), 0, 40, 8):
+        for _ in range(4):
+            q = cell.centre.copy()
+            q[cell.dep] += rng.uniform(-1, 1, len(cell.dep)) * cell.widths
+            a = rng.uniform(cell.a_lo, cell.a_hi)
+            v = rng.normal(size=6)
+            v *= cell.V_c / np.linalg.norm(v)
+            nominal = pin.rnea(mn, dn, q, v, a).copy()
+            Mh = pin.crba(mn, dn, q)
+            Mh = np.triu(Mh) + np.triu(Mh, 1).T
+            true = np.array([pin.rnea(p.model, d, q, v, a) for p, d in zip(plants, datas)])
+            T0 = np.abs(np.linalg.solve(Mh, (true - nominal).T)).max(axis=1)
+            Tu = np.abs(true).max(axis=0)
+            assert np.all(T0 <= cell.T0) and np.all(Tu <= cell.Tu), (T0 / cell.T0, Tu / cell.Tu)
+            D = q[cell.dep] - cell.centre[cell.dep]
+            k = int(rng.integers(len(vertices)))
+            s = np.array(vertices[k])
+            lin_u = _model_value(cell.modelu, s, D, a, v, 6, 6) + robot.model.armature * a
+            assert np.all(np.abs(true[k] - lin_u) <= cell.Tu_remainder * (1 + REL) + 1e-9)
+            lin_0 = _model_value(cell.model0, s - 1.0, D, a, v, 6, 6)
+            assert np.all(np.abs(np.linalg.solve(Mh, true[k] - nominal) - lin_0) <= cell.T0_remainder * (1 + REL) + 1e-9)
+            checked += 1
+    assert checked == 20

@@ -98,6 +98,8 @@ class SampledRobustTracking(RobustLaw):
         self._sc[K.S_LAYER] = layer
         self._use_uncertainty(uncertainty)
         self.certificate = None  #: the :class:`~pinrobust.sampled_certificate.SampledCertificate` of :meth:`certify`
+        #: Theorem 3 proven on top of :attr:`certificate` (:meth:`certify_per_joint`), or None
+        self.per_joint = None
         self._noise = (0.0, 0.0)  # the (ε_v [rad/s], ε_q [rad]) the last certify() was asked for
         self.tube_history: list = []  #: :meth:`certify`'s tube iteration, ``(Ē, Ē_d, holds, |b∞|, failed)`` per step
 
@@ -184,6 +186,7 @@ class SampledRobustTracking(RobustLaw):
         if problems:
             raise InvalidParameterError("the sampled-data certificate covers only " + "; ".join(problems))
         self.certificate, self.tube_history = None, []  # a failed proof must not leave an older certificate in place
+        self.per_joint = None  # Theorem 3 rests on the certificate it refined
         if (E_bar is None) != (Ed_bar is None):
             raise InvalidParameterError(
                 f"give both E_bar and Ed_bar (a tube) or neither (the tube closed by iteration), got E_bar={E_bar!r}, "
@@ -235,6 +238,47 @@ class SampledRobustTracking(RobustLaw):
                                velocity_noise=self._noise[0], position_noise=self._noise[1])
         self.certificate = dataclasses.replace(cert, reference=reference)  # runs of another reference get no verdict
         return self.certificate
+
+    def certify_per_joint(self, half_width: float = 0.05, max_cells: int = 50000):
+        """Prove Theorem 3 (per-joint bounds, §13–§14 of docs/sampled-data-certificate-draft.md) on top of
+        :attr:`certificate`: A6 over its tube (:func:`pinrobust.per_joint_tube.per_joint_constants`) and the refined
+        bound (:func:`pinrobust.per_joint_certificate.refine_per_joint`).
+
+        When it is proven (:attr:`~pinrobust.per_joint_certificate.PerJointBound.proven`) it is kept as
+        :attr:`per_joint`, and :func:`pinrobust.simulate` then checks ZOH runs the certificate covers against
+        ``min(b_i(t), b̃_i(t))`` per joint and accepts torque limits that Theorem 3's torque bound respects. About
+        25 s on the UR5 at 1 kHz (``half_width`` 0.05 rad; a smaller one is tighter and slower).
+
+        Args:
+            half_width: The A6 proof's cells [rad]. max_cells: The most cells it may use.
+
+        Returns:
+            The :class:`~pinrobust.per_joint_certificate.PerJointBound` (check ``proven``; ``failed`` names the
+            conditions that fail when it is not).
+
+        Raises:
+            InvalidParameterError: no certificate (call :meth:`certify` first) or one that does not hold; one that
+                allows measurement noise, which Theorem 3 does not cover yet.
+            NotImplementedError: an uncertainty or reference the A6 proof does not handle yet.
+        """
+        from ..exceptions import InvalidParameterError
+        from ..per_joint_certificate import refine_per_joint
+        from ..per_joint_tube import per_joint_constants
+
+        self.per_joint = None
+        cert = self.certificate
+        if cert is None or not cert.holds:
+            raise InvalidParameterError("Theorem 3 refines a certificate that holds: call certify(reference) first"
+                                        + (f" (this one fails {', '.join(cert.failed)})" if cert is not None else ""))
+        if np.any(self._noise[0]) or np.any(self._noise[1]):
+            raise InvalidParameterError("Theorem 3 assumes exact measurements; this certificate allows measurement "
+                                        "noise (certify without velocity_noise/position_noise)")
+        proof = per_joint_constants(self.robot, self.uncertainty, cert.reference, cert, half_width=half_width,
+                                    max_cells=max_cells)
+        bound = refine_per_joint(cert, proof.constants)
+        if bound.proven:
+            self.per_joint = bound
+        return bound
 
     @property
     def why_not_certified(self) -> str:

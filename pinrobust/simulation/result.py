@@ -193,6 +193,9 @@ class SimulationResult:
         certificate: The sampled law's :class:`~pinrobust.sampled_certificate.SampledCertificate` when it
             covers the run (a ZOH run at its period whose start it admits), or ``None``: then ``bound`` is
             ``|b(t)|`` and ``component_bound`` the per-joint ``b_i(t)`` of (I21).
+        per_joint: The law's proven Theorem 3 (:class:`~pinrobust.per_joint_certificate.PerJointBound`,
+            :meth:`~pinrobust.SampledRobustTracking.certify_per_joint`) when it refines that certificate, or ``None``:
+            then ``component_bound`` is ``min(b_i(t), b̃_i(t))`` and the ultimate bounds are Theorem 3's.
     """
 
     t: np.ndarray
@@ -227,6 +230,9 @@ class SimulationResult:
     exact_bound_applies: Optional[bool] = None
     plant_engine: str = "pinocchio"
     certificate: Optional[object] = None
+    per_joint: Optional[object] = None
+    #: The certificate's bound on ``|u_k,i|`` [N·m] for this run (Theorem 3's when :attr:`per_joint` is set), or ``None``
+    torque_bound: Optional[np.ndarray] = None
     mass_spectrum: Optional[np.ndarray] = None  #: monitor: ``(λ_lo, λ_hi)`` of ``L⁻¹ΔML⁻ᵀ`` per step, ``(T, 2)``
     #: The velocity measurement noise ``n_k`` [rad/s] the controller was fed at the sample each step belongs to,
     #: ``(T, nv)``, or ``None`` for a run without noise (``simulate(velocity_noise=)``).
@@ -281,16 +287,22 @@ class SimulationResult:
 
     @property
     def ultimate_bound(self) -> float:
-        """The guaranteed ultimate error ``δ_E + δ_H`` (``|b∞|`` of a sampled-law certificate; ``nan`` without one)."""
+        """The guaranteed ultimate error ``δ_E + δ_H`` (``|b∞|`` of a sampled-law certificate, Theorem 3's ``|ẽ∞|`` when
+        it is proven; ``nan`` without one)."""
         if self.certificate is not None:
-            return float(np.linalg.norm(self.certificate.ultimate))
+            return float(np.linalg.norm(self._joint_ultimate))
         return self.guarantee.ultimate if self.guarantee is not None else math.nan
 
     @property
     def max_joint_bound(self) -> float:
         """``max_i b_i∞`` [rad] of the sampled law's certificate, the largest per-joint ultimate bound (what the docs
         quote as "max b_i∞"; :attr:`ultimate_bound` is ``|b∞|₂``); ``nan`` without a certificate."""
-        return float(np.max(self.certificate.ultimate)) if self.certificate is not None else math.nan
+        return float(np.max(self._joint_ultimate)) if self.certificate is not None else math.nan
+
+    @property
+    def _joint_ultimate(self) -> np.ndarray:
+        """Per joint, the certificate's ``b_i∞`` or, with a proven Theorem 3, ``min(b_i∞, ẽ_i∞)``."""
+        return self.per_joint.ultimate if self.per_joint is not None else self.certificate.ultimate
 
     @property
     def max_ratio(self) -> float:

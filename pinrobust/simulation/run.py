@@ -158,11 +158,38 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
     exact = Guarantee(controller.sigma, controller.omega, theta, 1.0, float(v_start)).exact_bound(tt)
     r0 = controller.uncertainty.r0 if isinstance(controller, RobustLaw) else math.nan
     certificate, why = _certificate(controller, rec, h, limits, reference)
+    per_joint, torque = None, None
     if certificate is not None:
         comp = certificate.bound(tt, rec["e"][0])
+        torque = certificate.torque_bound()
+        per_joint = _per_joint(controller, certificate)
+        if per_joint is not None:  # Theorem 3 from the start (sample 0 is in Theorem 2's box: admitted)
+            comp = np.minimum(comp, _per_joint_transient(per_joint, controller, rec, h))
+            torque = per_joint.run_torque_bound(_start_Z(per_joint, controller, rec))
         bound = np.linalg.norm(comp, axis=1)
     return {"guarantee": guarantee, "bound": bound, "component_bound": comp, "exact_bound": exact, "r0": r0,
-            "certificate": certificate, "why_no_certificate": why}
+            "certificate": certificate, "why_no_certificate": why, "per_joint": per_joint, "torque_bound": torque}
+
+
+def _per_joint(controller, cert):
+    """The law's proven Theorem 3 when it refines ``cert`` (:meth:`SampledRobustTracking.certify_per_joint`)."""
+    pj = getattr(controller, "per_joint", None)
+    return pj if pj is not None and pj.certificate is cert and pj.proven else None
+
+
+def _start_Z(pj, controller, rec) -> float:
+    """Theorem 3's ``Z̄_0 = |L_0ᵀs_0| + (h + θ)T_w`` of the run's first recorded state."""
+    L = np.linalg.cholesky(full_mass_matrix(controller.robot.model, controller.robot.model.createData(), rec["q"][0]))
+    return pj.start_Z(float(np.linalg.norm(L.T @ (rec["e_dot"][0] - controller.sigma * rec["e"][0]))))
+
+
+def _per_joint_transient(pj, controller, rec, h: float) -> np.ndarray:
+    """Theorem 3's ``b̃_i(t)`` at the recorded times: ``max(b̃_i(t_k), b̃_i(t_{k+1}))`` on period k."""
+    t = rec["t"]
+    steps = int(math.ceil(t[-1] / h - 1e-9)) + 1
+    b = pj.comparison(_start_Z(pj, controller, rec), rec["e"][0], steps)["b"]
+    k = np.minimum(np.floor(t / h + 1e-9).astype(int), steps - 1)
+    return np.maximum(b[k], b[k + 1])
 
 
 def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float, limits=None, reference=None):
@@ -205,6 +232,9 @@ def _uncovered(cert, controller, rec: dict[str, np.ndarray], h: float, limits, r
         return ("does not admit this run's initial state (outside its box, or the tube condition TC∞ fails: |e(0)| or "
                 "the bound too large for the tube)" + (f"; it admits no start at all: {none}" if none else ""))
     excess = "" if limits is None else cert.torque_excess(limits)
+    pj = _per_joint(controller, cert)
+    if excess and pj is not None:  # Theorem 3's torque bound is lower; it decides when it is proven
+        excess = cert.torque_excess(limits, tau=pj.run_torque_bound(_start_Z(pj, controller, rec)))
     if excess:
         return f"{excess}: the loop may saturate, which no certificate covers"
     return ""

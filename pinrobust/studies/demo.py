@@ -83,7 +83,7 @@ class DemoRuns:
             "-" * 96,
             *(_row(label, res) for label, res in self.runs.items()),
             f"\nultimate |e| = max over the last third of the run [rad]; guaranteed = δ_H of (2.24), or for the sampled "
-            f"law |b∞| of its certificate.\n"
+            f"law |b∞| of its certificate (|ẽ∞|, Theorem 3's per-joint bounds, when they are proven).\n"
             f"θ tuned for the rate (docs/guarantee.md, stiffness): {np.array2string(self.tune.theta, precision=3)}; per joint, "
             f"achieved max |e_i| in the tail {np.array2string(self.tail_component_error, precision=1)}"
             f"\nvs guaranteed θ_i√(γ/4β_H) {np.array2string(self.tune.component_ultimate, precision=2)}."
@@ -91,7 +91,7 @@ class DemoRuns:
             f"torque on the same plant.\n"
             f"verdict: 'held' = |e(t)| ≤ (2.24) at every step of a continuous run that reached its end, "
             f"resolved the law and whose declared\nbounds the monitor confirmed (all evaluated, not assumed), or, for "
-            f"the sampled law, |e_i(t)| ≤ b_i(t) of its proven certificate at every step;\n"
+            f"the sampled law, |e_i(t)| ≤ b_i(t) of its proven certificate (and ≤ Theorem 3's b̃_i(t)) at every step;\n"
             f"'sampled' = zero-order hold of the continuous law, outside Theorem 2.1 (docs/sampled-data.md), shown for what "
             f"hardware would do.",
             *([self.certificate_note] if self.certificate_note else []),
@@ -181,19 +181,32 @@ class Demo:
             cert = law.certify(ref)  # one period of the reference, the tube closed by iteration
         except (NotImplementedError, PinrobustError) as exc:  # a robot or set the tube proof does not cover yet
             cert, refused = None, str(exc)
+        per_joint, why_pj = None, ""
+        if cert is not None and cert.holds:
+            try:  # Theorem 3 on top (A6 proven over the same tube, ~15 s on the UR5): per-joint bounds
+                per_joint = law.certify_per_joint()
+                why_pj = "" if per_joint.proven else ", ".join(per_joint.failed)
+            except (NotImplementedError, PinrobustError) as exc:  # a set or robot the A6 proof does not cover yet
+                why_pj = str(exc)
         yd0, yd_dot0, _ = ref(0.0)
         res = simulate(self.plant, law, ref, q0=robot.q_from_coordinates(yd0), v0=yd_dot0, duration=duration, dt=dt,
                        mode="zoh", control_rate=rate, monitor_every=5)
         if res.certificate is None:
             reason = refused or law.why_not_certified or "the run is not covered (simulate logged why)"
             return None, f"sampled law at {rate / 1e3:g} kHz: no certificate ({reason}).", res
-        tb, lim = cert.torque_bound(), urdf_effort_limits(robot)
-        excess = "" if lim is None else cert.torque_excess(lim)
+        lim = urdf_effort_limits(robot)
+        pj = res.per_joint
+        tb = cert.torque_bound() if pj is None else pj.run_torque_bound(pj.start_Z(0.0))
+        excess = "" if lim is None else cert.torque_excess(lim, tau=tb)
         fits = ("not checked: the URDF gives no effort limits" if lim is None else
                 f"ABOVE the URDF effort limits ({excess}): a loop that saturates there is outside the certificate"
                 if excess else "within the URDF effort limits")
-        note = (f"sampled law at {rate / 1e3:g} kHz: proven certificate (docs/sampled-data.md) b_i∞ = "
-                f"{np.array2string(cert.ultimate, precision=3)} rad; its torque bound "
+        bounds = (f"b_i∞ = {np.array2string(cert.ultimate, precision=3)} rad" if pj is None else
+                  f"per joint (Theorem 3, proven) ẽ_i∞ = "
+                  f"{np.array2string(pj.ultimate, formatter={'float_kind': lambda x: f'{x:.2g}'})} rad, against "
+                  f"the whitened Theorem 2's max b_i∞ = {np.max(cert.ultimate):.3g}")
+        note = (f"sampled law at {rate / 1e3:g} kHz: proven certificate (docs/sampled-data.md) {bounds}"
+                + (f" (no Theorem 3: {why_pj})" if why_pj else "") + f"; its torque bound "
                 f"{np.array2string(tb, precision=0)} N·m is {fits}. It assumes exact measurements unless told noise "
                 f"bounds (certify(reference, velocity_noise=ε_v, position_noise=ε_q), pinrobust simulate --velocity-noise "
                 f"V --position-noise P). A velocity "

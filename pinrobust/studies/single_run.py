@@ -69,6 +69,7 @@ def build_single_run(
     layer: float = 0.0,
     velocity_noise: float = 0.0,
     position_noise: float = 0.0,
+    per_joint=False,
 ) -> dict:
     """The objects of one run, by name: ``robot``, ``plant``, ``uncertainty``, ``reference``, ``law``,
     ``theta`` (``None`` for computed torque) and ``simulate_kwargs``.
@@ -107,6 +108,10 @@ def build_single_run(
             certificate is proven for that bound (``certify(velocity_noise=ε_v)``).
         position_noise: ``ε_q ≥ 0`` [rad] (``mode="zoh"`` only): the law is fed ``q_k + δ_k`` with ``δ_k`` uniform in
             ``|δ| ≤ ε_q`` (seeded by ``seed + 1``), and the certificate is proven for it (``certify(position_noise=)``).
+        per_joint: With a proven certificate, also prove Theorem 3 on top
+            (:meth:`~pinrobust.SampledRobustTracking.certify_per_joint`, ~15 s on a 6-joint arm at 1 kHz): per-joint
+            bounds and torque bound. ``"auto"`` (the CLI's default with the certificate and no noise): a set or robot
+            its proof does not cover gets a logged warning instead of an error.
 
     Raises:
         InvalidParameterError: ``controller="sampled"`` without ``mode="zoh"``, ``certify`` or a ``layer`` for another
@@ -116,6 +121,8 @@ def build_single_run(
     if controller == "sampled" and (mode != "zoh" or rate is None):
         raise InvalidParameterError("controller 'sampled' is designed for a control period: give mode='zoh' and a rate "
                                     "(--mode zoh --rate R)")
+    if per_joint and not certify:
+        raise InvalidParameterError("per_joint (Theorem 3) refines the sampled law's certificate: it needs certify")
     if certify and controller != "sampled":
         raise InvalidParameterError(f"certify proves the sampled-data law's certificate: it needs controller 'sampled', "
                                     f"got {controller!r}")
@@ -165,6 +172,8 @@ def build_single_run(
                 if law.why_not_certified and law.certificate is None:  # simulate gives n/a without a word: say why
                     logger.warning("the sampled law is not certified for this run's reference: %s",
                                    law.why_not_certified)
+                elif per_joint and law.certificate is not None and law.certificate.holds:
+                    _certify_per_joint(law, per_joint)
     else:
         if isinstance(theta, str) and theta == "auto":
             theta = tune_theta(nominal, control_rate, ref, unc, sigma, omega, phi=phi, duration=duration,
@@ -178,3 +187,16 @@ def build_single_run(
     if position_noise:
         kw["position_noise"] = RandomNoise(position_noise, nominal.nv, seed=seed + 1)
     return dict(robot=nominal, plant=plant, uncertainty=unc, reference=ref, law=law, theta=theta, simulate_kwargs=kw)
+
+
+def _certify_per_joint(law: SampledRobustTracking, per_joint) -> None:
+    """Theorem 3 on top of the law's certificate; with ``"auto"`` a refusal or a failed condition is logged."""
+    try:
+        bound = law.certify_per_joint()
+    except (NotImplementedError, PinrobustError) as exc:
+        if per_joint != "auto":
+            raise
+        logger.warning("no per-joint bounds (Theorem 3): %s", exc)
+        return
+    if not bound.proven:
+        logger.warning("no per-joint bounds (Theorem 3): %s fail", ", ".join(bound.failed))

@@ -11,10 +11,11 @@ per-joint filter (I16); the torque is the true plant's inverse dynamics plus ``�
 
 Its extra inputs are **per-joint constants** (A6, :class:`PerJointConstants`): ``T⁰_i`` (the nominal inverse
 inertia's image of the plant's torque error along the reference), ``T^u_i`` (the true plant's torque), and whitened
-rates of the model error. **Not proven yet** (gap G9): nothing in the library proves A6 over a tube;
-:func:`pinrobust.studies.per_joint.grid_constants` evaluates them exactly over a scaling set at each state of a grid
-(``source="grid estimate"``), which measures what Theorem 3 gives, not a guarantee; the simulator never reports
-``held`` from it. Exact measurements only.
+rates of the model error. :func:`pinrobust.per_joint_tube.per_joint_constants` proves them over the certificate's tube
+for a scaling set and a Sinusoid (§14, ``source="proven"``; :meth:`pinrobust.SampledRobustTracking.certify_per_joint`
+does it and :func:`pinrobust.simulate` then checks runs against the proven bound);
+:func:`pinrobust.studies.per_joint.grid_constants` estimates them on a grid (``source="grid estimate"``), which says
+what the proof costs, not a guarantee. Exact measurements only.
 """
 
 from __future__ import annotations

@@ -1,11 +1,12 @@
-"""What Theorem 3 (the per-joint refinement, §13 of the draft certificate) would buy on light-wrist arms.
+"""What Theorem 3 (the per-joint refinement, §13–§14 of the draft certificate) buys on light-wrist arms.
 
 For a robot, a scaling set ``[lo, hi]`` of body inertias and a rate, prove the whitened certificate
-(:meth:`~pinrobust.SampledRobustTracking.certify`, Theorem 2), **estimate** the per-joint constants of A6 on a grid
-(:func:`grid_constants`: the reference's period × random errors inside the proven tube × every vertex plant of the set
-and random interior ones), refine (:func:`~pinrobust.per_joint_certificate.refine_per_joint`) and run the sampled law
-on vertex plants from rest on the reference. The refined bound rests on estimated constants: it says how much room
-the whitened bound leaves on each joint, not that a run is guaranteed inside it (gap G9).
+(:meth:`~pinrobust.SampledRobustTracking.certify`, Theorem 2), prove the per-joint constants A6 over its tube
+(:meth:`~pinrobust.SampledRobustTracking.certify_per_joint`, :mod:`pinrobust.per_joint_tube`) and refine, and run the
+sampled law on vertex plants from rest on the reference, each checked against Theorem 3's proven transient. For
+comparison A6 is also **estimated** on a grid (:func:`grid_constants`: the reference's period × random errors inside
+the tube × every vertex plant of the set, exact over the set at each state): the gap between the two is the proof's
+price, and the grid's maximising plant per joint is one of the runs.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ import itertools
 import json
 import logging
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -22,7 +24,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers import SampledRobustTracking
-from ..exceptions import InvalidParameterError
+from ..exceptions import InvalidParameterError, PinrobustError
 from ..per_joint_certificate import PerJointBound, PerJointConstants, refine_per_joint
 from ..references import Sinusoid
 from ..robot import Robot, load_robot
@@ -179,13 +181,13 @@ def grid_estimate(robot: Robot, scale: tuple[float, float], reference: Sinusoid,
 
 @dataclass
 class PerJointStudy:
-    """One robot at one rate: Theorem 2's certificate, Theorem 3 on estimated A6, and runs from rest on the reference
+    """One robot at one rate: Theorem 2's certificate, Theorem 3 on proven A6 (and on the grid estimate), and runs from rest on the reference
     of vertex and interior plants of the set, each checked against Theorem 3's transient ``b̃_i(t)``. Units: rad, N·m.
     """
 
     robot: str
     rate: float
-    bound: Optional[PerJointBound]
+    bound: Optional[PerJointBound]  #: Theorem 3 on A6 proven over the tube (pinrobust.per_joint_tube)
     reason: str = ""  #: why there is no Theorem 3 (no Theorem 2 certificate, or a condition fails)
     transient: Optional[np.ndarray] = None  #: per joint, Theorem 3's largest b̃_i(t) over the run's span
     achieved: Optional[np.ndarray] = None  #: per joint, the largest |e_i(t)| over the runs
@@ -195,6 +197,8 @@ class PerJointStudy:
     limits: Optional[np.ndarray] = None
     runs: int = 0
     violated: int = 0
+    estimate: Optional[PerJointBound] = None  #: Theorem 3 on the grid estimate of A6 (what the proof costs)
+    seconds: float = 0.0  #: the A6 proof's time [s]
 
     def row(self) -> dict:
         c = self.bound.certificate if self.bound is not None else None
@@ -203,6 +207,9 @@ class PerJointStudy:
                 "violated": self.violated,
                 "theorem2": arr(c.ultimate) if c is not None else None,
                 "theorem3": arr(self.bound.ultimate) if self.bound is not None and not self.reason else None,
+                "theorem3_proven": bool(self.bound.proven) if self.bound is not None else False,
+                "theorem3_grid_estimate": arr(self.estimate.ultimate) if self.estimate is not None else None,
+                "a6_proof_seconds": self.seconds,
                 "conditions": {k: [float(a), float(b)] for k, (a, b) in self.bound.conditions.items()}
                 if self.bound is not None else None,
                 "Z_inf": float(self.bound.Z_inf) if self.bound is not None and not self.reason else None,
@@ -219,15 +226,17 @@ class PerJointStudy:
         head = (f"{self.robot} at {self.rate / 1e3:g} kHz (σ = {c.sigma:g}, ω = {c.omega:g}): {self.runs} runs from rest, "
                 f"{self.violated} outside Theorem 3's b̃(t); " + ", ".join(
                     f"{k} {lhs:.3g} vs {rhs:.3g}" for k, (lhs, rhs) in b.conditions.items())
-                + f"; Z∞ = {b.Z_inf:.3g} against X∞ = {c.X_inf:.3g}")
+                + f"; Z∞ = {b.Z_inf:.3g} against X∞ = {c.X_inf:.3g}; A6 "
+                + ("proven" if b.proven else "NOT proven") + f" in {self.seconds:.0f} s")
         rows = [head, "",
-                "| joint | Theorem 2 b_i∞ | Theorem 3 ẽ_i∞ | worst \\|e_i\\| / b̃_i(t) | torque bound: Theorem 2 | Theorem 3 "
-                "| peak | limit |",
-                "|---|---|---|---|---|---|---|---|"]
+                "| joint | Theorem 2 b_i∞ | Theorem 3 ẽ_i∞ (proven A6) | on the grid estimate | worst \\|e_i\\| / b̃_i(t) "
+                "| torque bound: Theorem 2 | Theorem 3 | peak | limit |",
+                "|---|---|---|---|---|---|---|---|---|"]
         t2 = c.torque_bound()
         nan = float("nan")
         for i in range(len(self.achieved)):
-            rows.append(f"| {i + 1} | {c.ultimate[i]:.3g} | {b.ultimate[i]:.3g} | {self.worst_ratio[i]:.2f} | "
+            est = self.estimate.ultimate[i] if self.estimate is not None else nan
+            rows.append(f"| {i + 1} | {c.ultimate[i]:.3g} | {b.ultimate[i]:.3g} | {est:.3g} | {self.worst_ratio[i]:.2f} | "
                         f"{t2[i] if t2 is not None else nan:.0f} | "
                         f"{self.torque_bound[i] if self.torque_bound is not None else nan:.0f} | "
                         f"{self.peak_torque[i]:.0f} | {self.limits[i] if self.limits is not None else nan:.0f} |")
@@ -237,7 +246,7 @@ class PerJointStudy:
 def per_joint_study(robot_name: str = "ur5", rate: float = 1000.0, scale=(0.8, 1.4), sigma: float = -4.0,
                     omega: float = 4.0, duration: float = 2.0, dt: float = 1e-4, vertices: int = 6, interior: int = 4,
                     seed: int = 0) -> PerJointStudy:
-    """Certify (Theorem 2), estimate A6 (:func:`grid_constants`), apply Theorem 3 from rest on the demo's reference
+    """Certify (Theorem 2), prove A6 (and estimate it, :func:`grid_constants`), apply Theorem 3 from rest on the demo's reference
     (0.3 rad, 0.3 Hz about q0, phase π/2), and run ``vertices`` vertex plants (all-low, all-high, random vertices),
     ``interior`` random plants of the set and, per joint, the vertex plant that attains ``T⁰_i`` on the grid (the
     set's worst for that joint; duplicates once), each checked at every integrator step against ``b̃_i(t)``."""
@@ -252,9 +261,16 @@ def per_joint_study(robot_name: str = "ur5", rate: float = 1000.0, scale=(0.8, 1
         why = law.why_not_certified or f"{', '.join(cert.failed)} fail"
         return PerJointStudy(robot_name, rate, None, reason=f"no Theorem 2 certificate ({why})")
     consts, targeted = grid_estimate(robot, scale, ref, cert, seed=seed)
-    bound = refine_per_joint(cert, consts)
+    estimate = refine_per_joint(cert, consts)
+    start = time.perf_counter()
+    try:
+        bound = law.certify_per_joint()  # A6 proven over the tube (pinrobust.per_joint_tube)
+    except (NotImplementedError, PinrobustError) as exc:
+        return PerJointStudy(robot_name, rate, None, reason=f"no proven A6 ({exc})", estimate=estimate)
+    seconds = time.perf_counter() - start
     if not bound.holds:
-        return PerJointStudy(robot_name, rate, bound, reason=f"Theorem 3 does not apply ({', '.join(bound.failed)} fail)")
+        return PerJointStudy(robot_name, rate, bound, reason=f"Theorem 3 does not apply ({', '.join(bound.failed)} fail)",
+                             estimate=estimate, seconds=seconds)
     steps = int(math.ceil(duration * rate))
     comp = bound.comparison(bound.start_Z(0.0), np.zeros(robot.nv), steps)  # from rest on the reference: s_0 = e_0 = 0
     t2 = cert.torque_bound()
@@ -283,19 +299,20 @@ def per_joint_study(robot_name: str = "ur5", rate: float = 1000.0, scale=(0.8, 1
         achieved = np.maximum(achieved, np.abs(res.e).max(0))
         peak = np.maximum(peak, np.abs(res.u).max(0))
     return PerJointStudy(robot_name, rate, bound, "", comp["b"].max(0), achieved, worst, torque, peak,
-                         urdf_effort_limits(robot), len(factors), violated)
+                         urdf_effort_limits(robot), len(factors), violated, estimate, seconds)
 
 
 def per_joint_markdown(rows: list[PerJointStudy], duration: float) -> str:
     """The study's tables, one per robot and rate."""
     parts = ["Theorem 3 (per-joint bounds, §13 of the draft certificate) against Theorem 2: "
              "`python bench/per_joint_bound.py` (pinrobust.studies.per_joint). Demo reference (0.3 rad, 0.3 Hz about q0, from rest), body inertias × [0.8, 1.4], σ = −4, ω = 4, the "
-             "thin layer. Theorem 2: proven (A5 over the tube). Theorem 3: on **estimated** A6 (exact over the "
-             "scaling set at each state, maxima over a grid of the tube: gap G9) — what it would give, not yet a "
-             f"guarantee. Plants: the all-low and all-high vertices, random vertices, random interior plants and, per "
+             "thin layer. Theorem 2: proven (A5 over the tube). Theorem 3: on A6 **proven** over the same tube "
+             "(pinrobust.per_joint_tube, §14 of the draft: cells of half-width 0.05 rad), and, for comparison, on "
+             "A6 estimated on a grid (exact over the scaling set at each state, maxima over a grid of the tube) — "
+             "the proof's price. Plants: the all-low and all-high vertices, random vertices, random interior plants and, per "
              "joint, the vertex plant that attains that joint's T⁰ (the set's worst for it). Each run "
              f"({duration:g} s, RK4 at 1e-4 s) starts at rest on the reference and is checked at "
-             "every integrator step against Theorem 3's transient b̃_i(t) (a ratio > 1 is a violation). Bounds in rad, "
+             "every integrator step against Theorem 3's proven transient b̃_i(t) (a ratio > 1 is a violation). Bounds in rad, "
              "torques in N·m, joints numbered from 1. Torque bounds: Theorem 2's (every step of a run in its box) and "
              "the per-step minimum of it and (I35). Conditions: C7 compares X∞/(h + θ) with ψ̌_N/γ (no step in the box "
              "saturates), C10 and C11 must be < 1 (the remainder's comparison contracts; its acceleration bound is "

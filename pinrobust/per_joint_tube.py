@@ -109,12 +109,18 @@ class A6Cell:
     a_hi: np.ndarray
     V_c: float  #: ``|q̇| ≤ V_c`` in the cell [rad/s]
     T0_first: np.ndarray  #: (F1) for T⁰: the first-order model's max over δ's and the cell's vertices, a and q̇
-    T0_remainder: np.ndarray  #: (R) for T⁰
+    T0_remainder: np.ndarray  #: for T⁰: the smaller of (R) and (R3) (the exact second-order term + a third-order one)
     Tu_first: np.ndarray
     Tu_remainder: np.ndarray
     ell_dW: float  #: (W) on this cell
-    model0: tuple = ()  #: T⁰'s first-order coefficients at the centre: ``(Pτ parts, their ∂_l)`` (for the tests)
+    model0: tuple = ()  #: T⁰'s coefficients at the centre: ``(Pτ parts, their ∂_l, their ∂_l∂_m)`` (for the tests)
     modelu: tuple = ()  #: the same for T^u
+    T0_second: np.ndarray = None  #: (R3) for T⁰: ``½ Σ_lm η_lη_m max |∂_l∂_mF_i(q_g)|`` over the set, a and q̇
+    Tu_second: np.ndarray = None
+    T0_third: np.ndarray = None  #: (R3) for T⁰: the whitened third-order remainder
+    Tu_third: np.ndarray = None
+    T0_whitened: np.ndarray = None  #: (R) for T⁰: the whitened second-order remainder
+    Tu_whitened: np.ndarray = None
 
     @property
     def T0(self) -> np.ndarray:
@@ -299,23 +305,44 @@ def a6_cells(robot: Robot, uncertainty: Uncertainty, reference: Sinusoid, certif
         # T^u: F_i = e_iᵀ (Σ_k s_k τ_k + armature·a)
         firstu = _first_order_sup(G, Mk.reshape(n, -1), C.reshape(n, -1), dG, dMk.reshape(d, n, -1),
                                   dC.reshape(d, n, -1), scales, Dv, armature, a_mid, a_half, V_c, n, K)
-        # second-order remainders (whitened; §14 (R))
+        # the exact second derivatives at the centre: ∂_l∂_m(Pτ) = P∂_lmτ − P∂_lM̂ ∂_m(Pτ) − P∂_mM̂ ∂_l(Pτ) − P∂_lmM̂ Pτ
+        d2 = -np.real((z[:, None, None] * m[:, :, None] * m[:, None, :]).reshape(len(z), -1).T @ F)
+        d2G, d2M, d2C = parts.split(d2.reshape(d, d, -1))  # (d, d, …)
+        Pd2M = P @ np.einsum("ab,jlbc,dc->jlad", cell.L, cell.B, cell.L)  # P ∂_l∂_mM̂(q_g)
+        hess0 = tuple(P @ t2.reshape(d, d, n, -1) - np.einsum("lab,mbx->lmax", PdM, t1) - np.einsum(
+            "mab,lbx->lmax", PdM, t1) - Pd2M @ t0 for t0, t1, t2 in ((PG, dPG, d2G), (PM, dPM, d2M), (PC, dPC, d2C)))
+        hessu = (d2G, d2M.reshape(d, d, n, -1), d2C.reshape(d, d, n, -1))
+        second0 = _second_order_sup(*hess0, deltas, eta, a_mid, a_half, V_c, n, K)
+        secondu = _second_order_sup(*hessu, scales, eta, a_mid, a_half, V_c, n, K)
+        # the remainders (whitened; §14 (R) and (R3)): derivatives of x over the cell, of M̂ in its frame
         sk = math.sqrt(kappa / (1.0 - rho))  # |L(q)⁻¹y| ≤ √κ |W_a y| / √(1 − ρ)
         X = [sk * (np.einsum("k,k...->...", coef, torus["G"][o]) + a_norm * np.einsum("k,k...->...", coef,
                                                                                        torus["M"][o])
-                   + V_c ** 2 * np.einsum("k,k...->...", coef, torus["C"][o])) for coef in (dmax, smax) for o in range(3)]
-        X0, X1, X2, _, _, Xu2 = X
+                   + V_c ** 2 * np.einsum("k,k...->...", coef, torus["C"][o])) for coef in (dmax, smax) for o in range(4)]
+        X0, X1, X2, X3, _, _, Xu2, Xu3 = X
         An = np.linalg.norm(cell.A, 2, axis=(1, 2))
         Bn = np.linalg.norm(cell.B, 2, axis=(2, 3))
         b1 = (An + Bn @ eta + cell.E) / (1.0 - rho)  # ≥ ‖L⁻¹∂_lM̂L⁻ᵀ‖ on the cell
         b2 = (Bn + kappa * np.einsum("lmj,j->lm", torus["K_M"], eta)) / (1.0 - rho)  # ≥ ‖L⁻¹∂_l∂_mM̂L⁻ᵀ‖
-        Q = X2 + b1[:, None] * X1[None, :] + b1[None, :] * X1[:, None] + (b2 + 2.0 * np.outer(b1, b1)) * X0
-        ee = float(eta @ Q @ eta)
-        rem0 = 0.5 * np.sqrt(cell.minv) * ee
+        b3 = kappa * torus["K_M"] / (1.0 - rho)  # ≥ ‖L⁻¹∂_l∂_m∂_jM̂L⁻ᵀ‖
+        # Y_S ≥ |Lᵀ∂_S(Px)| by Leibniz on M̂(Px) = x: |Lᵀ∂_S y| ≤ |L⁻¹∂_S x| + Σ_{∅≠T⊆S} ‖L⁻¹∂_TM̂L⁻ᵀ‖ |Lᵀ∂_{S∖T}y|
+        Y1 = X1 + b1 * X0
+        Y2 = X2 + np.outer(b1, Y1) + np.outer(Y1, b1) + b2 * X0
+        Y3 = (X3 + np.einsum("l,mj->lmj", b1, Y2) + np.einsum("m,lj->lmj", b1, Y2) + np.einsum("j,lm->lmj", b1, Y2)
+              + np.einsum("lm,j->lmj", b2, Y1) + np.einsum("lj,m->lmj", b2, Y1) + np.einsum("mj,l->lmj", b2, Y1)
+              + b3 * X0)
+        root0 = np.sqrt(cell.minv)  # |e_iᵀ P v| ≤ √(P_ii)|L⁻¹v| = √(P_ii)|Lᵀ(Pv)|
         diag_g = np.einsum("ij,ij->i", cell.L, cell.L)
-        remu = 0.5 * np.sqrt((1.0 + rho) * diag_g) * float(eta @ Xu2 @ eta)
+        rootu = np.sqrt((1.0 + rho) * diag_g)  # |e_iᵀ v| ≤ √(M̂_ii)|L⁻¹v|
+        e2, e3 = float(eta @ Y2 @ eta), float(np.einsum("lmj,l,m,j->", Y3, eta, eta, eta))
+        # (R): the whitened second-order remainder; (R3): the exact second-order term plus a third-order one
+        white0, third0 = 0.5 * root0 * e2, root0 * e3 / 6.0
+        whiteu = 0.5 * rootu * float(eta @ Xu2 @ eta)
+        thirdu = rootu * float(np.einsum("lmj,l,m,j->", Xu3, eta, eta, eta)) / 6.0
+        rem0, remu = np.minimum(white0, second0 + third0), np.minimum(whiteu, secondu + thirdu)
         yield A6Cell(cell.centre, eta, list(dep), a_lo, a_hi, V_c, first0, rem0, firstu, remu,
-                     kappa / (1.0 - rho) * torus["dW"], (PG, PM, PC, dPG, dPM, dPC), (G, Mk, C, dG, dMk, dC))
+                     kappa / (1.0 - rho) * torus["dW"], (PG, PM, PC, dPG, dPM, dPC, *hess0),
+                     (G, Mk, C, dG, dMk, dC, *hessu), second0, secondu, third0, thirdu, white0, whiteu)
 
 
 def _expansion(parts: _PartFunctions, robot: Robot, dep: list[int], anchor: np.ndarray, W_a: np.ndarray,
@@ -332,9 +359,9 @@ def _expansion(parts: _PartFunctions, robot: Robot, dep: list[int], anchor: np.n
     a = np.abs(m).astype(float)
     wt = weight[:, None]
 
-    def orders(x):  # Σ_m w |x| (order 0), Σ_m w |x| |m_l| (1), Σ_m w |x| |m_l m_j| (2)
+    def orders(x):  # Σ_m w |x| (order 0), Σ_m w |x| |m_l| (1), Σ_m w |x| |m_l m_j| (2), Σ_m w |x| |m_l m_j m_i| (3)
         return (np.einsum("mk->k", wt * x), np.einsum("mk,ml->kl", wt * x, a),
-                np.einsum("mk,ml,mj->klj", wt * x, a, a))
+                np.einsum("mk,ml,mj->klj", wt * x, a, a), np.einsum("mk,ml,mj,mi->klji", wt * x, a, a, a))
 
     WMW = np.einsum("mkac,dc->mkad", WM, W_a)  # W_a M_k,m W_aᵀ
     mhat = np.linalg.norm(WMW.sum(axis=1), 2, axis=(1, 2))  # M̂'s coefficients (the armature is constant)
@@ -384,3 +411,15 @@ def _first_order_sup(Pg, PM, PC, dPg, dPM, dPC, coefs, Dv, const_M, a_mid, a_hal
     upper = centre + spread + V_c ** 2 * np.maximum(lam_hi, 0.0)
     lower = centre - spread + V_c ** 2 * np.minimum(lam_lo, 0.0)
     return np.maximum(upper, -lower).max(axis=(0, 1))
+
+
+def _second_order_sup(HG, HM, HC, coefs, eta, a_mid, a_half, V_c, n, K) -> np.ndarray:
+    """Per row i, ``½ Σ_lm η_lη_m max |∂_l∂_mF_i(q_g)|`` over the coefficient vertices, ``a ∈ a_mid ± a_half`` and
+    ``|q̇| ≤ V_c``: ``|α + βᵀa + q̇ᵀSq̇| ≤ |α + βᵀa_mid| + |β|ᵀa_half + V_c²‖S‖_∞`` (``‖S‖₂ ≤ ‖S‖_∞``), per (l, m)."""
+    d = len(eta)
+    alpha = np.einsum("vk,lmak->vlma", coefs, HG.reshape(d, d, n, K))
+    beta = np.einsum("vk,lmabk->vlmab", coefs, HM.reshape(d, d, n, n, K), optimize=True)
+    S = np.einsum("vk,lmaxyk->vlmaxy", coefs, HC.reshape(d, d, n, n, n, K), optimize=True)
+    S = 0.5 * (S + np.swapaxes(S, -1, -2))
+    h = (np.abs(alpha + beta @ a_mid) + np.abs(beta) @ a_half + V_c ** 2 * np.abs(S).sum(axis=-1).max(axis=-1))
+    return 0.5 * np.einsum("vlma,l,m->va", h, eta, eta).max(axis=0)

@@ -111,14 +111,29 @@ def test_the_cells_reference_sets_hold_every_reachable_instant(proof):
     assert checked >= 0.9 * len(proof["cells"])
 
 
+def _hessian_value(model, coef, D, a, v, n, K):
+    """The exact second-order term ``½ Σ_lm Δ_lΔ_m Σ_k c_k ∂_l∂_m(Pτ_k)`` at ``(a, q̇)`` (§14 (R3)), per row."""
+    HG, HM, HC = model[6:]
+    d = len(D)
+    H = (HG.reshape(d, d, n, K) + np.einsum("lmabk,b->lmak", HM.reshape(d, d, n, n, K), a)
+         + np.einsum("lmaxyk,x,y->lmak", HC.reshape(d, d, n, n, n, K), v, v))
+    return 0.5 * np.einsum("l,m,lmak,k->a", D, D, H, coef)
+
+
 def _model_value(model, coef, D, a, v, n, K):
     """The first-order model ``Σ_k c_k [Pτ_k + Σ_l Δ_l ∂_l(Pτ_k)]`` at ``(a, q̇)`` (§14 (F1)), per row."""
-    G, M, C, dG, dM, dC = model
+    G, M, C, dG, dM, dC = model[:6]
     d = len(D)
     Gv = G.reshape(n, K) + np.einsum("l,lak->ak", D, dG.reshape(d, n, K))
     Mv = M.reshape(n, n, K) + np.einsum("l,lax->ax", D, dM.reshape(d, n, -1)).reshape(n, n, K)
     Cv = C.reshape(n, n, n, K) + np.einsum("l,lax->ax", D, dC.reshape(d, n, -1)).reshape(n, n, n, K)
     return np.einsum("k,ak->a", coef, Gv + np.einsum("abk,b->ak", Mv, a) + np.einsum("axyk,x,y->ak", Cv, v, v))
+
+
+def _unit(n, j):
+    out = np.zeros(n)
+    out[j] = 1.0
+    return out
 
 
 def _checked_cells(proof):
@@ -156,15 +171,31 @@ def test_first_order_coefficients_are_the_exact_values_and_gradients_at_the_cent
             fd = (fd_P[0] - fd_P[1]) / (2 * step)
             got = cell.model0[3][li]
             assert np.abs(got - fd).max() <= 1e-5 * max(np.abs(fd).max(), 1e-3), (j, np.abs(got - fd).max())
+        # the exact second derivatives of M̂⁻¹G_k against the four-point central difference (step 1e-4 rad: truncation
+        # ~1e-8 × the fourth derivative, rounding ~1e-16 |M̂⁻¹G| / 1e-8 = 1e-8 |M̂⁻¹G|; tolerance 1e-4 of |H| + 1e-6 |M̂⁻¹G|)
+        fd_step = 1e-4
+        HG = cell.model0[6]  # (d, d, n, K)
+        for li in range(len(cell.dep)):
+            w_vals = {}
+            for mi, j in enumerate(cell.dep):
+                w = np.zeros(n)
+                w[j] = fd_step
+                up = [parts.at(q + w + sgn * _unit(n, cell.dep[li]) * fd_step, zero, zero) for sgn in (1, -1)]
+                dn = [parts.at(q - w + sgn * _unit(n, cell.dep[li]) * fd_step, zero, zero) for sgn in (1, -1)]
+                val = lambda pair: np.linalg.solve(pair[0].sum(0), pair[1].T)  # noqa: E731
+                w_vals[mi] = ((val(up[0]) - val(up[1])) - (val(dn[0]) - val(dn[1]))) / (4 * fd_step ** 2)
+            for mi in w_vals:
+                err = np.abs(HG[li, mi] - w_vals[mi]).max()
+                assert err <= 1e-4 * np.abs(w_vals[mi]).max() + 1e-6 * np.abs(PG).max(), (li, mi, err)
 
 
 def test_first_order_part_and_remainder_bound_the_exact_value_in_each_cell(proof):
-    """(F1) and (R) at random points and at the cells' vertices, for T⁰ (P = M̂⁻¹, δ) and T^u (P = I, s)."""
+    """(F1), (R) and (R3) at random points and at the cells' vertices, for T⁰ (P = M̂⁻¹, δ) and T^u (P = I, s)."""
     robot, parts = proof["robot"], proof["parts"]
     n, K = robot.nv, parts.count
     rng = np.random.default_rng(5)
     lo, hi = SCALE
-    worst_f, worst_r = 0.0, 0.0
+    worst_f, worst_r, worst_3 = 0.0, 0.0, 0.0
     for cell in _checked_cells(proof):
         d = len(cell.dep)
         corners = list(itertools.product((-1.0, 1.0), repeat=d))
@@ -180,15 +211,24 @@ def test_first_order_part_and_remainder_bound_the_exact_value_in_each_cell(proof
             Mb, Tb = parts.at(q, v, a)
             exact0 = np.linalg.solve(Mb.sum(0), Tb.T) @ (s - 1.0)
             exactu = Tb.T @ s
-            for exact, model, coef, first, rem in (
-                    (exact0, cell.model0, s - 1.0, cell.T0_first, cell.T0_remainder),
-                    (exactu, cell.modelu, s, cell.Tu_first, cell.Tu_remainder)):
+            for exact, model, coef, first, rem, white, second, third in (
+                    (exact0, cell.model0, s - 1.0, cell.T0_first, cell.T0_remainder, cell.T0_whitened, cell.T0_second,
+                     cell.T0_third),
+                    (exactu, cell.modelu, s, cell.Tu_first, cell.Tu_remainder, cell.Tu_whitened, cell.Tu_second,
+                     cell.Tu_third)):
                 lin = _model_value(model, coef, D, a, v, n, K)
+                quad = _hessian_value(model, coef, D, a, v, n, K)
                 assert np.all(np.abs(lin) <= first * (1 + REL) + 1e-12), ("F1", cell.centre, np.abs(lin) / first)
-                assert np.all(np.abs(exact - lin) <= rem * (1 + REL) + 1e-9), ("R", np.abs(exact - lin) / rem)
+                assert np.all(rem <= white) and np.all(rem <= second + third)  # the smaller of (R) and (R3)
+                assert np.all(np.abs(exact - lin) <= white * (1 + REL) + 1e-9), ("R", np.abs(exact - lin) / white)
+                assert np.all(np.abs(quad) <= second * (1 + REL) + 1e-12), ("R3 second", np.abs(quad) / second)
+                assert np.all(np.abs(exact - lin - quad) <= third * (1 + REL) + 1e-9), (
+                    "R3 third", np.abs(exact - lin - quad) / third)
+                worst_3 = max(worst_3, float(np.max(np.abs(exact - lin - quad) / third)))
                 worst_f = max(worst_f, float(np.max(np.abs(lin) / first)))
                 worst_r = max(worst_r, float(np.max(np.abs(exact - lin) / rem)))
-    print(f"\nworst |first-order| / first {worst_f:.3f}, worst |exact − first order| / remainder {worst_r:.3g}")
+    print(f"\nworst |first-order| / first {worst_f:.3f}, worst |exact − first order| / remainder {worst_r:.3g}, "
+          f"worst |exact − second order| / third-order remainder {worst_3:.3g}")
     assert worst_f > 0.5, "the first-order part's maximum is reached, roughly, at vertices: not vacuous"
 
 

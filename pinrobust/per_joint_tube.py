@@ -28,7 +28,10 @@ cover of the tube (:mod:`pinrobust.sampled_tube`'s cover, centre ``q_g``, half-w
   ∂_mM̂P∂_lτ − ∂_lmM̂Pτ + ∂_lM̂P∂_mM̂Pτ + ∂_mM̂P∂_lM̂Pτ]``, each factor bounded on the cell: the parts' torus-wide
   Fourier sums in the anchor frame (moved to ``L(q)`` by ``√κ/√(1 − ρ)``) and ``‖L⁻¹∂_lM̂L⁻ᵀ‖``,
   ``‖L⁻¹∂_lmM̂L⁻ᵀ‖`` from the cell's exact derivatives and third-order bound (:class:`~pinrobust.sampled_tube.MassCell`).
-  Only this part is whitened, and it is second order in η: the cells' half-width is what trades time for tightness.
+  Or (R3), whichever is smaller: the second-order term exact at ``q_g`` per row (maximised over the set, ``a`` and
+  ``q̇``) plus a whitened **third**-order remainder, from the Leibniz recursion on ``M̂y = x``:
+  ``|Lᵀ∂_Sy| ≤ |L⁻¹∂_Sx| + Σ_{∅≠T⊆S} ‖L⁻¹∂_TM̂L⁻ᵀ‖ |Lᵀ∂_{S∖T}y|``. Only the remainders are whitened, (R) second and
+  (R3)'s part third order in η: the cells' half-width is what trades time for tightness.
 * ``ℓ_ΔW``: ``‖[L⁻¹∂_jΔML⁻ᵀ]_j‖ ≤ κ/(1 − ρ) Σ_k |δ_k|_max Σ_m w_m |m| ‖W_a M_k,m W_aᵀ‖`` (torus-wide: it enters
   Theorem 3 only through O(h²) terms); ``ℓ_ΔNq = (1 − r0)ℓ_ψq``, ``ℓ_ΔNv = (1 − r0)ℓ_ψv`` from the certificate's own
   proven constants (they bound ``‖L⁻¹∂_qΔN‖`` and ``‖L⁻¹∂_q̇ΔN L⁻ᵀ‖`` for every δ of the set).
@@ -71,7 +74,7 @@ class PerJointTubeProof:
         constants: A6, ``source="proven"``.
         cells: Cells of the cover. half_width: their half-width η [rad].
         T0_first, T0_remainder: per joint, the first-order part (exact over the cell's and the set's vertices) and the
-            second-order remainder (the whitened part) of the cell that sets ``T0_i`` (they add up to it).
+            remainder (the smaller of (R) and (R3)) of the cell that sets ``T0_i`` (they add up to it).
         Tu_first, Tu_remainder: the same for ``Tu_i``.
         seconds: Time it took [s].
     """
@@ -89,7 +92,7 @@ class PerJointTubeProof:
         c = self.constants
         fmt = lambda x: np.array2string(np.asarray(x), precision=3)  # noqa: E731
         return (f"A6 proven over the tube ({self.cells} cells of half-width {self.half_width:g} rad, "
-                f"{self.seconds:.0f} s): T⁰ ≤ {fmt(c.T0)} rad/s² (of which the whitened remainder "
+                f"{self.seconds:.0f} s): T⁰ ≤ {fmt(c.T0)} rad/s² (of which the remainder beyond first order "
                 f"{fmt(self.T0_remainder)}), T^u ≤ {fmt(c.Tu)} N·m, ℓ_ΔW = {c.ell_dW:.3g}, ℓ_ΔNq = {c.ell_dNq:.3g}, "
                 f"ℓ_ΔNv = {c.ell_dNv:.3g}")
 
@@ -115,7 +118,8 @@ class A6Cell:
     ell_dW: float  #: (W) on this cell
     model0: tuple = ()  #: T⁰'s coefficients at the centre: ``(Pτ parts, their ∂_l, their ∂_l∂_m)`` (for the tests)
     modelu: tuple = ()  #: the same for T^u
-    T0_second: np.ndarray = None  #: (R3) for T⁰: ``½ Σ_lm η_lη_m max |∂_l∂_mF_i(q_g)|`` over the set, a and q̇
+    #: (R3) for T⁰: ``max_c ½ Σ_lm η_lη_m h_i,lm(c)``, ``h_i,lm(c) ≥ |∂_l∂_mF_i(q_g)|`` over the a-box and q̇-ball
+    T0_second: np.ndarray = None
     Tu_second: np.ndarray = None
     T0_third: np.ndarray = None  #: (R3) for T⁰: the whitened third-order remainder
     Tu_third: np.ndarray = None

@@ -8,8 +8,9 @@ Each inequality of the proof is evaluated, per cell and at random points of the 
   :class:`pinrobust.studies.per_joint.BodyParts`; rounding 1e-9) and their gradients match central differences
   (step 1e-6 rad: truncation ~1e-12 × the third derivative, plus rounding; tolerance 1e-5 relative);
 * (F1) the first-order model's value at random (δ, Δ, a, q̇) of the cell's sets is at most the cell's ``first``;
-* (R) the exact value minus the first-order model is at most the cell's remainder, at random points and at the
-  cell's vertices (where Δ is largest);
+* (R) the exact value minus the first-order model is at most the cell's whitened second-order remainder, and (R3)
+  the exact second-order term is at most the cell's ``second`` and what is left at most its ``third``, at random
+  points and at the cell's vertices (where Δ is largest); the Hessians at the centre match four-point differences;
 * (A6) the proven constants bound the exact values (set maxima at each state, by BodyParts) at random states of the
   tube, at a hill-climbed worst state per joint, at the grid estimate's states, and along ZOH runs of vertex plants.
 
@@ -171,22 +172,32 @@ def test_first_order_coefficients_are_the_exact_values_and_gradients_at_the_cent
             fd = (fd_P[0] - fd_P[1]) / (2 * step)
             got = cell.model0[3][li]
             assert np.abs(got - fd).max() <= 1e-5 * max(np.abs(fd).max(), 1e-3), (j, np.abs(got - fd).max())
-        # the exact second derivatives of M̂⁻¹G_k against the four-point central difference (step 1e-4 rad: truncation
-        # ~1e-8 × the fourth derivative, rounding ~1e-16 |M̂⁻¹G| / 1e-8 = 1e-8 |M̂⁻¹G|; tolerance 1e-4 of |H| + 1e-6 |M̂⁻¹G|)
-        fd_step = 1e-4
-        HG = cell.model0[6]  # (d, d, n, K)
-        for li in range(len(cell.dep)):
-            w_vals = {}
-            for mi, j in enumerate(cell.dep):
-                w = np.zeros(n)
-                w[j] = fd_step
-                up = [parts.at(q + w + sgn * _unit(n, cell.dep[li]) * fd_step, zero, zero) for sgn in (1, -1)]
-                dn = [parts.at(q - w + sgn * _unit(n, cell.dep[li]) * fd_step, zero, zero) for sgn in (1, -1)]
-                val = lambda pair: np.linalg.solve(pair[0].sum(0), pair[1].T)  # noqa: E731
-                w_vals[mi] = ((val(up[0]) - val(up[1])) - (val(dn[0]) - val(dn[1]))) / (4 * fd_step ** 2)
-            for mi in w_vals:
-                err = np.abs(HG[li, mi] - w_vals[mi]).max()
-                assert err <= 1e-4 * np.abs(w_vals[mi]).max() + 1e-6 * np.abs(PG).max(), (li, mi, err)
+        # every Hessian (G, M and C parts; T⁰'s and T^u's) at a random (ÿd, q̇) of the cell, against the four-point
+        # central difference of the per-body values (step 1e-3 rad: truncation ~1e-7 of the fourth derivative's scale,
+        # rounding ~1e-16 |f| / 1e-6; tolerance 1e-4 of |H| + 1e-8 |f|)
+        rng = np.random.default_rng(0)
+        a = rng.uniform(cell.a_lo, cell.a_hi)
+        v = rng.normal(size=n)
+        v *= cell.V_c / np.linalg.norm(v)
+
+        def both(qq):  # per body: M̂⁻¹ID_b and ID_b at (qq, v, a), (n, K) each
+            Mb_s, Tb_s = parts.at(qq, v, a)
+            return np.linalg.solve(Mb_s.sum(0), Tb_s.T), Tb_s.T
+
+        step = 1e-3
+        d, K = len(cell.dep), parts.count
+        for model, which in ((cell.model0, 0), (cell.modelu, 1)):
+            HG, HM, HC = model[6:]
+            H = (HG.reshape(d, d, n, K) + np.einsum("lmabk,b->lmak", HM.reshape(d, d, n, n, K), a)
+                 + np.einsum("lmaxyk,x,y->lmak", HC.reshape(d, d, n, n, n, K), v, v))
+            scale = np.abs(both(q)[which]).max()
+            for li, jl in enumerate(cell.dep):
+                for mi, jm in enumerate(cell.dep):
+                    el, em = _unit(n, jl) * step, _unit(n, jm) * step
+                    fd = (both(q + el + em)[which] - both(q + el - em)[which] - both(q - el + em)[which]
+                          + both(q - el - em)[which]) / (4 * step ** 2)
+                    err = np.abs(H[li, mi] - fd).max()
+                    assert err <= 1e-4 * np.abs(fd).max() + 1e-8 * scale, (which, li, mi, err)
 
 
 def test_first_order_part_and_remainder_bound_the_exact_value_in_each_cell(proof):

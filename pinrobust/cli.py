@@ -506,6 +506,9 @@ def _add_tune(sub) -> None:
     tune.add_argument("--position-noise", type=_nonnegative("position-noise"), default=0.0, metavar="RAD",
                       help="--law sampled: a bound on the position measurement error [rad] every certificate is proven "
                            "for (default 0: exact positions)")
+    tune.add_argument("--per-joint", action="store_true",
+                      help="--law sampled, exact measurements: also prove Theorem 3's per-joint bounds for every "
+                           "certified design (15–50 s each) and rank and check the torque on them")
     tune.set_defaults(func=_cmd_tune)
 
 
@@ -522,15 +525,20 @@ def _tune_sampled(robot, args: argparse.Namespace) -> int:
           f"(5–10 s each):", flush=True)
     tune = tune_sampled(robot, args.rate, ref, unc, sigmas=args.sigmas or SAMPLED_SIGMAS,
                         log=lambda line: print(line, flush=True), velocity_noise=args.velocity_noise,
-                        noise_torque=args.noise_torque, position_noise=args.position_noise)
+                        noise_torque=args.noise_torque, position_noise=args.position_noise, per_joint=args.per_joint)
     cert = tune.certificate
     print(f"chosen poles σ ± jω = {tune.sigma:g} ± {tune.omega:g}j"
           + (f", boundary layer θ = {tune.theta * 1e3:.3g} ms (--layer {tune.theta:.3g})" if tune.theta else "")
           + (f", design radius r0 = {tune.r0:.3g} (declared {unc.r0:.3g}: the saturated steps' margin needed more)"
              if tune.r0 is not None else ""))
     print(f"  certified ultimate |e_i|   {np.array2string(cert.ultimate, precision=4)} rad")
-    print(f"  torque bound               {np.array2string(cert.torque_bound(), precision=1)} N·m "
-          f"(effort limits {np.array2string(robot.model.effortLimit, precision=1)})")
+    pj = tune.law.per_joint
+    tau = cert.torque_bound() if pj is None else pj.run_torque_bound(pj.start_Z(0.0))
+    if pj is not None:
+        print(f"  per joint (Theorem 3)      {np.array2string(pj.ultimate, precision=4)} rad")
+    print(f"  torque bound               {np.array2string(tau, precision=1)} N·m "
+          f"(effort limits {np.array2string(robot.model.effortLimit, precision=1)})"
+          + (", Theorem 3's from rest on the reference" if pj is not None else ""))
     if args.velocity_noise is not None:
         print(f"  torque answer to {args.velocity_noise:g} rad/s of velocity noise "
               f"{np.array2string(cert.noise_torque_gain() * args.velocity_noise, precision=1)} N·m "

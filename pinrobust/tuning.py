@@ -235,6 +235,7 @@ class PoleCandidate:
             (:meth:`~pinrobust.Uncertainty.widened`), or ``None`` (the declared r0).
         noise_torque: Per joint, the torque's certified answer ``G_i n_v`` [N·m] to the stated velocity noise
             ``n_v``, or ``None`` (no noise stated, or no certificate).
+        per_joint: Whether ``ultimate`` and ``torque_bound`` are Theorem 3's (``tune_sampled(per_joint=True)``).
     """
 
     sigma: float
@@ -246,6 +247,7 @@ class PoleCandidate:
     theta: float = 0.0
     noise_torque: Optional[np.ndarray] = None
     r0: Optional[float] = None
+    per_joint: bool = False  #: ``ultimate`` and ``torque_bound`` are Theorem 3's (proven), not Theorem 2's
 
     @property
     def admissible(self) -> bool:
@@ -258,7 +260,8 @@ class PoleCandidate:
             f", θ = {self.theta * 1e3:.3g} ms, noise torque ≤ {float(np.max(self.noise_torque)):.3g} N·m")
         if self.r0 is not None:
             noise += f", design r0 = {self.r0:.3g}"
-        return (f"  σ = {self.sigma:6.3g}, ω = {self.omega:6.3g}: max b_i∞ {b:>8} rad, torque bound/limit {t:>5}{noise}  "
+        name = "ẽ_i∞" if self.per_joint else "b_i∞"  # Theorem 3's per-joint bound, or Theorem 2's
+        return (f"  σ = {self.sigma:6.3g}, ω = {self.omega:6.3g}: max {name} {b:>8} rad, torque bound/limit {t:>5}{noise}  "
                 + ("admissible" if self.admissible else self.reason))
 
 
@@ -296,6 +299,7 @@ def tune_sampled(
     noise_torque=None,
     widen: bool = True,
     position_noise: float = 0.0,
+    per_joint: bool = False,
 ) -> SampledTuning:
     """The poles ``σ ± j|σ|`` (and boundary layer θ) that minimise the sampled-data law's certified bound at
     ``control_rate``, subject to its torque bound fitting the effort limits and, if given, a noise budget (issue 10,
@@ -350,6 +354,11 @@ def tune_sampled(
             each certificate is proven for it (``certify(position_noise=ε_q)``, §11–§12 of the derivation), so the
             bound compared includes it. (``velocity_noise`` is one number: the noise budget's torque gain is for a
             Euclidean bound.)
+        per_joint: Also prove Theorem 3 for every certified design
+            (:meth:`~pinrobust.SampledRobustTracking.certify_per_joint`, 15–50 s each on a 6-joint arm) and, where it
+            is proven, compare its per-joint bounds and check its torque bound (from rest on the reference) instead of
+            Theorem 2's: a design whose Theorem 2 torque bound exceeds a limit can be admissible on Theorem 3's. Exact
+            measurements only (no noise arguments).
 
     Returns:
         A :class:`SampledTuning` (its ``law`` carries the certificate, so :func:`pinrobust.simulate` checks runs
@@ -390,6 +399,9 @@ def tune_sampled(
     from .sampled_certificate import noise_bound
 
     eps_q = noise_bound("position_noise", position_noise, robot.nv)  # a number (Euclidean) or per joint
+    if per_joint and (budget is not None or np.any(eps_q)):
+        raise InvalidParameterError("per_joint (Theorem 3) assumes exact measurements: give no velocity_noise, "
+                                    "noise_torque or position_noise with it")
     h = 1.0 / rate
     radii = [uncertainty.r0] + ([r for r in DESIGN_RADII if r > uncertainty.r0 + 1e-9] if widen else [])
     candidates, laws = [], {}
@@ -437,14 +449,24 @@ def tune_sampled(
             if not any(label in why for label in _MARGIN_CONDITIONS):
                 break
         ultimate = ratio = tau = None
+        proven3 = False
         if not why:
             ultimate = cert.ultimate
             tau = cert.torque_bound()
+            if per_joint:
+                try:
+                    pj = law.certify_per_joint(half_width=half_width)
+                except NotImplementedError as exc:  # a set or robot the A6 proof does not cover: Theorem 2 decides
+                    pj = None
+                    if log is not None:
+                        log(f"  (σ = {sigma:g}: no per-joint bounds: {exc})")
+                if pj is not None and pj.proven:  # a start at rest on the reference: Z̄_0 = (h + θ)T_w
+                    ultimate, tau, proven3 = pj.ultimate, pj.run_torque_bound(pj.start_Z(0.0)), True
             ratio = float(np.max(tau / limits))
-            why = cert.torque_excess(limits)
+            why = cert.torque_excess(limits, tau=tau)
             noise = None if budget is None else cert.noise_torque_gain() * n_v
         cand = PoleCandidate(sigma, -sigma, ultimate, ratio, why, tau, law.layer, noise,
-                             None if law.uncertainty is uncertainty else law.uncertainty.r0)
+                             None if law.uncertainty is uncertainty else law.uncertainty.r0, proven3)
         candidates.append(cand)
         laws[sigma] = law
         if log is not None:

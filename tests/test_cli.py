@@ -117,22 +117,29 @@ def test_simulate_json_matches_the_python_api(capsys):
 
 
 def test_zoh_without_dt_picks_a_step_that_divides_the_period(capsys):
-    """The docs' zoh command at 2 kHz: the default 2e-4 s does not divide 5e-4 s, so 5e-4/3 is used;
+    """A zoh command at 2 kHz: the default 2e-4 s does not divide 5e-4 s, so 5e-4/3 is used;
     an explicit --dt that does not divide it is still refused (test_bad_cli_arguments...). With --mode zoh the
-    default controller is the sampled-data law, its certificate proven (10 s) and the run started at rest on a
-    reference at rest, so the verdict is the certificate's (held); --no-certify skips the proof (n/a), and
+    default controller is the sampled-data law, its certificate proven (10 s) and Theorem 3 on top, and the run
+    started at rest on a reference at rest, so the verdict is the certificate's (held); --no-per-joint keeps Theorem
+    2's bounds only, --no-certify skips the proof (n/a), and
     --controller robust is the continuous law held for the period (sampled: no theorem covers it)."""
     import json
 
     from pinrobust.studies import default_step
 
-    base = ["simulate", "--robot", "ur5", "--scale", "0.8", "1.3", "--mode", "zoh", "--rate", "2000", "--duration",
-            "0.05", "--json"]
+    base = ["simulate", "--robot", "ur5", "--scale", "0.8", "1.4", "--mode", "zoh", "--rate", "2000", "--duration",
+            "0.05", "--json"]  # (the docs' command has × [0.8, 1.3], on which Theorem 3's C7 fails: it warns)
     assert cli.main(base) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["control_period"] == pytest.approx(5e-4) and summary["dt"] == pytest.approx(5e-4 / 3)
     assert summary["controller"].startswith("SampledRobustTracking(") and summary["verdict"] == "held"
     assert summary["max_error"] < summary["ultimate_bound"] < 0.05
+    # Theorem 3 proven on top by default (exact measurements): the bounds are its per-joint ones
+    assert summary["per_joint_proven"] is True and summary["max_joint_bound"] < 0.01
+    assert cli.main(base + ["--no-per-joint"]) == 0
+    plain = json.loads(capsys.readouterr().out)
+    assert plain["per_joint_proven"] is False and plain["verdict"] == "held"
+    assert plain["max_joint_bound"] > 3 * summary["max_joint_bound"]  # Theorem 2's alone: the light wrist sets it
     assert cli.main(base + ["--no-certify"]) == 0
     assert json.loads(capsys.readouterr().out)["verdict"] == "n/a"
     assert cli.main(base + ["--controller", "robust"]) == 0

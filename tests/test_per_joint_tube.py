@@ -422,3 +422,22 @@ def test_armature_is_in_the_nominal_inertia_and_the_true_torque_but_not_scaled(p
             assert np.all(np.abs(np.linalg.solve(Mh, true[k] - nominal) - lin_0) <= cell.T0_remainder * (1 + REL) + 1e-9)
             checked += 1
     assert checked == 20
+
+
+def test_the_tuner_checks_torque_on_theorem_3_when_asked(proof):
+    """`tune_sampled(per_joint=True)` at 1 kHz: σ = −4, whose Theorem 2 torque bound exceeds the shoulder's limit
+    (not admissible on it), is admissible on Theorem 3's; the candidate says its numbers are Theorem 3's, and the
+    chosen law carries the proven bound. Noise arguments are refused with it."""
+    robot, unc, ref, cert = proof["robot"], proof["unc"], proof["ref"], proof["cert"]
+    limits = np.asarray(robot.model.effortLimit)
+    assert cert.torque_excess(limits)  # Theorem 2 alone: 166 > 150 N·m on joint 2
+    lines = []
+    tune = pr.tune_sampled(robot, 1 / H, ref, unc, sigmas=(-4.0,), per_joint=True, log=lines.append)
+    (cand,) = tune.candidates
+    assert cand.admissible and cand.per_joint and tune.sigma == -4.0
+    assert np.all(cand.torque_bound <= limits) and cand.torque_ratio < 1
+    assert tune.law.per_joint is not None and tune.law.per_joint.proven
+    np.testing.assert_allclose(cand.ultimate, tune.law.per_joint.ultimate)
+    assert cand.ultimate.max() < 0.02 and "max ẽ_i∞" in lines[0] and "admissible" in lines[0]
+    with pytest.raises(InvalidParameterError, match="per_joint \\(Theorem 3\\) assumes exact measurements"):
+        pr.tune_sampled(robot, 1 / H, ref, unc, sigmas=(-4.0,), per_joint=True, position_noise=1e-5)

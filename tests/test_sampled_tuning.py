@@ -141,7 +141,7 @@ def test_cli_simulate_the_sampled_law_with_its_certificate(capsys, caplog):
     import json
 
     base = ["simulate", "--controller", "sampled", "--mode", "zoh", "--rate", "10000", "--scale", "0.8", "1.4",
-            "--certify", "--duration", "0.2", "--json"]
+            "--certify", "--no-per-joint", "--duration", "0.2", "--json"]  # Theorem 3: tests/test_cli.py
     assert cli.main(base + ["--phase", "1.5708", "--offset", "0"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["verdict"] == "held" and summary["bound_held"] is True

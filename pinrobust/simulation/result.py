@@ -441,6 +441,7 @@ class SimulationResult:
             "ultimate_error": self.ultimate_error,
             "ultimate_bound": self.ultimate_bound,
             "max_joint_bound": self.max_joint_bound,
+            "per_joint_proven": self.per_joint is not None,  # the bounds are Theorem 3's (min with Theorem 2's)
             "max_ratio": self.max_ratio,
             "bound_held": self.bound_held,
             "max_component_ratio": self.max_component_ratio,

@@ -17,6 +17,7 @@ from ..exceptions import InvalidParameterError, PinrobustError
 from ..error_functions import FramePosition
 from ..references import Circle, Sinusoid
 from ..robot import add_payload, load_robot
+from ..simulation.arguments import _check_mode
 from ..simulation.noise import RandomNoise
 from ..tuning import tune_theta
 from ..uncertainty import declared_bounds, perturb_inertia
@@ -153,6 +154,8 @@ def build_single_run(
     q0 = nominal.q_from_coordinates(start + offset)
     dt = default_step(mode, rate) if dt is None else dt
     control_rate = rate if mode == "zoh" else 1.0 / dt
+    # the step, the duration and the rate are checked before any proof (a bad --dt must not wait for a certificate)
+    _check_mode(mode, dt, rate if mode == "zoh" else None, "rk4", duration)
     if controller == "computed-torque":
         law = ComputedTorque(nominal, sigma, omega, error=error)
         theta = None

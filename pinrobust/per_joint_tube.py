@@ -22,7 +22,8 @@ cover of the tube (:mod:`pinrobust.sampled_tube`'s cover, centre ``q_g``, half-w
   ≤ 2 in each angle). The first-order model ``F_i(q_g) + Σ_l Δ_l ∂_lF_i(q_g) = α + βᵀa + q̇ᵀSq̇`` is linear in δ and
   affine in Δ for the rest fixed, so its largest ``|·|`` over the boxes of δ and Δ is at their vertices (a maximum
   of convex functions is convex); at each vertex pair its sup over the ``a``-box and the ``q̇``-ball is closed form:
-  ``α + βᵀā + |β|ᵀā_half + V_c² max(λ_max(S), 0)`` above, ``α + βᵀā − |β|ᵀā_half + V_c² min(λ_min(S), 0)`` below.
+  ``α + βᵀā + |β|ᵀā_half + V_c² max(λ_max(S), 0)`` above, ``α + βᵀā − |β|ᵀā_half + V_c² min(λ_min(S), 0)`` below,
+  with ``λ(S)`` at a cell vertex bounded by ``λ(S(0)) ± Σ_l η_l ‖S_l‖`` (Weyl: one eigenproblem per set vertex).
 * **the second-order remainder, whitened.** ``|F_i(q) − first order| ≤ ½ Σ_lm η_l η_m sup_cell |∂_l∂_mF_i|`` and
   ``|e_iᵀP v| ≤ √(P_ii)|L⁻¹v|`` (``|e_iᵀv| ≤ √M̂_ii |L⁻¹v|`` for T^u), with ``∂_l∂_m(Pτ) = P[∂_lmτ − ∂_lM̂P∂_mτ −
   ∂_mM̂P∂_lτ − ∂_lmM̂Pτ + ∂_lM̂P∂_mM̂Pτ + ∂_mM̂P∂_lM̂Pτ]``, each factor bounded on the cell: the parts' torus-wide
@@ -187,7 +188,7 @@ def _reference_samples(reference: Sinusoid, span: float, samples: int):
 
 
 def per_joint_constants(robot: Robot, uncertainty: Uncertainty, reference: Sinusoid, certificate: SampledCertificate,
-                        half_width: float = 0.02, max_cells: int = 50000, samples: int = 4000) -> PerJointTubeProof:
+                        half_width: float = 0.05, max_cells: int = 50000, samples: int = 4000) -> PerJointTubeProof:
     """Prove A6 (Theorem 3's per-joint constants) over ``certificate``'s tube for a scaling set (module docstring;
     §14 of docs/sampled-data-certificate-draft.md).
 
@@ -197,8 +198,9 @@ def per_joint_constants(robot: Robot, uncertainty: Uncertainty, reference: Sinus
         reference: The :class:`~pinrobust.Sinusoid` its tube follows.
         certificate: Theorem 2's certificate with **proven** tube constants (:meth:`~pinrobust.SampledRobustTracking.
             certify`); its tube (box or ball), span and velocity radius are the ones A6 is proven over.
-        half_width: The cells' half-width η [rad]: the whitened remainder shrinks like η² and the cells grow like
-            1/η along the reference (any cover of the tube is valid; it need not be the certificate's).
+        half_width: The cells' half-width η [rad] (default 0.05, the certificate's): the whitened remainders shrink
+            like η² or η³ and the cells grow like 1/η along the reference (any cover of the tube is valid; it need not
+            be the certificate's).
         max_cells: The most cells the cover may have.
         samples: Reference samples over the span (the drift between them is added to each cell's ÿd box).
 
@@ -233,7 +235,7 @@ def per_joint_constants(robot: Robot, uncertainty: Uncertainty, reference: Sinus
 
 
 def a6_cells(robot: Robot, uncertainty: Uncertainty, reference: Sinusoid, certificate: SampledCertificate,
-             half_width: float = 0.02, max_cells: int = 50000, samples: int = 4000):
+             half_width: float = 0.05, max_cells: int = 50000, samples: int = 4000):
     """Yield each cell's :class:`A6Cell` (the arguments and refusals are :func:`per_joint_constants`'s)."""
     c = certificate.constants
     if not c.source.startswith("proven"):

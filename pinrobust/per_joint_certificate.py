@@ -31,7 +31,7 @@ from ._validation import float_array, nonnegative_number
 from .exceptions import InvalidParameterError
 from .sampled_certificate import SampledCertificate
 
-__all__ = ["PerJointConstants", "PerJointBound", "refine_per_joint"]
+__all__ = ["PerJointConstants", "PerJointBound", "refine_per_joint", "unsaturated_condition"]
 
 logger = logging.getLogger(__name__)
 
@@ -225,6 +225,13 @@ class PerJointBound:
         return "\n".join(lines)
 
 
+def unsaturated_condition(certificate: SampledCertificate, eps: float = 0.0) -> tuple[float, float]:
+    """Theorem 3's C7 as ``(lhs, rhs)``, held when ``lhs ≤ rhs``: ``X′/(h + θ) ≤ ψ̌_N/γ`` (no step in the box
+    ``B∞(ε)`` saturates). It needs only Theorem 2's certificate, so it can be checked before A6 is proven."""
+    c = certificate
+    return (1 + eps) * c.X_inf / (c.period + c.layer), c.constants.psi_N_check / c.values["gamma"]
+
+
 def refine_per_joint(certificate: SampledCertificate, constants: PerJointConstants, eps: float = 0.0) -> PerJointBound:
     """Theorem 3 (§13) for ``certificate`` (Theorem 2's; it must hold) and A6 ``constants``.
 
@@ -272,7 +279,7 @@ def refine_per_joint(certificate: SampledCertificate, constants: PerJointConstan
         "kappa2": h * (1 - beta) / sig,
         "T": k.T0 + np.sqrt(cc.m) * r_bar * (w2 * Xi + 2 * sig * X),
     }
-    conditions = {"C7": (X / (h + th), cc.psi_N_check / cv["gamma"]), "C11": (pp * h * values["c_v"], 1.0)}
+    conditions = {"C7": unsaturated_condition(c, eps), "C11": (pp * h * values["c_v"], 1.0)}
     out = PerJointBound(c, constants, conditions, values)
     if conditions["C11"][0] < 1:
         d0 = out.rates(0.0)["D_Z"]

@@ -441,3 +441,18 @@ def test_the_tuner_checks_torque_on_theorem_3_when_asked(proof):
     assert cand.ultimate.max() < 0.02 and "max ẽ_i∞" in lines[0] and "admissible" in lines[0]
     with pytest.raises(InvalidParameterError, match="per_joint \\(Theorem 3\\) assumes exact measurements"):
         pr.tune_sampled(robot, 1 / H, ref, unc, sigmas=(-4.0,), per_joint=True, position_noise=1e-5)
+
+
+def test_c7_is_checked_before_a6_is_proven(ur5):
+    """Theorem 3's C7 (no step in the box saturates) needs only Theorem 2's certificate: on × [0.8, 1.3] at 2 kHz it
+    fails (the smaller set's robust radius floor ψ̌_N/γ is below X∞/h), and certify_per_joint says so at once without
+    proving A6; the law keeps no per-joint bound."""
+    unc = pr.Uncertainty.from_scaling(ur5, (0.8, 1.3))
+    ref = pr.Sinusoid(np.array(ur5.q0), 0.3, 0.3, phase=math.pi / 2)
+    law = pr.SampledRobustTracking(ur5, 5e-4, SIGMA, OMEGA, unc, phi_norm="exact")
+    assert law.certify(ref).holds
+    bound = law.certify_per_joint()
+    assert bound.failed == ["C7"] and not bound.proven and law.per_joint is None
+    assert bound.constants.source.startswith("not proven (Theorem 3's C7 fails")
+    lhs, rhs = bound.conditions["C7"]
+    assert lhs > rhs

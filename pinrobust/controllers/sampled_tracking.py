@@ -254,7 +254,8 @@ class SampledRobustTracking(RobustLaw):
 
         Returns:
             The :class:`~pinrobust.per_joint_certificate.PerJointBound` (check ``proven``; ``failed`` names the
-            conditions that fail when it is not).
+            conditions that fail when it is not). C7 (no step in the box saturates) needs only the certificate: when
+            it fails, A6 is not proven at all (the bound's constants say so) and ``failed`` names C7.
 
         Raises:
             InvalidParameterError: no certificate (call :meth:`certify` first) or one that does not hold; one that
@@ -262,7 +263,7 @@ class SampledRobustTracking(RobustLaw):
             NotImplementedError: an uncertainty or reference the A6 proof does not handle yet.
         """
         from ..exceptions import InvalidParameterError
-        from ..per_joint_certificate import refine_per_joint
+        from ..per_joint_certificate import PerJointConstants, refine_per_joint, unsaturated_condition
         from ..per_joint_tube import per_joint_constants
 
         self.per_joint = None
@@ -273,6 +274,12 @@ class SampledRobustTracking(RobustLaw):
         if np.any(self._noise[0]) or np.any(self._noise[1]):
             raise InvalidParameterError("Theorem 3 assumes exact measurements; this certificate allows measurement "
                                         "noise (certify without velocity_noise/position_noise)")
+        lhs, rhs = unsaturated_condition(cert)
+        if not lhs <= rhs:  # C7 needs only Theorem 2's certificate: do not prove A6 for a theorem that cannot apply
+            n = self.nv
+            unproven = PerJointConstants(T0=np.zeros(n), ell_dW=0.0, ell_dNq=0.0, ell_dNv=0.0,
+                                         source="not proven (Theorem 3's C7 fails on Theorem 2's certificate)")
+            return refine_per_joint(cert, unproven)
         proof = per_joint_constants(self.robot, self.uncertainty, cert.reference, cert, half_width=half_width,
                                     max_cells=max_cells)
         bound = refine_per_joint(cert, proof.constants)

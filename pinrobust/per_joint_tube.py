@@ -62,7 +62,7 @@ from .sampled_tube import _box_vertices, _cells
 from .uncertainty import Uncertainty
 from .uncertainty.psi_bounds import ScalingPsiBound
 
-__all__ = ["PerJointTubeProof", "per_joint_constants"]
+__all__ = ["A6Cell", "PerJointTubeProof", "a6_cells", "per_joint_constants", "plant_outside_set"]
 
 logger = logging.getLogger(__name__)
 
@@ -429,3 +429,40 @@ def _second_order_sup(HG, HM, HC, coefs, eta, a_mid, a_half, V_c, n, K) -> np.nd
     S = 0.5 * (S + np.swapaxes(S, -1, -2))
     h = (np.abs(alpha + beta @ a_mid) + np.abs(beta) @ a_half + V_c ** 2 * np.abs(S).sum(axis=-1).max(axis=-1))
     return 0.5 * np.einsum("vlma,l,m->va", h, eta, eta).max(axis=0)
+
+
+def plant_outside_set(nominal: Robot, plant: Robot, uncertainty: Uncertainty) -> str:
+    """Why ``plant`` is not a plant of the scaling set A6 is proven over (``""`` when it is): its kinematics, gravity
+    and armature must be the nominal model's, and each joint's inertial parameters ``Σ_k s_k π_k`` over that joint's
+    parts with every ``s_k`` in its range (a least-squares fit, residual ≤ 1e-9 of the parameters). A friction or
+    external torque is the caller's to exclude (Theorem 3's A6 assumes none)."""
+    bound = uncertainty.psi_n_bar
+    if not isinstance(bound, ScalingPsiBound):
+        return "the declared set is not a scaling set"
+    mn, mp = nominal.model, plant.model
+    if mp.njoints != mn.njoints or mp.nv != mn.nv:
+        return f"the plant has {mp.nv} joints, the model {mn.nv}"
+    if not np.allclose(np.asarray(mp.armature), np.asarray(mn.armature), rtol=1e-12, atol=0.0):
+        return "the plant's armature differs from the model's (not scaled by the set)"
+    if not np.allclose(np.asarray(mp.gravity.linear), np.asarray(mn.gravity.linear), rtol=1e-12, atol=1e-12):
+        return "the plant's gravity differs from the model's"
+    joints = np.array([j for j, _ in bound.parts])
+    lo, hi = bound._box + 1.0
+    for j in range(1, mn.njoints):
+        if not (mp.jointPlacements[j].isApprox(mn.jointPlacements[j], 1e-12) and mp.parents[j] == mn.parents[j]):
+            return f"joint {j}'s placement differs from the model's (the set scales inertias only)"
+        ks = np.flatnonzero(joints == j)
+        target = np.asarray(mp.inertias[j].toDynamicParameters())
+        if not ks.size:
+            if not np.allclose(target, mn.inertias[j].toDynamicParameters(), rtol=1e-12, atol=1e-12):
+                return f"body {mn.names[j]!r} differs from the model's and the set does not scale it"
+            continue
+        A = bound._params[ks].T  # (10, parts of joint j)
+        s, *_ = np.linalg.lstsq(A, target, rcond=None)
+        if np.linalg.norm(A @ s - target) > 1e-9 * max(np.linalg.norm(target), 1e-300):
+            return f"body {mn.names[j]!r}'s inertial parameters are not a scaling of the model's (the set's form)"
+        tol = 1e-9
+        if np.any(s < lo[ks] - tol) or np.any(s > hi[ks] + tol):
+            return (f"body {mn.names[j]!r} is scaled by {np.round(s, 4).tolist()}, outside the set's "
+                    f"[{lo[ks].min():g}, {hi[ks].max():g}]")
+    return ""

@@ -366,6 +366,35 @@ def test_simulate_checks_a_run_against_theorem_3_and_its_torque_bound(proof, the
         law.per_joint = kept
 
 
+def test_theorem_3_checks_only_runs_of_plants_of_its_set(proof, theorem3, caplog):
+    """A6 is proven over the scaling set with no friction or external torque: a plant outside it (a factor 1.5, or
+    the set's plant with viscous friction, both within Theorem 2's monitored bounds or not) is checked against Theorem
+    2's bounds only, and the log says why."""
+    from pinrobust.per_joint_tube import plant_outside_set
+
+    robot, unc = proof["robot"], proof["unc"]
+    inside = pr.perturb_inertia(robot, scale=[0.8, 1.4, 1.0, 1.2, 0.9, 1.4])
+    assert plant_outside_set(robot, inside, unc) == ""
+    assert "outside the set's [0.8, 1.4]" in plant_outside_set(robot, pr.perturb_inertia(robot, scale=1.5), unc)
+    shifted = robot.copy()
+    shifted.model.inertias[3] = pr.perturb_inertia(robot, scale=1.1).model.inertias[3]
+    shifted.model.inertias[3].lever = shifted.model.inertias[3].lever + np.array([0.01, 0.0, 0.0])
+    assert "not a scaling of the model's" in plant_outside_set(robot, shifted, unc)
+    with caplog.at_level("WARNING", logger="pinrobust.simulation"):
+        res = _zoh(proof, pr.TruePlant(inside.robot, viscous=np.full(6, 0.05)))
+    assert res.per_joint is None and res.certificate is proven_cert(proof)
+    assert "friction or an external torque" in caplog.text
+    res = _zoh(proof, inside)
+    assert res.per_joint is theorem3
+    with pytest.raises(InvalidParameterError, match=r"TruePlant's robot must be a pinrobust Robot, got TruePlant "
+                                                    r"\(a TruePlant already: pass its \.robot"):
+        pr.TruePlant(inside, viscous=np.full(6, 0.05))
+
+
+def proven_cert(proof):
+    return proof["cert"]
+
+
 def test_certify_per_joint_refuses_what_theorem_3_does_not_cover(proof):
     robot, unc, ref = proof["robot"], proof["unc"], proof["ref"]
     law = pr.SampledRobustTracking(robot, H, SIGMA, OMEGA, unc, phi_norm="exact")

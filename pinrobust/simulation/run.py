@@ -132,7 +132,7 @@ def _run_steps(
 
 
 def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: bool, h=None, limits=None,
-            reference=None) -> dict:
+            reference=None, run: Optional[_Run] = None) -> dict:
     """The guarantee along the recorded times ``rec["t"]`` [s], from the modal norm of the first recorded error.
 
     Returns the :class:`SimulationResult` fields ``guarantee`` (``None`` without
@@ -157,12 +157,12 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
         comp = np.full((len(tt), m), np.nan)
     exact = Guarantee(controller.sigma, controller.omega, theta, 1.0, float(v_start)).exact_bound(tt)
     r0 = controller.uncertainty.r0 if isinstance(controller, RobustLaw) else math.nan
-    certificate, why = _certificate(controller, rec, h, limits, reference)
+    certificate, why = _certificate(controller, rec, h, limits, reference, run)
     per_joint, torque = None, None
     if certificate is not None:
         comp = certificate.bound(tt, rec["e"][0])
         torque = certificate.torque_bound()
-        per_joint = _per_joint(controller, certificate)
+        per_joint = _per_joint(controller, certificate, run)
         if per_joint is not None:  # Theorem 3 from the start (sample 0 is in Theorem 2's box: admitted)
             comp = np.minimum(comp, _per_joint_transient(per_joint, controller, rec, h))
             torque = per_joint.run_torque_bound(_start_Z(per_joint, controller, rec))
@@ -171,10 +171,30 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
             "certificate": certificate, "why_no_certificate": why, "per_joint": per_joint, "torque_bound": torque}
 
 
-def _per_joint(controller, cert):
-    """The law's proven Theorem 3 when it refines ``cert`` (:meth:`SampledRobustTracking.certify_per_joint`)."""
+def _per_joint(controller, cert, run: Optional[_Run] = None, log: bool = True):
+    """The law's proven Theorem 3 when it refines ``cert`` (:meth:`SampledRobustTracking.certify_per_joint`) and covers
+    the run: a plant of the scaling set its A6 is proven over, with no friction or external torque (else ``None``,
+    and the run is checked against Theorem 2's bounds alone; the reason is logged)."""
     pj = getattr(controller, "per_joint", None)
-    return pj if pj is not None and pj.certificate is cert and pj.proven else None
+    if pj is None or pj.certificate is not cert or not pj.proven:
+        return None
+    why = _per_joint_uncovered(controller, run)
+    if why:
+        if log:
+            logger.warning("Theorem 3's per-joint bounds do not cover this run (%s): Theorem 2's bounds only", why)
+        return None
+    return pj
+
+
+def _per_joint_uncovered(controller, run: Optional[_Run]) -> str:
+    """Why Theorem 3's A6 does not cover ``run``'s plant ("" when it does)."""
+    from ..per_joint_tube import plant_outside_set
+
+    if run is None:
+        return "the run's plant is not known"
+    if run.disturbance is not None:
+        return "the plant has friction or an external torque, which A6 assumes away"
+    return plant_outside_set(controller.robot, run.plant, controller.uncertainty)
 
 
 def _start_Z(pj, controller, rec) -> float:
@@ -192,7 +212,8 @@ def _per_joint_transient(pj, controller, rec, h: float) -> np.ndarray:
     return np.maximum(b[k], b[k + 1])
 
 
-def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float, limits=None, reference=None):
+def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float, limits=None, reference=None,
+                 run: Optional[_Run] = None):
     """The sampled law's certificate when it covers this run, and why not (``(cert, "")`` or ``(None, why)``; a law
     without a certificate: ``(None, "")``). It covers a ZOH run at its period (``h``, ``None`` for a continuous run)
     and layer, of the reference it was proven for and within its span, whose measurement noise is within its bounds,
@@ -201,14 +222,14 @@ def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: 
     cert = getattr(controller, "certificate", None)
     if cert is None or not len(rec["t"]):
         return None, ""
-    why = _uncovered(cert, controller, rec, h, limits, reference)
+    why = _uncovered(cert, controller, rec, h, limits, reference, run)
     if why:
         logger.warning("the sampled law's certificate %s: no bound", why)
         return None, why
     return cert, ""
 
 
-def _uncovered(cert, controller, rec: dict[str, np.ndarray], h: float, limits, reference) -> str:
+def _uncovered(cert, controller, rec: dict[str, np.ndarray], h: float, limits, reference, run=None) -> str:
     """Why ``cert`` does not cover this run ("" when it does), as the end of a sentence that starts "the sampled law's
     certificate"."""
     if cert.reference is not None and reference is not cert.reference:
@@ -232,7 +253,7 @@ def _uncovered(cert, controller, rec: dict[str, np.ndarray], h: float, limits, r
         return ("does not admit this run's initial state (outside its box, or the tube condition TC∞ fails: |e(0)| or "
                 "the bound too large for the tube)" + (f"; it admits no start at all: {none}" if none else ""))
     excess = "" if limits is None else cert.torque_excess(limits)
-    pj = _per_joint(controller, cert)
+    pj = _per_joint(controller, cert, run, log=False) if excess else None
     if excess and pj is not None:  # Theorem 3's torque bound is lower; it decides when it is proven
         excess = cert.torque_excess(limits, tau=pj.run_torque_bound(_start_Z(pj, controller, rec)))
     if excess:
@@ -371,7 +392,7 @@ def simulate(
                                              record_terms, bool(run.gain_every and robust), progress)
     rec = recorder.arrays(k_done, run.dt)
     result = SimulationResult(
-        **rec, **_bounds(controller, rec, robust, None if run.continuous else run.h, limits, reference), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
+        **rec, **_bounds(controller, rec, robust, None if run.continuous else run.h, limits, reference, run), mode=mode, dt=run.dt, control_period=run.h, integrator=integrator,
         controller=repr(controller), plant=run.plant.name, stopped=stopped, stop_error=stop_error, plant_engine=engine,
         error_function=controller.error,
         exact_bound_applies=exact_bound_applies(controller, run.plant, run.disturbance is not None,

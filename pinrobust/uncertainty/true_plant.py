@@ -131,6 +131,11 @@ class TruePlant:
     payload_scales: Optional[np.ndarray] = None
 
     def __post_init__(self) -> None:
+        if not isinstance(self.robot, Robot):
+            hint = " (a TruePlant already: pass its .robot, or dataclasses.replace it)" if isinstance(
+                self.robot, TruePlant) else ""
+            raise InvalidParameterError(f"TruePlant's robot must be a pinrobust Robot, got "
+                                        f"{type(self.robot).__name__}{hint}")
         nv = self.robot.nv
         for name in ("viscous", "coulomb", "disturbance_amplitude"):
             value = getattr(self, name)

@@ -185,6 +185,17 @@ class PerJointBound:
             Z.append(self.next_Z(Z[-1]))
         return {"Z": np.array(Z), "b": np.array(b), "S_hat": np.array(S)}
 
+    def envelope(self, t, Z0: float, e0) -> np.ndarray:
+        """Theorem 3's transient ``b̃_i(t)`` [rad] at times ``t`` [s] (from sample 0, in Theorem 2's box, with
+        ``Z_0 ≤ Z0`` and ``|e_i(0)| ≤ e0_i``): on period k the larger of ``b̃_i(t_k)`` and ``b̃_i(t_{k+1})`` (I16),
+        shape ``(len(t), n)``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        h = self.certificate.period
+        steps = int(math.ceil(float(t[-1]) / h - 1e-9)) + 1
+        b = self.comparison(Z0, e0, steps)["b"]
+        k = np.minimum(np.floor(t / h + 1e-9).astype(int), steps - 1)
+        return np.maximum(b[k], b[k + 1])
+
     def torque_bound(self, Z: Optional[float] = None) -> Optional[np.ndarray]:
         """(I35) per joint [N·m] at a step with ``Z_k ≤ Z`` (default ``Z∞``, the steady state):
         ``T^u_i + (1 + b)√M_diag,i (|ω² − σ²|Ξ′ + 2|σ|X′) + α√M_diag,i Z``. ``None`` without ``T^u`` or ``M_diag``."""

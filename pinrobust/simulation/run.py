@@ -164,7 +164,7 @@ def _bounds(controller: TrackingController, rec: dict[str, np.ndarray], robust: 
         torque = certificate.torque_bound()
         per_joint = _per_joint(controller, certificate, run)
         if per_joint is not None:  # Theorem 3 from the start (sample 0 is in Theorem 2's box: admitted)
-            comp = np.minimum(comp, _per_joint_transient(per_joint, controller, rec, h))
+            comp = np.minimum(comp, per_joint.envelope(tt, _start_Z(per_joint, controller, rec), rec["e"][0]))
             torque = per_joint.run_torque_bound(_start_Z(per_joint, controller, rec))
         bound = np.linalg.norm(comp, axis=1)
     return {"guarantee": guarantee, "bound": bound, "component_bound": comp, "exact_bound": exact, "r0": r0,
@@ -197,19 +197,16 @@ def _per_joint_uncovered(controller, run: Optional[_Run]) -> str:
     return plant_outside_set(controller.robot, run.plant, controller.uncertainty)
 
 
+def _start_norms(controller, rec) -> tuple[float, float]:
+    """``(|L_0ᵀs_0|, |L_0ᵀe_0|)`` of the run's first recorded state (``L_0``: Cholesky factor of ``M̂(q_0)``)."""
+    L = np.linalg.cholesky(full_mass_matrix(controller.robot.model, controller.robot.model.createData(), rec["q"][0]))
+    e0, s0 = rec["e"][0], rec["e_dot"][0] - controller.sigma * rec["e"][0]
+    return float(np.linalg.norm(L.T @ s0)), float(np.linalg.norm(L.T @ e0))
+
+
 def _start_Z(pj, controller, rec) -> float:
     """Theorem 3's ``Z̄_0 = |L_0ᵀs_0| + (h + θ)T_w`` of the run's first recorded state."""
-    L = np.linalg.cholesky(full_mass_matrix(controller.robot.model, controller.robot.model.createData(), rec["q"][0]))
-    return pj.start_Z(float(np.linalg.norm(L.T @ (rec["e_dot"][0] - controller.sigma * rec["e"][0]))))
-
-
-def _per_joint_transient(pj, controller, rec, h: float) -> np.ndarray:
-    """Theorem 3's ``b̃_i(t)`` at the recorded times: ``max(b̃_i(t_k), b̃_i(t_{k+1}))`` on period k."""
-    t = rec["t"]
-    steps = int(math.ceil(t[-1] / h - 1e-9)) + 1
-    b = pj.comparison(_start_Z(pj, controller, rec), rec["e"][0], steps)["b"]
-    k = np.minimum(np.floor(t / h + 1e-9).astype(int), steps - 1)
-    return np.maximum(b[k], b[k + 1])
+    return pj.start_Z(_start_norms(controller, rec)[0])
 
 
 def _certificate(controller: TrackingController, rec: dict[str, np.ndarray], h: float, limits=None, reference=None,
@@ -246,9 +243,7 @@ def _uncovered(cert, controller, rec: dict[str, np.ndarray], h: float, limits, r
         return f"{excess} (certify with velocity_noise=, position_noise=)"
     if rec["t"][-1] > cert.constants.span:
         return f"covers t ∈ [0, {cert.constants.span:g}] s; this run lasts {rec['t'][-1]:g} s"
-    L = np.linalg.cholesky(full_mass_matrix(controller.robot.model, controller.robot.model.createData(), rec["q"][0]))
-    e0, s0 = rec["e"][0], rec["e_dot"][0] - controller.sigma * rec["e"][0]
-    if not cert.admits(e0, float(np.linalg.norm(L.T @ s0)), float(np.linalg.norm(L.T @ e0))):
+    if not cert.admits(rec["e"][0], *_start_norms(controller, rec)):
         none = getattr(controller, "why_not_certified", "")
         return ("does not admit this run's initial state (outside its box, or the tube condition TC∞ fails: |e(0)| or "
                 "the bound too large for the tube)" + (f"; it admits no start at all: {none}" if none else ""))
